@@ -1,0 +1,106 @@
+"""Neutral touchdown angle of the exact SLIP, found numerically.
+
+Two definitions are used by the thesis (spec-notes, "readings"):
+
+``"symmetric"`` (section 3.2.2)
+    the angle whose step is symmetric, ``theta_lo = -theta_td``; with ``k_c = k_d`` and
+    rest-length legs it returns the body to its own apex height and speed.
+``"vertical_bottom"`` (section 3.3.3, footnote 5)
+    the angle whose leg is vertical at the bottom, ``theta_b = 0``; equal to the first when
+    ``k_c = k_d``, and the one used for two-phase stiffness (``k_d != k_c``).
+
+Both are roots of a residual that grows with ``theta_td`` for a forward hopper; a step that
+fails at large angles (it bounces backwards and falls) counts as a positive residual.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..model import Apex, Control, Params
+from .batch import EVENT_FIELDS, step_batch
+from .reference import step
+
+__all__ = ["neutral_angle", "neutral_angle_batch", "DEFINITIONS"]
+
+DEFINITIONS = ("symmetric", "vertical_bottom")
+_THETA_IDX = EVENT_FIELDS.index("theta")
+# Search bracket [rad]: a forward hopper's neutral angle lies in [0, pi/2).
+_BRACKET = (0.0, 1.45)
+
+
+def _check_definition(definition):
+    if definition not in DEFINITIONS:
+        raise ValueError(f"definition must be one of {DEFINITIONS}, got {definition!r}")
+
+
+def neutral_angle(apex: Apex, k_c: float, k_d: float | None = None, params: Params = Params(),
+                  definition: str = "symmetric", xtol: float = 1e-13) -> float:
+    """Neutral touchdown angle [rad] for ``apex`` on flat ground at 0, with the reference simulator.
+
+    Rest-length touchdown and liftoff. For ``vx < 0`` the mirror image is solved.
+    """
+    _check_definition(definition)
+    k_d = k_c if k_d is None else k_d
+    if apex.vx < 0:
+        return -neutral_angle(Apex(-apex.x, apex.y, -apex.vx), k_c, k_d, params, definition, xtol)
+    if apex.vx == 0:
+        return 0.0
+
+    def residual(theta):
+        r = step(apex, Control(theta, params.l0, params.l0, k_c, k_d), params, clearance=0.0)
+        if definition == "vertical_bottom":
+            return r.bottom.theta if r.bottom is not None else 1.0
+        return r.liftoff.theta + theta if r.liftoff is not None else 1.0
+
+    lo, hi = _BRACKET
+    hi = min(hi, math.acos(min(apex.y / params.l0, 1.0)) - 1e-9) if apex.y < params.l0 else hi
+    if residual(lo) >= 0 or residual(hi) <= 0:
+        raise ValueError(f"no neutral angle in [{lo}, {hi:.3g}] rad for apex {apex}, "
+                         f"k_c = {k_c!r}, k_d = {k_d!r}")
+    return brentq(residual, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
+
+
+def neutral_angle_batch(y, vx, k_c, k_d=None, params: Params = Params(),
+                        definition: str = "symmetric", iterations: int = 52) -> np.ndarray:
+    """Neutral angles [rad] of many apex states at once (vectorised bisection on ``step_batch``).
+
+    ``y, vx, k_c, k_d`` broadcast to one shape; apex heights are above flat ground at 0.
+    ``iterations`` halvings of the bracket give ``1.45 / 2**52 ~ 3e-16`` rad. NaN marks a state
+    whose residual does not change sign over the bracket (none in the thesis's domains).
+    """
+    _check_definition(definition)
+    y, vx, k_c = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (y, vx, k_c)))
+    k_d = k_c if k_d is None else np.broadcast_to(np.asarray(k_d, dtype=float), y.shape)
+    shape = y.shape
+    y, vx, k_c, k_d = (a.ravel() for a in (y, vx, k_c, k_d))
+    sign = np.where(vx < 0, -1.0, 1.0)
+    speed = np.abs(vx)
+    n = y.size
+    l0 = params.l0
+
+    def residual(theta):
+        ctrl = np.column_stack([theta, np.full(n, l0), np.full(n, l0), k_c, k_d])
+        br = step_batch(np.column_stack([np.zeros(n), y, speed]), ctrl, params, clearance=-np.inf)
+        if definition == "vertical_bottom":
+            res = br.bottom[:, _THETA_IDX]
+        else:
+            res = br.liftoff[:, _THETA_IDX] + theta
+        return np.where(np.isfinite(res), res, 1.0)
+
+    lo = np.zeros(n)
+    hi = np.full(n, _BRACKET[1])
+    if (y < l0).any():
+        hi = np.where(y < l0, np.arccos(np.minimum(y / l0, 1.0)) - 1e-9, hi)
+    bad = residual(hi) <= 0
+    for _ in range(iterations):
+        mid = (lo + hi) / 2
+        pos = residual(mid) > 0
+        hi = np.where(pos, mid, hi)
+        lo = np.where(pos, lo, mid)
+    out = np.where(bad, np.nan, (lo + hi) / 2) * sign
+    out[speed == 0] = 0.0
+    return out.reshape(shape)

@@ -1,0 +1,165 @@
+"""The SLIP model's parameters, control and apex state, with input validation.
+
+Conventions (docs/conventions.md): planar, x forward, y up; the leg angle ``theta`` is
+measured from the vertical and the body sits at ``(x_toe - r sin(theta), y_ground + r cos(theta))``,
+so a forward hopper touches down with ``theta_td > 0``. SI units throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, asdict, dataclass, fields
+
+__all__ = ["Params", "Control", "Apex", "check_finite", "check_positive"]
+
+
+def check_finite(name: str, value) -> float:
+    """Return ``value`` as a float, or raise ``ValueError`` naming it if it is not a finite number."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v!r}")
+    return v
+
+
+def check_positive(name: str, value) -> float:
+    """Return ``value`` as a float, or raise ``ValueError`` if it is not finite and > 0."""
+    v = check_finite(name, value)
+    if v <= 0.0:
+        raise ValueError(f"{name} must be positive, got {v!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class Params:
+    """Physical parameters (Tables 3.1, 3.2).
+
+    Attributes
+    ----------
+    m : float
+        Body mass [kg].
+    l0 : float
+        Leg rest length [m].
+    g : float
+        Gravitational acceleration [m/s^2].
+    f_wind : float
+        Constant horizontal force on the body in every phase [N] (the "wind" of chapter 6);
+        positive pushes towards +x.
+    """
+
+    m: float = 1.0
+    l0: float = 1.0
+    g: float = 9.81
+    f_wind: float = 0.0
+
+    def __post_init__(self):
+        for name in ("m", "l0", "g"):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        object.__setattr__(self, "f_wind", check_finite("f_wind", self.f_wind))
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "Params":
+        """Build from a mapping with keys among ``m, l0, g, f_wind``; unknown keys are an error."""
+        return cls(**_known_keys(cls, d or {}, "params"))
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Control:
+    """Per-step control at apex, ``u = [theta_td, r_td, r_lo, k_c, k_d]`` (eq. 5.1).
+
+    Attributes
+    ----------
+    theta_td : float
+        Touchdown leg angle from the vertical [rad], in (-pi/2, pi/2).
+    r_td, r_lo : float
+        Leg length at touchdown and at liftoff [m], in (0, l0]. ``r_td < l0`` is a
+        precompressed leg, ``r_lo < l0`` a leg latched at liftoff (LLC/LSC, eq. 5.3).
+    k_c, k_d : float
+        Leg stiffness during compression and decompression [N/m] (TPSC, eq. 2.12).
+    """
+
+    theta_td: float
+    r_td: float
+    r_lo: float
+    k_c: float
+    k_d: float
+
+    def __post_init__(self):
+        th = check_finite("theta_td", self.theta_td)
+        if not -math.pi / 2 < th < math.pi / 2:
+            raise ValueError(f"theta_td must lie in (-pi/2, pi/2), got {th!r}")
+        object.__setattr__(self, "theta_td", th)
+        for name in ("r_td", "r_lo", "k_c", "k_d"):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+
+    @classmethod
+    def passive(cls, theta_td: float, k: float, l0: float = 1.0) -> "Control":
+        """A passive step: rest-length touchdown and liftoff, one stiffness ``k``."""
+        return cls(theta_td, l0, l0, k, k)
+
+    @classmethod
+    def from_dict(cls, d: dict, l0: float = 1.0) -> "Control":
+        """Build from a mapping; ``r_td``, ``r_lo`` default to ``l0`` and ``k_d`` to ``k_c``."""
+        d = dict(d)
+        d.setdefault("r_td", l0)
+        d.setdefault("r_lo", l0)
+        if "k_c" in d:
+            d.setdefault("k_d", d["k_c"])
+        return cls(**_known_keys(cls, d, "control"))
+
+    def check_against(self, params: Params) -> None:
+        """Raise ``ValueError`` if the leg lengths exceed the rest length ``params.l0``."""
+        for name in ("r_td", "r_lo"):
+            v = getattr(self, name)
+            if v > params.l0:
+                raise ValueError(
+                    f"{name} = {v!r} exceeds the leg rest length l0 = {params.l0!r}: "
+                    "the spring only pushes"
+                )
+
+    def as_list(self) -> list[float]:
+        return [self.theta_td, self.r_td, self.r_lo, self.k_c, self.k_d]
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Apex:
+    """Apex state ``(x, y, vx)`` with ``vy = 0`` [m, m, m/s]; ``y`` is absolute height."""
+
+    x: float
+    y: float
+    vx: float
+
+    def __post_init__(self):
+        for name in ("x", "y", "vx"):
+            object.__setattr__(self, name, check_finite(f"apex.{name}", getattr(self, name)))
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Apex":
+        return cls(**_known_keys(cls, d, "apex"))
+
+    def as_list(self) -> list[float]:
+        return [self.x, self.y, self.vx]
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _known_keys(cls, d, what: str) -> dict:
+    if not isinstance(d, dict):
+        raise ValueError(f"{what} must be an object with fields, got {d!r}")
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(d) - names)
+    if unknown:
+        raise ValueError(f"{what}: unknown field(s) {unknown}; expected some of {sorted(names)}")
+    missing = [f.name for f in fields(cls) if f.name not in d and f.default is MISSING]
+    if missing:
+        raise ValueError(f"{what}: missing field(s) {missing}")
+    return d

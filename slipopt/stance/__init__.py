@@ -1,0 +1,1 @@
+"""Stance phase: the exact dynamics and (in later modules) analytic stance maps."""

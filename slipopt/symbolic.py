@@ -1,0 +1,70 @@
+"""Small helpers shared by every symbolic definition: named SX inputs and numeric evaluation.
+
+Each formula of the thesis is one ``casadi.Function`` built from SX expressions; numeric code calls
+that Function (scalar or through ``Function.map``) rather than re-writing the formula in numpy.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["sym", "function", "evaluate", "evaluate_batch", "mapped"]
+
+_MAPS: dict = {}
+
+
+def mapped(f: ca.Function, n: int, parallel: bool = False) -> ca.Function:
+    """``f.map(n)``, built once per ``(f, n)``: building a map costs milliseconds."""
+    key = (id(f), n, parallel)
+    hit = _MAPS.get(key)
+    if hit is None or hit[0] is not f:
+        if len(_MAPS) > 512:
+            _MAPS.clear()
+        hit = _MAPS[key] = (f, f.map(n, "thread", 2) if parallel else f.map(n))
+    return hit[1]
+
+
+def sym(*names: str) -> list[ca.SX]:
+    """One scalar SX symbol per name."""
+    return [ca.SX.sym(n) for n in names]
+
+
+def function(name: str, inputs: dict, outputs: dict) -> ca.Function:
+    """A ``casadi.Function`` with named inputs and outputs, in the order given."""
+    return ca.Function(name, list(inputs.values()), list(outputs.values()),
+                       list(inputs.keys()), list(outputs.keys()), {"cse": True})
+
+
+def evaluate(f: ca.Function, **kwargs) -> dict[str, np.ndarray | float]:
+    """Evaluate ``f`` numerically by input name; scalars come back as floats, the rest as arrays."""
+    out = f.call({k: ca.DM(v) for k, v in kwargs.items()})
+    res = {}
+    for k, v in out.items():
+        a = np.asarray(v.full()).ravel()
+        res[k] = float(a[0]) if a.size == 1 else a
+    return res
+
+
+def evaluate_batch(f: ca.Function, n: int, parallel: bool = False, **kwargs) -> dict[str, np.ndarray]:
+    """Evaluate ``f`` at ``n`` points at once through ``Function.map``.
+
+    Each keyword is either a scalar (broadcast to every point) or an array whose last axis has
+    length ``n`` (one column per point). Outputs have shape ``(n,)`` for scalars and
+    ``(rows, n)`` otherwise.
+    """
+    fm = mapped(f, n, parallel)
+    args = {}
+    for k, v in kwargs.items():
+        a = np.asarray(v, dtype=float)
+        if a.ndim == 0:
+            a = np.full((1, n), float(a))
+        elif a.ndim == 1:
+            a = a.reshape(1, -1)
+        args[k] = a
+    out = fm.call(args)
+    res = {}
+    for k, v in out.items():
+        a = v.full()
+        res[k] = a.ravel() if a.shape[0] == 1 else a
+    return res

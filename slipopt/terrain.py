@@ -1,0 +1,227 @@
+"""Piecewise-flat terrain: contiguous segments with a height and a foothold flag.
+
+A segment ``[x0, x1)`` is solid below ``height``. A hole is a segment that is not a foothold
+(its ``height`` is the floor of the hole). Walls are the vertical faces between neighbouring
+segments of different height. Beyond the first and last segment there is nothing to stand on:
+it counts as a bottomless hole.
+
+Terrains load from TOML (``problems/terrains/*.toml``)::
+
+    [[segment]]
+    x0 = 0.0
+    x1 = 0.25
+    height = 0.0
+    foothold = true
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .model import check_finite
+
+__all__ = ["Segment", "Terrain", "Entry"]
+
+# Geometry tolerance [m, s]: touching a face within this is contact, not penetration.
+_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One flat piece of ground ``[x0, x1)`` at ``height`` [m]; ``foothold=False`` for a hole."""
+
+    x0: float
+    x1: float
+    height: float
+    foothold: bool = True
+
+    def __post_init__(self):
+        x0 = float(self.x0)
+        x1 = float(self.x1)
+        if math.isnan(x0) or math.isnan(x1) or not x0 < x1:
+            raise ValueError(f"segment needs x0 < x1, got x0={self.x0!r}, x1={self.x1!r}")
+        object.__setattr__(self, "x0", x0)
+        object.__setattr__(self, "x1", x1)
+        object.__setattr__(self, "height", check_finite("segment height", self.height))
+        if not isinstance(self.foothold, bool):
+            raise ValueError(f"segment foothold must be true or false, got {self.foothold!r}")
+
+
+@dataclass(frozen=True)
+class Entry:
+    """Where a moving point first enters the solid ground.
+
+    Attributes
+    ----------
+    t : float
+        Time of entry [s] from the start of the path.
+    x, y : float
+        Entry point [m].
+    segment : int or None
+        Index of the segment entered; ``None`` beyond the terrain's ends.
+    face : str
+        ``"top"`` (landed on the segment's surface) or ``"wall"`` (hit its vertical face).
+    """
+
+    t: float
+    x: float
+    y: float
+    segment: int | None
+    face: str
+
+
+class Terrain:
+    """Contiguous piecewise-flat ground (see module docstring)."""
+
+    def __init__(self, segments):
+        segs = [s if isinstance(s, Segment) else _segment(s, i) for i, s in enumerate(segments)]
+        if not segs:
+            raise ValueError("terrain needs at least one segment")
+        for i, (a, b) in enumerate(zip(segs, segs[1:])):
+            if abs(a.x1 - b.x0) > 1e-12:
+                raise ValueError(
+                    f"segments {i} and {i + 1} are not contiguous: x1={a.x1!r} but next x0={b.x0!r}"
+                )
+        self.segments: tuple[Segment, ...] = tuple(segs)
+        self._edges = np.array([s.x0 for s in segs] + [segs[-1].x1])
+
+    # construction ---------------------------------------------------------------------------
+    @classmethod
+    def flat(cls, height: float = 0.0) -> "Terrain":
+        """Endless flat ground at ``height``."""
+        return cls([Segment(-math.inf, math.inf, height, True)])
+
+    @classmethod
+    def from_toml(cls, path) -> "Terrain":
+        """Load ``[[segment]]`` tables from a TOML file."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise ValueError(f"terrain file {str(path)!r} does not exist") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"terrain file {str(path)!r} is not valid TOML: {e}") from None
+        if "segment" not in data:
+            raise ValueError(f"terrain file {str(path)!r} has no [[segment]] tables")
+        try:
+            return cls(data["segment"])
+        except ValueError as e:
+            raise ValueError(f"terrain file {str(path)!r}: {e}") from None
+
+    @classmethod
+    def load(cls, spec) -> "Terrain":
+        """A terrain from ``None`` (flat at 0), a path, a list of segment dicts, or a Terrain."""
+        if spec is None:
+            return cls.flat()
+        if isinstance(spec, Terrain):
+            return spec
+        if isinstance(spec, (str, Path)):
+            return cls.from_toml(spec)
+        if isinstance(spec, list):
+            return cls(spec)
+        raise ValueError(f"terrain must be a file path or a list of segments, got {spec!r}")
+
+    # queries --------------------------------------------------------------------------------
+    def segment_index(self, x: float) -> int | None:
+        """Index of the segment with ``x0 <= x < x1``, or ``None`` beyond the ends."""
+        i = int(np.searchsorted(self._edges, x, side="right")) - 1
+        return i if 0 <= i < len(self.segments) else None
+
+    def height_at(self, x: float) -> float:
+        """Ground height under ``x`` [m]; ``-inf`` beyond the ends."""
+        i = self.segment_index(x)
+        return -math.inf if i is None else self.segments[i].height
+
+    def covered(self) -> "Terrain":
+        """The same ground with every hole filled up to its rim (the lower neighbour's height).
+
+        A toe that reaches the cover of a hole has gone into the hole: this is how the
+        simulator tells "came down on a hole" from "hit the hole's far wall".
+        """
+        segs = list(self.segments)
+        out = []
+        for i, s in enumerate(segs):
+            if s.foothold:
+                out.append(s)
+                continue
+            sides = [segs[j].height for j in (i - 1, i + 1) if 0 <= j < len(segs)]
+            rim = max(min(sides), s.height) if sides else s.height
+            out.append(Segment(s.x0, s.x1, rim, False))
+        return Terrain(out)
+
+    def is_solid(self, x: float, y: float, tol: float = _TOL) -> bool:
+        """Whether the point ``(x, y)`` lies strictly inside the ground."""
+        return y < self.height_at(x) - tol
+
+    def first_entry(self, p0, v, a, t_max: float) -> Entry | None:
+        """First time in ``[0, t_max]`` a point on ``p0 + v t + a t^2 / 2`` enters the ground.
+
+        ``p0, v, a`` are 2-vectors (x, y). Candidate times are the exact roots of the path
+        crossing every segment height and edge; the first interval between candidates whose
+        middle lies in the solid starts the entry. Returns ``None`` if the path stays clear.
+        """
+        p0, v, a = (np.asarray(z, dtype=float) for z in (p0, v, a))
+        cand = {0.0, float(t_max)}
+        for s in self.segments:
+            cand.update(_roots(p0[1], v[1], a[1], s.height, t_max))
+        for e in self._edges:
+            if math.isfinite(e):
+                cand.update(_roots(p0[0], v[0], a[0], e, t_max))
+        ts = sorted(cand)
+        at = lambda t: p0 + v * t + a * t * t / 2  # noqa: E731
+        if self.is_solid(*at(0.0)):
+            x, y = at(0.0)
+            return Entry(0.0, float(x), float(y), self.segment_index(x), "wall")
+        for t0, t1 in zip(ts, ts[1:]):
+            if t1 - t0 <= 0:
+                continue
+            xm, ym = at((t0 + t1) / 2)
+            if self.is_solid(xm, ym, tol=0.0):
+                x, y = at(t0)
+                i = self.segment_index(xm)
+                face = "top" if i is not None and abs(y - self.segments[i].height) <= 1e-9 else "wall"
+                return Entry(t0, float(x), float(y), i, face)
+        return None
+
+    def __repr__(self):
+        return f"Terrain({len(self.segments)} segments)"
+
+
+def _roots(p: float, v: float, a: float, c: float, t_max: float) -> list[float]:
+    """Real roots in ``[0, t_max]`` of ``p + v t + a t^2 / 2 = c``."""
+    out = []
+    if abs(a) < 1e-300:
+        if v != 0.0:
+            out = [(c - p) / v]
+    else:
+        disc = v * v - 2 * a * (p - c)
+        if disc >= 0:
+            sq = math.sqrt(disc)
+            # numerically stable pair of roots of (a/2) t^2 + v t + (p - c) = 0
+            qq = -(v + math.copysign(sq, v))
+            if qq != 0.0:
+                out = [qq / a, 2 * (p - c) / qq]
+            else:
+                out = [0.0]
+    return [t for t in out if 0.0 <= t <= t_max]
+
+
+def _segment(s, i: int) -> Segment:
+    if not isinstance(s, dict):
+        raise ValueError(f"segment {i} must be a table with x0, x1, height, foothold; got {s!r}")
+    allowed = {"x0", "x1", "height", "foothold"}
+    unknown = sorted(set(s) - allowed)
+    if unknown:
+        raise ValueError(f"segment {i}: unknown field(s) {unknown}")
+    missing = sorted({"x0", "x1", "height"} - set(s))
+    if missing:
+        raise ValueError(f"segment {i}: missing field(s) {missing}")
+    try:
+        return Segment(**s)
+    except ValueError as e:
+        raise ValueError(f"segment {i}: {e}") from None
