@@ -10,7 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import MISSING, asdict, dataclass, fields
 
-__all__ = ["Params", "Control", "Apex", "check_finite", "check_positive"]
+import numpy as np
+
+__all__ = ["Params", "Control", "Apex", "check_finite", "check_positive", "column", "check_rows",
+           "check_batch"]
 
 
 def check_finite(name: str, value) -> float:
@@ -30,6 +33,52 @@ def check_positive(name: str, value) -> float:
     if v <= 0.0:
         raise ValueError(f"{name} must be positive, got {v!r}")
     return v
+
+
+def column(name: str, v, n: int) -> np.ndarray:
+    """``v`` as a float array of ``n`` entries (a scalar is broadcast); ``ValueError`` naming the
+    first non-finite entry or a wrong shape."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise ValueError(f"{name} must be a scalar or have {n} entries, got shape {a.shape}")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{name}[{i}] must be finite, got {a[i]!r}")
+    return a
+
+
+def check_rows(name: str, a: np.ndarray, ok: np.ndarray, why: str) -> None:
+    """``ValueError`` naming the first entry of ``a`` where ``ok`` is False, and why."""
+    if not ok.all():
+        i = int(np.argmin(ok))
+        raise ValueError(f"{name}[{i}] = {a[i]!r}: {why}")
+
+
+def check_batch(apex, control, l0: float):
+    """Validate batch inputs: ``apex (n, 3)`` and ``control (n, 5)`` arrays as in ``Apex`` and
+    ``Control``; returns them as float arrays and the columns ``(x, y, vx, theta_td, r_td, r_lo,
+    k_c, k_d)``."""
+    apex = np.atleast_2d(np.asarray(apex, dtype=float))
+    control = np.atleast_2d(np.asarray(control, dtype=float))
+    if apex.ndim != 2 or apex.shape[1] != 3:
+        raise ValueError(f"apex must have shape (n, 3) (x, y, vx), got {apex.shape}")
+    n = apex.shape[0]
+    if control.shape != (n, 5):
+        raise ValueError(f"control must have shape ({n}, 5) (theta_td, r_td, r_lo, k_c, k_d), "
+                         f"got {control.shape}")
+    cols = [column(f"apex.{c}", apex[:, i], n) for i, c in enumerate(("x", "y", "vx"))]
+    cols += [column(c, control[:, i], n) for i, c in
+             enumerate(("theta_td", "r_td", "r_lo", "k_c", "k_d"))]
+    th, r_td, r_lo, k_c, k_d = cols[3:]
+    check_rows("theta_td", th, np.abs(th) < math.pi / 2, "must lie in (-pi/2, pi/2)")
+    for name, a in (("r_td", r_td), ("r_lo", r_lo)):
+        check_rows(name, a, (a > 0) & (a <= l0), f"must lie in (0, l0 = {l0!r}]")
+    for name, a in (("k_c", k_c), ("k_d", k_d)):
+        check_rows(name, a, a > 0, "must be positive")
+    return apex, control, cols
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from .exact.reference import step
+from .maps import ITERATIVE, METHODS, map_step
 from .model import Apex, Control, Params
 from .terrain import Terrain
 
@@ -43,6 +44,16 @@ def _exact(apex, control, params, terrain, options):
     return step(apex, control, params, terrain, clearance=options.get("clearance")).as_dict()
 
 
+def _map_runner(name):
+    def run(apex, control, params, terrain, options):
+        return map_step(name, apex, control, params, terrain, **options).as_dict()
+    return run
+
+
 register(ModelEntry("exact", "exact hybrid SLIP dynamics: analytic flight, DOP853 stance "
                     "(rtol 1e-12) with exact events, on any piecewise-flat terrain",
                     _exact, ("clearance",)))
+
+for _name, _cls in METHODS.items():
+    register(ModelEntry(_name, _cls.description, _map_runner(_name),
+                        ("clearance", "iterations", "bottom") if _name in ITERATIVE else ("clearance",)))

@@ -22,7 +22,7 @@ import numpy as np
 from .. import flight
 from ..codegen import compiled
 from ..coordinates import cartesian_to_polar, polar_to_cartesian
-from ..model import Params
+from ..model import Params, check_batch, check_rows, column
 from ..symbolic import evaluate_batch, mapped
 from .kernels import N_PARAM, N_STATE, Event, stance_chunk, stance_event
 from .reference import _MAX_PERIODS
@@ -85,25 +85,6 @@ def _kernels():
     return fs[f"stance_chunk{_CHUNK}"], fs["stance_event"]
 
 
-def _column(name, v, n):
-    a = np.asarray(v, dtype=float)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise ValueError(f"{name} must be a scalar or have {n} entries, got shape {a.shape}")
-    bad = ~np.isfinite(a)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise ValueError(f"{name}[{i}] must be finite, got {a[i]!r}")
-    return a
-
-
-def _check(name, a, ok, why):
-    if not ok.all():
-        i = int(np.argmin(ok))
-        raise ValueError(f"{name}[{i}] = {a[i]!r}: {why}")
-
-
 def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
                clearance: float | None = None) -> BatchResult:
     """Simulate ``n`` exact SLIP steps at once on flat ground.
@@ -121,29 +102,15 @@ def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
     clearance : float, optional
         Minimum next-apex height above the ground [m], default ``l0``; below: LOW_APEX.
     """
-    apex = np.atleast_2d(np.asarray(apex, dtype=float))
-    control = np.atleast_2d(np.asarray(control, dtype=float))
-    if apex.ndim != 2 or apex.shape[1] != 3:
-        raise ValueError(f"apex must have shape (n, 3) (x, y, vx), got {apex.shape}")
+    apex, control, (x, y, vx, th, r_td, r_lo, k_c, k_d) = check_batch(apex, control, params.l0)
     n = apex.shape[0]
-    if control.shape != (n, 5):
-        raise ValueError(f"control must have shape ({n}, 5) (theta_td, r_td, r_lo, k_c, k_d), "
-                         f"got {control.shape}")
-    x, y, vx = (_column(f"apex.{c}", apex[:, i], n) for i, c in enumerate(("x", "y", "vx")))
-    th, r_td, r_lo, k_c, k_d = (_column(c, control[:, i], n) for i, c in
-                                enumerate(("theta_td", "r_td", "r_lo", "k_c", "k_d")))
-    yg = _column("y_ground", y_ground, n)
+    yg = column("y_ground", y_ground, n)
     m, l0, g, fw = params.m, params.l0, params.g, params.f_wind
     clearance = l0 if clearance is None else float(clearance)
-    _check("theta_td", th, np.abs(th) < math.pi / 2, "must lie in (-pi/2, pi/2)")
-    for name, a in (("r_td", r_td), ("r_lo", r_lo)):
-        _check(name, a, (a > 0) & (a <= l0), f"must lie in (0, l0 = {l0!r}]")
-    for name, a in (("k_c", k_c), ("k_d", k_d)):
-        _check(name, a, a > 0, "must be positive")
 
     td = evaluate_batch(flight.apex_to_touchdown(), n, x=x, y=y, vx=vx, theta_td=th, r_td=r_td,
                         y_ground=yg, m=m, g=g, f_wind=fw)
-    _check("apex.y", y, td["valid"] > 0.5, "below the touchdown height y_ground + r_td cos(theta_td)")
+    check_rows("apex.y", y, td["valid"] > 0.5, "below the touchdown height y_ground + r_td cos(theta_td)")
     q_td = evaluate_batch(cartesian_to_polar(), n, x=td["x_td"], y=td["y_td"], vx=td["vx_td"],
                           vy=td["vy_td"], x_toe=td["x_toe"], y_ground=yg)["q"]
     q_td[0], q_td[2] = th, r_td  # exact by construction

@@ -9,6 +9,7 @@ Physical failures come back as a ``StepResult`` with a status; bad input raises 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -23,7 +24,7 @@ from ..terrain import Terrain
 from .kernels import Event, event_surfaces
 from .results import EventState, Status, StepResult, Trajectory
 
-__all__ = ["step"]
+__all__ = ["step", "find_foothold", "Foothold"]
 
 # Longest stance subphase integrated before giving up, in undamped spring periods.
 _MAX_PERIODS = 20.0
@@ -65,6 +66,54 @@ def step(apex: Apex, control: Control, params: Params = Params(), terrain=None, 
     return sim.run(clearance)
 
 
+@dataclass(frozen=True)
+class Foothold:
+    """Where the descending toe meets the ground: ``status`` OK with the ground height
+    ``y_ground`` of the foothold, or the descent's failure; ``t`` [s] is the time from apex to
+    the contact or failure."""
+
+    status: Status
+    message: str
+    t: float
+    y_ground: float | None = None
+
+
+def find_foothold(apex: Apex, control: Control, params: Params, terrain: Terrain) -> Foothold:
+    """Follow the toe (placed at ``theta_td``, ``r_td``) and the body down from apex.
+
+    Raises ``ValueError`` if the toe would start under the ground. Failures: the body hits the
+    ground or a wall first (BODY_COLLISION), the toe falls past the terrain or into a hole
+    (HOLE), or hits a wall (TOE_WALL).
+    """
+    a, u, p, terr = apex, control, params, terrain
+    toe0 = (a.x + u.r_td * math.sin(u.theta_td), a.y - u.r_td * math.cos(u.theta_td))
+    if terr.is_solid(*toe0):
+        raise ValueError(
+            f"apex y = {a.y!r} is below the touchdown height: with theta_td = {u.theta_td!r} "
+            f"and r_td = {u.r_td!r} the toe would start at y = {toe0[1]!r}, under the ground "
+            f"at height {terr.height_at(toe0[0])!r}"
+        )
+    finite = [s.height for s in terr.segments]
+    t_max = math.sqrt(2 * max(toe0[1] - (min(finite) - p.l0), 0.0) / p.g) + 1.0
+    acc = (p.f_wind / p.m, -p.g)
+    toe_hit = terr.covered().first_entry(toe0, (a.vx, 0.0), acc, t_max)
+    t_contact = toe_hit.t if toe_hit else t_max
+    body_hit = terr.first_entry((a.x, a.y), (a.vx, 0.0), acc, t_contact)
+    if body_hit is not None:
+        return Foothold(Status.BODY_COLLISION,
+                        f"body hits the {_face(body_hit)} at x = {body_hit.x:.6g} in descent",
+                        body_hit.t)
+    if toe_hit is None:
+        return Foothold(Status.HOLE, "the toe falls past the end of the terrain", t_max)
+    if toe_hit.face == "wall":
+        return Foothold(Status.TOE_WALL, f"toe hits a wall at x = {toe_hit.x:.6g}, "
+                                         f"y = {toe_hit.y:.6g}", toe_hit.t)
+    seg = terr.segments[toe_hit.segment] if toe_hit.segment is not None else None
+    if seg is None or not seg.foothold:
+        return Foothold(Status.HOLE, f"toe comes down on a hole at x = {toe_hit.x:.6g}", toe_hit.t)
+    return Foothold(Status.OK, "", toe_hit.t, seg.height)
+
+
 class _Step:
     """The state of one step being simulated (internal)."""
 
@@ -94,35 +143,11 @@ class _Step:
     # phases ---------------------------------------------------------------------------------
     def run(self, clearance):
         a, u, p, terr = self.apex, self.u, self.p, self.terrain
-        toe0 = (a.x + u.r_td * math.sin(u.theta_td), a.y - u.r_td * math.cos(u.theta_td))
-        h0 = terr.height_at(toe0[0])
-        if terr.is_solid(*toe0):
-            raise ValueError(
-                f"apex y = {a.y!r} is below the touchdown height: with theta_td = {u.theta_td!r} "
-                f"and r_td = {u.r_td!r} the toe would start at y = {toe0[1]!r}, under the ground "
-                f"at height {h0!r}"
-            )
-        # Descent: the toe falls with the body; first contact with the ground decides.
-        finite = [s.height for s in terr.segments]
-        t_max = math.sqrt(2 * max(toe0[1] - (min(finite) - p.l0), 0.0) / p.g) + 1.0
-        acc = (self.a_w, -p.g)
-        toe_hit = terr.covered().first_entry(toe0, (a.vx, 0.0), acc, t_max)
-        t_contact = toe_hit.t if toe_hit else t_max
-        body_hit = terr.first_entry((a.x, a.y), (a.vx, 0.0), acc, t_contact)
-        if body_hit is not None:
-            self.flight_piece((a.x, a.y, a.vx, 0.0), 0.0, body_hit.t, 0)
-            return self.result(Status.BODY_COLLISION,
-                               f"body hits the {_face(body_hit)} at x = {body_hit.x:.6g} in descent")
-        if toe_hit is None:
-            return self.result(Status.HOLE, "the toe falls past the end of the terrain")
-        self.flight_piece((a.x, a.y, a.vx, 0.0), 0.0, toe_hit.t, 0)
-        if toe_hit.face == "wall":
-            return self.result(Status.TOE_WALL, f"toe hits a wall at x = {toe_hit.x:.6g}, "
-                                                 f"y = {toe_hit.y:.6g}")
-        seg = terr.segments[toe_hit.segment] if toe_hit.segment is not None else None
-        if seg is None or not seg.foothold:
-            return self.result(Status.HOLE, f"toe comes down on a hole at x = {toe_hit.x:.6g}")
-        yg = seg.height
+        fh = find_foothold(a, u, p, terr)
+        self.flight_piece((a.x, a.y, a.vx, 0.0), 0.0, fh.t, 0)
+        if fh.status is not Status.OK:
+            return self.result(fh.status, fh.message)
+        yg = fh.y_ground
 
         td = evaluate(flight.apex_to_touchdown(), x=a.x, y=a.y, vx=a.vx, theta_td=u.theta_td,
                       r_td=u.r_td, y_ground=yg, m=p.m, g=p.g, f_wind=p.f_wind)

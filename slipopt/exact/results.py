@@ -22,6 +22,7 @@ class Status(str, Enum):
     NO_LIFTOFF = "no_liftoff"          # the leg never re-extends to r_lo
     FALL = "fall"                      # the leg angle passes +-pi/2 in stance
     LOW_APEX = "low_apex"              # next apex below the leg's clearance (or no ascent at all)
+    INVALID = "invalid"                # an analytic map left its domain (maps only, never exact)
 
 
 @dataclass(frozen=True)

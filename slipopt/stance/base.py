@@ -1,0 +1,59 @@
+"""The interface every analytic stance map implements.
+
+A map is an object with three SX-level methods on the polar state about the toe (toe ground at
+height 0); ``slipopt.maps`` turns them into named ``casadi.Function`` objects and composes the
+apex return map (eq. 5.1) with the flight maps.
+
+``u`` is a dict of SX with keys ``theta_td, r_td, r_lo, k_c, k_d`` and ``par`` one with
+``m, l0, g``. Each method returns ``(q, t)``: the polar end state ``[theta, theta_dot, r, r_dot]``
+and the duration [s]; domain conditions go into the ``Guard``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .common import Guard
+
+__all__ = ["StanceMap"]
+
+
+class StanceMap:
+    """Base class: ``td_to_lo`` defaults to ``bottom_to_lo`` after ``td_to_bottom``."""
+
+    #: name used by ``slipopt models`` and ``"model"`` in ``slipopt step``
+    name = "base"
+    #: one line for ``slipopt models``
+    description = ""
+    #: False for single-stiffness maps: they need ``k_d == k_c``
+    two_phase = False
+
+    def td_to_bottom(self, guard: Guard, q_td, u, par):
+        raise NotImplementedError
+
+    def bottom_to_lo(self, guard: Guard, q_b, u, par, E=None):
+        """``E``: the decompression's energy when known (eq. 3.15); maps that need it compute
+        it from the bottom state otherwise."""
+        raise NotImplementedError
+
+    def td_to_lo(self, guard: Guard, q_td, u, par):
+        q_b, t_b = self.td_to_bottom(guard, q_td, u, par)
+        q_lo, t_d = self.bottom_to_lo(guard, q_b, u, par, self.decompression_energy(q_td, q_b, u, par))
+        return q_lo, t_b + t_d
+
+    def decompression_energy(self, q_td, q_b, u, par):
+        """``E_ba = E_ab + (k_d - k_c)(l0 - r_b)^2 / 2`` (eqs. 3.14, 3.15), ``E_ab`` the true
+        touchdown energy; ``k_d`` is ``k_c`` for single-stiffness maps."""
+        from .common import energy
+
+        m, l0, g = par["m"], par["l0"], par["g"]
+        k_d = u["k_d"] if self.two_phase else u["k_c"]
+        return energy(q_td, u["k_c"], m, l0, g) + (k_d - u["k_c"]) * (l0 - q_b[2]) ** 2 / 2
+
+    def key(self) -> tuple:
+        """Identifies the symbolic definition (for caching compiled code)."""
+        return (self.name,)
+
+    @staticmethod
+    def state(th, thd, r, rd):
+        return ca.vertcat(th, thd, r, rd)

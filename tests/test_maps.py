@@ -1,0 +1,171 @@
+"""Analytic stance maps against the exact simulator, finite differences and their own algebra."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from slipopt import Apex, Control, neutral_angle, neutral_angle_batch, step, step_batch
+from slipopt.maps import METHODS, apex_map_batch, functions, map_step
+from slipopt.symbolic import evaluate
+from helpers import apex_energy
+
+ALL = [(n, {"iterations": 10} if n in ("schwind", "iterative_vs") else {}) for n in METHODS]
+P = dict(m=1.0, l0=1.0, g=9.81)
+
+
+def _pe_ap(exact_apex, pred_apex, x_toe):
+    """PE_ap in the toe frame (section 3.2.2), percent."""
+    t = np.array([exact_apex[0] - x_toe, exact_apex[1]])
+    p = np.array([pred_apex[0] - x_toe, pred_apex[1]])
+    return 100 * np.linalg.norm(t - p) / np.linalg.norm(t)
+
+
+@pytest.mark.parametrize("name,opts", ALL)
+@pytest.mark.parametrize("y,vx,k", [(1.2, 3.0, 500.0), (1.4, 1.5, 900.0), (1.3, 4.5, 700.0)])
+def test_symmetric_step_within_one_percent(name, opts, y, vx, k):
+    a = Apex(0.0, y, vx)
+    th = neutral_angle(a, k)
+    ex = step(a, Control.passive(th, k), clearance=0.0)
+    pr = map_step(name, a, Control.passive(th, k), clearance=0.0, **opts)
+    assert pr.apex is not None, pr.message
+    assert _pe_ap(ex.apex.as_list(), pr.apex.as_list(), ex.x_toe) <= 1.0
+    assert abs(pr.apex.vx - ex.apex.vx) <= 0.01 * abs(ex.apex.vx)
+
+
+@pytest.mark.parametrize("name,opts", ALL)
+def test_derivatives_match_finite_differences(name, opts):
+    F = functions(name, **opts).apex_map
+    apex = np.array([0.0, 1.3, 2.5])
+    u = np.array([0.25, 0.97, 0.99, 600.0, 600.0 if not METHODS[name].two_phase else 750.0])
+    args = dict(apex=apex, u=u, y_ground=0.05, f_wind=0.0, **P)
+    J = F.factory("J", F.name_in(), ["jac:apex_next:u", "jac:apex_next:apex"])
+    jac = J.call({k: ca.DM(v) for k, v in args.items()})
+    for key, var, idx in (("jac_apex_next_u", "u", (0, 3, 4)), ("jac_apex_next_apex", "apex", (1, 2))):
+        Jn = np.asarray(jac[key])
+        for i in idx:
+            if var == "u" and i == 4 and not METHODS[name].two_phase:
+                continue
+            h = 1e-6 * max(1.0, abs(args[var][i]))
+            hi, lo = args[var].copy(), args[var].copy()
+            hi[i] += h
+            lo[i] -= h
+            fd = (evaluate(F, **dict(args, **{var: hi}))["apex_next"]
+                  - evaluate(F, **dict(args, **{var: lo}))["apex_next"]) / (2 * h)
+            assert np.allclose(Jn[:, i], fd, rtol=1e-5, atol=1e-7 * max(1, np.abs(fd).max())), (var, i)
+
+
+def test_simple_vs_with_equal_stiffness_is_geyer():
+    rng = np.random.default_rng(0)
+    n = 200
+    k = rng.uniform(150, 1000, n)
+    apex = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(1.1, 1.5, n), rng.uniform(0, 6, n)])
+    ctrl = np.column_stack([rng.uniform(-0.1, 0.4, n), rng.uniform(0.95, 1, n), rng.uniform(0.95, 1, n), k, k])
+    g, s = apex_map_batch("geyer", apex, ctrl), apex_map_batch("simple_vs", apex, ctrl)
+    assert (g.valid == s.valid).all() and g.valid.sum() > 100
+    assert np.allclose(g.apex[g.valid], s.apex[s.valid], rtol=1e-11, atol=1e-11)
+
+
+def test_gravity_vs_is_gravity_per_subphase():
+    # With k_c = k_d the two-phase form is gravity's td->bottom followed by gravity's
+    # bottom->liftoff (two corrections), not gravity's single correction over the stance.
+    q = [0.3, -2.2, 1.0, -3.0]
+    u = [0.3, 1.0, 1.0, 500.0, 500.0]
+    g, gv = functions("gravity"), functions("gravity_vs")
+    b = evaluate(g.td_to_bottom, q_td=q, u=u, **P)
+    assert np.allclose(evaluate(gv.td_to_bottom, q_td=q, u=u, **P)["q_b"], b["q_b"], atol=1e-14)
+    lo = evaluate(g.bottom_to_lo, q_b=b["q_b"], u=u, **P)
+    lo_vs = evaluate(gv.td_to_lo, q_td=q, u=u, **P)
+    assert np.allclose(lo_vs["q_lo"], lo["q_lo"], atol=1e-12)
+    single = evaluate(g.td_to_lo, q_td=q, u=u, **P)
+    assert np.abs(single["q_lo"] - lo_vs["q_lo"]).max() > 1e-4  # they are different maps
+
+
+def test_schwind_iterates_converge():
+    q = [0.3, -2.2, 1.0, -3.0]
+    u = [0.3, 1.0, 1.0, 500.0, 500.0]
+    out = [evaluate(functions("schwind", iterations=n).td_to_lo, q_td=q, u=u, **P)["q_lo"]
+           for n in range(0, 13)]
+    steps = [np.abs(b - a).max() for a, b in zip(out, out[1:])]
+    assert steps[-1] <= 1e-9 and steps[-1] < steps[2] * 1e-4
+
+
+@pytest.mark.parametrize("name,opts", ALL)
+def test_validity_flag_on_no_liftoff(name, opts):
+    # A leg latched at 0.6 l0 cannot re-extend to it from a shallow bottom, and a very soft leg
+    # under a heavy fall bottoms out below zero: the maps must say so, not return NaN or junk.
+    apex = np.array([[0.0, 1.2, 1.0], [0.0, 1.5, 0.5]])
+    ctrl = np.array([[0.05, 1.0, 0.6, 1000.0, 1000.0], [0.01, 1.0, 1.0, 5.0, 5.0]])
+    res = apex_map_batch(name, apex, ctrl, **opts)
+    assert not res.valid.any()
+    assert np.isnan(res.apex).all()
+    ex = step_batch(apex[:1], ctrl[:1])
+    assert ex.statuses()[0].value == "no_liftoff"
+
+
+@pytest.mark.parametrize("name,opts", ALL)
+def test_compiled_equals_symbolic(name, opts):
+    rng = np.random.default_rng(1)
+    n = 50
+    k = rng.uniform(200, 1000, n)
+    kd = k * rng.uniform(0.6, 1.6, n) if METHODS[name].two_phase else k
+    apex = np.column_stack([np.zeros(n), rng.uniform(1.1, 1.5, n), rng.uniform(0.5, 5, n)])
+    ctrl = np.column_stack([rng.uniform(0.0, 0.4, n), np.ones(n), np.ones(n), k, kd])
+    a = apex_map_batch(name, apex, ctrl, **opts)
+    b = apex_map_batch(name, apex, ctrl, compile=False, **opts)
+    assert (a.valid == b.valid).all()
+    assert np.allclose(a.apex[a.valid], b.apex[b.valid], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["momentum", "momentum_vs", "iterative_vs"])
+def test_energy_consistent_maps_obey_eq_5_3(name):
+    # These maps take the liftoff speed from the true energy, so the predicted apex energy
+    # changes by exactly the spring energies of a precompressed touchdown and a latched liftoff.
+    a = Apex(0.0, 1.3, 2.5)
+    u = Control(0.25, 0.93, 0.96, 700.0, 700.0)
+    r = map_step(name, a, u, clearance=0.0)
+    dE = apex_energy(r.apex, __import__("slipopt").Params()) - apex_energy(a, __import__("slipopt").Params())
+    assert dE == pytest.approx(0.5 * 700 * ((1 - 0.93) ** 2 - (1 - 0.96) ** 2), abs=1e-9)
+
+
+def test_momentum_meets_its_accuracy_goal_on_a_sample():
+    # Table 3.1 ranges, valid samples (next apex >= l0, compression <= 25 %), |rel angle| <= 0.2.
+    rng = np.random.default_rng(7)
+    n = 600
+    y, vx, k = rng.uniform(1.1, 1.5, n), rng.uniform(0, 8, n), rng.uniform(125, 1000, n)
+    th = neutral_angle_batch(y, vx, k) + rng.uniform(-0.2, 0.2, n)
+    apex = np.column_stack([np.zeros(n), y, vx])
+    ctrl = np.column_stack([th, np.ones(n), np.ones(n), k, k])
+    ex = step_batch(apex, ctrl, clearance=0.0)
+    ok = ex.ok & (ex.apex[:, 1] >= 1.0) & (ex.bottom[:, 7] >= 0.75)
+    assert ok.sum() > 150
+    pe = {}
+    for name in ("momentum", "gravity"):
+        mb = apex_map_batch(name, apex, ctrl)
+        t = np.column_stack([ex.apex[:, 0] - ex.x_toe, ex.apex[:, 1]])
+        p = np.column_stack([mb.apex[:, 0] - ex.x_toe, mb.apex[:, 1]])
+        pe[name] = (100 * np.linalg.norm(t - p, axis=1) / np.linalg.norm(t, axis=1))[ok]
+        lov = 100 * np.linalg.norm(ex.liftoff[:, 3:5] - mb.liftoff[:, 2:4], axis=1) / np.linalg.norm(ex.liftoff[:, 3:5], axis=1)
+        if name == "momentum":
+            assert np.mean(lov[ok]) <= 0.8
+    assert np.mean(pe["momentum"]) <= 0.5
+    assert np.mean(pe["gravity"]) >= 5 * np.mean(pe["momentum"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(1.0, 2.0), st.floats(-6, 6), st.floats(-0.6, 0.6), st.floats(0.8, 1.0),
+       st.floats(0.8, 1.0), st.floats(50, 2000), st.floats(0.3, 3.0),
+       st.sampled_from([n for n, _ in ALL]))
+def test_outputs_are_finite_or_flagged(y, vx, th, r_td, r_lo, k, ratio, name):
+    kd = k * ratio if METHODS[name].two_phase else k
+    if y < r_td * math.cos(th):
+        return
+    opts = {"iterations": 4} if name in ("schwind", "iterative_vs") else {}
+    res = apex_map_batch(name, [[0.0, y, vx]], [[th, r_td, r_lo, k, kd]], **opts)
+    if res.valid[0]:
+        assert np.isfinite(res.apex).all() and np.isfinite(res.liftoff).all()
+    else:
+        assert np.isnan(res.apex).all()
