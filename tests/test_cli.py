@@ -65,3 +65,36 @@ def test_models_lists_exact():
     assert p.returncode == 0
     names = [line.split()[0] for line in p.stdout.splitlines()]
     assert "exact" in names
+
+
+def test_every_map_is_reachable_by_name_with_the_exact_fields():
+    from slipopt.maps import METHODS
+    exact = _run([json.dumps(REQ)])[0]
+    for name in METHODS:
+        req = dict(REQ, model=name)
+        if name in ("schwind", "iterative_vs"):
+            req["iterations"] = 4
+        (res,) = _run([json.dumps(req)])
+        assert res["status"] == "ok", (name, res)
+        assert set(res) == set(exact), name
+        for k, v in exact["touchdown"].items():  # the descent is exact in every model
+            assert abs(res["touchdown"][k] - v) <= 1e-12, (name, k)
+        assert abs(res["apex"]["y"] - exact["apex"]["y"]) < 0.1
+
+
+def test_map_options_and_single_stiffness_errors():
+    two = dict(REQ, model="geyer", control=dict(REQ["control"], k_d=800))
+    bad_it = dict(REQ, model="schwind", iterations=-1)
+    wrong = dict(REQ, model="gravity", iterations=3)
+    out = _run([json.dumps(two), json.dumps(bad_it), json.dumps(wrong)])
+    assert [o["status"] for o in out] == ["error"] * 3
+    assert "single-stiffness" in out[0]["error"] and "iterations" in out[1]["error"]
+    assert "iterations" in out[2]["error"]
+
+
+def test_models_lists_every_map():
+    from slipopt.maps import METHODS
+    p = subprocess.run([sys.executable, "-m", "slipopt", "models"], capture_output=True, text=True)
+    lines = p.stdout.splitlines()
+    assert [ln.split()[0] for ln in lines] == ["exact", *METHODS]
+    assert all(len(ln.split(maxsplit=1)) == 2 for ln in lines)
