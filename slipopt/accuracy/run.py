@@ -247,7 +247,8 @@ def run_study(study: Study, out: Path | str | None = None, workers: int = 1,
     safe_ctrl = ctrl.copy()
     safe_ctrl[~runnable, 0] = 0.0  # placeholder angle for samples never simulated
     for name in study.methods:
-        mb = apex_map_batch(name, apex, safe_ctrl, study.params, **study.method_options(name))
+        mb = apex_map_batch(study.method_of(name), apex, safe_ctrl, study.params,
+                            **study.method_options(name))
         ok = mb.valid & runnable
         preds[name] = {"apex": np.where(ok[:, None], mb.apex, np.nan),
                        "v_lo": np.where(ok[:, None], mb.liftoff[:, 2:4], np.nan), "valid": ok}

@@ -21,13 +21,21 @@ A study is a TOML file (``problems/studies/*.toml``)::
     max_compression = 0.25           # (l0 - r_b) / l0, <= this
 
     [methods]
-    names = ["geyer", "schwind", "gravity", "momentum"]
+    names = ["geyer", "schwind", "schwind_quartic", "gravity", "momentum"]
     [methods.options.schwind]
     iterations = 10
+    [methods.options.schwind_quartic]  # a label: another reading of the same map
+    method = "schwind"
+    iterations = 10
+    bottom = "quartic"
 
     [bins]                           # optional bin edges for the summary
     rel_angle = [-0.4, -0.3, ...]
     k_ratio = [...]
+
+    [thesis]                         # optional: the thesis's counts, reported beside ours
+    samples = 25500
+    valid = 10264
 
 Samples are the product of the axes in the order above (``rel_angle`` fastest).
 """
@@ -48,7 +56,8 @@ from ..model import Params
 __all__ = ["Study", "AXES", "load_study"]
 
 AXES = ("apex_height", "speed", "k_c", "k_ratio", "rel_angle")
-_TOP = {"name", "description", "neutral", "chunk", "params", "grid", "validity", "methods", "bins"}
+_TOP = {"name", "description", "neutral", "chunk", "params", "grid", "validity", "methods", "bins",
+        "thesis"}
 
 
 @dataclass(frozen=True)
@@ -66,6 +75,7 @@ class Study:
     bins: dict = field(default_factory=dict)
     chunk: int = 5000
     description: str = ""
+    thesis: dict = field(default_factory=dict)
 
     @property
     def size(self) -> int:
@@ -82,7 +92,14 @@ class Study:
         return {a: cols[:, i] for i, a in enumerate(AXES[:4])}
 
     def method_options(self, name: str) -> dict:
-        return dict(self.options.get(name, {}))
+        """Options of the method labelled ``name`` (without the ``method`` key)."""
+        o = dict(self.options.get(name, {}))
+        o.pop("method", None)
+        return o
+
+    def method_of(self, name: str) -> str:
+        """The stance map behind label ``name`` (itself unless ``method = ...`` renames it)."""
+        return self.options.get(name, {}).get("method", name)
 
 
 def _fail(path, where, why):
@@ -167,27 +184,31 @@ def load_study(path) -> Study:
     if not isinstance(meth, dict) or sorted(set(meth) - {"names", "options"}):
         _fail(path, "methods", "takes names = [...] and [methods.options.NAME] tables")
     names = meth.get("names", list(Study.__dataclass_fields__["methods"].default))
-    if not isinstance(names, list) or not names:
-        _fail(path, "methods.names", f"must be a non-empty list, got {names!r}")
-    for n in names:
-        if n not in METHODS:
-            _fail(path, "methods.names", f"unknown method {n!r}; known: {', '.join(METHODS)}")
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        _fail(path, "methods.names", f"must be a non-empty list of names, got {names!r}")
+    if len(set(names)) != len(names):
+        _fail(path, "methods.names", "names must be distinct")
     options = meth.get("options", {})
-    if not isinstance(options, dict):
+    if not isinstance(options, dict) or not all(isinstance(o, dict) for o in options.values()):
         _fail(path, "methods.options", "must be a table of tables")
     for n, o in options.items():
         if n not in names:
             _fail(path, f"methods.options.{n}", "options for a method not in methods.names")
-        if n not in ITERATIVE:
-            _fail(path, f"methods.options.{n}", f"{n!r} takes no options")
+    for n in names:
+        o = dict(options.get(n, {}))
+        base = o.pop("method", n)
+        if base not in METHODS:
+            where = f"methods.options.{n}.method" if "method" in options.get(n, {}) else "methods.names"
+            _fail(path, where, f"unknown method {base!r}; known: {', '.join(METHODS)} (a label "
+                               "needs method = \"NAME\" in its [methods.options.LABEL] table)")
+        if o and base not in ITERATIVE:
+            _fail(path, f"methods.options.{n}", f"{base!r} takes no options, got {sorted(o)}")
         try:
-            METHODS[n](**o)
+            METHODS[base](**o)
         except (TypeError, ValueError) as e:
             _fail(path, f"methods.options.{n}", str(e))
-    if axes["k_ratio"].tolist() != [1.0]:
-        for n in names:
-            if not METHODS[n].two_phase:
-                _fail(path, "methods.names", f"{n!r} is single-stiffness but grid.k_ratio is not [1]")
+        if axes["k_ratio"].tolist() != [1.0] and not METHODS[base].two_phase:
+            _fail(path, "methods.names", f"{n!r} is single-stiffness but grid.k_ratio is not [1]")
     bins = data.get("bins", {})
     if not isinstance(bins, dict):
         _fail(path, "bins", "must be a table of edge lists")
@@ -197,6 +218,9 @@ def load_study(path) -> Study:
         if (not isinstance(edges, list) or len(edges) < 2
                 or not all(isinstance(e, (int, float)) for e in edges) or np.any(np.diff(edges) <= 0)):
             _fail(path, f"bins.{b}", "must be an increasing list of at least two numbers")
+    thesis = data.get("thesis", {})
+    if not isinstance(thesis, dict) or not all(isinstance(v, int) for v in thesis.values()):
+        _fail(path, "thesis", "must be a table of integer counts (samples, valid)")
     chunk = data.get("chunk", 5000)
     if not isinstance(chunk, int) or isinstance(chunk, bool) or chunk < 1:
         _fail(path, "chunk", f"must be a positive integer, got {chunk!r}")
@@ -204,4 +228,4 @@ def load_study(path) -> Study:
                  min_apex_height=float(min_h), max_compression=float(max_c),
                  methods=tuple(names), options={k: dict(v) for k, v in options.items()},
                  bins={k: np.array(v, dtype=float) for k, v in bins.items()}, chunk=chunk,
-                 description=str(data.get("description", "")))
+                 description=str(data.get("description", "")), thesis=dict(thesis))

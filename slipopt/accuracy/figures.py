@@ -1,0 +1,195 @@
+"""The figures of sections 3.2.2 and 3.3.3, from a study's results (PNG files).
+
+=======================  ==============================================================
+file                     thesis figure
+=======================  ==============================================================
+errors_bar.png           3.3, 3.10: mean (open), max (filled) and std (bar) per method
+error_vs_rel_angle.png   3.4, 3.5, 3.11: mean error against the relative touchdown angle
+best_method.png          3.6, 3.7: the best method over (relative angle, k_c)
+error_vs_k_ratio.png     3.12: mean error against k_d / k_c (two-phase studies)
+map2d_<x>_<y>.png        3.13 to 3.16: mean error over two control axes, for the thesis's
+                         gravity-corrected map and slipopt's
+=======================  ==============================================================
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .run import StudyResult
+
+__all__ = ["write_figures", "cell_means"]
+
+_LABEL = {"rel_angle": "relative touchdown angle [rad]", "k_c": "k_c [N/m]",
+          "k_ratio": "k_d / k_c", "apex_height": "apex height [m]", "speed": "apex speed [m/s]"}
+_OURS = ("momentum", "momentum_vs")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def cell_means(result: StudyResult, values: np.ndarray, axes: tuple[str, ...]):
+    """Mean and std of ``values`` over valid samples, per grid value of each of ``axes``.
+
+    Returns ``(grid values per axis, mean array, std array)``; cells without a valid sample
+    are NaN.
+    """
+    grids = [np.unique(result.study.axes[a]) for a in axes]
+    idx = [np.searchsorted(g, result.samples[a]) for g, a in zip(grids, axes)]
+    shape = tuple(len(g) for g in grids)
+    ok = result.valid & np.isfinite(values)
+    flat = np.ravel_multi_index(tuple(i[ok] for i in idx), shape)
+    n = np.bincount(flat, minlength=int(np.prod(shape))).astype(float)
+    s1 = np.bincount(flat, weights=values[ok], minlength=n.size)
+    s2 = np.bincount(flat, weights=values[ok] ** 2, minlength=n.size)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = s1 / n
+        std = np.sqrt(np.maximum(s2 / n - mean**2, 0))
+    return grids, mean.reshape(shape), std.reshape(shape)
+
+
+def _thesis_best(methods):
+    for m in ("gravity_vs", "gravity"):
+        if m in methods:
+            return m
+    return methods[0]
+
+
+def write_figures(result: StudyResult, out) -> list[Path]:
+    """Write every figure that applies to this study into ``out``; returns the paths."""
+    plt = _plt()
+    out = Path(out)
+    st = result.study
+    methods = list(st.methods)
+    thesis_methods = [m for m in methods if st.method_of(m) not in _OURS]
+    metrics = (("pe_ap", "PE_ap [%]", result.pe_ap), ("pe_lov", "PE_lov [%]", result.pe_lov))
+    colors = {m: f"C{i}" for i, m in enumerate(methods)}
+    paths = []
+
+    # Figs 3.3 / 3.10
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    v = result.valid
+    for ax, (_, label, e) in zip(axs, metrics):
+        for i, m in enumerate(methods):
+            x = e[m][v]
+            x = x[np.isfinite(x)]
+            mean, std, mx = x.mean(), x.std(), x.max()
+            lo = max(mean - std, mean / 20)  # log axis: clip the bar's foot above zero
+            ax.bar(i, mean + std - lo, bottom=lo, width=0.5, color=colors[m], alpha=0.35)
+            ax.plot(i, mean, "o", mfc="white", mec=colors[m], ms=8)
+            ax.plot(i, mx, "o", color=colors[m], ms=8)
+        ax.set_yscale("log")
+        ax.set_xticks(range(len(methods)), methods, rotation=20)
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"{st.name}: mean (open), max (filled), mean +- std (bar); {int(v.sum())} valid samples")
+    fig.tight_layout()
+    paths.append(_save(fig, out / "errors_bar.png", plt))
+
+    # Figs 3.4, 3.5, 3.11
+    gm = _thesis_best(methods)
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, (_, label, e) in zip(axs, metrics):
+        for m in methods:
+            (g,), mean, std = cell_means(result, e[m], ("rel_angle",))
+            ax.plot(g, mean, "-o", ms=3, color=colors[m], label=m)
+            if m == gm:
+                ax.errorbar(g, mean, yerr=std, fmt="none", ecolor=colors[m], alpha=0.5, capsize=2)
+        ax.set_xlabel(_LABEL["rel_angle"])
+        ax.set_ylabel("mean " + label)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axs[0].legend(fontsize=8)
+    fig.suptitle(f"{st.name}: mean error against relative touchdown angle (bars: std of {gm})")
+    fig.tight_layout()
+    paths.append(_save(fig, out / "error_vs_rel_angle.png", plt))
+
+    # Figs 3.6, 3.7
+    if len(np.unique(st.axes["k_c"])) > 1:
+        printed = [m for m in thesis_methods
+                   if st.method_of(m) not in ("schwind", "iterative_vs")
+                   or st.method_options(m).get("bottom") in ("quartic", "geyer")]
+        sets = [("thesis's methods, printed readings", printed),
+                ("thesis's methods, slipopt's readings",
+                 [m for m in thesis_methods if m not in printed or st.method_of(m) == m]),
+                ("with slipopt's map", methods)]
+        sets = [(t, ms) for i, (t, ms) in enumerate(sets) if ms and ms not in [x[1] for x in sets[:i]]]
+        fig, axs = plt.subplots(2, len(sets), figsize=(5.5 * len(sets), 8), squeeze=False)
+        for r, (_, label, e) in enumerate(metrics):
+            for c, (title, ms) in enumerate(sets):
+                means = []
+                for m in ms:
+                    (gx, gy), mean, _ = cell_means(result, e[m], ("rel_angle", "k_c"))
+                    means.append(mean)
+                means = np.array(means)
+                best = np.argmin(np.where(np.isnan(means), np.inf, means), axis=0).astype(float)
+                best[np.isnan(means).all(axis=0)] = np.nan
+                ax = axs[r, c]
+                cmap = _listed([colors[m] for m in ms])
+                ax.pcolormesh(gx, gy, best.T, cmap=cmap, vmin=-0.5, vmax=len(ms) - 0.5, shading="nearest")
+                for i, m in enumerate(ms):
+                    ax.plot([], [], "s", color=colors[m], label=m)
+                ax.set_title(f"best mean {label}, {title}", fontsize=10)
+                ax.set_xlabel(_LABEL["rel_angle"])
+                ax.set_ylabel(_LABEL["k_c"])
+                ax.legend(fontsize=7, loc="upper right")
+        fig.tight_layout()
+        paths.append(_save(fig, out / "best_method.png", plt))
+
+    two_phase = len(np.unique(st.axes["k_ratio"])) > 1
+    if two_phase:  # Fig 3.12
+        fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+        for ax, (_, label, e) in zip(axs, metrics):
+            for m in methods:
+                (g,), mean, std = cell_means(result, e[m], ("k_ratio",))
+                ax.plot(g, mean, "-o", ms=3, color=colors[m], label=m)
+                if m == gm:
+                    ax.errorbar(g, mean, yerr=std, fmt="none", ecolor=colors[m], alpha=0.5, capsize=2)
+            ax.set_xlabel(_LABEL["k_ratio"])
+            ax.set_ylabel("mean " + label)
+            ax.set_yscale("log")
+            ax.grid(alpha=0.3)
+        axs[0].legend(fontsize=8)
+        fig.suptitle(f"{st.name}: mean error against stiffness ratio (bars: std of {gm})")
+        fig.tight_layout()
+        paths.append(_save(fig, out / "error_vs_k_ratio.png", plt))
+
+    # Figs 3.13 to 3.16
+    pairs = [("k_ratio", "rel_angle"), ("k_ratio", "k_c")] if two_phase else [("k_c", "rel_angle")]
+    shown = [gm] + [m for m in methods if st.method_of(m) in _OURS]
+    for xa, ya in pairs:
+        fig, axs = plt.subplots(len(metrics), len(shown), figsize=(5.5 * len(shown), 8), squeeze=False)
+        for r, (_, label, e) in enumerate(metrics):
+            for c, m in enumerate(shown):
+                (gx, gy), mean, _ = cell_means(result, e[m], (xa, ya))
+                ax = axs[r, c]
+                pc = ax.pcolormesh(gx, gy, mean.T, shading="nearest", cmap="viridis")
+                fig.colorbar(pc, ax=ax, label="mean " + label)
+                ax.set_xlabel(_LABEL[xa])
+                ax.set_ylabel(_LABEL[ya])
+                ax.set_title(f"{m}: mean {label}", fontsize=10)
+        fig.tight_layout()
+        paths.append(_save(fig, out / f"map2d_{xa}_{ya}.png", plt))
+    return paths
+
+
+def _listed(colors):
+    from matplotlib.colors import ListedColormap
+
+    return ListedColormap(colors)
+
+
+def _save(fig, path: Path, plt) -> Path:
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path

@@ -1,0 +1,123 @@
+"""Summaries and the per-sample table of a study's results."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .run import StudyResult
+from .study import AXES
+
+__all__ = ["summarize", "write_summary", "write_table", "stats", "bins_of"]
+
+
+def stats(x) -> dict:
+    """``count``, ``mean``, ``std``, ``max`` of the finite entries of ``x``."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"count": 0, "mean": None, "std": None, "max": None}
+    return {"count": int(x.size), "mean": float(x.mean()), "std": float(x.std()),
+            "max": float(x.max())}
+
+
+def bins_of(result: StudyResult, axis: str) -> list[tuple[float, float]]:
+    """Bins of ``axis``: the study's edges if given, else one bin per grid value."""
+    if axis in result.study.bins:
+        e = result.study.bins[axis]
+        return [(float(a), float(b)) for a, b in zip(e[:-1], e[1:])]
+    vals = np.unique(result.study.axes[axis])
+    return [(float(v), float(v)) for v in vals]
+
+
+def _in_bin(x, lo, hi, last):
+    if lo == hi:
+        return np.isclose(x, lo, rtol=0, atol=1e-12)
+    return (x >= lo) & ((x <= hi) if last else (x < hi))
+
+
+def summarize(result: StudyResult) -> dict:
+    """The study's ``summary.json`` content (see docs/accuracy.md)."""
+    st = result.study
+    v = result.valid
+    out = {"study": st.name, "description": st.description, "samples": int(st.size),
+           "valid": int(v.sum()), "neutral": st.neutral, "params": st.params.as_dict(),
+           "validity": {"min_apex_height": st.min_apex_height,
+                        "max_compression": st.max_compression},
+           "frame": "PE_ap: apex position measured from the stance toe (x - x_toe, y - y_ground)",
+           "grid": {a: st.axes[a].tolist() for a in AXES}, "methods": {}}
+    if st.thesis:
+        out["thesis"] = dict(st.thesis)
+    axes = ["rel_angle", "k_ratio"] + [a for a in st.bins if a not in ("rel_angle", "k_ratio")]
+    for m in st.methods:
+        a, lo = result.pe_ap[m], result.pe_lov[m]
+        entry = {"pe_ap": stats(a[v]), "pe_lov": stats(lo[v]),
+                 "invalid_predictions": int((v & ~result.predictions[m]["valid"]).sum()),
+                 "method": st.method_of(m), "options": st.method_options(m)}
+        for ax in axes:
+            x = result.samples[ax]
+            rows = []
+            bl = bins_of(result, ax)
+            for j, (b0, b1) in enumerate(bl):
+                sel = v & _in_bin(x, b0, b1, j == len(bl) - 1)
+                rows.append({"lo": b0, "hi": b1, "pe_ap": stats(a[sel]), "pe_lov": stats(lo[sel])})
+            entry[f"by_{ax}"] = rows
+        out["methods"][m] = entry
+    return out
+
+
+def _atomic_write(path: Path, data: bytes):
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def write_summary(result: StudyResult, path) -> dict:
+    path = Path(path)
+    s = summarize(result)
+    _atomic_write(path, (json.dumps(s, indent=1) + "\n").encode())
+    return s
+
+
+def write_table(result: StudyResult, path) -> list[str]:
+    """One row per sample (inputs, validity, exact and per-method predictions and errors), as
+    gzip-compressed CSV; returns the column names."""
+    s, ex = result.samples, result.exact
+    cols = {a: s[a] for a in AXES}
+    cols.update(theta_neutral=s["theta_neutral"], theta_td=s["theta_td"],
+                valid=result.valid.astype(float), exact_status=ex["status"].astype(float),
+                exact_x=ex["apex"][:, 0], exact_y=ex["apex"][:, 1], exact_vx=ex["apex"][:, 2],
+                exact_vx_lo=ex["v_lo"][:, 0], exact_vy_lo=ex["v_lo"][:, 1], x_toe=ex["x_toe"],
+                compression=ex["compression"])
+    for m in result.study.methods:
+        p = result.predictions[m]
+        cols.update({f"{m}_x": p["apex"][:, 0], f"{m}_y": p["apex"][:, 1], f"{m}_vx": p["apex"][:, 2],
+                     f"{m}_vx_lo": p["v_lo"][:, 0], f"{m}_vy_lo": p["v_lo"][:, 1],
+                     f"{m}_valid": p["valid"].astype(float), f"{m}_pe_ap": result.pe_ap[m],
+                     f"{m}_pe_lov": result.pe_lov[m]})
+    names = list(cols)
+    table = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    os.close(fd)
+    try:
+        with gzip.open(tmp, "wt") as f:
+            f.write(",".join(names) + "\n")
+            np.savetxt(f, table, delimiter=",", fmt="%.10g")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return names

@@ -1,0 +1,178 @@
+"""Accuracy studies: grids, validity against the reference simulator, caching and resumption,
+local processes and Dask, summaries, figures and the study-file checks."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slipopt import Apex, Control, neutral_angle, step
+from slipopt.accuracy.run import run_study
+from slipopt.accuracy.study import load_study
+from slipopt.accuracy.summary import summarize
+
+ROOT = Path(__file__).resolve().parents[1]
+Q1 = ROOT / "problems/studies/table3_1_quick.toml"
+Q2 = ROOT / "problems/studies/table3_2_quick.toml"
+
+
+@pytest.fixture(scope="module")
+def quick1():
+    return run_study(load_study(Q1), progress=False)
+
+
+def test_full_grids_have_the_thesis_sample_counts():
+    assert load_study(ROOT / "problems/studies/table3_1.toml").size == 25500
+    assert load_study(ROOT / "problems/studies/table3_2.toml").size == 258570
+
+
+def test_quick_counts_and_validity_match_the_reference_simulator(quick1):
+    st = quick1.study
+    assert st.size == 2 * 5 * 4 * 8 == len(quick1.valid)
+    s = quick1.samples
+    rng = np.random.default_rng(0)
+    for i in rng.choice(st.size, 30, replace=False):
+        a = Apex(0.0, s["apex_height"][i], s["speed"][i])
+        u = Control.passive(s["theta_td"][i], s["k_c"][i])
+        r = step(a, u, clearance=st.min_apex_height)
+        valid = r.ok and (1.0 - r.bottom.r) <= st.max_compression
+        assert valid == quick1.valid[i], i
+        if valid:
+            assert np.allclose(quick1.exact["apex"][i], r.apex.as_list(), atol=1e-8)
+
+
+def test_neutral_angles_are_the_scalar_ones(quick1):
+    s = quick1.samples
+    for i in (0, 8 * 7, 8 * 13 + 3):
+        th = neutral_angle(Apex(0, s["apex_height"][i], s["speed"][i]), s["k_c"][i])
+        assert s["theta_neutral"][i] == pytest.approx(th, abs=1e-10)
+        assert s["theta_td"][i] - s["theta_neutral"][i] == pytest.approx(s["rel_angle"][i], abs=1e-15)
+
+
+def test_errors_are_finite_on_valid_samples_and_summary_has_its_fields(quick1):
+    v = quick1.valid
+    assert 0 < v.sum() < v.size
+    summ = summarize(quick1)
+    assert summ["samples"] == 320 and summ["valid"] == int(v.sum())
+    for m in quick1.study.methods:
+        ok = v & quick1.predictions[m]["valid"]
+        assert np.isfinite(quick1.pe_ap[m][ok]).all() and np.isfinite(quick1.pe_lov[m][ok]).all()
+        assert np.isnan(quick1.pe_ap[m][~v]).all()
+        e = summ["methods"][m]
+        for key in ("pe_ap", "pe_lov"):
+            assert set(e[key]) == {"count", "mean", "std", "max"}
+            assert e[key]["mean"] == pytest.approx(np.nanmean(getattr(quick1, key)[m][v]))
+        assert sum(b["pe_ap"]["count"] for b in e["by_rel_angle"]) == e["pe_ap"]["count"]
+        assert len(e["by_k_ratio"]) == 1
+
+
+def test_resumed_run_equals_uninterrupted(tmp_path):
+    st = load_study(Q2)
+    full = run_study(st, progress=False)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(st, tmp_path, progress=False, stop_after=1)
+    assert len(list((tmp_path / "truth").glob("*.npz"))) == 1
+    resumed = run_study(st, tmp_path, progress=False)
+    assert len(list((tmp_path / "truth").glob("*.npz"))) == -(-st.size // st.chunk)
+    _assert_same(full, resumed)
+    again = run_study(st, tmp_path, progress=False)  # all from cache
+    _assert_same(full, again)
+
+
+def test_cache_of_another_grid_is_refused(tmp_path):
+    run_study(load_study(Q2), tmp_path, progress=False)
+    with pytest.raises(ValueError, match="different study"):
+        run_study(load_study(Q1), tmp_path, progress=False)
+
+
+def test_local_processes_and_dask_equal_the_serial_run(tmp_path):
+    pytest.importorskip("distributed")
+    from dask.distributed import LocalCluster
+
+    st = load_study(Q2)
+    serial = run_study(st, progress=False)
+    _assert_same(serial, run_study(st, tmp_path / "w", workers=2, progress=False))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        _assert_same(serial, run_study(st, tmp_path / "d", scheduler=c.scheduler_address, progress=False))
+
+
+def _assert_same(a, b):
+    assert (a.valid == b.valid).all()
+    assert np.array_equal(a.exact["apex"], b.exact["apex"], equal_nan=True)
+    for m in a.study.methods:
+        assert np.array_equal(a.pe_ap[m], b.pe_ap[m], equal_nan=True)
+        assert np.array_equal(a.pe_lov[m], b.pe_lov[m], equal_nan=True)
+
+
+def test_cli_writes_summary_table_and_figures(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "slipopt", "accuracy", "table3_2", "--quick", "--out",
+                        str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    summ = json.loads((tmp_path / "summary.json").read_text())
+    ref = summarize(run_study(load_study(Q2), progress=False))
+    assert summ["valid"] == ref["valid"]
+    for m, e in ref["methods"].items():
+        assert summ["methods"][m]["pe_ap"]["mean"] == pytest.approx(e["pe_ap"]["mean"], rel=1e-12)
+    for f in ("errors_bar", "error_vs_rel_angle", "best_method", "error_vs_k_ratio",
+              "map2d_k_ratio_rel_angle", "map2d_k_ratio_k_c"):
+        assert (tmp_path / f"{f}.png").stat().st_size > 10000
+    import gzip
+    with gzip.open(tmp_path / "samples.csv.gz", "rt") as fh:
+        header = fh.readline().strip().split(",")
+        rows = fh.read().strip().splitlines()
+    assert len(rows) == 270 and "momentum_vs_pe_ap" in header
+
+
+BASE = """name = "t"
+[grid]
+apex_height = {start = 1.1, stop = 1.5, count = 2}
+speed = {start = 0.0, stop = 4.0, count = 2}
+k_c = {values = [500.0]}
+rel_angle = {values = [0.0]}
+"""
+
+
+@pytest.mark.parametrize("extra,word", [
+    ("colour = 1\n", "top level"),
+    ("[methods]\nnames = ['nope']\n", "methods.names"),
+    ("[methods]\nnames = ['gravity_vs']\n[methods.options.gravity_vs]\niterations = 3\n",
+     "methods.options.gravity_vs"),
+    ("[methods]\nnames = ['schwind']\n[methods.options.schwind]\niterations = -2\n",
+     "methods.options.schwind"),
+    ("[validity]\nmax_compression = 'a'\n", "validity.max_compression"),
+    ("[bins]\nrel_angle = [0.2, 0.1]\n", "bins.rel_angle"),
+    ("neutral = 'level'\n", "neutral"),
+    ("chunk = 0\n", "chunk"),
+    ("[params]\nm = -1\n", "params"),
+])
+def test_bad_study_files_name_the_field(tmp_path, extra, word):
+    f = tmp_path / "s.toml"
+    top, rest = (extra, "") if not extra.startswith("[") else ("", extra)
+    f.write_text(top + BASE + rest)
+    with pytest.raises(ValueError, match=word.replace(".", r"\.")):
+        load_study(f)
+
+
+@pytest.mark.parametrize("grid,word", [
+    ("apex_height = {start = 1.1, stop = 1.5}\n", "grid.apex_height"),
+    ("apex_height = {start = 1.1, stop = 1.5, count = 1.5}\n", "grid.apex_height.count"),
+    ("apex_height = {values = []}\n", "grid.apex_height.values"),
+    ("apex_height = {values = [-1.0]}\n", "grid.apex_height"),
+    ("height = {values = [1.2]}\n", "grid"),
+])
+def test_bad_grid_axes(tmp_path, grid, word):
+    lines = [ln for ln in BASE.splitlines() if not ln.startswith("apex_height")]
+    f = tmp_path / "s.toml"
+    f.write_text("\n".join(lines) + "\n" + grid)
+    with pytest.raises(ValueError, match=word.replace(".", r"\.")):
+        load_study(f)
+
+
+def test_single_stiffness_method_on_a_two_phase_grid(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(BASE + "k_ratio = {values = [0.5, 1.0]}\n[methods]\nnames = ['geyer']\n")
+    with pytest.raises(ValueError, match="single-stiffness"):
+        load_study(f)
