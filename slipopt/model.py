@@ -13,7 +13,7 @@ from dataclasses import MISSING, asdict, dataclass, fields
 import numpy as np
 
 __all__ = ["Params", "Control", "Apex", "check_finite", "check_positive", "column", "check_rows",
-           "check_batch"]
+           "check_batch", "read_toml"]
 
 
 def check_finite(name: str, value) -> float:
@@ -33,6 +33,20 @@ def check_positive(name: str, value) -> float:
     if v <= 0.0:
         raise ValueError(f"{name} must be positive, got {v!r}")
     return v
+
+
+def read_toml(path, what: str) -> dict:
+    """Parse the TOML file ``path``; ``ValueError`` saying which ``what`` file is missing or bad."""
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"{what} file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{what} file {str(path)!r} is not valid TOML: {e}") from None
 
 
 def column(name: str, v, n: int) -> np.ndarray:

@@ -17,13 +17,12 @@ Terrains load from TOML (``problems/terrains/*.toml``)::
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .model import check_finite
+from .model import check_finite, read_toml
 
 __all__ = ["Segment", "Terrain", "Entry"]
 
@@ -99,13 +98,7 @@ class Terrain:
     @classmethod
     def from_toml(cls, path) -> "Terrain":
         """Load ``[[segment]]`` tables from a TOML file."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ValueError(f"terrain file {str(path)!r} does not exist") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"terrain file {str(path)!r} is not valid TOML: {e}") from None
+        data = read_toml(path, "terrain")
         if "segment" not in data:
             raise ValueError(f"terrain file {str(path)!r} has no [[segment]] tables")
         try:

@@ -96,21 +96,8 @@ def write_figures(result: StudyResult, out) -> list[Path]:
 
     # Figs 3.4, 3.5, 3.11
     gm = _thesis_best(methods)
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-    for ax, (_, label, e) in zip(axs, metrics):
-        for m in methods:
-            (g,), mean, std = cell_means(result, e[m], ("rel_angle",))
-            ax.plot(g, mean, "-o", ms=3, color=colors[m], label=m)
-            if m == gm:
-                ax.errorbar(g, mean, yerr=std, fmt="none", ecolor=colors[m], alpha=0.5, capsize=2)
-        ax.set_xlabel(_LABEL["rel_angle"])
-        ax.set_ylabel("mean " + label)
-        ax.set_yscale("log")
-        ax.grid(alpha=0.3)
-    axs[0].legend(fontsize=8)
-    fig.suptitle(f"{st.name}: mean error against relative touchdown angle (bars: std of {gm})")
-    fig.tight_layout()
-    paths.append(_save(fig, out / "error_vs_rel_angle.png", plt))
+    paths.append(_against(plt, result, metrics, colors, gm, "rel_angle", "relative touchdown angle",
+                          out / "error_vs_rel_angle.png"))
 
     # Figs 3.6, 3.7
     if len(np.unique(st.axes["k_c"])) > 1:
@@ -146,21 +133,8 @@ def write_figures(result: StudyResult, out) -> list[Path]:
 
     two_phase = len(np.unique(st.axes["k_ratio"])) > 1
     if two_phase:  # Fig 3.12
-        fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-        for ax, (_, label, e) in zip(axs, metrics):
-            for m in methods:
-                (g,), mean, std = cell_means(result, e[m], ("k_ratio",))
-                ax.plot(g, mean, "-o", ms=3, color=colors[m], label=m)
-                if m == gm:
-                    ax.errorbar(g, mean, yerr=std, fmt="none", ecolor=colors[m], alpha=0.5, capsize=2)
-            ax.set_xlabel(_LABEL["k_ratio"])
-            ax.set_ylabel("mean " + label)
-            ax.set_yscale("log")
-            ax.grid(alpha=0.3)
-        axs[0].legend(fontsize=8)
-        fig.suptitle(f"{st.name}: mean error against stiffness ratio (bars: std of {gm})")
-        fig.tight_layout()
-        paths.append(_save(fig, out / "error_vs_k_ratio.png", plt))
+        paths.append(_against(plt, result, metrics, colors, gm, "k_ratio", "stiffness ratio",
+                              out / "error_vs_k_ratio.png"))
 
     # Figs 3.13 to 3.16
     pairs = [("k_ratio", "rel_angle"), ("k_ratio", "k_c")] if two_phase else [("k_c", "rel_angle")]
@@ -179,6 +153,25 @@ def write_figures(result: StudyResult, out) -> list[Path]:
         fig.tight_layout()
         paths.append(_save(fig, out / f"map2d_{xa}_{ya}.png", plt))
     return paths
+
+
+def _against(plt, result, metrics, colors, gm, axis, words, path):
+    """Mean error of every method against one grid axis; std bars for method ``gm``."""
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, (_, label, e) in zip(axs, metrics):
+        for m in result.study.methods:
+            (g,), mean, std = cell_means(result, e[m], (axis,))
+            ax.plot(g, mean, "-o", ms=3, color=colors[m], label=m)
+            if m == gm:
+                ax.errorbar(g, mean, yerr=std, fmt="none", ecolor=colors[m], alpha=0.5, capsize=2)
+        ax.set_xlabel(_LABEL[axis])
+        ax.set_ylabel("mean " + label)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axs[0].legend(fontsize=8)
+    fig.suptitle(f"{result.study.name}: mean error against {words} (bars: std of {gm})")
+    fig.tight_layout()
+    return _save(fig, path, plt)
 
 
 def _listed(colors):

@@ -43,7 +43,6 @@ Samples are the product of the axes in the order above (``rel_angle`` fastest).
 from __future__ import annotations
 
 import itertools
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,7 +50,7 @@ import numpy as np
 
 from ..exact.neutral import DEFINITIONS
 from ..maps import ITERATIVE, METHODS
-from ..model import Params
+from ..model import Params, read_toml
 
 __all__ = ["Study", "AXES", "load_study"]
 
@@ -143,12 +142,7 @@ def _axis(path, name, spec):
 def load_study(path) -> Study:
     """Parse and validate a study TOML file; ``ValueError`` names the offending field."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"study file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"study file {str(path)!r} is not valid TOML: {e}") from None
+    data = read_toml(path, "study")
     unknown = sorted(set(data) - _TOP)
     if unknown:
         _fail(path, "top level", f"unknown field(s) {unknown}")

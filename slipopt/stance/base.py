@@ -41,13 +41,17 @@ class StanceMap:
         q_lo, t_d = self.bottom_to_lo(guard, q_b, u, par, self.decompression_energy(q_td, q_b, u, par))
         return q_lo, t_b + t_d
 
+    def k_decompression(self, u):
+        """Stiffness after the bottom: ``k_d``, or ``k_c`` for a single-stiffness map."""
+        return u["k_d"] if self.two_phase else u["k_c"]
+
     def decompression_energy(self, q_td, q_b, u, par):
         """``E_ba = E_ab + (k_d - k_c)(l0 - r_b)^2 / 2`` (eqs. 3.14, 3.15), ``E_ab`` the true
         touchdown energy; ``k_d`` is ``k_c`` for single-stiffness maps."""
         from .common import energy
 
         m, l0, g = par["m"], par["l0"], par["g"]
-        k_d = u["k_d"] if self.two_phase else u["k_c"]
+        k_d = self.k_decompression(u)
         return energy(q_td, u["k_c"], m, l0, g) + (k_d - u["k_c"]) * (l0 - q_b[2]) ** 2 / 2
 
     def key(self) -> tuple:

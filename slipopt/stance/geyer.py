@@ -62,7 +62,8 @@ class Geyer(StanceMap):
         return q_b, t_b
 
     def bottom_to_lo(self, guard, q_b, u, par, E=None):
-        _, _, q, t = geyer_decompression(guard, q_b, momentum(q_b, par["m"]), u["k_c"], u["r_lo"], par)
+        _, _, q, t = geyer_decompression(guard, q_b, momentum(q_b, par["m"]), self.k_decompression(u),
+                                         u["r_lo"], par)
         return q, t
 
     def td_to_lo(self, guard, q_td, u, par):
@@ -75,18 +76,11 @@ class Geyer(StanceMap):
         return self.state(q_td[0] + dth, p / (m * r_lo**2), r_lo, radial_rate(a_, phi_lo, l0)), dt
 
 
-class SimpleVS(StanceMap):
+class SimpleVS(Geyer):
     """Two-phase stiffness form of Geyer's map (section 3.3.1): ``k_c`` arc to the bottom, then a
     ``k_d`` arc made continuous at the bottom by eq. 3.22. With ``k_c = k_d`` it is Geyer's map."""
 
     name = "simple_vs"
     description = "two-phase (k_c, k_d) Geyer map, continuity at the bottom by eq. 3.22 (sec. 3.3.1)"
     two_phase = True
-
-    def td_to_bottom(self, guard, q_td, u, par):
-        _, _, q_b, t_b = geyer_compression(guard, q_td, momentum(q_td, par["m"]), u["k_c"], par)
-        return q_b, t_b
-
-    def bottom_to_lo(self, guard, q_b, u, par, E=None):
-        _, _, q, t = geyer_decompression(guard, q_b, momentum(q_b, par["m"]), u["k_d"], u["r_lo"], par)
-        return q, t
+    td_to_lo = StanceMap.td_to_lo  # the two arcs joined at the bottom, not Geyer's single arc

@@ -63,7 +63,8 @@ class Gravity(StanceMap):
         return _corrected_compression(guard, q_td, momentum(q_td, par["m"]), u["k_c"], par)
 
     def bottom_to_lo(self, guard, q_b, u, par, E=None):
-        return _corrected_decompression(guard, q_b, momentum(q_b, par["m"]), u["k_c"], u["r_lo"], par)
+        return _corrected_decompression(guard, q_b, momentum(q_b, par["m"]), self.k_decompression(u),
+                                        u["r_lo"], par)
 
     def td_to_lo(self, guard, q_td, u, par):
         m, l0 = par["m"], par["l0"]
@@ -82,16 +83,11 @@ class Gravity(StanceMap):
         return self.state(th_lo, p_hat / (m * r_lo**2), r_lo, radial_rate(a1, phi_lo1, l0)), dt
 
 
-class GravityVS(StanceMap):
+class GravityVS(Gravity):
     """Two-phase form: separate corrections ``P_c_ab`` (compression, ``k_c``) and ``P_c_ba``
     (decompression, ``k_d``) on the simple VS map (end of section 3.3.1)."""
 
     name = "gravity_vs"
     description = "two-phase gravity-corrected map, P_c_ab and P_c_ba (sec. 3.3.1)"
     two_phase = True
-
-    def td_to_bottom(self, guard, q_td, u, par):
-        return _corrected_compression(guard, q_td, momentum(q_td, par["m"]), u["k_c"], par)
-
-    def bottom_to_lo(self, guard, q_b, u, par, E=None):
-        return _corrected_decompression(guard, q_b, momentum(q_b, par["m"]), u["k_d"], u["r_lo"], par)
+    td_to_lo = StanceMap.td_to_lo  # corrected per subphase, not once over the stance

@@ -161,7 +161,7 @@ class MomentumVS(StanceMap):
 
     def bottom_to_lo(self, guard, q_b, u, par, E=None):
         m, l0, g = par["m"], par["l0"], par["g"]
-        k = u["k_d"] if self.two_phase else u["k_c"]
+        k = self.k_decompression(u)
         r_lo = u["r_lo"]
         if E is None:
             E = energy(q_b, k, m, l0, g)

@@ -116,9 +116,6 @@ class IterativeVS(StanceMap):
     def key(self):
         return (self.name, self.iterations, self.bottom, self.xi_touchdown, self.zeroth)
 
-    def _k(self, u, phase):
-        return u["k_c"] if phase == 0 or not self.two_phase else u["k_d"]
-
     def _iterate(self, guard, n, x, start, zeroth, E, k, sign, xi_of, par):
         """``(theta_n(x), p_n(x), t_n(x))`` of the subphase that starts at ``start``."""
         m, g = par["m"], par["g"]
@@ -179,7 +176,7 @@ class IterativeVS(StanceMap):
 
     def bottom_to_lo(self, guard, q_b, u, par, E=None):
         m, l0, g = par["m"], par["l0"], par["g"]
-        k = self._k(u, 1)
+        k = self.k_decompression(u)
         r_b, r_lo = q_b[2], u["r_lo"]
         p_b = momentum(q_b, m)
         if E is None:  # from a bottom state alone, its own energy (eq. 3.15 in effect)
