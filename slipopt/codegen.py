@@ -1,8 +1,9 @@
-"""Compile CasADi Functions to C shared libraries, cached on disk.
+"""Compile CasADi Functions to C shared libraries, cached on disk, and call them in bulk.
 
 The generated source is hashed; a library built once is reused by later processes. The cache
-folder is ``$SLIPOPT_CACHE`` or ``~/.cache/slipopt``. Without a working C compiler, callers get the
-symbolic Function back (CasADi's virtual machine: same numbers, slower) and a warning.
+folder is ``$SLIPOPT_CACHE`` or ``~/.cache/slipopt``; the compiler is ``$CC``, else gcc or cc.
+Without a working compiler, ``BlockFunction`` evaluates the same Function in CasADi's virtual
+machine (same numbers, slower) after a warning.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-__all__ = ["compiled", "cache_dir", "library", "BlockFunction", "block_function"]
+__all__ = ["cache_dir", "library", "BlockFunction"]
 
 _CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno")
 
@@ -69,15 +70,6 @@ def library(functions: list[ca.Function], name: str) -> Path | None:
                       "using CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
         return None
     return lib
-
-
-def compiled(functions: list[ca.Function], name: str) -> dict[str, ca.Function]:
-    """``functions`` compiled to C and loaded back as ``casadi.external`` Functions (by name);
-    the symbolic Functions themselves when no compiler works."""
-    lib = library(functions, name)
-    if lib is None:
-        return {f.name(): f for f in functions}
-    return {f.name(): ca.external(f.name(), str(lib)) for f in functions}
 
 
 _P = ctypes.POINTER(ctypes.c_double)
@@ -187,15 +179,3 @@ def _pad(a, B):
     if a.shape[0] == B:
         return a
     return np.ascontiguousarray(np.concatenate([a, np.repeat(a[-1:], B - a.shape[0], axis=0)]))
-
-
-def block_function(f: ca.Function, name: str, block: int = 2048, shared: tuple = ()) -> BlockFunction:
-    """``BlockFunction`` built once per ``(f, name)``."""
-    key = (id(f), name, block, shared)
-    hit = _BLOCKS.get(key)
-    if hit is None or hit[0] is not f:
-        hit = _BLOCKS[key] = (f, BlockFunction(f, name, block, shared))
-    return hit[1]
-
-
-_BLOCKS: dict = {}

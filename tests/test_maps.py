@@ -169,3 +169,27 @@ def test_outputs_are_finite_or_flagged(y, vx, th, r_td, r_lo, k, ratio, name):
         assert np.isfinite(res.apex).all() and np.isfinite(res.liftoff).all()
     else:
         assert np.isnan(res.apex).all()
+
+
+def test_without_a_compiler_the_virtual_machine_gives_the_same_numbers(tmp_path):
+    import os
+    import subprocess
+    import sys
+    code = ("import numpy as np, warnings\n"
+            "from slipopt.maps import apex_map_batch\n"
+            "from slipopt import step_batch\n"
+            "a = np.array([[0, 1.3, 2.5], [0, 1.2, 4.0]]); u = np.array([[0.25, 1, 1, 600, 600], [0.3, 1, 1, 400, 400]])\n"
+            "with warnings.catch_warnings(record=True) as w:\n"
+            "    warnings.simplefilter('always')\n"
+            "    r = apex_map_batch('momentum', a, u); e = step_batch(a, u)\n"
+            "print(sum('compiling' in str(x.message) for x in w))\n"
+            "print(repr(r.apex.tolist())); print(repr(e.apex.tolist()))\n")
+    env = dict(os.environ, SLIPOPT_CACHE=str(tmp_path), CC=str(tmp_path / "no-such-cc"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    n_warn, vm_map, vm_exact = out.stdout.splitlines()
+    assert int(n_warn) >= 2  # said so, for the map and for the integrator kernels
+    a = np.array([[0, 1.3, 2.5], [0, 1.2, 4.0]])
+    u = np.array([[0.25, 1, 1, 600, 600], [0.3, 1, 1, 400, 400]])
+    assert np.allclose(eval(vm_map), apex_map_batch("momentum", a, u).apex, rtol=1e-12, atol=1e-12)
+    assert np.allclose(eval(vm_exact), step_batch(a, u).apex, rtol=1e-12, atol=1e-12)

@@ -20,10 +20,10 @@ from functools import lru_cache
 import numpy as np
 
 from .. import flight
-from ..codegen import compiled
+from ..codegen import BlockFunction
 from ..coordinates import cartesian_to_polar, polar_to_cartesian
 from ..model import Params, check_batch, check_rows, column
-from ..symbolic import evaluate_batch, mapped
+from ..symbolic import evaluate_batch
 from .kernels import N_PARAM, N_STATE, Event, stance_chunk, stance_event
 from .reference import _MAX_PERIODS
 from .results import Status
@@ -81,8 +81,8 @@ class BatchResult:
 
 @lru_cache(maxsize=None)
 def _kernels():
-    fs = compiled([stance_chunk(_CHUNK), stance_event()], "slipopt_stance")
-    return fs[f"stance_chunk{_CHUNK}"], fs["stance_event"]
+    return (BlockFunction(stance_chunk(_CHUNK), "slipopt_stance_chunk", block=256),
+            BlockFunction(stance_event(), "slipopt_stance_event", block=256))
 
 
 def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
@@ -169,32 +169,22 @@ def _stance(q0, t0, k, r_lo, phase, params: Params, run):
     n = q0.shape[1]
     m, l0, g = params.m, params.l0, params.g
     omega_ref = np.sqrt(k / m + 4 * q0[1] ** 2 + g / l0)
-    S = np.zeros((N_STATE, n))
-    S[:4], S[4] = q0, t0
-    P = np.zeros((N_PARAM, n))
-    P[0], P[1], P[2], P[3] = k, STEP_SIZE / omega_ref, r_lo, phase
-    P[4], P[5], P[6], P[7] = m, l0, g, params.f_wind
+    # one row per step: the (n, rows) layout the compiled kernels read in place
+    S = np.zeros((n, N_STATE))
+    S[:, :4], S[:, 4] = q0.T, t0
+    P = np.zeros((n, N_PARAM))
+    P[:, 0], P[:, 1], P[:, 2], P[:, 3] = k, STEP_SIZE / omega_ref, r_lo, phase
+    P[:, 4], P[:, 5], P[:, 6], P[:, 7] = m, l0, g, params.f_wind
     t_end = t0 + _MAX_PERIODS * 2 * math.pi / np.sqrt(k / m)
     idx = np.flatnonzero(run)
     while idx.size:
-        S[:, idx] = _call_padded(chunk, S[:, idx], P[:, idx])
-        idx = idx[(S[5, idx] < 0.5) & (S[4, idx] < t_end[idx])]
-    code = np.where(run, S[6], 0).astype(int)
+        (S[idx],) = chunk(S[idx], P[idx])
+        idx = idx[(S[idx, 5] < 0.5) & (S[idx, 4] < t_end[idx])]
+    code = np.where(run, S[:, 6], 0).astype(int)
     q = np.full((4, n), np.nan)
     t = np.full(n, np.nan)
     hit = np.flatnonzero(code > 0)
     if hit.size:
-        qe, te = mapped(event, hit.size)(S[:, hit], P[:, hit])
-        q[:, hit], t[hit] = qe.full(), te.full().ravel()
+        qe, te = event(S[hit], P[hit])
+        q[:, hit], t[hit] = qe.T, te.ravel()
     return code, t, q
-
-
-def _call_padded(f, S, P):
-    """``f`` mapped over the columns of ``S, P``, padded to a multiple of 256 so that few map
-    sizes (each built once) serve every call; padding columns repeat the last one."""
-    n = S.shape[1]
-    size = -(-n // 256) * 256
-    if size != n:
-        S = np.pad(S, ((0, 0), (0, size - n)), mode="edge")
-        P = np.pad(P, ((0, 0), (0, size - n)), mode="edge")
-    return mapped(f, size)(S, P).full()[:, :n]
