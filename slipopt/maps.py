@@ -29,13 +29,17 @@ import numpy as np
 from . import flight
 from .codegen import BlockFunction
 from .coordinates import cartesian_to_polar, polar_to_cartesian
-from .model import Params, check_batch, check_rows, column
+from .exact.reference import find_foothold, low_apex_message
+from .exact.results import EventState, Status, StepResult
+from .model import Apex, Params, check_batch, check_rows, column
 from .stance.base import StanceMap
 from .stance.common import Guard
 from .stance.geyer import Geyer, SimpleVS
 from .stance.gravity import Gravity, GravityVS
 from .stance.momentum import Momentum, MomentumVS
 from .stance.schwind import IterativeVS, Schwind
+from .symbolic import evaluate, mapped
+from .terrain import Terrain
 
 __all__ = ["METHODS", "get_map", "functions", "apex_map_batch", "MapBatch", "ITERATIVE", "map_step"]
 
@@ -112,7 +116,7 @@ def _apex_expressions(method: StanceMap, detail: bool):
     if detail:
         g2 = Guard()
         q_b, t_b = method.td_to_bottom(g2, q_td, ud, par)
-        outs.update(q_td=q_td, q_b=q_b, t_b=t_b, q_lo=q_lo, valid_bottom=g2.valid)
+        outs.update(q_td=q_td, q_b=q_b, t_b=t_b, q_lo=q_lo, t_td=td["t_fall"], valid_bottom=g2.valid)
     ins = dict(apex=apex, u=u, y_ground=yg, m=m, l0=l0, g=g, f_wind=fw)
     return ins, outs
 
@@ -189,8 +193,6 @@ def apex_map_batch(name: str, apex, control, params: Params = Params(), y_ground
     if compile:
         out = _compiled_apex_map(method.key(), method)(*args)
     else:
-        from .symbolic import mapped
-
         f = _functions(method.key(), method).apex_map
         out = [o.full().T for o in mapped(f, n)(apex.T, control.T, yg[None, :], *args[3:])]
     ap, lo, _, x_toe, t_st, t_ap, valid = out
@@ -210,12 +212,6 @@ def map_step(name: str, apex, control, params: Params = Params(), terrain=None,
     the stance is the map's. ``Status.INVALID`` when the map leaves its domain. Event times
     count from the starting apex; ``bottom`` comes from the map's touchdown-to-bottom part.
     """
-    from .exact.reference import find_foothold
-    from .exact.results import EventState, Status, StepResult
-    from .model import Apex
-    from .symbolic import evaluate
-    from .terrain import Terrain
-
     method = get_map(name, **options)
     terrain = Terrain.load(terrain)
     control.check_against(params)
@@ -236,10 +232,7 @@ def map_step(name: str, apex, control, params: Params = Params(), terrain=None,
         b = evaluate(polar_to_cartesian(), q=q, x_toe=x_toe, y_ground=yg)
         return EventState(float(t), b["x"], b["y"], b["vx"], b["vy"], *map(float, q))
 
-    td = evaluate(flight.apex_to_touchdown(), x=apex.x, y=apex.y, vx=apex.vx,
-                  theta_td=control.theta_td, r_td=control.r_td, y_ground=yg, m=params.m,
-                  g=params.g, f_wind=params.f_wind)
-    t_td = td["t_fall"]
+    t_td = d["t_td"]
     events = dict(touchdown=ev(t_td, d["q_td"]), x_toe=x_toe, y_ground=yg)
     if d["valid"] < 0.5:
         return StepResult(Status.INVALID, f"the {name} map leaves its domain (no liftoff on its "
@@ -249,9 +242,5 @@ def map_step(name: str, apex, control, params: Params = Params(), terrain=None,
     events.update(liftoff=ev(t_td + d["stance_time"], d["q_lo"]), stance_time=d["stance_time"])
     nxt = Apex(*d["apex_next"])
     events.update(apex=nxt, t_apex=d["t_apex"])
-    h = terrain.height_at(nxt.x)
-    h = yg if not np.isfinite(h) else h
-    if nxt.y - h < clearance:
-        return StepResult(Status.LOW_APEX, f"next apex {nxt.y - h:.6g} m above the ground, below "
-                                           f"the clearance {clearance:.6g} m", **events)
-    return StepResult(Status.OK, **events)
+    low = low_apex_message(nxt, terrain, yg, clearance)
+    return StepResult(Status.LOW_APEX if low else Status.OK, low, **events)

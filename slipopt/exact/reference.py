@@ -24,7 +24,7 @@ from ..terrain import Terrain
 from .kernels import Event, event_surfaces
 from .results import EventState, Status, StepResult, Trajectory
 
-__all__ = ["step", "find_foothold", "Foothold"]
+__all__ = ["step", "find_foothold", "Foothold", "low_apex_message"]
 
 # Longest stance subphase integrated before giving up, in undamped spring periods.
 _MAX_PERIODS = 20.0
@@ -114,6 +114,19 @@ def find_foothold(apex: Apex, control: Control, params: Params, terrain: Terrain
     return Foothold(Status.OK, "", toe_hit.t, seg.height)
 
 
+def low_apex_message(apex: Apex, terrain: Terrain, y_ground: float, clearance: float) -> str:
+    """Why ``apex`` is below the leg's clearance over the ground under it (``""`` if it is not).
+
+    The ground under the apex is the terrain's; past the terrain's ends, the stance ground
+    ``y_ground``.
+    """
+    h = terrain.height_at(apex.x)
+    h = y_ground if not math.isfinite(h) else h
+    if apex.y - h >= clearance:
+        return ""
+    return f"next apex {apex.y - h:.6g} m above the ground, below the clearance {clearance:.6g} m"
+
+
 class _Step:
     """The state of one step being simulated (internal)."""
 
@@ -195,13 +208,8 @@ class _Step:
                                **base)
         nxt = Apex(ap["x_apex"], ap["y_apex"], ap["vx_apex"])
         base.update(apex=nxt, t_apex=float(t_lo + ap["t_rise"]))
-        h = terr.height_at(nxt.x)
-        h = yg if not math.isfinite(h) else h
-        if nxt.y - h < clearance:
-            return self.result(Status.LOW_APEX,
-                               f"next apex {nxt.y - h:.6g} m above the ground, below the "
-                               f"clearance {clearance:.6g} m", **base)
-        return self.result(Status.OK, **base)
+        low = low_apex_message(nxt, terr, yg, clearance)
+        return self.result(Status.LOW_APEX, low, **base) if low else self.result(Status.OK, **base)
 
     def stance(self, q0, t0, k, phase, x_toe, yg):
         """Integrate one stance subphase; returns ``(event, t, q)`` of the terminal event."""
