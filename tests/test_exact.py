@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from slipopt import Apex, Control, Params, Segment, Status, Terrain, neutral_angle, step
 from helpers import apex_energy
@@ -225,3 +227,20 @@ def test_leg_longer_than_rest_length():
 def test_apex_below_touchdown_height():
     with pytest.raises(ValueError, match="below the touchdown height"):
         step(Apex(0, 0.9, 1), Control.passive(0.1, 500), P)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(1.0, 2.5), st.floats(-6, 6), st.floats(-1.2, 1.2), st.floats(50, 3000),
+       st.floats(0.3, 3.0))
+def test_any_valid_input_ends_in_a_status_never_nan(y, vx, theta, k, ratio):
+    if y < math.cos(theta):
+        with pytest.raises(ValueError, match="below the touchdown height"):
+            step(Apex(0.0, y, vx), Control(theta, 1.0, 1.0, k, k * ratio), P)
+        return
+    r = step(Apex(0.0, y, vx), Control(theta, 1.0, 1.0, k, k * ratio), P, clearance=0.0)
+    assert isinstance(r.status, Status)
+    if r.apex is not None:
+        assert all(math.isfinite(v) for v in r.apex.as_list())
+        dE = apex_energy(r.apex, P) - apex_energy(Apex(0.0, y, vx), P)
+        # eq. 3.14 holds for every completed two-phase step, passive ones included
+        assert abs(dE - 0.5 * (k * ratio - k) * (1 - r.bottom.r) ** 2) <= 1e-8 * apex_energy(Apex(0, y, vx), P)

@@ -232,16 +232,17 @@ class _Step:
                         rtol=self.rtol, atol=self.atol, events=events, dense_output=True)
         fired = [(te[0], e.code, ye[0]) for te, ye, e in zip(sol.t_events, sol.y_events, events)
                  if len(te)]
-        t_stop = min(fired)[0] if fired else sol.t[-1]
+        first = min(fired, key=lambda z: z[0]) if fired else None
+        t_stop = first[0] if fired else sol.t[-1]
         collision = self.stance_collision(sol.sol, t_stop, x_toe, yg)
         if collision is not None:
             t_c, q_c = collision
             self.stance_piece(sol.sol, t0, t_c, phase, x_toe, yg)
             return Event.COLLAPSE, t0 + t_c, q_c
         self.stance_piece(sol.sol, t0, t_stop, phase, x_toe, yg)
-        if not fired:
+        if first is None:
             return None, t0 + sol.t[-1], sol.y[:, -1]
-        t_ev, code, q_ev = min(fired, key=lambda z: z[0])
+        t_ev, code, q_ev = first
         return Event(code), t0 + t_ev, np.array(q_ev)
 
     def stance_collision(self, sol, t_stop, x_toe, yg):
@@ -253,7 +254,7 @@ class _Step:
         if not solid.any():
             return None
         i = int(np.argmax(solid))
-        lo, hi = ts[i - 1], ts[i]
+        lo, hi = ts[max(i - 1, 0)], ts[i]
         g = lambda t: 0.5 - float(self._solid(sol(np.array([t])), x_toe, yg)[0])  # noqa: E731
         for _ in range(60):
             mid = (lo + hi) / 2
