@@ -31,7 +31,7 @@ from .codegen import BlockFunction
 from .coordinates import cartesian_to_polar, polar_to_cartesian
 from .exact.reference import find_foothold, low_apex_message
 from .exact.results import EventState, Status, StepResult
-from .model import Apex, Params, check_batch, check_rows, column
+from .model import Apex, Params, check_batch, check_finite, check_rows, column
 from .stance.base import StanceMap
 from .stance.common import Guard
 from .stance.geyer import Geyer, SimpleVS
@@ -218,7 +218,7 @@ def map_step(name: str, apex, control, params: Params = Params(), terrain=None,
     if not method.two_phase and control.k_d != control.k_c:
         raise ValueError(f"k_d = {control.k_d!r} must equal k_c = {control.k_c!r}: "
                          f"{name!r} is a single-stiffness map (use a *_vs map)")
-    clearance = params.l0 if clearance is None else float(clearance)
+    clearance = params.l0 if clearance is None else check_finite("clearance", clearance)
     fh = find_foothold(apex, control, params, terrain)
     if fh.status is not Status.OK:
         return StepResult(fh.status, fh.message)

@@ -14,14 +14,14 @@ __all__ = ["sym", "function", "evaluate", "evaluate_batch", "mapped"]
 _MAPS: dict = {}
 
 
-def mapped(f: ca.Function, n: int, parallel: bool = False) -> ca.Function:
+def mapped(f: ca.Function, n: int) -> ca.Function:
     """``f.map(n)``, built once per ``(f, n)``: building a map costs milliseconds."""
-    key = (id(f), n, parallel)
+    key = (id(f), n)
     hit = _MAPS.get(key)
     if hit is None or hit[0] is not f:
         if len(_MAPS) > 512:
             _MAPS.clear()
-        hit = _MAPS[key] = (f, f.map(n, "thread", 2) if parallel else f.map(n))
+        hit = _MAPS[key] = (f, f.map(n))
     return hit[1]
 
 
@@ -46,14 +46,14 @@ def evaluate(f: ca.Function, **kwargs) -> dict[str, np.ndarray | float]:
     return res
 
 
-def evaluate_batch(f: ca.Function, n: int, parallel: bool = False, **kwargs) -> dict[str, np.ndarray]:
+def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     """Evaluate ``f`` at ``n`` points at once through ``Function.map``.
 
     Each keyword is either a scalar (broadcast to every point) or an array whose last axis has
     length ``n`` (one column per point). Outputs have shape ``(n,)`` for scalars and
     ``(rows, n)`` otherwise.
     """
-    fm = mapped(f, n, parallel)
+    fm = mapped(f, n)
     args = {}
     for k, v in kwargs.items():
         a = np.asarray(v, dtype=float)

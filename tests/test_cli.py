@@ -98,3 +98,12 @@ def test_models_lists_every_map():
     lines = p.stdout.splitlines()
     assert [ln.split()[0] for ln in lines] == ["exact", *METHODS]
     assert all(len(ln.split(maxsplit=1)) == 2 for ln in lines)
+
+
+def test_bad_option_types_are_error_lines():
+    lines = [json.dumps(dict(REQ, clearance=[1])), json.dumps(dict(REQ, clearance="low")),
+             json.dumps(dict(REQ, model="momentum", clearance=None)), json.dumps(dict(REQ, terrain={"a": 1})),
+             json.dumps(dict(REQ, apex={"x": 0, "y": "high", "vx": 1}))]
+    out = _run(lines)
+    assert [o["status"] for o in out] == ["error", "error", "ok", "error", "error"]
+    assert "clearance" in out[0]["error"] and "apex.y" in out[4]["error"]

@@ -25,7 +25,7 @@ from ..coordinates import cartesian_to_polar, polar_to_cartesian
 from ..model import Params, check_batch, check_rows, column
 from ..symbolic import evaluate_batch
 from .kernels import N_PARAM, N_STATE, Event, stance_chunk, stance_event
-from .reference import _MAX_PERIODS
+from .reference import MAX_PERIODS, STATUS_OF_EVENT
 from .results import Status
 
 __all__ = ["BatchResult", "step_batch", "STATUSES", "EVENT_FIELDS", "STEP_SIZE"]
@@ -38,8 +38,6 @@ EVENT_FIELDS = ("t", "x", "y", "vx", "vy", "theta", "theta_dot", "r", "r_dot")
 STEP_SIZE = 0.1
 _CHUNK = 8
 _CODE = {s: i for i, s in enumerate(STATUSES)}
-_FAIL_OF_EVENT = {Event.FALL_FWD: Status.FALL, Event.FALL_BWD: Status.FALL,
-                  Event.COLLAPSE: Status.BODY_COLLISION, Event.REFOLD: Status.NO_LIFTOFF}
 
 
 @dataclass(frozen=True)
@@ -106,6 +104,7 @@ def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
     n = apex.shape[0]
     yg = column("y_ground", y_ground, n)
     m, l0, g, fw = params.m, params.l0, params.g, params.f_wind
+    # not check_finite: the neutral-angle search passes -inf to keep every apex
     clearance = l0 if clearance is None else float(clearance)
 
     td = evaluate_batch(flight.apex_to_touchdown(), n, x=x, y=y, vx=vx, theta_td=th, r_td=r_td,
@@ -152,7 +151,7 @@ def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
 
 
 def _fail(status, run, ev, expected):
-    for e, st in _FAIL_OF_EVENT.items():
+    for e, st in STATUS_OF_EVENT.items():
         status[run & (ev == int(e))] = _CODE[st]
     status[run & (ev == int(Event.NONE))] = _CODE[Status.NO_LIFTOFF]
 
@@ -175,7 +174,7 @@ def _stance(q0, t0, k, r_lo, phase, params: Params, run):
     P = np.zeros((n, N_PARAM))
     P[:, 0], P[:, 1], P[:, 2], P[:, 3] = k, STEP_SIZE / omega_ref, r_lo, phase
     P[:, 4], P[:, 5], P[:, 6], P[:, 7] = m, l0, g, params.f_wind
-    t_end = t0 + _MAX_PERIODS * 2 * math.pi / np.sqrt(k / m)
+    t_end = t0 + MAX_PERIODS * 2 * math.pi / np.sqrt(k / m)
     idx = np.flatnonzero(run)
     while idx.size:
         (S[idx],) = chunk(S[idx], P[idx])

@@ -17,7 +17,7 @@ from scipy.optimize import brentq
 
 from .. import flight
 from ..coordinates import cartesian_to_polar, polar_to_cartesian
-from ..model import Apex, Control, Params
+from ..model import Apex, Control, Params, check_finite
 from ..stance.dynamics import stance_rhs
 from ..symbolic import evaluate, evaluate_batch
 from ..terrain import Terrain
@@ -26,9 +26,10 @@ from .results import EventState, Status, StepResult, Trajectory
 
 __all__ = ["step", "find_foothold", "Foothold", "low_apex_message"]
 
-# Longest stance subphase integrated before giving up, in undamped spring periods.
-_MAX_PERIODS = 20.0
-_STATUS_OF_EVENT = {Event.FALL_FWD: Status.FALL, Event.FALL_BWD: Status.FALL,
+#: Longest stance subphase integrated before giving up, in undamped spring periods.
+MAX_PERIODS = 20.0
+#: The failure class of each terminal stance event other than bottom and liftoff.
+STATUS_OF_EVENT = {Event.FALL_FWD: Status.FALL, Event.FALL_BWD: Status.FALL,
                     Event.COLLAPSE: Status.BODY_COLLISION, Event.REFOLD: Status.NO_LIFTOFF}
 
 
@@ -61,7 +62,7 @@ def step(apex: Apex, control: Control, params: Params = Params(), terrain=None, 
     if not isinstance(apex, Apex) or not isinstance(control, Control):
         raise ValueError("apex must be an Apex and control a Control")
     control.check_against(params)
-    clearance = params.l0 if clearance is None else float(clearance)
+    clearance = params.l0 if clearance is None else check_finite("clearance", clearance)
     sim = _Step(apex, control, params, terrain, dense, rtol, atol)
     return sim.run(clearance)
 
@@ -227,7 +228,7 @@ class _Step:
             fun = (lambda c_, d_: (lambda _t, q: float(c_ @ q + d_)))(c, d)
             fun.terminal, fun.direction, fun.code = True, 1.0, code
             events.append(fun)
-        t_end = _MAX_PERIODS * 2 * math.pi / math.sqrt(k / p.m)
+        t_end = MAX_PERIODS * 2 * math.pi / math.sqrt(k / p.m)
         sol = solve_ivp(f, (0.0, t_end), np.asarray(q0, dtype=float), method="DOP853",
                         rtol=self.rtol, atol=self.atol, events=events, dense_output=True)
         fired = [(te[0], e.code, ye[0]) for te, ye, e in zip(sol.t_events, sol.y_events, events)
@@ -274,9 +275,9 @@ class _Step:
 
     def stance_failure(self, ev, phase_name, base):
         if ev is None:
-            return self.result(Status.NO_LIFTOFF, f"no event within {_MAX_PERIODS:g} spring "
+            return self.result(Status.NO_LIFTOFF, f"no event within {MAX_PERIODS:g} spring "
                                                    f"periods of {phase_name}", **base)
-        status = _STATUS_OF_EVENT[ev]
+        status = STATUS_OF_EVENT[ev]
         words = {Event.FALL_FWD: "the leg angle passes +pi/2", Event.FALL_BWD:
                  "the leg angle passes -pi/2", Event.COLLAPSE: "the body hits the ground or a wall",
                  Event.REFOLD: "the leg stops extending before reaching r_lo"}[ev]
