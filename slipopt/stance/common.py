@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["Guard", "Arc", "arc", "arc_through", "sweep", "radius", "radial_rate",
-           "phase_touchdown", "phase_liftoff", "PHASE_BOTTOM", "energy", "geyer_energy",
-           "h_dagger", "momentum"]
+__all__ = ["Guard", "Arc", "arc", "arc_through", "sweep", "sweep_cos", "mean_radius", "radius",
+           "radial_rate", "phase_touchdown", "phase_liftoff", "PHASE_BOTTOM", "energy",
+           "geyer_energy", "h_dagger", "momentum", "bottom_energy_residual"]
 
 #: Phase of the bottom on the sinusoid, eq. 2.18.
 PHASE_BOTTOM = 1.5 * math.pi
@@ -147,6 +147,23 @@ def sweep(arc_, phi0, phi1):
     ``dtheta = omega (1 - 2a) dt + (2 b omega / w_hat) (cos(phi1) - cos(phi0))``.
     """
     dt = (phi1 - phi0) / arc_.w_hat
-    dth = arc_.omega * (1 - 2 * arc_.a) * dt + 2 * arc_.b * arc_.omega / arc_.w_hat * (
-        ca.cos(phi1) - ca.cos(phi0))
-    return dt, dth
+    return dt, sweep_cos(arc_, dt, ca.cos(phi0), ca.cos(phi1))
+
+
+def sweep_cos(arc_, dt, cos0, cos1):
+    """``dtheta`` of eq. 2.21 from the duration and the cosines of the two phases."""
+    return arc_.omega * (1 - 2 * arc_.a) * dt + 2 * arc_.b * arc_.omega / arc_.w_hat * (cos1 - cos0)
+
+
+def mean_radius(arc_, dphi, cos0, cos1, l0):
+    """Time-mean leg length over ``dphi`` of phase (the integral of eq. 2.16, section 3.2.1's
+    ``q_rav``) [m]."""
+    return l0 * (1 + arc_.a) - arc_.b * l0 * (cos1 - cos0) / dphi
+
+
+def bottom_energy_residual(r, p, cos_b, E, k, m, l0, g):
+    """``f(r) = p^2/(2 m r^2) + k (l0 - r)^2/2 + m g r cos_b - E`` and ``df/dr``: the energy
+    balance at a bottom (``r_dot = 0``) of leg length ``r``; ``r^2 f`` is eq. 3.26's quartic."""
+    f = p**2 / (2 * m * r**2) + k * (l0 - r) ** 2 / 2 + m * g * r * cos_b - E
+    df = -p**2 / (m * r**3) - k * (l0 - r) + m * g * cos_b
+    return f, df

@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 
 from .base import StanceMap
-from .common import PHASE_BOTTOM, momentum, phase_liftoff, radial_rate, sweep
+from .common import PHASE_BOTTOM, mean_radius, momentum, phase_liftoff, radial_rate, sweep
 from .geyer import geyer_compression, geyer_decompression
 
 __all__ = ["Gravity", "GravityVS", "correction"]
@@ -34,7 +34,7 @@ def correction(arc_, phi_i, phi_f, th_i, th_f, par):
     """``P_c`` of eq. 3.3 over the arc between phases ``phi_i`` and ``phi_f`` [kg m^2/s]."""
     m, l0, g = par["m"], par["l0"], par["g"]
     dt = (phi_f - phi_i) / arc_.w_hat
-    q_rav = l0 * (1 + arc_.a) - arc_.b * l0 * (ca.cos(phi_f) - ca.cos(phi_i)) / (arc_.w_hat * dt)
+    q_rav = mean_radius(arc_, phi_f - phi_i, ca.cos(phi_i), ca.cos(phi_f), l0)
     return dt * m * g * q_rav * (ca.sin(th_i) + ca.sin(th_f)) / 2
 
 

@@ -27,11 +27,13 @@ state (``arc_through``), so touchdown and bottom are met exactly.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import casadi as ca
 
 from .base import StanceMap
-from .common import PHASE_BOTTOM, arc_through, energy, momentum, phase_liftoff, phase_touchdown
+from .common import (PHASE_BOTTOM, arc_through, bottom_energy_residual, energy, mean_radius,
+                     momentum, phase_liftoff, phase_touchdown, sweep_cos)
 
 __all__ = ["Momentum", "MomentumVS"]
 
@@ -88,11 +90,8 @@ class _Subphase:
     def nodes_theta_linear(self, p_mean):
         """``theta`` at the nodes on Geyer's linearised sweep (eq. 2.21; ``cos(phi) = sin(x)``):
         cheaper, for the first pass's torque estimate."""
-        m, l0 = self.par["m"], self.par["l0"]
-        a_ = self.arc
-        om = p_mean / (m * l0**2)
-        return [self.th0 + om * (1 - 2 * a_.a) * tj + 2 * a_.b * om / a_.w_hat * (sj - self.sin_x[0])
-                for tj, sj in zip(self.t, self.sin_x)]
+        a_ = replace(self.arc, omega=p_mean / (self.par["m"] * self.par["l0"] ** 2))
+        return [self.th0 + sweep_cos(a_, tj, self.sin_x[0], sj) for tj, sj in zip(self.t, self.sin_x)]
 
     def nodes_theta(self, p_mean):
         """``theta`` at the nodes for a constant momentum, exact in ``rho`` (``_j2``)."""
@@ -122,9 +121,8 @@ class _Subphase:
 
     def mean_length(self):
         """Time-mean of the leg length over the subphase [m], exact on the arc."""
-        l0, a_ = self.par["l0"], self.arc
-        dx = ca.fmax(self.x1 - self.x0, 1e-12)
-        return l0 * (1 + a_.a - a_.b * (self.sin_x[-1] - self.sin_x[0]) / dx)
+        return mean_radius(self.arc, ca.fmax(self.x1 - self.x0, 1e-12), self.sin_x[0],
+                           self.sin_x[-1], self.par["l0"])
 
 
 class MomentumVS(StanceMap):
@@ -153,8 +151,7 @@ class MomentumVS(StanceMap):
         r = sub.r[-1]
         E = energy(q_td, k, m, l0, g)
         # one Newton step on the energy at the bottom (r_dot = 0) refines the arc's bottom
-        f = p_b**2 / (2 * m * r**2) + k * (l0 - r) ** 2 / 2 + m * g * r * ca.cos(th_b) - E
-        df = -p_b**2 / (m * r**3) - k * (l0 - r) + m * g * ca.cos(th_b)
+        f, df = bottom_energy_residual(r, p_b, ca.cos(th_b), E, k, m, l0, g)
         r_b = ca.if_else(df < 0, r - f / ca.fmin(df, -1e-300), r)
         r_b = guard.positive(ca.fmin(r_b, q_td[2]))
         return self.state(th_b, p_b / (m * r_b**2), r_b, 0), sub.t[-1]

@@ -53,8 +53,8 @@ import math
 import casadi as ca
 
 from .base import StanceMap
-from .common import (PHASE_BOTTOM, arc, arc_through, energy, geyer_energy, h_dagger, momentum,
-                     phase_liftoff, radius, sweep)
+from .common import (PHASE_BOTTOM, arc, arc_through, bottom_energy_residual, energy, geyer_energy,
+                     h_dagger, momentum, radius, sweep)
 
 __all__ = ["Schwind", "IterativeVS", "bottom_length_quartic"]
 
@@ -71,15 +71,14 @@ def bottom_length_quartic(guard, E, p, k, m, l0, g, cos_b=1.0):
     one term alone reaches ``E`` climbs monotonically to that root. The guard records whether
     ``f`` reaches 0 at all.
     """
-    f = lambda r: p**2 / (2 * m * r**2) + k * (l0 - r) ** 2 / 2 + m * g * r * cos_b - E  # noqa: E731
-    df = lambda r: -p**2 / (m * r**3) - k * (l0 - r) + m * g * cos_b  # noqa: E731
     r = ca.fmax(ca.fmax(ca.fabs(p) / ca.sqrt(2 * m * ca.fmax(E, 1e-12)),
                         l0 - ca.sqrt(2 * ca.fmax(E, 0) / k)), 1e-6 * l0)
     for _ in range(_NEWTON):
-        d = df(r)
-        step = ca.if_else(d < 0, -f(r) / ca.fmin(d, -1e-300), 0)
+        f, d = bottom_energy_residual(r, p, cos_b, E, k, m, l0, g)
+        step = ca.if_else(d < 0, -f / ca.fmin(d, -1e-300), 0)
         r = ca.fmin(r + ca.fmax(step, 0), l0)
-    guard.conditions.append(ca.fabs(f(r)) <= 1e-9 * ca.fmax(ca.fabs(E), 1))
+    f, _ = bottom_energy_residual(r, p, cos_b, E, k, m, l0, g)
+    guard.conditions.append(ca.fabs(f) <= 1e-9 * ca.fmax(ca.fabs(E), 1))
     return r
 
 
