@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from .dynamics import stance_energy
+
 __all__ = ["Guard", "Arc", "arc", "arc_through", "sweep", "sweep_cos", "mean_radius", "radius",
            "radial_rate", "phase_touchdown", "phase_liftoff", "PHASE_BOTTOM", "energy",
            "geyer_energy", "h_dagger", "momentum", "bottom_energy_residual"]
@@ -72,9 +74,9 @@ def momentum(q, m):
 
 
 def energy(q, k, m, l0, g):
-    """Hamiltonian energy of the stance (eq. 2.23's H, toe ground at 0) [J]."""
-    th, thd, r, rd = q[0], q[1], q[2], q[3]
-    return m * (rd**2 + (r * thd) ** 2) / 2 + k * (l0 - r) ** 2 / 2 + m * g * r * ca.cos(th)
+    """Hamiltonian energy of the stance (eq. 2.23's H, toe ground at 0) [J]: the exact
+    simulator's stance energy, inlined."""
+    return stance_energy()(q, k, 0, m, l0, g)
 
 
 def geyer_energy(q, p, k, m, l0, g):

@@ -32,8 +32,8 @@ from dataclasses import replace
 import casadi as ca
 
 from .base import StanceMap
-from .common import (PHASE_BOTTOM, arc_through, bottom_energy_residual, energy, mean_radius,
-                     momentum, phase_liftoff, phase_touchdown, sweep_cos)
+from .common import (PHASE_BOTTOM, arc_through, bottom_energy_residual, energy, h_dagger,
+                     mean_radius, momentum, phase_liftoff, phase_touchdown, sweep_cos)
 
 __all__ = ["Momentum", "MomentumVS"]
 
@@ -164,8 +164,7 @@ class MomentumVS(StanceMap):
             E = energy(q_b, k, m, l0, g)
         guard.conditions.append(r_lo > q_b[2])
         sub, th_lo, p_lo = self._subphase(guard, q_b, momentum(q_b, m), k, "d", r_lo / l0 - 1, par)
-        rd = guard.sqrt(2 / m * (E - k * (l0 - r_lo) ** 2 / 2 - m * g * r_lo * ca.cos(th_lo))
-                        - (p_lo / (m * r_lo)) ** 2)
+        rd = h_dagger(guard, r_lo, th_lo, p_lo, E, k, m, l0, g) / m
         return self.state(th_lo, p_lo / (m * r_lo**2), r_lo, rd), sub.t[-1]
 
 
