@@ -137,6 +137,34 @@ def _bar(total, desc, enabled):
                 dynamic_ncols=True)
 
 
+def _run_chunks(runner, fn, n_chunks, args_of, store, folder, desc, progress):
+    """Compute chunk ``i`` as ``fn(*args_of(i))`` unless ``folder`` holds it already, and hand
+    every chunk's result to ``store(i, result, fresh)``; fresh results are written to ``folder``
+    (atomically) before ``store`` sees them. ``args_of(i)`` is ``None`` for a chunk with nothing
+    to compute (an empty result)."""
+    jobs = []
+    for i in range(n_chunks):
+        f = folder / f"{i:05d}.npz" if folder is not None else None
+        if f is not None and f.exists():
+            store(i, dict(np.load(f)))
+            continue
+        args = args_of(i)
+        if args is None:
+            store(i, {})
+            continue
+        jobs.append((i, args))
+
+    def keep(i, res):
+        if folder is not None:
+            _save_npz(folder / f"{i:05d}.npz", **res)
+        store(i, res, True)
+
+    bar = _bar(len(jobs), desc, progress and bool(jobs))
+    runner.run(fn, jobs, keep, bar.update if bar else (lambda k: None))
+    if bar:
+        bar.close()
+
+
 def run_study(study: Study, out: Path | str | None = None, workers: int = 1,
               scheduler: str | None = None, progress: bool | None = None,
               stop_after: int | None = None) -> StudyResult:
@@ -166,27 +194,17 @@ def run_study(study: Study, out: Path | str | None = None, workers: int = 1,
         combos = study.combos()
         n_c = len(combos["apex_height"])
         theta_n = np.full(n_c, np.nan)
-        n_jobs = -(-n_c // NEUTRAL_CHUNK)
-        done = np.zeros(n_jobs, dtype=bool)
 
-        def store_neutral(i, res):
+        def store_neutral(i, res, fresh=False):
             theta_n[i * NEUTRAL_CHUNK:(i + 1) * NEUTRAL_CHUNK] = res["theta"]
-            done[i] = True
-            if out is not None:
-                _save_npz(out / "neutral" / f"{i:05d}.npz", **res)
 
-        jobs = []
-        for i in range(n_jobs):
+        def neutral_args(i):
             sl = slice(i * NEUTRAL_CHUNK, (i + 1) * NEUTRAL_CHUNK)
-            f = out / "neutral" / f"{i:05d}.npz" if out is not None else None
-            if f is not None and f.exists():
-                store_neutral(i, dict(np.load(f)))
-                continue
-            jobs.append((i, (pdict, study.neutral, *(combos[a][sl] for a in AXES[:4]))))
-        bar = _bar(len(jobs), f"{study.name}: neutral angles", progress and bool(jobs))
-        runner.run(neutral_chunk, jobs, store_neutral, bar.update if bar else (lambda k: None))
-        if bar:
-            bar.close()
+            return (pdict, study.neutral, *(combos[a][sl] for a in AXES[:4]))
+
+        _run_chunks(runner, neutral_chunk, -(-n_c // NEUTRAL_CHUNK), neutral_args, store_neutral,
+                    out / "neutral" if out is not None else None,
+                    f"{study.name}: neutral angles", progress)
 
         s = study.samples()
         n = study.size
@@ -205,36 +223,24 @@ def run_study(study: Study, out: Path | str | None = None, workers: int = 1,
         truth = {"status": np.full(n, -1, dtype=int), "apex": np.full((n, 3), np.nan),
                  "v_lo": np.full((n, 2), np.nan), "x_toe": np.full(n, np.nan),
                  "r_b": np.full(n, np.nan)}
-        n_chunks = -(-n // study.chunk)
-        new = [0]
+        computed = [0]
 
-        def store_truth(i, res):
+        def store_truth(i, res, fresh=False):
             idx = np.flatnonzero(runnable[i * study.chunk:(i + 1) * study.chunk]) + i * study.chunk
             for k, v in res.items():
                 truth[k][idx] = v
-            if out is not None:
-                _save_npz(out / "truth" / f"{i:05d}.npz", **res)
-                new[0] += 1
-                if stop_after is not None and new[0] >= stop_after:
-                    raise KeyboardInterrupt(f"stopped after {stop_after} chunks")
+            computed[0] += fresh
+            if stop_after is not None and computed[0] >= stop_after:
+                raise KeyboardInterrupt(f"stopped after {stop_after} chunks")
 
-        jobs = []
-        for i in range(n_chunks):
+        def truth_args(i):
             sl = slice(i * study.chunk, (i + 1) * study.chunk)
-            f = out / "truth" / f"{i:05d}.npz" if out is not None else None
-            if f is not None and f.exists():
-                store_truth(i, dict(np.load(f)))
-                continue
             r = runnable[sl]
-            if not r.any():
-                store_truth(i, {k: v[sl][r] for k, v in truth.items()})
-                continue
-            jobs.append((i, (pdict, apex[sl][r], ctrl[sl][r])))
-        new[0] = 0
-        bar = _bar(len(jobs), f"{study.name}: exact steps", progress and bool(jobs))
-        runner.run(truth_chunk, jobs, store_truth, bar.update if bar else (lambda k: None))
-        if bar:
-            bar.close()
+            return (pdict, apex[sl][r], ctrl[sl][r]) if r.any() else None
+
+        _run_chunks(runner, truth_chunk, -(-n // study.chunk), truth_args, store_truth,
+                    out / "truth" if out is not None else None,
+                    f"{study.name}: exact steps", progress)
     finally:
         runner.close()
 

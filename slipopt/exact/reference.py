@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from .. import flight
 from ..coordinates import cartesian_to_polar, polar_to_cartesian

@@ -64,7 +64,7 @@ class _Subphase:
     def __init__(self, guard, th0, p0, rho0, rhod0, k, kind, rho_end, par, omega, g_eff,
                  r_lin=None, nodes=None):
         nodes = NODES if nodes is None else nodes
-        m, l0, g = par["m"], par["l0"], par["g"]
+        m, l0 = par["m"], par["l0"]
         self.arc = a_ = arc_through(guard, omega, rho0, rhod0, k, m, l0, g_eff, r_lin)
         if kind == "c":
             phi0, phi1 = phase_touchdown(guard, a_, rho0), PHASE_BOTTOM

@@ -167,10 +167,10 @@ class IterativeVS(StanceMap):
                 th, p, _ = self._iterate(_Guard0(), self.iterations, r_b, start, zeroth, E, k, -1,
                                          xi_of, par)
                 r_b = bottom_length_quartic(_Guard0(), E, p, k, m, l0, g, ca.cos(th))
-            th_, p_, _ = self._iterate(_Guard0(), self.iterations, r_b, start, zeroth, E, k, -1,
-                                       xi_of, par)
-            bottom_length_quartic(guard, E, p_, k, m, l0, g, ca.cos(th_))  # records whether it exists
         th, p, t = self._iterate(guard, self.iterations, r_b, start, zeroth, E, k, -1, xi_of, par)
+        if self.bottom == "consistent":
+            # the balance with the final iterate's angle and momentum must still have a root
+            bottom_length_quartic(guard, E, p, k, m, l0, g, ca.cos(th))
         return self.state(th, p / (m * r_b**2), r_b, 0), t
 
     def bottom_to_lo(self, guard, q_b, u, par, E=None):
