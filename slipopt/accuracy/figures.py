@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_path
 from .run import StudyResult
 
 __all__ = ["write_figures", "cell_means"]
@@ -181,8 +182,7 @@ def _listed(colors):
 
 
 def _save(fig, path: Path, plt) -> Path:
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_path(path, ".png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
     return path

@@ -12,9 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +24,7 @@ from ..exact.neutral import neutral_angle_batch
 from ..exact.results import Status
 from ..maps import apex_map_batch
 from ..model import Params
+from .atomic import atomic_path
 from .metrics import pe_ap, pe_lov
 from .study import AXES, Study
 
@@ -63,14 +62,8 @@ def _fingerprint(study: Study) -> str:
 
 def _save_npz(path: Path, **arrays):
     """Write ``arrays`` to ``path`` atomically."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
-    os.close(fd)
-    try:
+    with atomic_path(path, ".npz") as tmp:
         np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def neutral_chunk(params: dict, definition: str, y, vx, k_c, k_ratio) -> dict:

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import gzip
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_path
 from .run import StudyResult
 from .study import AXES
 
@@ -71,22 +70,11 @@ def summarize(result: StudyResult) -> dict:
     return out
 
 
-def _atomic_write(path: Path, data: bytes):
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
 def write_summary(result: StudyResult, path) -> dict:
     path = Path(path)
     s = summarize(result)
-    _atomic_write(path, (json.dumps(s, indent=1) + "\n").encode())
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(s, indent=1) + "\n")
     return s
 
 
@@ -108,16 +96,7 @@ def write_table(result: StudyResult, path) -> list[str]:
                      f"{m}_pe_lov": result.pe_lov[m]})
     names = list(cols)
     table = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    os.close(fd)
-    try:
-        with gzip.open(tmp, "wt") as f:
-            f.write(",".join(names) + "\n")
-            np.savetxt(f, table, delimiter=",", fmt="%.10g")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic_path(path) as tmp, gzip.open(tmp, "wt") as f:
+        f.write(",".join(names) + "\n")
+        np.savetxt(f, table, delimiter=",", fmt="%.10g")
     return names
