@@ -67,12 +67,8 @@ def _cmd_accuracy(args) -> int:
     t0 = time.perf_counter()
     try:
         study = load_study(_study_path(args.study, args.quick))
-    except ValueError as e:
-        print(f"slipopt accuracy: {e}", file=sys.stderr)
-        return 2
-    out = Path(args.out or f"out/accuracy/{study.name}")
-    out.mkdir(parents=True, exist_ok=True)
-    try:
+        out = Path(args.out or f"out/accuracy/{study.name}")
+        out.mkdir(parents=True, exist_ok=True)
         result = run_study(study, out / "cache", workers=args.workers, scheduler=args.scheduler)
     except ValueError as e:
         print(f"slipopt accuracy: {e}", file=sys.stderr)
@@ -88,9 +84,14 @@ def _cmd_accuracy(args) -> int:
     print(f"{study.name}: {summary['samples']} samples, {summary['valid']} valid "
           f"({dt:.1f} s); results in {out}/")
     width = max(len(m) for m in summary["methods"])
+
+    def pct(x, digits):  # a method valid on no sample has no statistics
+        return "-" if x is None else f"{x:.{digits}f}"
+
     for m, e in summary["methods"].items():
-        print(f"  {m:<{width}}  PE_ap mean {e['pe_ap']['mean']:.3f} %  max {e['pe_ap']['max']:.2f} %"
-              f"   PE_lov mean {e['pe_lov']['mean']:.3f} %  max {e['pe_lov']['max']:.2f} %")
+        a, lo = e["pe_ap"], e["pe_lov"]
+        print(f"  {m:<{width}}  PE_ap mean {pct(a['mean'], 3)} %  max {pct(a['max'], 2)} %"
+              f"   PE_lov mean {pct(lo['mean'], 3)} %  max {pct(lo['max'], 2)} %")
     print(f"  {len(figs)} figures, summary.json, samples.csv.gz")
     return 0
 
