@@ -16,14 +16,15 @@ import time
 import numpy as np
 
 from slipopt import Apex, Control, step, step_batch
+from slipopt.layouts import APEX, CONTROL
 
 
 def samples(n, seed=0):
     rng = np.random.default_rng(seed)
-    apex = np.column_stack([np.zeros(n), rng.uniform(1.1, 1.5, n), rng.uniform(0, 5, n)])
+    apex = APEX.stack(x=np.zeros(n), y=rng.uniform(1.1, 1.5, n), vx=rng.uniform(0, 5, n))
     k = rng.uniform(250, 1000, n)
-    ctrl = np.column_stack([rng.uniform(0.0, 0.45, n), np.ones(n), np.ones(n), k,
-                            k * rng.uniform(0.5, 2, n)])
+    ctrl = CONTROL.stack(theta_td=rng.uniform(0.0, 0.45, n), r_td=np.ones(n), r_lo=np.ones(n),
+                         k_c=k, k_d=k * rng.uniform(0.5, 2, n))
     return apex, ctrl
 
 
@@ -46,7 +47,7 @@ def main():
     loop_times, diffs = [], []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        refs = [step(Apex(*a), Control(*c), clearance=0.0) for a, c in zip(apex[:args.loop], ctrl[:args.loop])]
+        refs = [step(Apex.from_array(a), Control.from_array(c), clearance=0.0) for a, c in zip(apex[:args.loop], ctrl[:args.loop])]
         loop_times.append(time.perf_counter() - t0)
     for i, r in enumerate(refs):
         if r.apex is not None:

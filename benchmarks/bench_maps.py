@@ -15,14 +15,16 @@ import time
 import numpy as np
 
 from slipopt import step_batch
+from slipopt.layouts import APEX, CONTROL
 from slipopt.maps import ITERATIVE, METHODS, apex_map_batch
 
 
 def points(n, seed=0):
     rng = np.random.default_rng(seed)
-    apex = np.column_stack([np.zeros(n), rng.uniform(1.1, 1.5, n), rng.uniform(0, 8, n)])
+    apex = APEX.stack(x=np.zeros(n), y=rng.uniform(1.1, 1.5, n), vx=rng.uniform(0, 8, n))
     k = rng.uniform(125, 1000, n)
-    ctrl = np.column_stack([rng.uniform(0.0, 0.4, n), np.ones(n), np.ones(n), k, k])
+    ctrl = CONTROL.stack(theta_td=rng.uniform(0.0, 0.4, n), r_td=np.ones(n), r_lo=np.ones(n), k_c=k,
+                         k_d=k)
     return apex, ctrl
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from slipopt.accuracy.metrics import pe_ap, pe_lov
+from slipopt.layouts import APEX, BODY, CONTROL, VELOCITY
 from slipopt.accuracy.run import run_study
 from slipopt.accuracy.study import load_study
 from slipopt.maps import apex_map_batch
@@ -29,13 +30,14 @@ def main():
     v = r.valid
     n = int(v.sum())
     s = r.samples
-    apex = np.column_stack([np.zeros(n), s["apex_height"][v], s["speed"][v]])
-    ctrl = np.column_stack([s["theta_td"][v], np.ones(n), np.ones(n), s["k_c"][v], s["k_c"][v]])
+    apex = APEX.stack(x=np.zeros(n), y=s["apex_height"][v], vx=s["speed"][v])
+    ctrl = CONTROL.stack(theta_td=s["theta_td"][v], r_td=np.ones(n), r_lo=np.ones(n), k_c=s["k_c"][v],
+                         k_d=s["k_c"][v])
     ex_apex, ex_v, x_toe = r.exact["apex"][v], r.exact["v_lo"][v], r.exact["x_toe"][v]
 
     def errors(name, **opts):
         mb = apex_map_batch(name, apex, ctrl, **opts)
-        return mb.valid, pe_ap(ex_apex, mb.apex, x_toe), pe_lov(ex_v, mb.liftoff[:, 2:4])
+        return mb.valid, pe_ap(ex_apex, mb.apex, x_toe), pe_lov(ex_v, mb.liftoff[:, BODY.offset(VELOCITY, "vx")])
 
     print(f"{n} valid samples of {study.name}")
     print(f"{'bottom':>11s} {'n':>3s} {'in domain':>10s} {'PE_ap':>8s} {'PE_lov':>8s}")

@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from slipopt import neutral_angle_batch, step_batch  # noqa: E402
+from slipopt.layouts import APEX, CONTROL  # noqa: E402
 
 
 def main():
@@ -26,11 +27,14 @@ def main():
     ks = np.linspace(200, 1000, 30)
     T, K = np.meshgrid(thetas, ks)
     n = T.size
-    ctrl = np.column_stack([T.ravel(), np.ones(n), np.ones(n), K.ravel(), K.ravel()])
-    res = step_batch(np.tile([0.0, y0, vx0], (n, 1)), ctrl, clearance=0.0)
+    ctrl = CONTROL.stack(theta_td=T.ravel(), r_td=np.ones(n), r_lo=np.ones(n), k_c=K.ravel(),
+                         k_d=K.ravel())
+    res = step_batch(APEX.stack(x=np.zeros(n), y=np.full(n, y0), vx=np.full(n, vx0)), ctrl,
+                     clearance=0.0)
     neutral = neutral_angle_batch(np.full(ks.size, y0), np.full(ks.size, vx0), ks)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-    for ax, col, label in ((axes[0], 1, "next apex height y [m]"), (axes[1], 2, "next apex speed vx [m/s]")):
+    for ax, col, label in ((axes[0], APEX.y, "next apex height y [m]"),
+                           (axes[1], APEX.vx, "next apex speed vx [m/s]")):
         z = res.apex[:, col].reshape(T.shape)
         cs = ax.contourf(T, K, z, 20)
         fig.colorbar(cs, ax=ax, label=label)

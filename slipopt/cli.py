@@ -1,4 +1,4 @@
-"""Command line: ``slipopt step``, ``slipopt models``, ``slipopt demo``.
+"""Command line: ``slipopt step``, ``slipopt models``, ``slipopt accuracy``, ``slipopt demo``.
 
 A thin layer over the library: every command calls the public API and formats its answer.
 """
@@ -27,7 +27,7 @@ def _cmd_step(args) -> int:
 
 
 def _cmd_models(args) -> int:
-    from .registry import MODELS
+    from .models import MODELS
 
     width = max(len(n) for n in MODELS)
     for name, entry in MODELS.items():
@@ -36,7 +36,7 @@ def _cmd_models(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from .demo import run_demo
+    from .examples.demo import run_demo
 
     summary = run_demo(args.out, args.terrain)
     print(f"{summary['steps']} exact steps, last status {summary['last_status']}; "

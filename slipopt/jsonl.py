@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 from typing import IO, Iterable
 
-from . import registry
+from . import models
 from .model import Apex, Control, Params
 from .terrain import Terrain
 
@@ -31,7 +31,7 @@ def handle(request) -> dict:
     """Answer one decoded request (see module doc); raises ``ValueError`` on bad input."""
     if not isinstance(request, dict):
         raise ValueError(f"a request must be a JSON object, got {type(request).__name__}")
-    entry = registry.get(request.get("model", "exact"))
+    entry = models.get(request.get("model", "exact"))
     unknown = sorted(set(request) - _KEYS - set(entry.options))
     if unknown:
         raise ValueError(f"unknown field(s) {unknown} for model {entry.name!r}")

@@ -12,8 +12,10 @@ from dataclasses import MISSING, asdict, dataclass, fields
 
 import numpy as np
 
+from .layouts import APEX, CONTROL
+
 __all__ = ["Params", "Control", "Apex", "check_finite", "check_positive", "column", "check_rows",
-           "check_batch", "read_toml"]
+           "check_batch", "check_fields", "read_toml"]
 
 
 def check_finite(name: str, value) -> float:
@@ -71,28 +73,37 @@ def check_rows(name: str, a: np.ndarray, ok: np.ndarray, why: str) -> None:
         raise ValueError(f"{name}[{i}] = {a[i]!r}: {why}")
 
 
+def _control_rules(l0: float | None):
+    """The bounds of every control field, written once (``Control`` and ``check_batch``):
+    ``(field, test on an array, why)``. Leg lengths are checked against ``l0`` when it is
+    known, else only for being positive."""
+    leg = ((lambda a: (a > 0) & (a <= l0), f"must lie in (0, l0 = {l0!r}]") if l0 is not None
+           else (lambda a: a > 0, "must be positive"))
+    stiff = (lambda a: a > 0, "must be positive")
+    return {"theta_td": (lambda a: np.abs(a) < math.pi / 2, "must lie in (-pi/2, pi/2)"),
+            "r_td": leg, "r_lo": leg, "k_c": stiff, "k_d": stiff}
+
+
 def check_batch(apex, control, l0: float):
-    """Validate batch inputs: ``apex (n, 3)`` and ``control (n, 5)`` arrays as in ``Apex`` and
-    ``Control``; returns them as float arrays and the columns ``(x, y, vx, theta_td, r_td, r_lo,
-    k_c, k_d)``."""
+    """Validate batch inputs: ``apex (n, 3)`` in the ``APEX`` layout and ``control (n, 5)`` in
+    the ``CONTROL`` layout (``slipopt.layouts``); returns them as float arrays."""
     apex = np.atleast_2d(np.asarray(apex, dtype=float))
     control = np.atleast_2d(np.asarray(control, dtype=float))
-    if apex.ndim != 2 or apex.shape[1] != 3:
-        raise ValueError(f"apex must have shape (n, 3) (x, y, vx), got {apex.shape}")
+    if apex.ndim != 2 or apex.shape[1] != APEX.size:
+        raise ValueError(f"apex must have shape (n, {APEX.size}) ({', '.join(APEX.fields)}), "
+                         f"got {apex.shape}")
     n = apex.shape[0]
-    if control.shape != (n, 5):
-        raise ValueError(f"control must have shape ({n}, 5) (theta_td, r_td, r_lo, k_c, k_d), "
-                         f"got {control.shape}")
-    cols = [column(f"apex.{c}", apex[:, i], n) for i, c in enumerate(("x", "y", "vx"))]
-    cols += [column(c, control[:, i], n) for i, c in
-             enumerate(("theta_td", "r_td", "r_lo", "k_c", "k_d"))]
-    th, r_td, r_lo, k_c, k_d = cols[3:]
-    check_rows("theta_td", th, np.abs(th) < math.pi / 2, "must lie in (-pi/2, pi/2)")
-    for name, a in (("r_td", r_td), ("r_lo", r_lo)):
-        check_rows(name, a, (a > 0) & (a <= l0), f"must lie in (0, l0 = {l0!r}]")
-    for name, a in (("k_c", k_c), ("k_d", k_d)):
-        check_rows(name, a, a > 0, "must be positive")
-    return apex, control, cols
+    if control.shape != (n, CONTROL.size):
+        raise ValueError(f"control must have shape ({n}, {CONTROL.size}) "
+                         f"({', '.join(CONTROL.fields)}), got {control.shape}")
+    for f, a in APEX.columns(apex).items():
+        column(f"apex.{f}", a, n)
+    rules = _control_rules(l0)
+    for f, a in CONTROL.columns(control).items():
+        column(f, a, n)
+        test, why = rules[f]
+        check_rows(f, a, test(a), why)
+    return apex, control
 
 
 @dataclass(frozen=True)
@@ -153,12 +164,11 @@ class Control:
     k_d: float
 
     def __post_init__(self):
-        th = check_finite("theta_td", self.theta_td)
-        if not -math.pi / 2 < th < math.pi / 2:
-            raise ValueError(f"theta_td must lie in (-pi/2, pi/2), got {th!r}")
-        object.__setattr__(self, "theta_td", th)
-        for name in ("r_td", "r_lo", "k_c", "k_d"):
-            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        for name, (test, why) in _control_rules(None).items():
+            v = check_finite(name, getattr(self, name))
+            if not test(np.float64(v)):
+                raise ValueError(f"{name} {why}, got {v!r}")
+            object.__setattr__(self, name, v)
 
     @classmethod
     def passive(cls, theta_td: float, k: float, l0: float = 1.0) -> "Control":
@@ -185,8 +195,14 @@ class Control:
                     "the spring only pushes"
                 )
 
+    @classmethod
+    def from_array(cls, u) -> "Control":
+        """From a vector in the ``CONTROL`` layout."""
+        return cls(**{f: float(v) for f, v in CONTROL.unpack(u).items()})
+
     def as_list(self) -> list[float]:
-        return [self.theta_td, self.r_td, self.r_lo, self.k_c, self.k_d]
+        """The control in the ``CONTROL`` layout."""
+        return [getattr(self, f) for f in CONTROL.fields]
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -208,21 +224,33 @@ class Apex:
     def from_dict(cls, d: dict) -> "Apex":
         return cls(**_known_keys(cls, d, "apex"))
 
+    @classmethod
+    def from_array(cls, a) -> "Apex":
+        """From a vector in the ``APEX`` layout."""
+        return cls(**{f: float(v) for f, v in APEX.unpack(a).items()})
+
     def as_list(self) -> list[float]:
-        return [self.x, self.y, self.vx]
+        """The apex in the ``APEX`` layout."""
+        return [getattr(self, f) for f in APEX.fields]
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
-def _known_keys(cls, d, what: str) -> dict:
+def check_fields(what: str, d, allowed, required=()) -> dict:
+    """``d`` if it is a mapping whose keys are among ``allowed`` and include ``required``;
+    else ``ValueError`` saying which fields of ``what`` are unknown or missing."""
     if not isinstance(d, dict):
         raise ValueError(f"{what} must be an object with fields, got {d!r}")
-    names = {f.name for f in fields(cls)}
-    unknown = sorted(set(d) - names)
+    unknown = sorted(set(d) - set(allowed))
     if unknown:
-        raise ValueError(f"{what}: unknown field(s) {unknown}; expected some of {sorted(names)}")
-    missing = [f.name for f in fields(cls) if f.name not in d and f.default is MISSING]
+        raise ValueError(f"{what}: unknown field(s) {unknown}; expected some of {sorted(allowed)}")
+    missing = [f for f in required if f not in d]
     if missing:
         raise ValueError(f"{what}: missing field(s) {missing}")
     return d
+
+
+def _known_keys(cls, d, what: str) -> dict:
+    return check_fields(what, d, [f.name for f in fields(cls)],
+                        [f.name for f in fields(cls) if f.default is MISSING])

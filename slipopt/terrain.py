@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import check_finite, read_toml
+from .model import check_fields, check_finite, read_toml
 
-__all__ = ["Segment", "Terrain", "Entry"]
+__all__ = ["Segment", "Terrain", "Entry", "QuadraticPath"]
 
 # Geometry tolerance [m, s]: touching a face within this is contact, not penetration.
 _TOL = 1e-12
@@ -151,70 +151,73 @@ class Terrain:
         """Whether the point ``(x, y)`` lies strictly inside the ground."""
         return y < self.height_at(x) - tol
 
-    def first_entry(self, p0, v, a, t_max: float) -> Entry | None:
-        """First time in ``[0, t_max]`` a point on ``p0 + v t + a t^2 / 2`` enters the ground.
+    def first_entry(self, path: "QuadraticPath", t_max: float) -> Entry | None:
+        """First time in ``[0, t_max]`` a point moving on ``path`` enters the ground.
 
-        ``p0, v, a`` are 2-vectors (x, y). Candidate times are the exact roots of the path
-        crossing every segment height and edge; the first interval between candidates whose
-        middle lies in the solid starts the entry. Returns ``None`` if the path stays clear.
+        Candidate times are the exact roots of the path crossing every segment height and
+        edge; the first interval between candidates whose middle lies in the solid starts the
+        entry. Returns ``None`` if the path stays clear.
         """
-        p0, v, a = (np.asarray(z, dtype=float) for z in (p0, v, a))
         cand = {0.0, float(t_max)}
         for s in self.segments:
-            cand.update(_roots(p0[1], v[1], a[1], s.height, t_max))
+            cand.update(path.crossings(1, s.height, t_max))
         for e in self._edges:
             if math.isfinite(e):
-                cand.update(_roots(p0[0], v[0], a[0], e, t_max))
+                cand.update(path.crossings(0, e, t_max))
         ts = sorted(cand)
-        at = lambda t: p0 + v * t + a * t * t / 2  # noqa: E731
-        if self.is_solid(*at(0.0)):
-            x, y = at(0.0)
-            return Entry(0.0, float(x), float(y), self.segment_index(x), "wall")
+        if self.is_solid(*path.at(0.0)):
+            x, y = path.at(0.0)
+            return Entry(0.0, x, y, self.segment_index(x), "wall")
         for t0, t1 in zip(ts, ts[1:]):
             if t1 - t0 <= 0:
                 continue
-            xm, ym = at((t0 + t1) / 2)
+            xm, ym = path.at((t0 + t1) / 2)
             if self.is_solid(xm, ym, tol=0.0):
-                x, y = at(t0)
+                x, y = path.at(t0)
                 i = self.segment_index(xm)
                 face = "top" if i is not None and abs(y - self.segments[i].height) <= 1e-9 else "wall"
-                return Entry(t0, float(x), float(y), i, face)
+                return Entry(t0, x, y, i, face)
         return None
 
     def __repr__(self):
         return f"Terrain({len(self.segments)} segments)"
 
 
-def _roots(p: float, v: float, a: float, c: float, t_max: float) -> list[float]:
-    """Real roots in ``[0, t_max]`` of ``p + v t + a t^2 / 2 = c``."""
-    out = []
-    if abs(a) < 1e-300:
-        if v != 0.0:
-            out = [(c - p) / v]
-    else:
-        disc = v * v - 2 * a * (p - c)
-        if disc >= 0:
-            sq = math.sqrt(disc)
-            # numerically stable pair of roots of (a/2) t^2 + v t + (p - c) = 0
-            qq = -(v + math.copysign(sq, v))
-            if qq != 0.0:
-                out = [qq / a, 2 * (p - c) / qq]
-            else:
-                out = [0.0]
-    return [t for t in out if 0.0 <= t <= t_max]
+@dataclass(frozen=True)
+class QuadraticPath:
+    """A point moving as ``c0 + c1 t + c2 t^2`` in each coordinate: ``x`` and ``y`` hold
+    ``(c0, c1, c2)`` [m, m/s, m/s^2]. The coefficients of a flight come from the flight map's
+    own definition (``slipopt.dynamics.flight.path_coefficients``); terrain geometry only
+    evaluates and intersects the polynomial."""
+
+    x: tuple[float, float, float]
+    y: tuple[float, float, float]
+
+    def at(self, t: float) -> tuple[float, float]:
+        """Position at time ``t`` [s]."""
+        return tuple(float(c0 + t * (c1 + t * c2)) for c0, c1, c2 in (self.x, self.y))
+
+    def crossings(self, axis: int, level: float, t_max: float) -> list[float]:
+        """Times in ``[0, t_max]`` where coordinate ``axis`` (0: x, 1: y) equals ``level``."""
+        c0, c1, c2 = (self.x, self.y)[axis]
+        c0 = c0 - level
+        out = []
+        if abs(c2) < 1e-300:
+            if c1 != 0.0:
+                out = [-c0 / c1]
+        else:
+            disc = c1 * c1 - 4 * c2 * c0
+            if disc >= 0:
+                # numerically stable pair of roots of c2 t^2 + c1 t + c0 = 0
+                q = -(c1 + math.copysign(math.sqrt(disc), c1)) / 2
+                out = [q / c2, c0 / q] if q != 0.0 else [0.0]
+        return [t for t in out if 0.0 <= t <= t_max]
 
 
 def _segment(s, i: int) -> Segment:
-    if not isinstance(s, dict):
-        raise ValueError(f"segment {i} must be a table with x0, x1, height, foothold; got {s!r}")
-    allowed = {"x0", "x1", "height", "foothold"}
-    unknown = sorted(set(s) - allowed)
-    if unknown:
-        raise ValueError(f"segment {i}: unknown field(s) {unknown}")
-    missing = sorted({"x0", "x1", "height"} - set(s))
-    if missing:
-        raise ValueError(f"segment {i}: missing field(s) {missing}")
     try:
+        check_fields(f"segment {i}", s, ("x0", "x1", "height", "foothold"), ("x0", "x1", "height"))
         return Segment(**s)
     except ValueError as e:
-        raise ValueError(f"segment {i}: {e}") from None
+        msg = str(e)
+        raise ValueError(msg if msg.startswith(f"segment {i}") else f"segment {i}: {msg}") from None

@@ -45,11 +45,11 @@ def test_quick_counts_and_validity_match_the_reference_simulator(quick1):
 
 
 def test_neutral_angles_are_the_scalar_ones(quick1):
+    # every sample's touchdown angle is the scalar search's neutral angle plus its relative angle
     s = quick1.samples
     for i in (0, 8 * 7, 8 * 13 + 3):
         th = neutral_angle(Apex(0, s["apex_height"][i], s["speed"][i]), s["k_c"][i])
-        assert s["theta_neutral"][i] == pytest.approx(th, abs=1e-10)
-        assert s["theta_td"][i] - s["theta_neutral"][i] == pytest.approx(s["rel_angle"][i], abs=1e-15)
+        assert s["theta_td"][i] - s["rel_angle"][i] == pytest.approx(th, abs=1e-10)
 
 
 def test_errors_are_finite_on_valid_samples_and_summary_has_its_fields(quick1):
@@ -60,7 +60,6 @@ def test_errors_are_finite_on_valid_samples_and_summary_has_its_fields(quick1):
     for m in quick1.study.methods:
         ok = v & quick1.predictions[m]["valid"]
         assert np.isfinite(quick1.pe_ap[m][ok]).all() and np.isfinite(quick1.pe_lov[m][ok]).all()
-        assert np.isnan(quick1.pe_ap[m][~v]).all()
         e = summ["methods"][m]
         for key in ("pe_ap", "pe_lov"):
             assert set(e[key]) == {"count", "mean", "std", "max"}

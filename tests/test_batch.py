@@ -4,19 +4,14 @@ import numpy as np
 import pytest
 
 from slipopt import Apex, Control, Params, Status, step, step_batch
-from slipopt.exact.batch import EVENT_FIELDS, STATUSES
-from slipopt.exact.kernels import Event
-from helpers import apex_energy
+from slipopt.dynamics.events import Event
+from slipopt.layouts import APEX, CONTROL, EVENT, POLAR
+from slipopt.steps import STATUSES
+from helpers import apex_energy, random_steps
 
 
 def _samples(n, seed, k_ratio=(0.5, 2.0), legs=False):
-    rng = np.random.default_rng(seed)
-    apex = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(1.1, 1.5, n), rng.uniform(0, 6, n)])
-    k = rng.uniform(125, 1000, n)
-    r_td = rng.uniform(0.92, 1.0, n) if legs else np.ones(n)
-    r_lo = rng.uniform(0.95, 1.0, n) if legs else np.ones(n)
-    ctrl = np.column_stack([rng.uniform(-0.1, 0.5, n), r_td, r_lo, k, k * rng.uniform(*k_ratio, n)])
-    return apex, ctrl
+    return random_steps(n, seed, k_ratio=k_ratio, legs=legs)
 
 
 @pytest.mark.parametrize("seed,legs,wind", [(0, False, 0.0), (1, True, 0.0), (2, True, 0.5)])
@@ -26,7 +21,7 @@ def test_batch_matches_reference(seed, legs, wind):
     br = step_batch(apex, ctrl, params)
     n_ok = 0
     for i in range(len(apex)):
-        ref = step(Apex(*apex[i]), Control(*ctrl[i]), params)
+        ref = step(Apex.from_array(apex[i]), Control.from_array(ctrl[i]), params)
         assert STATUSES[br.status[i]] is ref.status, (i, ref.message)
         if ref.apex is not None:
             n_ok += ref.ok
@@ -34,7 +29,7 @@ def test_batch_matches_reference(seed, legs, wind):
             for name in ("touchdown", "bottom", "liftoff"):
                 ev = getattr(ref, name)
                 row = getattr(br, name)[i]
-                assert np.abs(row - [getattr(ev, f) for f in EVENT_FIELDS]).max() <= 1e-9, name
+                assert np.abs(row - ev.as_list()).max() <= 1e-9, name
         else:
             assert np.isnan(br.apex[i]).all()
     assert n_ok >= 20  # the comparison is not vacuous
@@ -46,8 +41,8 @@ def test_batch_conserves_energy_on_passive_steps():
     ok = br.ok
     assert ok.sum() > 200
     p = Params()
-    E0 = np.array([apex_energy(Apex(*a), p) for a in apex[ok]])
-    E1 = np.array([apex_energy(Apex(*a), p) for a in br.apex[ok]])
+    E0 = np.array([apex_energy(Apex.from_array(a), p) for a in apex[ok]])
+    E1 = np.array([apex_energy(Apex.from_array(a), p) for a in br.apex[ok]])
     assert np.abs(E1 / E0 - 1).max() <= 1e-9
 
 
@@ -58,15 +53,16 @@ def test_event_kernel_lands_on_the_event_surface():
     apex, ctrl = _samples(200, 4)
     br = step_batch(apex, ctrl, clearance=0.0)
     run = br.ok
-    q_td = br.touchdown[:, 5:].T.copy()
-    code, t, q = _stance(q_td, br.touchdown[:, 0], ctrl[:, 3], ctrl[:, 2], 0, Params(), run)
+    u = CONTROL.columns(ctrl)
+    q_td = br.touchdown[:, EVENT.offset(POLAR, "theta")].T.copy()
+    code, t, q = _stance(q_td, br.touchdown[:, EVENT.t], u["k_c"], u["r_lo"], 0, Params(), run)
     assert (code[run] == Event.BOTTOM).all()
-    assert np.abs(q[3, run]).max() <= 1e-9
+    assert np.abs(q[POLAR.r_dot, run]).max() <= 1e-9
     q_b = q.copy()
-    q_b[3] = 0.0
-    code, t, q = _stance(q_b, t, ctrl[:, 4], ctrl[:, 2], 1, Params(), run)
+    q_b[POLAR.r_dot] = 0.0
+    code, t, q = _stance(q_b, t, u["k_d"], u["r_lo"], 1, Params(), run)
     assert (code[run] == Event.LIFTOFF).all()
-    assert np.abs(q[2, run] - ctrl[run, 2]).max() <= 1e-9
+    assert np.abs(q[POLAR.r, run] - u["r_lo"][run]).max() <= 1e-9
 
 
 def test_batch_failure_classes():
@@ -78,22 +74,23 @@ def test_batch_failure_classes():
     br = step_batch(apex, ctrl, clearance=1.2)
     assert br.statuses() == [Status.NO_LIFTOFF, Status.NO_LIFTOFF, Status.FALL, Status.LOW_APEX]
     for i, row in enumerate(apex):
-        ref = step(Apex(*row), Control(*ctrl[i]), clearance=1.2)
+        ref = step(Apex.from_array(row), Control.from_array(ctrl[i]), clearance=1.2)
         assert ref.status is br.statuses()[i]
 
 
-@pytest.mark.parametrize("col,value,word", [(0, 1.7, "theta_td"), (1, 1.2, "r_td"),
-                                            (3, -1.0, "k_c"), (4, np.nan, "k_d")])
-def test_batch_bad_control(col, value, word):
+@pytest.mark.parametrize("field,value", [("theta_td", 1.7), ("r_td", 1.2), ("k_c", -1.0),
+                                         ("k_d", np.nan)])
+def test_batch_bad_control(field, value):
     apex, ctrl = _samples(5, 5)
-    ctrl[2, col] = value
+    ctrl[2, getattr(CONTROL, field)] = value
+    word = field
     with pytest.raises(ValueError, match=rf"{word}\[2\]"):
         step_batch(apex, ctrl)
 
 
 def test_batch_apex_below_touchdown_height():
     apex, ctrl = _samples(3, 6)
-    apex[1, 1] = 0.5
+    apex[1, APEX.y] = 0.5
     with pytest.raises(ValueError, match=r"apex.y\[1\]"):
         step_batch(apex, ctrl)
 

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipopt import Apex, Control, Params, Segment, Status, Terrain, neutral_angle, step
+from slipopt.layouts import POLAR
 from helpers import apex_energy
 
 P = Params()
@@ -28,13 +29,13 @@ def test_passive_step_conserves_energy(y, vx, theta, k, h):
 
 def test_stance_energy_is_conserved_at_every_event():
     # Energy measured inside stance (kinetic + spring + gravity) equals the apex energy.
-    from slipopt.stance.dynamics import stance_energy
+    from slipopt.dynamics.stance import stance_energy
     from slipopt.symbolic import evaluate
     a = Apex(0.0, 1.3, 2.5)
     r = step(a, Control.passive(0.25, 600.0), P)
     E0 = apex_energy(a, P)
     for ev in (r.touchdown, r.bottom, r.liftoff):
-        q = [ev.theta, ev.theta_dot, ev.r, ev.r_dot]
+        q = POLAR.pack({f: getattr(ev, f) for f in POLAR.fields})
         E = evaluate(stance_energy(), q=q, k=600.0, y_ground=0.0, m=1.0, l0=1.0, g=9.81)["E"]
         assert abs(E - E0) / E0 <= 1e-10
 
@@ -114,11 +115,27 @@ def test_touchdown_time_is_free_fall():
 
 
 def test_bottom_and_liftoff_events_are_on_their_surfaces():
-    r = step(Apex(0.0, 1.3, 2.5), Control(0.25, 1.0, 0.97, 600.0, 900.0), P, clearance=0.0)
+    # The simulator sets r_dot = 0 at the bottom and r = r_lo at liftoff; what it locates is
+    # the time. An independent integration (another method, from the touchdown state) must
+    # find r_dot = 0 at the bottom time and r = r_lo at the liftoff time.
+    from scipy.integrate import solve_ivp
+    from slipopt.dynamics.stance import stance_rhs
+    u = Control(0.25, 1.0, 0.97, 600.0, 900.0)
+    r = step(Apex(0.0, 1.3, 2.5), u, P, clearance=0.0)
     assert r.apex is not None
-    # r_dot at the bottom and r - r_lo at liftoff, from the integrated states
-    assert abs(r.liftoff.r - 0.97) <= 1e-12
-    assert r.bottom.r_dot == 0.0  # set exactly; the located time is checked in test_batch
+    rhs = stance_rhs()
+
+    def run(q0, k, duration):
+        f = lambda _t, q: rhs(q, k, P.m, P.l0, P.g, 0.0).full().ravel()  # noqa: E731
+        return solve_ivp(f, (0, duration), q0, method="Radau", rtol=1e-12, atol=1e-13).y[:, -1]
+
+    td, b = r.touchdown, r.bottom
+    q_b = run(POLAR.pack(theta=td.theta, theta_dot=td.theta_dot, r=td.r, r_dot=td.r_dot), u.k_c,
+              b.t - td.t)
+    assert abs(q_b[POLAR.r_dot]) <= 1e-8 and abs(q_b[POLAR.r] - b.r) <= 1e-10
+    q_lo = run(POLAR.pack(theta=b.theta, theta_dot=b.theta_dot, r=b.r, r_dot=0.0), u.k_d,
+               r.liftoff.t - b.t)
+    assert abs(q_lo[POLAR.r] - 0.97) <= 1e-10 and abs(q_lo[POLAR.r_dot] - r.liftoff.r_dot) <= 1e-8
 
 
 def test_dense_trajectory_is_continuous_and_ends_at_apex():

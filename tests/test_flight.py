@@ -7,8 +7,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from slipopt import flight
-from slipopt.coordinates import cartesian_to_polar, polar_to_cartesian
+from slipopt.dynamics import flight
+from slipopt.dynamics.coordinates import cartesian_to_polar, polar_to_cartesian
 from slipopt.symbolic import evaluate
 
 angles = st.floats(-1.5, 1.5)

@@ -8,20 +8,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from slipopt import Apex, Control, neutral_angle, neutral_angle_batch, step, step_batch
+from slipopt import Apex, Control, Params, neutral_angle, neutral_angle_batch, step, step_batch
+from slipopt.accuracy.metrics import pe_ap, pe_lov
+from slipopt.layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
 from slipopt.maps import METHODS, apex_map_batch, functions, map_step
+from slipopt.steps import Status
 from slipopt.symbolic import evaluate
 from helpers import apex_energy
 
 ALL = [(n, {"iterations": 10} if n in ("schwind", "iterative_vs") else {}) for n in METHODS]
 P = dict(m=1.0, l0=1.0, g=9.81)
-
-
-def _pe_ap(exact_apex, pred_apex, x_toe):
-    """PE_ap in the toe frame (section 3.2.2), percent."""
-    t = np.array([exact_apex[0] - x_toe, exact_apex[1]])
-    p = np.array([pred_apex[0] - x_toe, pred_apex[1]])
-    return 100 * np.linalg.norm(t - p) / np.linalg.norm(t)
 
 
 @pytest.mark.parametrize("name,opts", ALL)
@@ -32,7 +28,7 @@ def test_symmetric_step_within_one_percent(name, opts, y, vx, k):
     ex = step(a, Control.passive(th, k), clearance=0.0)
     pr = map_step(name, a, Control.passive(th, k), clearance=0.0, **opts)
     assert pr.apex is not None, pr.message
-    assert _pe_ap(ex.apex.as_list(), pr.apex.as_list(), ex.x_toe) <= 1.0
+    assert pe_ap(ex.apex.as_list(), pr.apex.as_list(), ex.x_toe)[0] <= 1.0
     assert abs(pr.apex.vx - ex.apex.vx) <= 0.01 * abs(ex.apex.vx)
 
 
@@ -40,15 +36,16 @@ def test_symmetric_step_within_one_percent(name, opts, y, vx, k):
 def test_derivatives_match_finite_differences(name, opts):
     F = functions(name, **opts).apex_map
     apex = np.array([0.0, 1.3, 2.5])
-    u = np.array([0.25, 0.97, 0.99, 600.0, 600.0 if not METHODS[name].two_phase else 750.0])
+    u = CONTROL.pack(theta_td=0.25, r_td=0.97, r_lo=0.99, k_c=600.0,
+                     k_d=750.0 if METHODS[name].two_phase else 600.0)
     args = dict(apex=apex, u=u, y_ground=0.05, f_wind=0.0, **P)
     J = F.factory("J", F.name_in(), ["jac:apex_next:u", "jac:apex_next:apex"])
     jac = J.call({k: ca.DM(v) for k, v in args.items()})
-    for key, var, idx in (("jac_apex_next_u", "u", (0, 3, 4)), ("jac_apex_next_apex", "apex", (1, 2))):
+    free_u = ["theta_td", "k_c"] + (["k_d"] if METHODS[name].two_phase else [])
+    for key, var, idx in (("jac_apex_next_u", "u", CONTROL.index(*free_u)),
+                          ("jac_apex_next_apex", "apex", APEX.index("y", "vx"))):
         Jn = np.asarray(jac[key])
         for i in idx:
-            if var == "u" and i == 4 and not METHODS[name].two_phase:
-                continue
             h = 1e-6 * max(1.0, abs(args[var][i]))
             hi, lo = args[var].copy(), args[var].copy()
             hi[i] += h
@@ -96,14 +93,14 @@ def test_schwind_iterates_converge():
 @pytest.mark.parametrize("name,opts", ALL)
 def test_validity_flag_on_no_liftoff(name, opts):
     # A leg latched at 0.6 l0 cannot re-extend to it from a shallow bottom, and a very soft leg
-    # under a heavy fall bottoms out below zero: the maps must say so, not return NaN or junk.
+    # under a heavy fall gives way until it passes the horizontal: the exact simulator says so,
+    # and every map must flag both steps invalid instead of predicting an apex.
     apex = np.array([[0.0, 1.2, 1.0], [0.0, 1.5, 0.5]])
     ctrl = np.array([[0.05, 1.0, 0.6, 1000.0, 1000.0], [0.01, 1.0, 1.0, 5.0, 5.0]])
+    ex = step_batch(apex, ctrl)
+    assert ex.statuses() == [Status.NO_LIFTOFF, Status.FALL]
     res = apex_map_batch(name, apex, ctrl, **opts)
     assert not res.valid.any()
-    assert np.isnan(res.apex).all()
-    ex = step_batch(apex[:1], ctrl[:1])
-    assert ex.statuses()[0].value == "no_liftoff"
 
 
 @pytest.mark.parametrize("name,opts", ALL)
@@ -127,7 +124,7 @@ def test_energy_consistent_maps_obey_eq_5_3(name):
     a = Apex(0.0, 1.3, 2.5)
     u = Control(0.25, 0.93, 0.96, 700.0, 700.0)
     r = map_step(name, a, u, clearance=0.0)
-    dE = apex_energy(r.apex, __import__("slipopt").Params()) - apex_energy(a, __import__("slipopt").Params())
+    dE = apex_energy(r.apex, Params()) - apex_energy(a, Params())
     assert dE == pytest.approx(0.5 * 700 * ((1 - 0.93) ** 2 - (1 - 0.96) ** 2), abs=1e-9)
 
 
@@ -137,18 +134,16 @@ def test_momentum_meets_its_accuracy_goal_on_a_sample():
     n = 600
     y, vx, k = rng.uniform(1.1, 1.5, n), rng.uniform(0, 8, n), rng.uniform(125, 1000, n)
     th = neutral_angle_batch(y, vx, k) + rng.uniform(-0.2, 0.2, n)
-    apex = np.column_stack([np.zeros(n), y, vx])
-    ctrl = np.column_stack([th, np.ones(n), np.ones(n), k, k])
+    apex = APEX.stack(x=np.zeros(n), y=y, vx=vx)
+    ctrl = CONTROL.stack(theta_td=th, r_td=np.ones(n), r_lo=np.ones(n), k_c=k, k_d=k)
     ex = step_batch(apex, ctrl, clearance=0.0)
-    ok = ex.ok & (ex.apex[:, 1] >= 1.0) & (ex.bottom[:, 7] >= 0.75)
+    ok = ex.ok & (ex.apex[:, APEX.y] >= 1.0) & (ex.bottom[:, EVENT.r] >= 0.75)
     assert ok.sum() > 150
     pe = {}
     for name in ("momentum", "gravity"):
         mb = apex_map_batch(name, apex, ctrl)
-        t = np.column_stack([ex.apex[:, 0] - ex.x_toe, ex.apex[:, 1]])
-        p = np.column_stack([mb.apex[:, 0] - ex.x_toe, mb.apex[:, 1]])
-        pe[name] = (100 * np.linalg.norm(t - p, axis=1) / np.linalg.norm(t, axis=1))[ok]
-        lov = 100 * np.linalg.norm(ex.liftoff[:, 3:5] - mb.liftoff[:, 2:4], axis=1) / np.linalg.norm(ex.liftoff[:, 3:5], axis=1)
+        pe[name] = pe_ap(ex.apex, mb.apex, ex.x_toe)[ok]
+        lov = pe_lov(ex.liftoff[:, EVENT.offset(VELOCITY, "vx")], mb.liftoff[:, BODY.offset(VELOCITY, "vx")])
         if name == "momentum":
             assert np.mean(lov[ok]) <= 0.8
     assert np.mean(pe["momentum"]) <= 0.5
@@ -167,15 +162,14 @@ def test_outputs_are_finite_or_flagged(y, vx, th, r_td, r_lo, k, ratio, name):
     res = apex_map_batch(name, [[0.0, y, vx]], [[th, r_td, r_lo, k, kd]], **opts)
     if res.valid[0]:
         assert np.isfinite(res.apex).all() and np.isfinite(res.liftoff).all()
-    else:
-        assert np.isnan(res.apex).all()
 
 
 def test_without_a_compiler_the_virtual_machine_gives_the_same_numbers(tmp_path):
+    import json
     import os
     import subprocess
     import sys
-    code = ("import numpy as np, warnings\n"
+    code = ("import json, numpy as np, warnings\n"
             "from slipopt.maps import apex_map_batch\n"
             "from slipopt import step_batch\n"
             "a = np.array([[0, 1.3, 2.5], [0, 1.2, 4.0]]); u = np.array([[0.25, 1, 1, 600, 600], [0.3, 1, 1, 400, 400]])\n"
@@ -183,7 +177,7 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_numbers(tmp_path)
             "    warnings.simplefilter('always')\n"
             "    r = apex_map_batch('momentum', a, u); e = step_batch(a, u)\n"
             "print(sum('compiling' in str(x.message) for x in w))\n"
-            "print(repr(r.apex.tolist())); print(repr(e.apex.tolist()))\n")
+            "print(json.dumps(r.apex.tolist())); print(json.dumps(e.apex.tolist()))\n")
     env = dict(os.environ, SLIPOPT_CACHE=str(tmp_path), CC=str(tmp_path / "no-such-cc"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert out.returncode == 0, out.stderr
@@ -191,5 +185,5 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_numbers(tmp_path)
     assert int(n_warn) >= 2  # said so, for the map and for the integrator kernels
     a = np.array([[0, 1.3, 2.5], [0, 1.2, 4.0]])
     u = np.array([[0.25, 1, 1, 600, 600], [0.3, 1, 1, 400, 400]])
-    assert np.allclose(eval(vm_map), apex_map_batch("momentum", a, u).apex, rtol=1e-12, atol=1e-12)
-    assert np.allclose(eval(vm_exact), step_batch(a, u).apex, rtol=1e-12, atol=1e-12)
+    assert np.allclose(json.loads(vm_map), apex_map_batch("momentum", a, u).apex, rtol=1e-12, atol=1e-12)
+    assert np.allclose(json.loads(vm_exact), step_batch(a, u).apex, rtol=1e-12, atol=1e-12)

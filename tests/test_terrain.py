@@ -5,7 +5,13 @@ from pathlib import Path
 
 import pytest
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from slipopt import Segment, Terrain
+from slipopt.dynamics import flight
+from slipopt.symbolic import evaluate
+from slipopt.terrain import QuadraticPath
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,14 +50,37 @@ def test_missing_file():
         Terrain.from_toml("/nonexistent/terrain.toml")
 
 
+def _flight_path(x0, y0, vx0, vy0, m=1.0, g=9.81, f_wind=0.0):
+    c = evaluate(flight.path_coefficients(), x0=x0, y0=y0, vx0=vx0, vy0=vy0, m=m, g=g, f_wind=f_wind)
+    return QuadraticPath(tuple(c["cx"]), tuple(c["cy"]))
+
+
 def test_first_entry_top_and_wall():
     terr = Terrain([Segment(-5, 1.0, 0.0), Segment(1.0, 5, 0.5)])
     # Falling straight down at x = 0.5 from y = 2: lands on top at t = sqrt(2 * 2 / g).
-    e = terr.first_entry((0.5, 2.0), (0.0, 0.0), (0.0, -9.81), 10.0)
+    e = terr.first_entry(_flight_path(0.5, 2.0, 0.0, 0.0), 10.0)
     assert e.face == "top" and e.segment == 0 and e.t == pytest.approx(math.sqrt(4 / 9.81), abs=1e-12)
-    # Moving right at 1 m/s at y = 0.2: hits the block's side at x = 1 after 0.5 s.
-    e = terr.first_entry((0.5, 0.2), (1.0, 0.0), (0.0, 0.0), 10.0)
+    # Moving right at 1 m/s at y = 0.2 without gravity: hits the block's side at x = 1 after 0.5 s.
+    e = terr.first_entry(QuadraticPath((0.5, 1.0, 0.0), (0.2, 0.0, 0.0)), 10.0)
     assert e.face == "wall" and e.t == pytest.approx(0.5, abs=1e-12) and e.segment == 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-3, 3), st.floats(0, 3), st.floats(-5, 5), st.floats(-5, 5), st.floats(-1, 1),
+       st.floats(0.0, 1.5))
+def test_path_coefficients_are_the_ballistic_flight(x0, y0, vx0, vy0, f_wind, t):
+    # The polynomial the terrain intersects is the flight map's own path, at any time.
+    path = _flight_path(x0, y0, vx0, vy0, m=0.7, f_wind=f_wind)
+    b = evaluate(flight.ballistic(), x0=x0, y0=y0, vx0=vx0, vy0=vy0, t=t, m=0.7, g=9.81, f_wind=f_wind)
+    assert path.at(t) == pytest.approx((b["x"], b["y"]), rel=1e-12, abs=1e-12)
+
+
+def test_crossing_times_are_roots():
+    path = _flight_path(0.0, 1.0, 2.0, 3.0)
+    for level in (0.0, 1.0, 1.4):
+        for t in path.crossings(1, level, 5.0):
+            assert path.at(t)[1] == pytest.approx(level, abs=1e-12)
+    assert path.crossings(1, 5.0, 5.0) == []  # the apex is below 5 m
 
 
 def test_covered_hole_rim():

@@ -38,13 +38,15 @@ def _plt():
 
 
 def cell_means(result: StudyResult, values: np.ndarray, axes: tuple[str, ...]):
-    """Mean and std of ``values`` over valid samples, per grid value of each of ``axes``.
+    """Mean and std of ``values`` over valid samples, per cell of each of ``axes`` (a grid
+    value, or a bin of a random study: ``Study.cells``).
 
-    Returns ``(grid values per axis, mean array, std array)``; cells without a valid sample
+    Returns ``(cell centres per axis, mean array, std array)``; cells without a valid sample
     are NaN.
     """
-    grids = [np.unique(result.study.axes[a]) for a in axes]
-    idx = [np.searchsorted(g, result.samples[a]) for g, a in zip(grids, axes)]
+    cells = [result.study.cells(a, result.samples[a]) for a in axes]
+    grids = [c[0] for c in cells]
+    idx = [c[1] for c in cells]
     shape = tuple(len(g) for g in grids)
     ok = result.valid & np.isfinite(values)
     flat = np.ravel_multi_index(tuple(i[ok] for i in idx), shape)

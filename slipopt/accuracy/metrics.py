@@ -9,19 +9,24 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..layouts import APEX
+
 __all__ = ["pe_ap", "pe_lov"]
 
 
 def pe_ap(apex_exact, apex_pred, x_toe, y_ground=0.0) -> np.ndarray:
-    """PE_ap [%] for rows of ``(x, y, ...)`` apex states; NaN where a prediction is NaN."""
+    """PE_ap [%] for rows of apex states (``APEX`` layout); NaN where a prediction is NaN."""
     apex_exact, apex_pred = np.atleast_2d(apex_exact), np.atleast_2d(apex_pred)
     x_toe = np.asarray(x_toe, dtype=float)
-    t = np.column_stack([apex_exact[:, 0] - x_toe, apex_exact[:, 1] - y_ground])
-    p = np.column_stack([apex_pred[:, 0] - x_toe, apex_pred[:, 1] - y_ground])
+
+    def toe_frame(a):
+        return np.column_stack([a[:, APEX.x] - x_toe, a[:, APEX.y] - y_ground])
+
+    t, p = toe_frame(apex_exact), toe_frame(apex_pred)
     return 100 * np.linalg.norm(t - p, axis=1) / np.linalg.norm(t, axis=1)
 
 
 def pe_lov(v_exact, v_pred) -> np.ndarray:
-    """PE_lov [%] for rows of liftoff velocities ``(vx, vy)``."""
+    """PE_lov [%] for rows of liftoff velocities (``VELOCITY`` layout: ``vx, vy``)."""
     v_exact, v_pred = np.atleast_2d(v_exact), np.atleast_2d(v_pred)
     return 100 * np.linalg.norm(v_exact - v_pred, axis=1) / np.linalg.norm(v_exact, axis=1)

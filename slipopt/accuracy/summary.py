@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..layouts import APEX, VELOCITY
 from .atomic import atomic_path
 from .run import StudyResult
-from .study import AXES
+from .study import AXES, RANDOM_CELLS
 
 __all__ = ["summarize", "write_summary", "write_table", "stats", "bins_of"]
 
@@ -26,11 +27,14 @@ def stats(x) -> dict:
 
 
 def bins_of(result: StudyResult, axis: str) -> list[tuple[float, float]]:
-    """Bins of ``axis``: the study's edges if given, else one bin per grid value."""
-    if axis in result.study.bins:
-        e = result.study.bins[axis]
+    """Bins of ``axis``: the study's edges if given, else one bin per grid value (a random
+    study: ``RANDOM_CELLS`` equal bins over its box)."""
+    st = result.study
+    lo, hi = st.box(axis)
+    if axis in st.bins or (st.random and lo != hi):
+        e = st.bins[axis] if axis in st.bins else np.linspace(lo, hi, RANDOM_CELLS + 1)
         return [(float(a), float(b)) for a, b in zip(e[:-1], e[1:])]
-    vals = np.unique(result.study.axes[axis])
+    vals = np.unique(st.axes[axis])
     return [(float(v), float(v)) for v in vals]
 
 
@@ -48,8 +52,13 @@ def summarize(result: StudyResult) -> dict:
            "valid": int(v.sum()), "neutral": st.neutral, "params": st.params.as_dict(),
            "validity": {"min_apex_height": st.min_apex_height,
                         "max_compression": st.max_compression},
-           "frame": "PE_ap: apex position measured from the stance toe (x - x_toe, y - y_ground)",
-           "grid": {a: st.axes[a].tolist() for a in AXES}, "methods": {}}
+           "frame": "PE_ap: apex position measured from the stance toe (x - x_toe, y - y_ground)"}
+    if st.random:
+        out["sampling"] = {"kind": st.sampling, "count": st.count, "seed": st.seed}
+        out["box"] = {a: st.axes[a].tolist() for a in AXES}
+    else:
+        out["grid"] = {a: st.axes[a].tolist() for a in AXES}
+    out["methods"] = {}
     if st.thesis:
         out["thesis"] = dict(st.thesis)
     axes = ["rel_angle", "k_ratio"] + [a for a in st.bins if a not in ("rel_angle", "k_ratio")]
@@ -78,21 +87,27 @@ def write_summary(result: StudyResult, path) -> dict:
     return s
 
 
+def _prefixed(prefix: str, apex, v_lo) -> dict:
+    """Columns ``PREFIX_x, _y, _vx`` of apex rows and ``PREFIX_vx_lo, _vy_lo`` of liftoff
+    velocities."""
+    cols = {f"{prefix}_{f}": apex[:, i] for i, f in enumerate(APEX.fields)}
+    cols.update({f"{prefix}_{f}_lo": v_lo[:, i] for i, f in enumerate(VELOCITY.fields)})
+    return cols
+
+
 def write_table(result: StudyResult, path) -> list[str]:
     """One row per sample (inputs, validity, exact and per-method predictions and errors), as
     gzip-compressed CSV; returns the column names."""
     s, ex = result.samples, result.exact
     cols = {a: s[a] for a in AXES}
     cols.update(theta_neutral=s["theta_neutral"], theta_td=s["theta_td"],
-                valid=result.valid.astype(float), exact_status=ex["status"].astype(float),
-                exact_x=ex["apex"][:, 0], exact_y=ex["apex"][:, 1], exact_vx=ex["apex"][:, 2],
-                exact_vx_lo=ex["v_lo"][:, 0], exact_vy_lo=ex["v_lo"][:, 1], x_toe=ex["x_toe"],
-                compression=ex["compression"])
+                valid=result.valid.astype(float), exact_status=ex["status"].astype(float))
+    cols.update(_prefixed("exact", ex["apex"], ex["v_lo"]))
+    cols.update(x_toe=ex["x_toe"], compression=ex["compression"])
     for m in result.study.methods:
         p = result.predictions[m]
-        cols.update({f"{m}_x": p["apex"][:, 0], f"{m}_y": p["apex"][:, 1], f"{m}_vx": p["apex"][:, 2],
-                     f"{m}_vx_lo": p["v_lo"][:, 0], f"{m}_vy_lo": p["v_lo"][:, 1],
-                     f"{m}_valid": p["valid"].astype(float), f"{m}_pe_ap": result.pe_ap[m],
+        cols.update(_prefixed(m, p["apex"], p["v_lo"]))
+        cols.update({f"{m}_valid": p["valid"].astype(float), f"{m}_pe_ap": result.pe_ap[m],
                      f"{m}_pe_lov": result.pe_lov[m]})
     names = list(cols)
     table = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])

@@ -18,16 +18,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
+from ..layouts import APEX, CONTROL, EVENT
 from ..model import Apex, Control, Params
-from .batch import EVENT_FIELDS, step_batch
-from .reference import step
+from .batch import step_batch
 
 __all__ = ["neutral_angle", "neutral_angle_batch", "DEFINITIONS"]
 
 DEFINITIONS = ("symmetric", "vertical_bottom")
-_THETA_IDX = EVENT_FIELDS.index("theta")
 # Search bracket [rad]: a forward hopper's neutral angle lies in [0, pi/2).
 _BRACKET = (0.0, 1.45)
 
@@ -43,6 +41,8 @@ def neutral_angle(apex: Apex, k_c: float, k_d: float | None = None, params: Para
 
     Rest-length touchdown and liftoff. For ``vx < 0`` the mirror image is solved.
     """
+    from .reference import step  # the scalar search is the reference simulator's user
+
     _check_definition(definition)
     k_d = k_c if k_d is None else k_d
     if apex.vx < 0:
@@ -61,6 +61,8 @@ def neutral_angle(apex: Apex, k_c: float, k_d: float | None = None, params: Para
     if residual(lo) >= 0 or residual(hi) <= 0:
         raise ValueError(f"no neutral angle in [{lo}, {hi:.3g}] rad for apex {apex}, "
                          f"k_c = {k_c!r}, k_d = {k_d!r}")
+    from scipy.optimize import brentq
+
     return brentq(residual, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
 
 
@@ -83,12 +85,13 @@ def neutral_angle_batch(y, vx, k_c, k_d=None, params: Params = Params(),
     l0 = params.l0
 
     def residual(theta):
-        ctrl = np.column_stack([theta, np.full(n, l0), np.full(n, l0), k_c, k_d])
-        br = step_batch(np.column_stack([np.zeros(n), y, speed]), ctrl, params, clearance=-np.inf)
+        ctrl = CONTROL.stack(theta_td=theta, r_td=np.full(n, l0), r_lo=np.full(n, l0), k_c=k_c,
+                             k_d=k_d)
+        br = step_batch(APEX.stack(x=np.zeros(n), y=y, vx=speed), ctrl, params, clearance=-np.inf)
         if definition == "vertical_bottom":
-            res = br.bottom[:, _THETA_IDX]
+            res = br.bottom[:, EVENT.theta]
         else:
-            res = br.liftoff[:, _THETA_IDX] + theta
+            res = br.liftoff[:, EVENT.theta] + theta
         return np.where(np.isfinite(res), res, 1.0)
 
     lo = np.zeros(n)

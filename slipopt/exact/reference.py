@@ -1,35 +1,42 @@
 """The reference exact simulator: one apex-to-apex step of the hybrid SLIP on any terrain.
 
-Flight is analytic (``slipopt.flight``); stance is integrated by ``scipy.integrate.solve_ivp``
-(DOP853, ``rtol = atol = 1e-12``) on the CasADi stance dynamics, with terminal events on the
-same event surfaces as the batch integrator (``slipopt.exact.kernels.event_surfaces``).
-Physical failures come back as a ``StepResult`` with a status; bad input raises ``ValueError``.
+Flight is analytic (``slipopt.dynamics.flight``); stance is integrated by
+``scipy.integrate.solve_ivp`` (DOP853, ``rtol = atol = 1e-12``) on the CasADi stance dynamics,
+with terminal events on the same event surfaces as the batch integrator
+(``slipopt.dynamics.events``). Physical failures come back as a ``StepResult`` with a status; bad
+input raises ``ValueError``.
+
+A step runs descent -> touchdown -> compression (``k_c``) -> bottom -> decompression (``k_d``)
+-> liftoff -> ascent -> apex; each phase below is one function, and ``_Record`` collects the
+events reached and, on request, the dense trajectory.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .. import flight
-from ..coordinates import cartesian_to_polar, polar_to_cartesian
+from ..dynamics import flight
+from ..dynamics.coordinates import polar_to_cartesian
+from ..dynamics.events import MAX_PERIODS, STATUS_OF_EVENT, Event, event_state, event_surfaces
+from ..dynamics.footholds import face_word, find_foothold, low_apex_message
+from ..dynamics.stance import stance_rhs
+from ..layouts import BODY, POLAR
 from ..model import Apex, Control, Params, check_finite
-from ..stance.dynamics import stance_rhs
+from ..steps import Status, StepResult, Trajectory
 from ..symbolic import evaluate, evaluate_batch
-from ..terrain import Terrain
-from .kernels import Event, event_surfaces
-from .results import EventState, Status, StepResult, Trajectory
+from ..terrain import QuadraticPath, Terrain
 
-__all__ = ["step", "find_foothold", "Foothold", "low_apex_message"]
+__all__ = ["step"]
 
-#: Longest stance subphase integrated before giving up, in undamped spring periods.
-MAX_PERIODS = 20.0
-#: The failure class of each terminal stance event other than bottom and liftoff.
-STATUS_OF_EVENT = {Event.FALL_FWD: Status.FALL, Event.FALL_BWD: Status.FALL,
-                    Event.COLLAPSE: Status.BODY_COLLISION, Event.REFOLD: Status.NO_LIFTOFF}
+# phase codes of the dense trajectory (``Trajectory.phase``)
+_DESCENT, _COMPRESSION, _DECOMPRESSION, _ASCENT = 0, 1, 2, 3
+_EVENT_WORDS = {Event.FALL_FWD: "the leg angle passes +pi/2",
+                Event.FALL_BWD: "the leg angle passes -pi/2",
+                Event.COLLAPSE: "the body hits the ground or a wall",
+                Event.REFOLD: "the leg stops extending before reaching r_lo"}
 
 
 def step(apex: Apex, control: Control, params: Params = Params(), terrain=None, *,
@@ -62,165 +69,128 @@ def step(apex: Apex, control: Control, params: Params = Params(), terrain=None, 
         raise ValueError("apex must be an Apex and control a Control")
     control.check_against(params)
     clearance = params.l0 if clearance is None else check_finite("clearance", clearance)
-    sim = _Step(apex, control, params, terrain, dense, rtol, atol)
-    return sim.run(clearance)
+    rec = _Record(dense, params)
+    return _run(apex, control, params, terrain, clearance, rec, (rtol, atol))
 
 
-@dataclass(frozen=True)
-class Foothold:
-    """Where the descending toe meets the ground: ``status`` OK with the ground height
-    ``y_ground`` of the foothold, or the descent's failure; ``t`` [s] is the time from apex to
-    the contact or failure."""
+class _Record:
+    """What one step has reached so far: its events and, when ``dense``, trajectory pieces."""
 
-    status: Status
-    message: str
-    t: float
-    y_ground: float | None = None
-
-
-def find_foothold(apex: Apex, control: Control, params: Params, terrain: Terrain) -> Foothold:
-    """Follow the toe (placed at ``theta_td``, ``r_td``) and the body down from apex.
-
-    Raises ``ValueError`` if the toe would start under the ground. Failures: the body hits the
-    ground or a wall first (BODY_COLLISION), the toe falls past the terrain or into a hole
-    (HOLE), or hits a wall (TOE_WALL).
-    """
-    a, u, p, terr = apex, control, params, terrain
-    toe0 = (a.x + u.r_td * math.sin(u.theta_td), a.y - u.r_td * math.cos(u.theta_td))
-    if terr.is_solid(*toe0):
-        raise ValueError(
-            f"apex y = {a.y!r} is below the touchdown height: with theta_td = {u.theta_td!r} "
-            f"and r_td = {u.r_td!r} the toe would start at y = {toe0[1]!r}, under the ground "
-            f"at height {terr.height_at(toe0[0])!r}"
-        )
-    finite = [s.height for s in terr.segments]
-    t_max = math.sqrt(2 * max(toe0[1] - (min(finite) - p.l0), 0.0) / p.g) + 1.0
-    acc = (p.f_wind / p.m, -p.g)
-    toe_hit = terr.covered().first_entry(toe0, (a.vx, 0.0), acc, t_max)
-    t_contact = toe_hit.t if toe_hit else t_max
-    body_hit = terr.first_entry((a.x, a.y), (a.vx, 0.0), acc, t_contact)
-    if body_hit is not None:
-        return Foothold(Status.BODY_COLLISION,
-                        f"body hits the {_face(body_hit)} at x = {body_hit.x:.6g} in descent",
-                        body_hit.t)
-    if toe_hit is None:
-        return Foothold(Status.HOLE, "the toe falls past the end of the terrain", t_max)
-    if toe_hit.face == "wall":
-        return Foothold(Status.TOE_WALL, f"toe hits a wall at x = {toe_hit.x:.6g}, "
-                                         f"y = {toe_hit.y:.6g}", toe_hit.t)
-    seg = terr.segments[toe_hit.segment] if toe_hit.segment is not None else None
-    if seg is None or not seg.foothold:
-        return Foothold(Status.HOLE, f"toe comes down on a hole at x = {toe_hit.x:.6g}", toe_hit.t)
-    return Foothold(Status.OK, "", toe_hit.t, seg.height)
-
-
-def low_apex_message(apex: Apex, terrain: Terrain, y_ground: float, clearance: float) -> str:
-    """Why ``apex`` is below the leg's clearance over the ground under it (``""`` if it is not).
-
-    The ground under the apex is the terrain's; past the terrain's ends, the stance ground
-    ``y_ground``.
-    """
-    h = terrain.height_at(apex.x)
-    h = y_ground if not math.isfinite(h) else h
-    if apex.y - h >= clearance:
-        return ""
-    return f"next apex {apex.y - h:.6g} m above the ground, below the clearance {clearance:.6g} m"
-
-
-class _Step:
-    """The state of one step being simulated (internal)."""
-
-    def __init__(self, apex, control, params, terrain, dense, rtol, atol):
-        self.apex, self.u, self.p, self.terrain = apex, control, params, terrain
-        self.dense, self.rtol, self.atol = dense, rtol, atol
-        self.a_w = params.f_wind / params.m
+    def __init__(self, dense: bool, params: Params):
+        self.dense, self.p = dense, params
         self.events: dict = {}
-        self.pieces: list = []  # (t, x, y, phase) arrays of the dense trajectory
+        self.pieces: list = []  # (t, x, y, phase) arrays
 
-    def result(self, status, message="", **kw):
+    def result(self, status, message="", **kw) -> StepResult:
         traj = None
         if self.dense and self.pieces:
             t, x, y, ph = (np.concatenate(z) for z in zip(*self.pieces))
             traj = Trajectory(t, x, y, ph.astype(int))
         return StepResult(status, message, trajectory=traj, **self.events, **kw)
 
-    def flight_piece(self, state, t0, duration, phase):
+    def flight(self, body: dict, t0, duration, phase):
+        """A flight piece from the ``BODY`` state ``body`` at time ``t0``."""
         if not self.dense or duration <= 0:
             return
         t = np.linspace(0.0, duration, 64)
         p = self.p
-        b = evaluate_batch(flight.ballistic(), t.size, x0=state[0], y0=state[1], vx0=state[2],
-                           vy0=state[3], t=t, m=p.m, g=p.g, f_wind=p.f_wind)
+        b = evaluate_batch(flight.ballistic(), t.size, **{f + "0": body[f] for f in BODY.fields},
+                           t=t, m=p.m, g=p.g, f_wind=p.f_wind)
         self.pieces.append((t0 + t, b["x"], b["y"], np.full(t.size, phase)))
 
-    # phases ---------------------------------------------------------------------------------
-    def run(self, clearance):
-        a, u, p, terr = self.apex, self.u, self.p, self.terrain
-        fh = find_foothold(a, u, p, terr)
-        self.flight_piece((a.x, a.y, a.vx, 0.0), 0.0, fh.t, 0)
-        if fh.status is not Status.OK:
-            return self.result(fh.status, fh.message)
-        yg = fh.y_ground
+    def stance(self, sol, t0, t1, phase, x_toe, yg):
+        """A stance piece of the dense solution ``sol`` over ``[0, t1]`` after ``t0``."""
+        if not self.dense or t1 <= 0:
+            return
+        ts = np.linspace(0.0, t1, 128)
+        b = evaluate_batch(polar_to_cartesian(), ts.size, q=sol(ts), x_toe=x_toe, y_ground=yg)
+        self.pieces.append((t0 + ts, b["x"], b["y"], np.full(ts.size, phase)))
 
-        td = evaluate(flight.apex_to_touchdown(), x=a.x, y=a.y, vx=a.vx, theta_td=u.theta_td,
-                      r_td=u.r_td, y_ground=yg, m=p.m, g=p.g, f_wind=p.f_wind)
-        x_toe, t_td = td["x_toe"], td["t_fall"]
-        q_td = evaluate(cartesian_to_polar(), x=td["x_td"], y=td["y_td"], vx=td["vx_td"], vy=td["vy_td"],
-                        x_toe=x_toe, y_ground=yg)["q"]
-        q_td[0], q_td[2] = u.theta_td, u.r_td  # exact by construction; drop the rounding
-        self.events["touchdown"] = self.event_state(t_td, q_td, x_toe, yg)
-        base = dict(x_toe=x_toe, y_ground=yg)
-        if q_td[3] >= 0:
-            return self.result(Status.NO_LIFTOFF, "the leg is not compressing at touchdown "
-                                                   "(r_dot >= 0)", **base)
 
-        # Compression with k_c until the bottom (r_dot = 0), eq. 2.3.
-        ev, t_b, q_b = self.stance(q_td, t_td, u.k_c, 0, x_toe, yg)
-        if ev is not Event.BOTTOM:
-            return self.stance_failure(ev, "compression", base)
-        q_b[3] = 0.0
-        self.events["bottom"] = self.event_state(t_b, q_b, x_toe, yg)
-        if q_b[2] >= u.r_lo:
-            return self.result(Status.NO_LIFTOFF,
-                               f"the leg compresses only to r_b = {q_b[2]:.6g}, never below "
-                               f"r_lo = {u.r_lo!r}, so it cannot re-extend to it", **base)
+def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance, rec: _Record, tol):
+    fh = find_foothold(a, u, p, terr)
+    rec.flight(dict(x=a.x, y=a.y, vx=a.vx, vy=0.0), 0.0, fh.t, _DESCENT)
+    if fh.status is not Status.OK:
+        return rec.result(fh.status, fh.message)
+    yg = fh.y_ground
 
-        # Decompression with k_d until liftoff (r = r_lo), eq. 2.4.
-        ev, t_lo, q_lo = self.stance(q_b, t_b, u.k_d, 1, x_toe, yg)
-        if ev is not Event.LIFTOFF:
-            return self.stance_failure(ev, "decompression", base)
-        q_lo[2] = u.r_lo
-        lo = self.event_state(t_lo, q_lo, x_toe, yg)
-        self.events["liftoff"] = lo
-        base["stance_time"] = float(t_lo - t_td)
-        if lo.vy <= 0:
-            return self.result(Status.LOW_APEX, "no ascent after liftoff (vy <= 0)", **base)
+    td = evaluate(flight.touchdown_polar(), x=a.x, y=a.y, vx=a.vx, theta_td=u.theta_td,
+                  r_td=u.r_td, y_ground=yg, m=p.m, g=p.g, f_wind=p.f_wind)
+    x_toe, t_td, q_td = td["x_toe"], td["t_fall"], td["q_td"]
+    rec.events["touchdown"] = event_state(t_td, q_td, x_toe, yg)
+    base = dict(x_toe=x_toe, y_ground=yg)
+    if q_td[POLAR.r_dot] >= 0:
+        return rec.result(Status.NO_LIFTOFF, "the leg is not compressing at touchdown "
+                                             "(r_dot >= 0)", **base)
+    stance = _Stance(u, p, terr, x_toe, yg, rec, tol)
 
-        # Ascent to the next apex (eq. 2.8, corrected).
-        ap = evaluate(flight.liftoff_to_apex(), x=lo.x, y=lo.y, vx=lo.vx, vy=lo.vy, m=p.m,
-                      g=p.g, f_wind=p.f_wind)
-        body_hit = terr.first_entry((lo.x, lo.y), (lo.vx, lo.vy), (self.a_w, -p.g), ap["t_rise"])
-        self.flight_piece((lo.x, lo.y, lo.vx, lo.vy), t_lo,
-                          body_hit.t if body_hit else ap["t_rise"], 3)
-        if body_hit is not None:
-            return self.result(Status.BODY_COLLISION,
-                               f"body hits the {_face(body_hit)} at x = {body_hit.x:.6g} in ascent",
-                               **base)
-        nxt = Apex(ap["x_apex"], ap["y_apex"], ap["vx_apex"])
-        base.update(apex=nxt, t_apex=float(t_lo + ap["t_rise"]))
-        low = low_apex_message(nxt, terr, yg, clearance)
-        return self.result(Status.LOW_APEX, low, **base) if low else self.result(Status.OK, **base)
+    # compression with k_c until the bottom (r_dot = 0), eq. 2.3
+    ev, t_b, q_b = stance.subphase(q_td, t_td, u.k_c, 0)
+    if ev is not Event.BOTTOM:
+        return _stance_failure(rec, ev, "compression", base)
+    q_b[POLAR.r_dot] = 0.0
+    rec.events["bottom"] = event_state(t_b, q_b, x_toe, yg)
+    if q_b[POLAR.r] >= u.r_lo:
+        return rec.result(Status.NO_LIFTOFF,
+                          f"the leg compresses only to r_b = {q_b[POLAR.r]:.6g}, never below "
+                          f"r_lo = {u.r_lo!r}, so it cannot re-extend to it", **base)
 
-    def stance(self, q0, t0, k, phase, x_toe, yg):
-        """Integrate one stance subphase; returns ``(event, t, q)`` of the terminal event."""
-        p, u = self.p, self.u
+    # decompression with k_d until liftoff (r = r_lo), eq. 2.4
+    ev, t_lo, q_lo = stance.subphase(q_b, t_b, u.k_d, 1)
+    if ev is not Event.LIFTOFF:
+        return _stance_failure(rec, ev, "decompression", base)
+    q_lo[POLAR.r] = u.r_lo
+    lo = event_state(t_lo, q_lo, x_toe, yg)
+    rec.events["liftoff"] = lo
+    base["stance_time"] = float(t_lo - t_td)
+    return _ascent(lo, p, terr, yg, clearance, rec, base)
+
+
+def _ascent(lo, p: Params, terr: Terrain, yg, clearance, rec: _Record, base: dict) -> StepResult:
+    """Liftoff to the next apex (eq. 2.8, corrected), with the body checked against the terrain."""
+    if lo.vy <= 0:
+        return rec.result(Status.LOW_APEX, "no ascent after liftoff (vy <= 0)", **base)
+    body = {f: getattr(lo, f) for f in BODY.fields}
+    ap = evaluate(flight.liftoff_to_apex(), **body, m=p.m, g=p.g, f_wind=p.f_wind)
+    pc = evaluate(flight.path_coefficients(), **{f + "0": v for f, v in body.items()}, m=p.m,
+                  g=p.g, f_wind=p.f_wind)
+    body_hit = terr.first_entry(QuadraticPath(tuple(pc["cx"]), tuple(pc["cy"])), ap["t_rise"])
+    rec.flight(body, lo.t, body_hit.t if body_hit else ap["t_rise"], _ASCENT)
+    if body_hit is not None:
+        return rec.result(Status.BODY_COLLISION,
+                          f"body hits the {face_word(body_hit)} at x = {body_hit.x:.6g} in ascent",
+                          **base)
+    nxt = Apex(ap["x_apex"], ap["y_apex"], ap["vx_apex"])
+    base.update(apex=nxt, t_apex=float(lo.t + ap["t_rise"]))
+    low = low_apex_message(nxt, terr, yg, clearance)
+    return rec.result(Status.LOW_APEX, low, **base) if low else rec.result(Status.OK, **base)
+
+
+def _stance_failure(rec: _Record, ev, phase_name: str, base: dict) -> StepResult:
+    if ev is None:
+        return rec.result(Status.NO_LIFTOFF, f"no event within {MAX_PERIODS:g} spring "
+                                             f"periods of {phase_name}", **base)
+    return rec.result(STATUS_OF_EVENT[ev], f"{_EVENT_WORDS[ev]} during {phase_name}", **base)
+
+
+class _Stance:
+    """Integrates the stance subphases of one step about its toe ``(x_toe, yg)``."""
+
+    def __init__(self, u: Control, p: Params, terr: Terrain, x_toe, yg, rec: _Record, tol):
+        self.u, self.p, self.terr, self.x_toe, self.yg, self.rec = u, p, terr, x_toe, yg, rec
+        self.rtol, self.atol = tol
+
+    def subphase(self, q0, t0, k, phase):
+        """Integrate one stance subphase; returns ``(event, t, q)`` of the terminal event
+        (``event`` None when none fired within ``MAX_PERIODS``)."""
+        p = self.p
         rhs = stance_rhs()
 
         def f(_t, q):
             return rhs(q, k, p.m, p.l0, p.g, p.f_wind).full().ravel()
 
         events = []
-        for code, c, d, active in event_surfaces(u.r_lo, phase, p.l0):
+        for code, c, d, active in event_surfaces(self.u.r_lo, phase, p.l0):
             if not active:
                 continue
             c = np.asarray(c, dtype=float)
@@ -234,58 +204,35 @@ class _Step:
                  if len(te)]
         first = min(fired, key=lambda z: z[0]) if fired else None
         t_stop = first[0] if fired else sol.t[-1]
-        collision = self.stance_collision(sol.sol, t_stop, x_toe, yg)
+        piece = _COMPRESSION + phase
+        collision = self._collision(sol.sol, t_stop)
         if collision is not None:
             t_c, q_c = collision
-            self.stance_piece(sol.sol, t0, t_c, phase, x_toe, yg)
+            self.rec.stance(sol.sol, t0, t_c, piece, self.x_toe, self.yg)
             return Event.COLLAPSE, t0 + t_c, q_c
-        self.stance_piece(sol.sol, t0, t_stop, phase, x_toe, yg)
+        self.rec.stance(sol.sol, t0, t_stop, piece, self.x_toe, self.yg)
         if first is None:
             return None, t0 + sol.t[-1], sol.y[:, -1]
         t_ev, code, q_ev = first
         return Event(code), t0 + t_ev, np.array(q_ev)
 
-    def stance_collision(self, sol, t_stop, x_toe, yg):
-        """First time the body enters the ground (a wall beside the toe), by dense sampling."""
-        if len(self.terrain.segments) == 1 or t_stop <= 0:
+    def _collision(self, sol, t_stop):
+        """First time the body enters the ground (a wall beside the toe), by dense sampling
+        and bisection on the dense solution."""
+        if len(self.terr.segments) == 1 or t_stop <= 0:
             return None
         ts = np.linspace(0.0, t_stop, 257)
-        solid = self._solid(sol(ts), x_toe, yg)
+        solid = self._solid(sol(ts))
         if not solid.any():
             return None
         i = int(np.argmax(solid))
         lo, hi = ts[max(i - 1, 0)], ts[i]
-        g = lambda t: 0.5 - float(self._solid(sol(np.array([t])), x_toe, yg)[0])  # noqa: E731
         for _ in range(60):
             mid = (lo + hi) / 2
-            lo, hi = (mid, hi) if g(mid) > 0 else (lo, mid)
+            lo, hi = (lo, mid) if self._solid(sol(np.array([mid])))[0] else (mid, hi)
         return hi, sol(hi)
 
-    def _solid(self, Q, x_toe, yg):
-        b = evaluate_batch(polar_to_cartesian(), Q.shape[1], q=Q, x_toe=x_toe, y_ground=yg)
-        return np.array([self.terrain.is_solid(x, y) for x, y in zip(b["x"], b["y"])])
-
-    def stance_piece(self, sol, t0, t1, phase, x_toe, yg):
-        if not self.dense or t1 <= 0:
-            return
-        ts = np.linspace(0.0, t1, 128)
-        b = evaluate_batch(polar_to_cartesian(), ts.size, q=sol(ts), x_toe=x_toe, y_ground=yg)
-        self.pieces.append((t0 + ts, b["x"], b["y"], np.full(ts.size, phase + 1)))
-
-    def stance_failure(self, ev, phase_name, base):
-        if ev is None:
-            return self.result(Status.NO_LIFTOFF, f"no event within {MAX_PERIODS:g} spring "
-                                                   f"periods of {phase_name}", **base)
-        status = STATUS_OF_EVENT[ev]
-        words = {Event.FALL_FWD: "the leg angle passes +pi/2", Event.FALL_BWD:
-                 "the leg angle passes -pi/2", Event.COLLAPSE: "the body hits the ground or a wall",
-                 Event.REFOLD: "the leg stops extending before reaching r_lo"}[ev]
-        return self.result(status, f"{words} during {phase_name}", **base)
-
-    def event_state(self, t, q, x_toe, yg) -> EventState:
-        b = evaluate(polar_to_cartesian(), q=q, x_toe=x_toe, y_ground=yg)
-        return EventState(float(t), b["x"], b["y"], b["vx"], b["vy"], *map(float, q))
-
-
-def _face(entry) -> str:
-    return "ground" if entry.face == "top" else "wall"
+    def _solid(self, Q):
+        b = evaluate_batch(polar_to_cartesian(), Q.shape[1], q=Q, x_toe=self.x_toe,
+                           y_ground=self.yg)
+        return np.array([self.terr.is_solid(x, y) for x, y in zip(b["x"], b["y"])])

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from .dynamics import stance_energy
+from ..dynamics.stance import stance_energy
+from ..layouts import POLAR
 
 __all__ = ["Guard", "Arc", "arc", "arc_through", "sweep", "sweep_cos", "mean_radius", "radius",
            "radial_rate", "phase_touchdown", "phase_liftoff", "PHASE_BOTTOM", "energy",
@@ -70,7 +71,7 @@ class Arc:
 
 def momentum(q, m):
     """Angular momentum about the toe, ``p_theta = m r^2 theta_dot`` [kg m^2/s]."""
-    return m * q[2] ** 2 * q[1]
+    return m * q[POLAR.r] ** 2 * q[POLAR.theta_dot]
 
 
 def energy(q, k, m, l0, g):
@@ -81,7 +82,7 @@ def energy(q, k, m, l0, g):
 
 def geyer_energy(q, p, k, m, l0, g):
     """Energy of eq. 2.14 (``cos(theta) ~ 1``) with angular momentum ``p`` [J]."""
-    r, rd = q[2], q[3]
+    r, rd = q[POLAR.r], q[POLAR.r_dot]
     return m * rd**2 / 2 + p**2 / (2 * m * r**2) + k * (l0 - r) ** 2 / 2 + m * g * r
 
 
@@ -90,34 +91,36 @@ def h_dagger(guard, r, th, p, E, k, m, l0, g):
     return guard.sqrt(2 * m * (E - k * (l0 - r) ** 2 / 2 - m * g * r * ca.cos(th)) - p**2 / r**2)
 
 
+def _linearised(omega, k, m, l0, g_eff, r_lin=None):
+    """Frequency ``w_hat`` and offset ``a`` of the radial equation
+    ``r'' = p^2/(m^2 r^3) + k (l0 - r)/m - g_eff`` linearised about the leg length ``r_lin``:
+    ``w^2 = k/m + 3 p^2 / (m^2 r_lin^4)``, centre ``r_lin + F(r_lin) / w^2``. The default
+    ``r_lin = l0`` gives Geyer's ``omega_hat_0`` and ``a`` (eq. 2.16)."""
+    if r_lin is None:
+        w_hat = ca.sqrt(k / m + 3 * omega**2)
+        return w_hat, (omega**2 - g_eff / l0) / w_hat**2
+    pm2 = (omega * l0**2) ** 2  # (p / m)^2
+    w_hat = ca.sqrt(k / m + 3 * pm2 / r_lin**4)
+    force = pm2 / r_lin**3 + k * (l0 - r_lin) / m - g_eff
+    return w_hat, (r_lin + force / w_hat**2) / l0 - 1
+
+
 def arc(guard, omega, eps, k, m, l0, g, g_eff=None):
     """Geyer's arc (eqs. 2.15, 2.16) from ``omega`` and the scaled energy ``eps = 2E/(m l0^2)``.
 
     ``g_eff`` replaces ``g`` in the offset ``a`` (default ``g``, as printed).
     """
-    g_eff = g if g_eff is None else g_eff
-    w_hat = ca.sqrt(k / m + 3 * omega**2)
-    a = (omega**2 - g_eff / l0) / w_hat**2
+    w_hat, a = _linearised(omega, k, m, l0, g if g_eff is None else g_eff)
     b = guard.sqrt(a**2 + (eps - omega**2 - 2 * g / l0) / w_hat**2)
     return Arc(a, guard.positive(b), w_hat, omega)
 
 
 def arc_through(guard, omega, rho0, rho_dot0, k, m, l0, g_eff, r_lin=None):
-    """The sinusoidal arc through ``(rho0, rho_dot0)`` (``rho_dot0 = r_dot / l0`` [1/s]).
-
-    The radial equation ``r'' = p^2/(m^2 r^3) + k (l0 - r)/m - g_eff`` is linearised about the
-    leg length ``r_lin`` (default ``l0``, which gives Geyer's ``omega_hat_0`` and ``a``, eq. 2.16):
-    frequency ``w^2 = k/m + 3 p^2 / (m^2 r_lin^4)``, centre ``r_lin + F(r_lin) / w^2``. The amplitude
-    follows from the given point, not from an energy, so the arc passes exactly through it.
+    """The sinusoidal arc through ``(rho0, rho_dot0)`` (``rho_dot0 = r_dot / l0`` [1/s]),
+    linearised about ``r_lin`` (``_linearised``; default ``l0``). The amplitude follows from
+    the given point, not from an energy, so the arc passes exactly through it.
     """
-    if r_lin is None:
-        w_hat = ca.sqrt(k / m + 3 * omega**2)
-        a = (omega**2 - g_eff / l0) / w_hat**2
-    else:
-        pm2 = (omega * l0**2) ** 2  # (p / m)^2
-        w_hat = ca.sqrt(k / m + 3 * pm2 / r_lin**4)
-        force = pm2 / r_lin**3 + k * (l0 - r_lin) / m - g_eff
-        a = (r_lin + force / w_hat**2) / l0 - 1
+    w_hat, a = _linearised(omega, k, m, l0, g_eff, r_lin)
     b = ca.sqrt((rho0 - a) ** 2 + (rho_dot0 / w_hat) ** 2)
     return Arc(a, guard.positive(b), w_hat, omega)
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from ..layouts import POLAR
 from .base import StanceMap
 from .common import PHASE_BOTTOM, mean_radius, momentum, phase_liftoff, radial_rate, sweep
 from .geyer import geyer_compression, geyer_decompression
@@ -40,13 +41,13 @@ def correction(arc_, phi_i, phi_f, th_i, th_f, par):
 
 def _corrected_compression(guard, q_td, p, k, par):
     a0, phi0, q_b0, _ = geyer_compression(guard, q_td, p, k, par)
-    p_hat = p + correction(a0, phi0, PHASE_BOTTOM, q_td[0], q_b0[0], par)
+    p_hat = p + correction(a0, phi0, PHASE_BOTTOM, q_td[POLAR.theta], q_b0[POLAR.theta], par)
     return geyer_compression(guard, q_td, p_hat, k, par)[2:]
 
 
 def _corrected_decompression(guard, q_b, p, k, r_lo, par):
     a0, phi0, q0, _ = geyer_decompression(guard, q_b, p, k, r_lo, par)
-    p_hat = p + correction(a0, PHASE_BOTTOM, phi0, q_b[0], q0[0], par)
+    p_hat = p + correction(a0, PHASE_BOTTOM, phi0, q_b[POLAR.theta], q0[POLAR.theta], par)
     return geyer_decompression(guard, q_b, p_hat, k, r_lo, par)[2:]
 
 
@@ -75,10 +76,10 @@ class Gravity(StanceMap):
             a_, phi_td, _, _ = geyer_compression(guard, q_td, p_, k, par)
             phi_lo = phase_liftoff(guard, a_, r_lo / l0 - 1)
             dt, dth = sweep(a_, phi_td, phi_lo)
-            return a_, phi_td, phi_lo, dt, q_td[0] + dth
+            return a_, phi_td, phi_lo, dt, q_td[POLAR.theta] + dth
 
         a0, phi_td0, phi_lo0, _, th_lo0 = one_arc(p)
-        p_hat = p + correction(a0, phi_td0, phi_lo0, q_td[0], th_lo0, par)
+        p_hat = p + correction(a0, phi_td0, phi_lo0, q_td[POLAR.theta], th_lo0, par)
         a1, _, phi_lo1, dt, th_lo = one_arc(p_hat)
         return self.state(th_lo, p_hat / (m * r_lo**2), r_lo, radial_rate(a1, phi_lo1, l0)), dt
 

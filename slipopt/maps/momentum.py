@@ -31,6 +31,7 @@ from dataclasses import replace
 
 import casadi as ca
 
+from ..layouts import POLAR
 from .base import StanceMap
 from .common import (PHASE_BOTTOM, arc_through, bottom_energy_residual, energy, h_dagger,
                      mean_radius, momentum, phase_liftoff, phase_touchdown, sweep_cos)
@@ -135,14 +136,14 @@ class MomentumVS(StanceMap):
 
     def _subphase(self, guard, q0, p0, k, kind, rho_end, par):
         m, l0, g = par["m"], par["l0"], par["g"]
-        rho0, rhod0 = q0[2] / l0 - 1, q0[3] / l0
-        first = _Subphase(guard, q0[0], p0, rho0, rhod0, k, kind, rho_end, par,
+        rho0, rhod0 = q0[POLAR.r] / l0 - 1, q0[POLAR.r_dot] / l0
+        first = _Subphase(guard, q0[POLAR.theta], p0, rho0, rhod0, k, kind, rho_end, par,
                           p0 / (m * l0**2), g, nodes=FIRST_NODES)
         _, p_mean, cos_mean = first.momentum(first.nodes_theta_linear(p0))
-        final = _Subphase(guard, q0[0], p0, rho0, rhod0, k, kind, rho_end, par,
+        final = _Subphase(guard, q0[POLAR.theta], p0, rho0, rhod0, k, kind, rho_end, par,
                           p_mean / (m * l0**2), g * cos_mean, first.mean_length())
         p, p_mean, _ = final.momentum(final.nodes_theta(p_mean))
-        return final, q0[0] + final.sweep(p_mean), p[-1]
+        return final, q0[POLAR.theta] + final.sweep(p_mean), p[-1]
 
     def td_to_bottom(self, guard, q_td, u, par):
         m, l0, g = par["m"], par["l0"], par["g"]
@@ -153,7 +154,7 @@ class MomentumVS(StanceMap):
         # one Newton step on the energy at the bottom (r_dot = 0) refines the arc's bottom
         f, df = bottom_energy_residual(r, p_b, ca.cos(th_b), E, k, m, l0, g)
         r_b = ca.if_else(df < 0, r - f / ca.fmin(df, -1e-300), r)
-        r_b = guard.positive(ca.fmin(r_b, q_td[2]))
+        r_b = guard.positive(ca.fmin(r_b, q_td[POLAR.r]))
         return self.state(th_b, p_b / (m * r_b**2), r_b, 0), sub.t[-1]
 
     def bottom_to_lo(self, guard, q_b, u, par, E=None):
@@ -162,7 +163,7 @@ class MomentumVS(StanceMap):
         r_lo = u["r_lo"]
         if E is None:
             E = energy(q_b, k, m, l0, g)
-        guard.conditions.append(r_lo > q_b[2])
+        guard.conditions.append(r_lo > q_b[POLAR.r])
         sub, th_lo, p_lo = self._subphase(guard, q_b, momentum(q_b, m), k, "d", r_lo / l0 - 1, par)
         rd = h_dagger(guard, r_lo, th_lo, p_lo, E, k, m, l0, g) / m
         return self.state(th_lo, p_lo / (m * r_lo**2), r_lo, rd), sub.t[-1]

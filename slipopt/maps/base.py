@@ -1,19 +1,18 @@
 """The interface every analytic stance map implements.
 
 A map is an object with three SX-level methods on the polar state about the toe (toe ground at
-height 0); ``slipopt.maps`` turns them into named ``casadi.Function`` objects and composes the
-apex return map (eq. 5.1) with the flight maps.
+height 0); ``slipopt.maps.functions`` turns them into named ``casadi.Function`` objects and
+composes the apex return map (eq. 5.1) with the flight maps.
 
-``u`` is a dict of SX with keys ``theta_td, r_td, r_lo, k_c, k_d`` and ``par`` one with
-``m, l0, g``. Each method returns ``(q, t)``: the polar end state ``[theta, theta_dot, r, r_dot]``
-and the duration [s]; domain conditions go into the ``Guard``.
+``u`` is a dict of SX with the ``CONTROL`` layout's keys (``theta_td, r_td, r_lo, k_c, k_d``) and
+``par`` one with ``m, l0, g``. Each method returns ``(q, t)``: the polar end state in the ``POLAR``
+layout and the duration [s]; domain conditions go into the ``Guard``.
 """
 
 from __future__ import annotations
 
-import casadi as ca
-
-from .common import Guard
+from ..layouts import POLAR
+from .common import Guard, energy
 
 __all__ = ["StanceMap"]
 
@@ -21,7 +20,7 @@ __all__ = ["StanceMap"]
 class StanceMap:
     """Base class: ``td_to_lo`` defaults to ``bottom_to_lo`` after ``td_to_bottom``."""
 
-    #: name used by ``slipopt models`` and ``"model"`` in ``slipopt step``
+    #: the model name: ``slipopt models``, ``"model"`` in JSON, ``slipopt.models.get``
     name = "base"
     #: one line for ``slipopt models``
     description = ""
@@ -48,11 +47,9 @@ class StanceMap:
     def decompression_energy(self, q_td, q_b, u, par):
         """``E_ba = E_ab + (k_d - k_c)(l0 - r_b)^2 / 2`` (eqs. 3.14, 3.15), ``E_ab`` the true
         touchdown energy; ``k_d`` is ``k_c`` for single-stiffness maps."""
-        from .common import energy
-
         m, l0, g = par["m"], par["l0"], par["g"]
         k_d = self.k_decompression(u)
-        return energy(q_td, u["k_c"], m, l0, g) + (k_d - u["k_c"]) * (l0 - q_b[2]) ** 2 / 2
+        return energy(q_td, u["k_c"], m, l0, g) + (k_d - u["k_c"]) * (l0 - q_b[POLAR.r]) ** 2 / 2
 
     def key(self) -> tuple:
         """Identifies the symbolic definition (for caching compiled code)."""
@@ -60,4 +57,5 @@ class StanceMap:
 
     @staticmethod
     def state(th, thd, r, rd):
-        return ca.vertcat(th, thd, r, rd)
+        """The polar state ``(theta, theta_dot, r, r_dot)`` as an SX column (``POLAR``)."""
+        return POLAR.pack(theta=th, theta_dot=thd, r=r, r_dot=rd)

@@ -1,6 +1,8 @@
-"""Compile CasADi Functions to C shared libraries, cached on disk, and call them in bulk.
+"""The runtime compile cache: CasADi Functions compiled to C shared libraries, cached on disk,
+and called in bulk (``BlockFunction``).
 
-The generated source is hashed; a library built once is reused by later processes. The cache
+This is how the batch simulator and the maps run fast inside Python; it is not the standalone C
+export for robots (``slipopt.codegen``). The generated source is hashed; a library built once is reused by later processes. The cache
 folder is ``$SLIPOPT_CACHE`` or ``~/.cache/slipopt``; the compiler is ``$CC``, else gcc or cc.
 Without a working compiler, ``BlockFunction`` evaluates the same Function in CasADi's virtual
 machine (same numbers, slower) after a warning.
@@ -78,8 +80,8 @@ _P = ctypes.POINTER(ctypes.c_double)
 class BlockFunction:
     """A Function evaluated over many points by blocks of compiled C, called through ctypes.
 
-    ``f`` maps column inputs to column outputs; inputs listed in ``shared`` are scalars (or
-    columns) common to all points. Point data are ``(n, rows)`` C-contiguous arrays, which is the
+    ``f`` maps column inputs to column outputs; the inputs named in ``shared`` (by their input
+    names) are scalars (or columns) common to all points. Point data are ``(n, rows)`` C-contiguous arrays, which is the
     column-major ``rows x n`` layout CasADi's generated code reads and writes, so nothing is
     converted or copied apart from padding the last block. ctypes releases the GIL during the
     call, so blocks run on ``threads`` cores at once. Without a compiler, the same calls go
@@ -88,7 +90,8 @@ class BlockFunction:
 
     def __init__(self, f: ca.Function, name: str, block: int = 2048, shared: tuple = (),
                  threads: int | None = None):
-        self.f, self.block, self.shared = f, block, tuple(shared)
+        self.f, self.block = f, block
+        self.shared = tuple(f.index_in(s) for s in shared)
         self.rows_in = [f.size1_in(i) for i in range(f.n_in())]
         self.rows_out = [f.size1_out(i) for i in range(f.n_out())]
         self.threads = threads or min(os.cpu_count() or 1, 4)

@@ -48,13 +48,12 @@ Readings taken (all documented in docs/maps.md):
 
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 
+from ..layouts import POLAR
 from .base import StanceMap
 from .common import (PHASE_BOTTOM, arc, arc_through, bottom_energy_residual, energy, geyer_energy,
-                     h_dagger, momentum, radius, sweep)
+                     h_dagger, momentum, phase_liftoff, phase_touchdown, radius, sweep)
 
 __all__ = ["Schwind", "IterativeVS", "bottom_length_quartic"]
 
@@ -88,11 +87,16 @@ class IterativeVS(StanceMap):
     Parameters
     ----------
     iterations : int
-        Number of mean-value iterations ``n`` (the thesis uses 10); 0 is the zeroth iterate.
-    bottom : {"quartic", "geyer"}
-        Bottom-length choice, eq. 3.26 or eq. 3.27.
+        Number of mean-value iterations ``n``, 0 to 50 (default 10, as the thesis); 0 is the
+        zeroth iterate.
+    bottom : {"consistent", "quartic", "geyer"}
+        Bottom length (module docstring): default ``"consistent"``, eq. 3.26's energy balance
+        with the iterate's own bottom angle and momentum; ``"quartic"`` is eq. 3.26 as printed,
+        ``"geyer"`` eq. 3.27.
     xi_touchdown : {"bottom", "printed"}
-        Mean-value point of the touchdown-to-bottom map (module docstring).
+        Mean-value point of the touchdown-to-bottom map (module docstring), default ``"bottom"``.
+    zeroth : {"start", "geyer"}
+        Zeroth iterate (module docstring), default ``"start"``.
     """
 
     name = "iterative_vs"
@@ -133,7 +137,7 @@ class IterativeVS(StanceMap):
     def td_to_bottom(self, guard, q_td, u, par):
         m, l0, g = par["m"], par["l0"], par["g"]
         k = u["k_c"]
-        r_td = q_td[2]
+        r_td = q_td[POLAR.r]
         p_td = momentum(q_td, m)
         E = energy(q_td, k, m, l0, g)
         # Geyer's arc: the zeroth iterate, and the bottom length of eq. 3.27
@@ -144,20 +148,20 @@ class IterativeVS(StanceMap):
             r_b = bottom_length_quartic(guard, E, p_td, k, m, l0, g)
         else:
             r_b = guard.positive(radius(a_, PHASE_BOTTOM, l0))
-        phi_td = math.pi - ca.asin(_clip((r_td / l0 - 1 - a_.a) / a_.b))
+        phi_td = phase_touchdown(zg, a_, r_td / l0 - 1)
 
         def zeroth(x):
             if self.zeroth == "start":
-                return q_td[0], p_td, 0
-            phi = math.pi - ca.asin(_clip((x / l0 - 1 - a_.a) / a_.b))
+                return q_td[POLAR.theta], p_td, 0
+            phi = phase_touchdown(zg, a_, x / l0 - 1)
             _, dth = sweep(a_, phi_td, phi)
-            return q_td[0] + dth, p_td, (phi - phi_td) / a_.w_hat
+            return q_td[POLAR.theta] + dth, p_td, (phi - phi_td) / a_.w_hat
 
         if self.xi_touchdown == "printed":
             xi_of = lambda x: 0.75 * r_td + 0.25 * x  # noqa: E731
         else:
             xi_of = lambda x: 0.75 * x + 0.25 * r_td  # noqa: E731
-        start = (r_td, q_td[0], p_td, 0)
+        start = (r_td, q_td[POLAR.theta], p_td, 0)
         if self.bottom == "consistent":
             # eq. 3.26 with the iterate's own bottom angle and momentum (instead of theta_b = 0,
             # p_b = p_td), by fixed-point passes: the compression iterates are functions of
@@ -176,21 +180,22 @@ class IterativeVS(StanceMap):
     def bottom_to_lo(self, guard, q_b, u, par, E=None):
         m, l0, g = par["m"], par["l0"], par["g"]
         k = self.k_decompression(u)
-        r_b, r_lo = q_b[2], u["r_lo"]
+        r_b, r_lo = q_b[POLAR.r], u["r_lo"]
         p_b = momentum(q_b, m)
         if E is None:  # from a bottom state alone, its own energy (eq. 3.15 in effect)
             E = energy(q_b, k, m, l0, g)
-        a_ = arc_through(_Guard0(), p_b / (m * l0**2), r_b / l0 - 1, 0, k, m, l0, g)
+        zg = _Guard0()
+        a_ = arc_through(zg, p_b / (m * l0**2), r_b / l0 - 1, 0, k, m, l0, g)
 
         def zeroth(x):
             if self.zeroth == "start":
-                return q_b[0], p_b, 0
-            phi = 2 * math.pi + ca.asin(_clip((x / l0 - 1 - a_.a) / a_.b))
+                return q_b[POLAR.theta], p_b, 0
+            phi = phase_liftoff(zg, a_, x / l0 - 1)
             _, dth = sweep(a_, PHASE_BOTTOM, phi)
-            return q_b[0] + dth, p_b, (phi - PHASE_BOTTOM) / a_.w_hat
+            return q_b[POLAR.theta] + dth, p_b, (phi - PHASE_BOTTOM) / a_.w_hat
 
         guard.conditions.append(r_lo > r_b)
-        th, p, t = self._iterate(guard, self.iterations, r_lo, (r_b, q_b[0], p_b, 0), zeroth, E,
+        th, p, t = self._iterate(guard, self.iterations, r_lo, (r_b, q_b[POLAR.theta], p_b, 0), zeroth, E,
                                  k, 1, lambda x: 0.75 * r_b + 0.25 * x, par)
         rd = h_dagger(guard, r_lo, th, p, E, k, m, l0, g) / m
         return self.state(th, p / (m * r_lo**2), r_lo, rd), t
@@ -219,6 +224,5 @@ class _Guard0:
     def positive(self, x):
         return ca.fmax(x, 1e-12)
 
-
-def _clip(z):
-    return ca.fmin(ca.fmax(z, -1), 1)
+    def asin(self, z):
+        return ca.asin(ca.fmin(ca.fmax(z, -1), 1))

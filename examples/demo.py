@@ -1,4 +1,5 @@
-"""The README's demonstration: exact SLIP hops over a terrain, and one step's apex return map.
+"""The README's demonstration (``slipopt demo``): exact SLIP hops over a terrain, and one step's
+apex return map. Also a script: ``python examples/demo.py [--out demo.png] [--terrain FILE]``.
 
 Left: the hopper starts on flat ground and, at every apex, places its leg at the numerically
 found neutral angle for its height above the ground ahead; the terrain's steps, hole and wall end
@@ -13,11 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .exact.batch import STATUSES, step_batch
-from .exact.neutral import neutral_angle
-from .exact.reference import step
-from .model import Apex, Control, Params
-from .terrain import Terrain
+from slipopt import Apex, Control, Params, Terrain, neutral_angle, step, step_batch
+from slipopt.layouts import APEX, CONTROL
+from slipopt.steps import STATUSES, Status
 
 __all__ = ["run_demo"]
 
@@ -57,7 +56,8 @@ def run_demo(out="demo.png", terrain_path="problems/terrains/steps.toml") -> dic
 
     thetas = np.linspace(-0.2, 0.7, 400)
     n = thetas.size
-    ctrl = np.column_stack([thetas, np.ones(n), np.ones(n), np.full(n, k), np.full(n, k)])
+    ctrl = CONTROL.stack(theta_td=thetas, r_td=np.ones(n), r_lo=np.ones(n), k_c=np.full(n, k),
+                         k_d=np.full(n, k))
     br = step_batch(np.tile(apex0.as_list(), (n, 1)), ctrl, params, clearance=0.0)
     theta_n = neutral_angle(apex0, k, params=params)
 
@@ -82,9 +82,9 @@ def run_demo(out="demo.png", terrain_path="problems/terrains/steps.toml") -> dic
     ax.set_ylim(-0.5, 2.0)
     ax.set_xlim(x_lo if x_lo > -1 else -0.5, max(r.trajectory.x.max() for r in hops) + 0.5)
 
-    ok = br.ok | (np.array([STATUSES[s].value for s in br.status]) == "low_apex")
-    bx.plot(thetas[ok], br.apex[ok, 1], ".", ms=2, label="next apex height y [m]")
-    bx.plot(thetas[ok], br.apex[ok, 2], ".", ms=2, label="next apex speed vx [m/s]")
+    ok = br.ok | np.array([STATUSES[s] is Status.LOW_APEX for s in br.status])
+    bx.plot(thetas[ok], br.apex[ok, APEX.y], ".", ms=2, label="next apex height y [m]")
+    bx.plot(thetas[ok], br.apex[ok, APEX.vx], ".", ms=2, label="next apex speed vx [m/s]")
     bx.axvline(theta_n, color="k", lw=0.8, ls="--", label=f"neutral angle {theta_n:.4f} rad")
     bx.axhline(apex0.y, color="C0", lw=0.5)
     bx.axhline(apex0.vx, color="C1", lw=0.5)
@@ -96,3 +96,17 @@ def run_demo(out="demo.png", terrain_path="problems/terrains/steps.toml") -> dic
     plt.close(fig)
     return {"steps": len(hops), "last_status": last.status.value, "neutral_angle": theta_n,
             "figure": str(out)}
+
+
+def main():
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="demo.png")
+    ap.add_argument("--terrain", default="problems/terrains/steps.toml")
+    args = ap.parse_args()
+    print(run_demo(args.out, args.terrain))
+
+
+if __name__ == "__main__":
+    main()

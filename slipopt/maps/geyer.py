@@ -12,6 +12,7 @@ radial rate is the arc's slope there.
 
 from __future__ import annotations
 
+from ..layouts import POLAR
 from .base import StanceMap
 from .common import (PHASE_BOTTOM, arc, arc_through, geyer_energy, momentum, phase_liftoff,
                      phase_touchdown, radial_rate, radius, sweep)
@@ -27,10 +28,10 @@ def geyer_compression(guard, q_td, p, k, par):
     m, l0, g = par["m"], par["l0"], par["g"]
     eps = 2 * geyer_energy(q_td, p, k, m, l0, g) / (m * l0**2)
     a_ = arc(guard, p / (m * l0**2), eps, k, m, l0, g)
-    phi_td = phase_touchdown(guard, a_, q_td[2] / l0 - 1)
+    phi_td = phase_touchdown(guard, a_, q_td[POLAR.r] / l0 - 1)
     dt, dth = sweep(a_, phi_td, PHASE_BOTTOM)
     r_b = guard.positive(radius(a_, PHASE_BOTTOM, l0))  # the arc must not bottom out below r = 0
-    return a_, phi_td, StanceMap.state(q_td[0] + dth, p / (m * r_b**2), r_b, 0), dt
+    return a_, phi_td, StanceMap.state(q_td[POLAR.theta] + dth, p / (m * r_b**2), r_b, 0), dt
 
 
 def geyer_decompression(guard, q_b, p, k, r_lo, par, g_eff=None):
@@ -40,11 +41,11 @@ def geyer_decompression(guard, q_b, p, k, r_lo, par, g_eff=None):
     the arc's bottom the given one (``a_ba - b_ba = a_ab - b_ab``). Returns ``(arc, phi_lo, q, t)``.
     """
     m, l0, g = par["m"], par["l0"], par["g"]
-    a_ = arc_through(guard, p / (m * l0**2), q_b[2] / l0 - 1, 0, k, m, l0,
+    a_ = arc_through(guard, p / (m * l0**2), q_b[POLAR.r] / l0 - 1, 0, k, m, l0,
                      g if g_eff is None else g_eff)
     phi_lo = phase_liftoff(guard, a_, r_lo / l0 - 1)
     dt, dth = sweep(a_, PHASE_BOTTOM, phi_lo)
-    q = StanceMap.state(q_b[0] + dth, p / (m * r_lo**2), r_lo, radial_rate(a_, phi_lo, l0))
+    q = StanceMap.state(q_b[POLAR.theta] + dth, p / (m * r_lo**2), r_lo, radial_rate(a_, phi_lo, l0))
     return a_, phi_lo, q, dt
 
 
@@ -73,7 +74,7 @@ class Geyer(StanceMap):
         phi_lo = phase_liftoff(guard, a_, u["r_lo"] / l0 - 1)
         dt, dth = sweep(a_, phi_td, phi_lo)
         r_lo = u["r_lo"]
-        return self.state(q_td[0] + dth, p / (m * r_lo**2), r_lo, radial_rate(a_, phi_lo, l0)), dt
+        return self.state(q_td[POLAR.theta] + dth, p / (m * r_lo**2), r_lo, radial_rate(a_, phi_lo, l0)), dt
 
 
 class SimpleVS(Geyer):

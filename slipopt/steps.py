@@ -1,4 +1,10 @@
-"""Result types of one apex-to-apex step."""
+"""The step vocabulary: how one apex-to-apex step ends and what it reached.
+
+Shared by every model (the exact simulators in ``slipopt.exact`` and the stance maps in
+``slipopt.maps``), so that neither supplies types to the other. ``Status`` names the outcome,
+``EventState`` one event's state (the ``EVENT`` layout of ``slipopt.layouts``), ``StepResult``
+the whole step; batch results store statuses as codes, indices into ``STATUSES``.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +13,10 @@ from enum import Enum
 
 import numpy as np
 
-from ..model import Apex
+from .layouts import EVENT
+from .model import Apex
 
-__all__ = ["Status", "EventState", "Trajectory", "StepResult"]
+__all__ = ["Status", "STATUSES", "STATUS_CODE", "EventState", "Trajectory", "StepResult"]
 
 
 class Status(str, Enum):
@@ -23,6 +30,12 @@ class Status(str, Enum):
     FALL = "fall"                      # the leg angle passes +-pi/2 in stance
     LOW_APEX = "low_apex"              # next apex below the leg's clearance (or no ascent at all)
     INVALID = "invalid"                # an analytic map left its domain (maps only, never exact)
+
+
+#: Every status, in the order of the integer codes batch results store.
+STATUSES: tuple[Status, ...] = tuple(Status)
+#: The integer code of each status (``STATUSES[STATUS_CODE[s]] is s``).
+STATUS_CODE: dict[Status, int] = {s: i for i, s in enumerate(STATUSES)}
 
 
 @dataclass(frozen=True)
@@ -51,6 +64,15 @@ class EventState:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_row(cls, row) -> "EventState":
+        """From a vector in the ``EVENT`` layout (a row of a batch result)."""
+        return cls(**{f: float(v) for f, v in EVENT.unpack(row).items()})
+
+    def as_list(self) -> list[float]:
+        """The state in the ``EVENT`` layout."""
+        return [getattr(self, f) for f in EVENT.fields]
 
 
 @dataclass(frozen=True)

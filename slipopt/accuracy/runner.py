@@ -1,0 +1,65 @@
+"""Where a study's chunks run: in this process, in local worker processes, or on a Dask cluster.
+
+Every path computes the same numbers, chunk by chunk; results are handed back in this process
+as they land (``store``), so they can be written to the cache at once.
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+__all__ = ["Runner", "progress_bar"]
+
+
+class Runner:
+    """Runs chunk jobs here (``workers = 1``), in ``workers`` local processes, or on the Dask
+    scheduler at ``scheduler``."""
+
+    def __init__(self, workers: int, scheduler: str | None):
+        self.workers, self.scheduler = workers, scheduler
+        self.client = None
+        if scheduler:
+            try:
+                from dask.distributed import Client
+            except ImportError:
+                raise ValueError("--scheduler needs dask.distributed: pip install 'slipopt[dask]'") from None
+            self.client = Client(scheduler)
+
+    def run(self, fn, jobs, store, progress):
+        """``jobs``: list of ``(key, args)``; ``store(key, result)`` is called in this process."""
+        if not jobs:
+            return
+        if self.client is not None:
+            from dask.distributed import as_completed
+
+            futs = {self.client.submit(fn, *args, pure=False): key for key, args in jobs}
+            for fut in as_completed(futs):
+                store(futs[fut], fut.result())
+                progress(1)
+        elif self.workers > 1:
+            from concurrent.futures import as_completed
+
+            with ProcessPoolExecutor(self.workers) as ex:
+                futs = {ex.submit(fn, *args): key for key, args in jobs}
+                for fut in as_completed(futs):
+                    store(futs[fut], fut.result())
+                    progress(1)
+        else:
+            for key, args in jobs:
+                store(key, fn(*args))
+                progress(1)
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
+
+
+def progress_bar(total, desc, enabled):
+    """A tqdm bar on standard error, or ``None`` without tqdm."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return None
+    return tqdm(total=total, desc=desc, unit="chunk", disable=not enabled, file=sys.stderr,
+                dynamic_ncols=True)

@@ -1,0 +1,52 @@
+"""Standalone C export: an explicit list of what C slipopt ships, written through one function.
+
+Each ``CEntry`` names a ``casadi.Function`` and the file it goes to; ``write_c`` writes the
+entries' C sources and headers with fixed code-generator options (``casadi_real`` double,
+``casadi_int`` long long, common subexpressions eliminated, a header per file), so that the
+generated names and types are the same whatever builds them.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+__all__ = ["CEntry", "write_c", "OPTIONS"]
+
+#: the code generator's options for every exported file
+OPTIONS = {"casadi_real": "double", "casadi_int": "long long int", "with_header": True}
+
+
+@dataclass(frozen=True)
+class CEntry:
+    """One exported Function: ``function`` goes to ``file.c`` / ``file.h`` under the output
+    folder, with C name ``function.name()``."""
+
+    function: ca.Function
+    file: str
+
+
+def write_c(entries: list[CEntry], folder) -> list[Path]:
+    """Write every entry's C source and header into ``folder``; returns the written paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    by_file: dict[str, list[ca.Function]] = {}
+    for e in entries:
+        by_file.setdefault(e.file, []).append(e.function)
+    written = []
+    for file, fs in by_file.items():
+        cg = ca.CodeGenerator(f"{file}.c", dict(OPTIONS))
+        for f in fs:
+            cg.add(f)
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            cg.generate(tmp + os.sep)
+            for suffix in (".c", ".h"):
+                src = Path(tmp) / f"{file}{suffix}"
+                dst = folder / src.name
+                os.replace(src, dst)
+                written.append(dst)
+    return written

@@ -1,0 +1,111 @@
+"""Analytic stance maps as CasADi Functions, and the apex return maps built on them (eq. 5.1).
+
+For each map of ``MAPS``, ``functions(name, **options)`` returns named Functions:
+
+``td_to_bottom(q_td, u, m, l0, g) -> (q_b, t, valid)``
+``bottom_to_lo(q_b, u, m, l0, g) -> (q_lo, t, valid)``
+``td_to_lo(q_td, u, m, l0, g) -> (q_lo, t, valid)``             (the stance map)
+``apex_map(apex, u, y_ground, m, l0, g, f_wind) -> (apex_next, liftoff, touchdown, x_toe,
+  stance_time, t_apex, valid)``                                   (``F_a`` of eq. 5.1)
+``apex_detail``: the apex map plus ``q_td``, ``q_b``, ``t_b``, ``q_lo``, ``t_td``,
+``valid_bottom`` (for ``map_step`` and the JSON interface)
+
+with ``q`` in the ``POLAR`` layout about the toe, ``u`` in the ``CONTROL`` layout, ``apex`` and
+``apex_next`` in the ``APEX`` layout (absolute), ``liftoff`` and ``touchdown`` in the ``BODY``
+layout (absolute); see ``slipopt.layouts``. The stance part ignores the wind; the flight parts
+include it. ``valid`` is 1 where every ``sqrt`` and ``asin`` argument stayed in its domain, the
+leg reaches the ground and the body rises after liftoff; elsewhere the outputs are finite but
+meaningless.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..dynamics import flight
+from ..dynamics.coordinates import polar_to_cartesian
+from ..layouts import APEX, BODY, CONTROL, POLAR
+from .base import StanceMap
+from .catalog import get_map
+from .common import Guard
+
+__all__ = ["MapFunctions", "functions", "functions_of"]
+
+
+@dataclass(frozen=True)
+class MapFunctions:
+    """The Functions of one stance map (see module docstring)."""
+
+    td_to_bottom: ca.Function
+    bottom_to_lo: ca.Function
+    td_to_lo: ca.Function
+    apex_map: ca.Function
+    apex_detail: ca.Function
+    method: StanceMap
+
+
+def _stance_function(name, method_fn, in_name, out_name):
+    q, u = POLAR.sym("q"), CONTROL.sym("u")
+    m, l0, g = ca.SX.sym("m"), ca.SX.sym("l0"), ca.SX.sym("g")
+    guard = Guard()
+    q_out, t = method_fn(guard, q, CONTROL.unpack(u), dict(m=m, l0=l0, g=g))
+    return ca.Function(name, [q, u, m, l0, g],
+                       [ca.densify(q_out), ca.densify(t), ca.densify(guard.valid)],
+                       [in_name, "u", "m", "l0", "g"], [out_name, "t", "valid"], {"cse": True})
+
+
+def _apex_expressions(method: StanceMap, detail: bool):
+    apex, u = APEX.sym("apex"), CONTROL.sym("u")
+    yg, m, l0, g, fw = (ca.SX.sym(n) for n in ("y_ground", "m", "l0", "g", "f_wind"))
+    ud = CONTROL.unpack(u)
+    par = dict(m=m, l0=l0, g=g)
+    td = flight.touchdown_polar().call(dict(APEX.unpack(apex), theta_td=ud["theta_td"],
+                                            r_td=ud["r_td"], y_ground=yg, m=m, g=g, f_wind=fw))
+    q_td = td["q_td"]
+    guard = Guard()
+    q_lo, t_st = method.td_to_lo(guard, q_td, ud, par)
+    lo = polar_to_cartesian().call(dict(q=q_lo, x_toe=td["x_toe"], y_ground=yg))
+    ap = flight.liftoff_to_apex().call(dict({f: lo[f] for f in BODY.fields}, m=m, g=g, f_wind=fw))
+    valid = ca.logic_and(ca.logic_and(guard.valid, td["valid"]), ap["valid"])
+    outs = dict(apex_next=APEX.pack(x=ap["x_apex"], y=ap["y_apex"], vx=ap["vx_apex"]),
+                liftoff=BODY.pack({f: lo[f] for f in BODY.fields}),
+                touchdown=BODY.pack(x=td["x_td"], y=td["y_td"], vx=td["vx_td"], vy=td["vy_td"]),
+                x_toe=td["x_toe"], stance_time=t_st, t_apex=td["t_fall"] + t_st + ap["t_rise"],
+                valid=valid)
+    if detail:
+        g2 = Guard()
+        q_b, t_b = method.td_to_bottom(g2, q_td, ud, par)
+        outs.update(q_td=q_td, q_b=q_b, t_b=t_b, q_lo=q_lo, t_td=td["t_fall"], valid_bottom=g2.valid)
+    ins = dict(apex=apex, u=u, y_ground=yg, m=m, l0=l0, g=g, f_wind=fw)
+    return ins, outs
+
+
+_FUNCTIONS: dict[tuple, MapFunctions] = {}
+
+
+def functions_of(method: StanceMap) -> MapFunctions:
+    """The Functions of the stance map object ``method``, built once per definition
+    (``method.key()``)."""
+    key = method.key()
+    if key not in _FUNCTIONS:
+        _FUNCTIONS[key] = _build(key, method)
+    return _FUNCTIONS[key]
+
+
+def _build(key: tuple, method: StanceMap) -> MapFunctions:
+    base = "_".join(str(k) for k in key)
+    fs = [_stance_function(f"{base}_td_to_bottom", method.td_to_bottom, "q_td", "q_b"),
+          _stance_function(f"{base}_bottom_to_lo", method.bottom_to_lo, "q_b", "q_lo"),
+          _stance_function(f"{base}_td_to_lo", method.td_to_lo, "q_td", "q_lo")]
+    for name, detail in ((f"{base}_apex_map", False), (f"{base}_apex_detail", True)):
+        ins, outs = _apex_expressions(method, detail)
+        fs.append(ca.Function(name, list(ins.values()), [ca.densify(o) for o in outs.values()],
+                              list(ins), list(outs), {"cse": True}))
+    return MapFunctions(*fs, method)
+
+
+def functions(name: str, **options) -> MapFunctions:
+    """The named CasADi Functions of stance map ``name`` (module docstring)."""
+    return functions_of(get_map(name, **options))

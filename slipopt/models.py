@@ -1,0 +1,95 @@
+"""Models by name: what predicts one apex-to-apex step.
+
+A *model* is ``"exact"`` (the hybrid SLIP integrated numerically, ``slipopt.exact``) or one of
+the analytic stance maps of ``slipopt.maps`` (``"geyer"``, ``"gravity_vs"``, ``"momentum"``...).
+The same name picks it everywhere: ``slipopt models`` lists them, ``"model"`` in a JSON line
+names one, and in Python::
+
+    from slipopt import models
+    models.get("gravity_vs").step(apex, control, params, terrain)    # a StepResult
+
+Every model answers with the same ``StepResult`` (``slipopt.steps``); the descent onto the
+terrain is exact in all of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from .maps.catalog import ITERATIVE, MAPS
+from .model import Apex, Control, Params
+from .steps import StepResult
+from .terrain import Terrain
+
+__all__ = ["Model", "ModelEntry", "MODELS", "register", "get", "names"]
+
+
+@dataclass(frozen=True)
+class Model:
+    """A named step model.
+
+    Attributes
+    ----------
+    name, description : str
+        What ``slipopt models`` prints.
+    step : callable
+        ``step(apex, control, params, terrain, clearance=None, **options) -> StepResult``.
+    options : tuple of str
+        The options a request may give (``clearance`` for all; ``iterations``, ``bottom`` for
+        the iterative maps).
+    """
+
+    name: str
+    description: str
+    step: Callable[..., StepResult]
+    options: tuple[str, ...] = ()
+
+    def run(self, apex: Apex, control: Control, params: Params, terrain: Terrain,
+            options: dict) -> dict:
+        """One step as the JSON-ready dict of ``StepResult.as_dict``."""
+        return self.step(apex, control, params, terrain, **options).as_dict()
+
+
+#: the name ``ModelEntry`` of earlier versions
+ModelEntry = Model
+#: every model, by name, in the order ``slipopt models`` lists them
+MODELS: dict[str, Model] = {}
+
+
+def register(model: Model) -> None:
+    MODELS[model.name] = model
+
+
+def get(name) -> Model:
+    """The model ``name``; ``ValueError`` listing the known ones otherwise."""
+    if not isinstance(name, str) or name not in MODELS:
+        raise ValueError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
+    return MODELS[name]
+
+
+def names() -> list[str]:
+    return list(MODELS)
+
+
+def _exact_step(apex, control, params=Params(), terrain=None, clearance=None):
+    from .exact.reference import step
+
+    return step(apex, control, params, terrain, clearance=clearance)
+
+
+def _map_stepper(name):
+    def step(apex, control, params=Params(), terrain=None, clearance=None, **options):
+        from .maps.step import map_step
+
+        return map_step(name, apex, control, params, terrain, clearance=clearance, **options)
+    return step
+
+
+register(Model("exact", "exact hybrid SLIP dynamics: analytic flight, DOP853 stance "
+               "(rtol 1e-12) with exact events, on any piecewise-flat terrain",
+               _exact_step, ("clearance",)))
+
+for _name, _cls in MAPS.items():
+    register(Model(_name, _cls.description, _map_stepper(_name),
+                   ("clearance", "iterations", "bottom") if _name in ITERATIVE else ("clearance",)))

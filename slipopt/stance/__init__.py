@@ -1,1 +1,0 @@
-"""Stance phase: the exact dynamics and (in later modules) analytic stance maps."""
