@@ -29,6 +29,34 @@ def test_full_grids_have_the_thesis_sample_counts():
     assert load_study(ROOT / "problems/studies/table3_2.toml").size == 258570
 
 
+def test_random_study_draws_the_printed_box_reproducibly():
+    st = load_study(ROOT / "problems/studies/table3_2_random.toml")
+    assert st.random and st.size == 258570
+    s = st.samples()
+    printed = {"apex_height": (1.1, 1.5), "speed": (0.0, 5.0), "k_c": (250.0, 1000.0),
+               "k_ratio": (0.5, 2.0), "rel_angle": (-0.25, 0.25)}
+    for a, (lo, hi) in printed.items():
+        assert lo <= s[a].min() < lo + 0.001 * (hi - lo) and hi - 0.001 * (hi - lo) < s[a].max() <= hi
+    # the slow end that the grid's speed axis (from 0.5 m/s) leaves out is sampled
+    assert (s["speed"] < 0.5).mean() == pytest.approx(0.1, abs=0.005)
+    assert all(np.array_equal(s[a], v) for a, v in st.samples().items())
+
+
+def test_random_study_gives_every_sample_its_own_neutral_angle():
+    st = load_study(ROOT / "problems/studies/table3_2_random_quick.toml")
+    r = run_study(st, progress=False)
+    s = r.samples
+    assert st.size == 300 and 0.5 < r.valid.mean() < 1
+    for i in (0, 17, 211):
+        th = neutral_angle(Apex(0, s["apex_height"][i], s["speed"][i]), s["k_c"][i],
+                           s["k_c"][i] * s["k_ratio"][i], definition="vertical_bottom")
+        assert s["theta_td"][i] - s["rel_angle"][i] == pytest.approx(th, abs=1e-10)
+    summ = summarize(r)
+    assert summ["sampling"] == {"kind": "random", "count": 300, "seed": 2009} and "grid" not in summ
+    e = summ["methods"]["momentum_vs"]
+    assert sum(b["pe_ap"]["count"] for b in e["by_rel_angle"]) == e["pe_ap"]["count"]
+
+
 def test_quick_counts_and_validity_match_the_reference_simulator(quick1):
     st = quick1.study
     assert st.size == 2 * 5 * 4 * 8 == len(quick1.valid)
@@ -175,3 +203,42 @@ def test_single_stiffness_method_on_a_two_phase_grid(tmp_path):
     f.write_text(BASE + "k_ratio = {values = [0.5, 1.0]}\n[methods]\nnames = ['geyer']\n")
     with pytest.raises(ValueError, match="single-stiffness"):
         load_study(f)
+
+
+RANDOM = """name = "r"
+[sampling]
+kind = "random"
+count = 10
+seed = 1
+[box]
+apex_height = [1.1, 1.5]
+speed = [0.0, 4.0]
+k_c = [500.0]
+rel_angle = [-0.1, 0.1]
+"""
+
+
+@pytest.mark.parametrize("old,new,word", [
+    ("count = 10", "count = 0", "sampling.count"),
+    ("seed = 1", "seed = -1", "sampling.seed"),
+    ("speed = [0.0, 4.0]", "speed = [4.0, 0.0]", "box.speed"),
+    ("speed = [0.0, 4.0]", "speed = [-1.0, 4.0]", "box.speed"),
+    ("[box]", "[grid]", "sampling"),
+    ('kind = "random"', 'kind = "sobol"', "sampling"),
+    ("rel_angle = [-0.1, 0.1]\n", "", "box"),
+])
+def test_bad_random_study_files_name_the_field(tmp_path, old, new, word):
+    f = tmp_path / "r.toml"
+    f.write_text(RANDOM.replace(old, new))
+    with pytest.raises(ValueError, match=word.replace(".", r"\.")):
+        load_study(f)
+
+
+def test_models_table_and_its_older_name_are_the_same(tmp_path):
+    new = BASE + "[models]\nnames = ['schwind', 'sq']\n[models.options.sq]\nmodel = 'schwind'\nbottom = 'quartic'\n"
+    old = BASE + "[methods]\nnames = ['schwind', 'sq']\n[methods.options.sq]\nmethod = 'schwind'\nbottom = 'quartic'\n"
+    (tmp_path / "a.toml").write_text(new)
+    (tmp_path / "b.toml").write_text(old)
+    a, b = load_study(tmp_path / "a.toml"), load_study(tmp_path / "b.toml")
+    assert a.methods == b.methods == ("schwind", "sq") and a.options == b.options
+    assert a.method_of("sq") == "schwind" and a.method_options("sq") == {"bottom": "quartic"}

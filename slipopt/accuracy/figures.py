@@ -14,6 +14,7 @@ map2d_<x>_<y>.png        3.13 to 3.16: mean error over two control axes, for the
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -66,96 +67,122 @@ def _thesis_best(methods):
     return methods[0]
 
 
+@dataclass(frozen=True)
+class _Sheet:
+    """What every figure of one study shares."""
+
+    plt: object
+    result: StudyResult
+    out: Path
+    metrics: tuple      # (key, label, errors by method) for PE_ap and PE_lov
+    colors: dict        # method -> colour
+    thesis_best: str    # the thesis's best map among the methods
+
+
 def write_figures(result: StudyResult, out) -> list[Path]:
     """Write every figure that applies to this study into ``out``; returns the paths."""
-    plt = _plt()
-    out = Path(out)
     st = result.study
     methods = list(st.methods)
-    thesis_methods = [m for m in methods if st.method_of(m) not in _OURS]
-    metrics = (("pe_ap", "PE_ap [%]", result.pe_ap), ("pe_lov", "PE_lov [%]", result.pe_lov))
-    colors = {m: f"C{i}" for i, m in enumerate(methods)}
-    paths = []
+    sh = _Sheet(_plt(), result, Path(out),
+                (("pe_ap", "PE_ap [%]", result.pe_ap), ("pe_lov", "PE_lov [%]", result.pe_lov)),
+                {m: f"C{i}" for i, m in enumerate(methods)}, _thesis_best(methods))
+    paths = [_errors_bar(sh),  # Figs 3.3 / 3.10
+             _against(sh.plt, result, sh.metrics, sh.colors, sh.thesis_best, "rel_angle",
+                      "relative touchdown angle", sh.out / "error_vs_rel_angle.png")]  # 3.4, 3.5, 3.11
+    if len(np.unique(st.axes["k_c"])) > 1:
+        paths.append(_best_method(sh))  # Figs 3.6, 3.7
+    two_phase = len(np.unique(st.axes["k_ratio"])) > 1
+    if two_phase:  # Fig 3.12
+        paths.append(_against(sh.plt, result, sh.metrics, sh.colors, sh.thesis_best, "k_ratio",
+                              "stiffness ratio", sh.out / "error_vs_k_ratio.png"))
+    # Figs 3.13 to 3.16
+    pairs = [("k_ratio", "rel_angle"), ("k_ratio", "k_c")] if two_phase else [("k_c", "rel_angle")]
+    paths += [_map2d(sh, xa, ya) for xa, ya in pairs]
+    return paths
 
-    # Figs 3.3 / 3.10
+
+def _errors_bar(sh: _Sheet) -> Path:
+    """Mean (open), max (filled) and mean +- std (bar) of each method's errors."""
+    plt, result = sh.plt, sh.result
+    methods = list(result.study.methods)
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     v = result.valid
-    for ax, (_, label, e) in zip(axs, metrics):
+    for ax, (_, label, e) in zip(axs, sh.metrics):
         for i, m in enumerate(methods):
             x = e[m][v]
             x = x[np.isfinite(x)]
             mean, std, mx = x.mean(), x.std(), x.max()
             lo = max(mean - std, mean / 20)  # log axis: clip the bar's foot above zero
-            ax.bar(i, mean + std - lo, bottom=lo, width=0.5, color=colors[m], alpha=0.35)
-            ax.plot(i, mean, "o", mfc="white", mec=colors[m], ms=8)
-            ax.plot(i, mx, "o", color=colors[m], ms=8)
+            ax.bar(i, mean + std - lo, bottom=lo, width=0.5, color=sh.colors[m], alpha=0.35)
+            ax.plot(i, mean, "o", mfc="white", mec=sh.colors[m], ms=8)
+            ax.plot(i, mx, "o", color=sh.colors[m], ms=8)
         ax.set_yscale("log")
         ax.set_xticks(range(len(methods)), methods, rotation=20)
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"{st.name}: mean (open), max (filled), mean +- std (bar); {int(v.sum())} valid samples")
+    fig.suptitle(f"{result.study.name}: mean (open), max (filled), mean +- std (bar); "
+                 f"{int(v.sum())} valid samples")
     fig.tight_layout()
-    paths.append(_save(fig, out / "errors_bar.png", plt))
+    return _save(fig, sh.out / "errors_bar.png", plt)
 
-    # Figs 3.4, 3.5, 3.11
-    gm = _thesis_best(methods)
-    paths.append(_against(plt, result, metrics, colors, gm, "rel_angle", "relative touchdown angle",
-                          out / "error_vs_rel_angle.png"))
 
-    # Figs 3.6, 3.7
-    if len(np.unique(st.axes["k_c"])) > 1:
-        printed = [m for m in thesis_methods
-                   if st.method_of(m) not in ("schwind", "iterative_vs")
-                   or st.method_options(m).get("bottom") in ("quartic", "geyer")]
-        sets = [("thesis's methods, printed readings", printed),
-                ("thesis's methods, slipopt's readings",
-                 [m for m in thesis_methods if m not in printed or st.method_of(m) == m]),
-                ("with slipopt's map", methods)]
-        sets = [(t, ms) for i, (t, ms) in enumerate(sets) if ms and ms not in [x[1] for x in sets[:i]]]
-        fig, axs = plt.subplots(2, len(sets), figsize=(5.5 * len(sets), 8), squeeze=False)
-        for r, (_, label, e) in enumerate(metrics):
-            for c, (title, ms) in enumerate(sets):
-                means = []
-                for m in ms:
-                    (gx, gy), mean, _ = cell_means(result, e[m], ("rel_angle", "k_c"))
-                    means.append(mean)
-                means = np.array(means)
-                best = np.argmin(np.where(np.isnan(means), np.inf, means), axis=0).astype(float)
-                best[np.isnan(means).all(axis=0)] = np.nan
-                ax = axs[r, c]
-                cmap = _listed([colors[m] for m in ms])
-                ax.pcolormesh(gx, gy, best.T, cmap=cmap, vmin=-0.5, vmax=len(ms) - 0.5, shading="nearest")
-                for i, m in enumerate(ms):
-                    ax.plot([], [], "s", color=colors[m], label=m)
-                ax.set_title(f"best mean {label}, {title}", fontsize=10)
-                ax.set_xlabel(_LABEL["rel_angle"])
-                ax.set_ylabel(_LABEL["k_c"])
-                ax.legend(fontsize=7, loc="upper right")
-        fig.tight_layout()
-        paths.append(_save(fig, out / "best_method.png", plt))
+def _method_sets(st) -> list[tuple[str, list[str]]]:
+    """The sets of methods compared in the best-method figure, each once."""
+    methods = list(st.methods)
+    thesis_methods = [m for m in methods if st.method_of(m) not in _OURS]
+    printed = [m for m in thesis_methods
+               if st.method_of(m) not in ("schwind", "iterative_vs")
+               or st.method_options(m).get("bottom") in ("quartic", "geyer")]
+    sets = [("thesis's methods, printed readings", printed),
+            ("thesis's methods, slipopt's readings",
+             [m for m in thesis_methods if m not in printed or st.method_of(m) == m]),
+            ("with slipopt's map", methods)]
+    return [(t, ms) for i, (t, ms) in enumerate(sets) if ms and ms not in [x[1] for x in sets[:i]]]
 
-    two_phase = len(np.unique(st.axes["k_ratio"])) > 1
-    if two_phase:  # Fig 3.12
-        paths.append(_against(plt, result, metrics, colors, gm, "k_ratio", "stiffness ratio",
-                              out / "error_vs_k_ratio.png"))
 
-    # Figs 3.13 to 3.16
-    pairs = [("k_ratio", "rel_angle"), ("k_ratio", "k_c")] if two_phase else [("k_c", "rel_angle")]
-    shown = [gm] + [m for m in methods if st.method_of(m) in _OURS]
-    for xa, ya in pairs:
-        fig, axs = plt.subplots(len(metrics), len(shown), figsize=(5.5 * len(shown), 8), squeeze=False)
-        for r, (_, label, e) in enumerate(metrics):
-            for c, m in enumerate(shown):
-                (gx, gy), mean, _ = cell_means(result, e[m], (xa, ya))
-                ax = axs[r, c]
-                pc = ax.pcolormesh(gx, gy, mean.T, shading="nearest", cmap="viridis")
-                fig.colorbar(pc, ax=ax, label="mean " + label)
-                ax.set_xlabel(_LABEL[xa])
-                ax.set_ylabel(_LABEL[ya])
-                ax.set_title(f"{m}: mean {label}", fontsize=10)
-        fig.tight_layout()
-        paths.append(_save(fig, out / f"map2d_{xa}_{ya}.png", plt))
-    return paths
+def _best_method(sh: _Sheet) -> Path:
+    """The method with the lowest mean error in each (relative angle, k_c) cell."""
+    plt, result = sh.plt, sh.result
+    sets = _method_sets(result.study)
+    fig, axs = plt.subplots(2, len(sets), figsize=(5.5 * len(sets), 8), squeeze=False)
+    for r, (_, label, e) in enumerate(sh.metrics):
+        for c, (title, ms) in enumerate(sets):
+            means = []
+            for m in ms:
+                (gx, gy), mean, _ = cell_means(result, e[m], ("rel_angle", "k_c"))
+                means.append(mean)
+            means = np.array(means)
+            best = np.argmin(np.where(np.isnan(means), np.inf, means), axis=0).astype(float)
+            best[np.isnan(means).all(axis=0)] = np.nan
+            ax = axs[r, c]
+            cmap = _listed([sh.colors[m] for m in ms])
+            ax.pcolormesh(gx, gy, best.T, cmap=cmap, vmin=-0.5, vmax=len(ms) - 0.5, shading="nearest")
+            for m in ms:
+                ax.plot([], [], "s", color=sh.colors[m], label=m)
+            ax.set_title(f"best mean {label}, {title}", fontsize=10)
+            ax.set_xlabel(_LABEL["rel_angle"])
+            ax.set_ylabel(_LABEL["k_c"])
+            ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    return _save(fig, sh.out / "best_method.png", plt)
+
+
+def _map2d(sh: _Sheet, xa: str, ya: str) -> Path:
+    """Mean errors over two axes, for the thesis's best map and slipopt's."""
+    plt, result, st = sh.plt, sh.result, sh.result.study
+    shown = [sh.thesis_best] + [m for m in st.methods if st.method_of(m) in _OURS]
+    fig, axs = plt.subplots(len(sh.metrics), len(shown), figsize=(5.5 * len(shown), 8), squeeze=False)
+    for r, (_, label, e) in enumerate(sh.metrics):
+        for c, m in enumerate(shown):
+            (gx, gy), mean, _ = cell_means(result, e[m], (xa, ya))
+            ax = axs[r, c]
+            pc = ax.pcolormesh(gx, gy, mean.T, shading="nearest", cmap="viridis")
+            fig.colorbar(pc, ax=ax, label="mean " + label)
+            ax.set_xlabel(_LABEL[xa])
+            ax.set_ylabel(_LABEL[ya])
+            ax.set_title(f"{m}: mean {label}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, sh.out / f"map2d_{xa}_{ya}.png", plt)
 
 
 def _against(plt, result, metrics, colors, gm, axis, words, path):

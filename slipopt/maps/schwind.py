@@ -119,6 +119,19 @@ class IterativeVS(StanceMap):
     def key(self):
         return (self.name, self.iterations, self.bottom, self.xi_touchdown, self.zeroth)
 
+    def _zeroth(self, q0, p0, arc_, phase_at, phi0):
+        """The zeroth iterate ``x -> (theta, p_theta, t)`` of the subphase that starts at
+        ``q0`` with momentum ``p0``: its start values (``zeroth="start"``), or Geyer's solution
+        on ``arc_``, ``phase_at(x)`` being the arc's phase at leg length ``x`` and ``phi0`` its
+        phase at the start."""
+        def zeroth(x):
+            if self.zeroth == "start":
+                return q0[POLAR.theta], p0, 0
+            phi = phase_at(x)
+            _, dth = sweep(arc_, phi0, phi)
+            return q0[POLAR.theta] + dth, p0, (phi - phi0) / arc_.w_hat
+        return zeroth
+
     def _iterate(self, guard, n, x, start, zeroth, E, k, sign, xi_of, par):
         """``(theta_n(x), p_n(x), t_n(x))`` of the subphase that starts at ``start``."""
         m, g = par["m"], par["g"]
@@ -148,14 +161,8 @@ class IterativeVS(StanceMap):
             r_b = bottom_length_quartic(guard, E, p_td, k, m, l0, g)
         else:
             r_b = guard.positive(radius(a_, PHASE_BOTTOM, l0))
-        phi_td = phase_touchdown(zg, a_, r_td / l0 - 1)
-
-        def zeroth(x):
-            if self.zeroth == "start":
-                return q_td[POLAR.theta], p_td, 0
-            phi = phase_touchdown(zg, a_, x / l0 - 1)
-            _, dth = sweep(a_, phi_td, phi)
-            return q_td[POLAR.theta] + dth, p_td, (phi - phi_td) / a_.w_hat
+        zeroth = self._zeroth(q_td, p_td, a_, lambda x: phase_touchdown(zg, a_, x / l0 - 1),
+                              phase_touchdown(zg, a_, r_td / l0 - 1))
 
         if self.xi_touchdown == "printed":
             xi_of = lambda x: 0.75 * r_td + 0.25 * x  # noqa: E731
@@ -186,13 +193,8 @@ class IterativeVS(StanceMap):
             E = energy(q_b, k, m, l0, g)
         zg = _Guard0()
         a_ = arc_through(zg, p_b / (m * l0**2), r_b / l0 - 1, 0, k, m, l0, g)
-
-        def zeroth(x):
-            if self.zeroth == "start":
-                return q_b[POLAR.theta], p_b, 0
-            phi = phase_liftoff(zg, a_, x / l0 - 1)
-            _, dth = sweep(a_, PHASE_BOTTOM, phi)
-            return q_b[POLAR.theta] + dth, p_b, (phi - PHASE_BOTTOM) / a_.w_hat
+        zeroth = self._zeroth(q_b, p_b, a_, lambda x: phase_liftoff(zg, a_, x / l0 - 1),
+                              PHASE_BOTTOM)
 
         guard.conditions.append(r_lo > r_b)
         th, p, t = self._iterate(guard, self.iterations, r_lo, (r_b, q_b[POLAR.theta], p_b, 0), zeroth, E,
