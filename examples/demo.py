@@ -10,8 +10,6 @@ angle for the first apex, from 400 exact steps in one batch.
 from __future__ import annotations
 
 import math
-from pathlib import Path
-
 import numpy as np
 
 from slipopt import Apex, Control, Params, Terrain, neutral_angle, step, step_batch
@@ -40,16 +38,16 @@ def hop_sequence(apex: Apex, k: float, terrain: Terrain, params: Params, max_ste
     return results
 
 
-def run_demo(out="demo.png", terrain_path="problems/terrains/steps.toml") -> dict:
-    """Write the demonstration figure to ``out``; returns a summary dict."""
+def run_demo(out="demo.png", terrain="steps") -> dict:
+    """Write the demonstration figure to ``out``; returns a summary dict. ``terrain``: a
+    ``Terrain``, a shipped terrain's name or a TOML path (``Terrain.load``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     params = Params()
-    path = Path(terrain_path)
-    terrain = Terrain.from_toml(path) if path.exists() else Terrain.flat()
+    terrain = Terrain.load(terrain)
     apex0 = Apex(0.0, 1.25, 2.5)
     k = 400.0
     hops = hop_sequence(apex0, k, terrain, params)
@@ -103,7 +101,7 @@ def main():
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="demo.png")
-    ap.add_argument("--terrain", default="problems/terrains/steps.toml")
+    ap.add_argument("--terrain", default="steps")
     args = ap.parse_args()
     print(run_demo(args.out, args.terrain))
 

@@ -1,28 +1,77 @@
 """Command line: ``slipopt step``, ``slipopt models``, ``slipopt accuracy``, ``slipopt demo``.
 
-A thin layer over the library: every command calls the public API and formats its answer.
+A thin layer over the library: every command calls the public API and formats its answer. What
+every command keeps:
+
+* bad input, a file or folder that cannot be read or written, an unreachable scheduler or an
+  unknown figure format is one line on standard error naming it, and exit status 2;
+* Ctrl-C (SIGINT) stops the command within a second with one line and exit status 130 (worker
+  processes are stopped too; ``slipopt accuracy``'s cache stays resumable);
+* JSON-lines commands keep the contract of ``slipopt.jsonl``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 
 __all__ = ["main"]
 
 
+class CommandError(Exception):
+    """A command cannot run: the message is printed as one line, exit status 2."""
+
+
+def _interrupted(message: str):
+    """A SIGINT handler that ends the process at once with ``message``: no traceback, no
+    half-done cleanup; results written so far were written atomically."""
+    def handler(signum, frame):
+        try:
+            sys.stdout.flush()
+        except Exception:  # noqa: BLE001 - ending anyway
+            pass
+        import multiprocessing
+
+        for child in multiprocessing.active_children():
+            child.terminate()
+        os.write(2, (message + "\n").encode())
+        os._exit(130)
+    return handler
+
+
+def _os_error(e: OSError, doing: str) -> CommandError:
+    where = f" {e.filename!r}" if e.filename else ""
+    return CommandError(f"cannot {doing}{where}: {e.strerror or e}")
+
+
+# --- step ---------------------------------------------------------------------------------
+
+def _count_lines(path) -> int | None:
+    try:
+        if not os.path.isfile(path) or os.path.getsize(path) > (1 << 30):
+            return None
+        with open(path, "rb") as f:
+            return sum(chunk.count(b"\n") for chunk in iter(lambda: f.read(1 << 20), b""))
+    except OSError:
+        return None
+
+
 def _cmd_step(args) -> int:
-    from .jsonl import run_lines
+    from .jsonl import STEP, serve
 
     if args.input and args.input != "-":
+        if os.path.isdir(args.input):
+            raise CommandError(f"cannot read {args.input!r}: it is a folder")
         try:
-            with open(args.input) as f:
-                run_lines(f, sys.stdout)
+            stream = open(args.input, "rb")
         except OSError as e:
-            print(f"slipopt step: cannot read {args.input!r}: {e.strerror}", file=sys.stderr)
-            return 2
+            raise _os_error(e, "read") from None
+        with stream:
+            serve(stream, sys.stdout, STEP, total=_count_lines(args.input))
     else:
-        run_lines(sys.stdin, sys.stdout)
+        serve(sys.stdin.buffer, sys.stdout, STEP)
     return 0
 
 
@@ -30,59 +79,107 @@ def _cmd_models(args) -> int:
     from .models import MODELS
 
     width = max(len(n) for n in MODELS)
-    for name, entry in MODELS.items():
-        print(f"{name:<{width}}  {entry.description}")
+    sys.stdout.write("".join(f"{name:<{width}}  {m.description}\n" for name, m in MODELS.items()))
+    sys.stdout.flush()
     return 0
+
+
+# --- demo ---------------------------------------------------------------------------------
+
+def _figure_path(out: str):
+    """``out`` if a figure can be written there: its folder exists and its ending is a format
+    matplotlib writes."""
+    from pathlib import Path
+
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    p = Path(out)
+    fmt = p.suffix.lstrip(".").lower()
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if fmt not in formats:
+        raise CommandError(f"cannot write a figure to {out!r}: unknown format {fmt!r}; use one of "
+                           f"{', '.join(sorted(formats))}")
+    folder = p.parent if str(p.parent) else Path(".")
+    if not folder.is_dir():
+        raise CommandError(f"cannot write a figure to {out!r}: folder {str(folder)!r} does not exist")
+    if p.is_dir():
+        raise CommandError(f"cannot write a figure to {out!r}: it is a folder")
+    if not os.access(folder, os.W_OK):
+        raise CommandError(f"cannot write a figure to {out!r}: folder {str(folder)!r} is not writable")
+    return p
 
 
 def _cmd_demo(args) -> int:
     from .examples.demo import run_demo
+    from .terrain import Terrain
 
-    summary = run_demo(args.out, args.terrain)
+    out = _figure_path(args.out)
+    terrain = Terrain.load(args.terrain)
+    try:
+        summary = run_demo(out, terrain)
+    except OSError as e:
+        raise _os_error(e, "write the figure") from None
     print(f"{summary['steps']} exact steps, last status {summary['last_status']}; "
           f"neutral angle {summary['neutral_angle']:.6f} rad; figure written to {summary['figure']}")
     return 0
 
 
+# --- accuracy -----------------------------------------------------------------------------
+
 def _study_path(arg: str, quick: bool):
+    from .resources import resolve
+
+    path = resolve("studies", arg)
+    if quick and not path.stem.endswith("_quick"):
+        quick_path = path.with_name(path.stem + "_quick.toml")
+        if not quick_path.is_file():
+            raise CommandError(f"study {arg!r} has no quick variant ({str(quick_path)!r})")
+        path = quick_path
+    return path
+
+
+def _out_folder(out):
+    """The results folder, made and checked to be writable before any work starts."""
     from pathlib import Path
 
-    p = Path(arg)
-    if p.suffix != ".toml":
-        p = Path("problems/studies") / f"{arg}.toml"
-    if quick and not p.stem.endswith("_quick"):
-        p = p.with_name(p.stem + "_quick.toml")
-    return p
+    from .accuracy.atomic import atomic_path, remove_stale
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"cannot write results to {str(out)!r}: it is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with atomic_path(out / ".slipopt-write-check") as tmp:
+            tmp.write_text("")
+        (out / ".slipopt-write-check").unlink()
+        remove_stale(out)
+    except OSError as e:
+        raise _os_error(e, "write results to") from None
+    return out
 
 
 def _cmd_accuracy(args) -> int:
     import time
-    from pathlib import Path
 
     from .accuracy.figures import write_figures
-    from .accuracy.run import run_study
+    from .accuracy.run import check_size, run_study
     from .accuracy.study import load_study
     from .accuracy.summary import write_summary, write_table
 
     t0 = time.perf_counter()
+    study = load_study(_study_path(args.study, args.quick))
+    check_size(study, force=args.force)
+    out = _out_folder(args.out or f"out/accuracy/{study.name}")
     try:
-        study = load_study(_study_path(args.study, args.quick))
-        out = Path(args.out or f"out/accuracy/{study.name}")
-        out.mkdir(parents=True, exist_ok=True)
         result = run_study(study, out / "cache", workers=args.workers, scheduler=args.scheduler)
-    except ValueError as e:
-        print(f"slipopt accuracy: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("slipopt accuracy: interrupted; run again to resume from the cached chunks",
-              file=sys.stderr)
-        return 130
-    summary = write_summary(result, out / "summary.json")
-    write_table(result, out / "samples.csv.gz")
-    figs = write_figures(result, out)
+        summary = write_summary(result, out / "summary.json")
+        write_table(result, out / "samples.csv.gz")
+        figs = write_figures(result, out)
+    except OSError as e:
+        raise _os_error(e, "write") from None
     dt = time.perf_counter() - t0
-    print(f"{study.name}: {summary['samples']} samples, {summary['valid']} valid "
-          f"({dt:.1f} s); results in {out}/")
+    lines = [f"{study.name}: {summary['samples']} samples, {summary['valid']} valid "
+             f"({dt:.1f} s); results in {out}/"]
     width = max(len(m) for m in summary["methods"])
 
     def pct(x, digits):  # a method valid on no sample has no statistics
@@ -90,33 +187,66 @@ def _cmd_accuracy(args) -> int:
 
     for m, e in summary["methods"].items():
         a, lo = e["pe_ap"], e["pe_lov"]
-        print(f"  {m:<{width}}  PE_ap mean {pct(a['mean'], 3)} %  max {pct(a['max'], 2)} %"
-              f"   PE_lov mean {pct(lo['mean'], 3)} %  max {pct(lo['max'], 2)} %")
-    print(f"  {len(figs)} figures, summary.json, samples.csv.gz")
+        lines.append(f"  {m:<{width}}  PE_ap mean {pct(a['mean'], 3)} %  max {pct(a['max'], 2)} %"
+                     f"   PE_lov mean {pct(lo['mean'], 3)} %  max {pct(lo['max'], 2)} %")
+    lines.append(f"  {len(figs)} figures, summary.json, samples.csv.gz")
+    print("\n".join(lines))
     return 0
 
 
-def main(argv=None) -> int:
+# --- the command line ---------------------------------------------------------------------
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+    return v
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="slipopt", description="SLIP models, maps and control.")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("step", help="answer JSON-lines step requests (stdin or --input)")
     p.add_argument("--input", help="file of JSON lines (default: standard input)")
-    p.set_defaults(func=_cmd_step)
+    p.set_defaults(func=_cmd_step, interrupt="slipopt step: interrupted")
     p = sub.add_parser("models", help="list the step models, one per line")
-    p.set_defaults(func=_cmd_models)
+    p.set_defaults(func=_cmd_models, interrupt="slipopt models: interrupted")
     p = sub.add_parser("accuracy", help="run an accuracy study (sections 3.2.2, 3.3.3)")
-    p.add_argument("study", help="study name in problems/studies (table3_1, table3_2) or a .toml path")
+    p.add_argument("study", help="name of a shipped study (table3_1, table3_2, table3_2_random) "
+                                 "or a .toml path")
     p.add_argument("--quick", action="store_true", help="run the study's _quick variant")
     p.add_argument("--out", help="results folder (default out/accuracy/NAME)")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--workers", type=_positive_int, default=1,
+                   help="local worker processes, at least 1 (default 1)")
     p.add_argument("--scheduler", help="address of a Dask scheduler to run the chunks on")
-    p.set_defaults(func=_cmd_accuracy)
+    p.add_argument("--force", action="store_true",
+                   help="run a study larger than the size limit (docs/accuracy.md)")
+    p.set_defaults(func=_cmd_accuracy,
+                   interrupt="slipopt accuracy: interrupted; run again to resume from the cached chunks")
     p = sub.add_parser("demo", help="hop over a terrain and write a figure")
     p.add_argument("--out", default="demo.png", help="figure file (default demo.png)")
-    p.add_argument("--terrain", default="problems/terrains/steps.toml", help="terrain TOML file")
-    p.set_defaults(func=_cmd_demo)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    p.add_argument("--terrain", default="steps",
+                   help="a shipped terrain's name or a terrain TOML file (default steps)")
+    p.set_defaults(func=_cmd_demo, interrupt="slipopt demo: interrupted")
+    return parser
+
+
+def main(argv=None) -> int:
+    signal.signal(signal.SIGINT, _interrupted("slipopt: interrupted"))
+    args = _parser().parse_args(argv)
+    signal.signal(signal.SIGINT, _interrupted(args.interrupt))
+    try:
+        return args.func(args)
+    except (CommandError, ValueError) as e:
+        print(f"slipopt {args.command}: {e}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        from .jsonl import _quiet_exit
+
+        _quiet_exit(141)
 
 
 if __name__ == "__main__":

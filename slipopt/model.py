@@ -8,22 +8,45 @@ so a forward hopper touches down with ``theta_td > 0``. SI units throughout.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import MISSING, asdict, dataclass, fields
 
 import numpy as np
 
 from .layouts import APEX, CONTROL
 
-__all__ = ["Params", "Control", "Apex", "check_finite", "check_positive", "column", "check_rows",
-           "check_batch", "check_fields", "read_toml"]
+__all__ = ["Params", "Control", "Apex", "check_number", "check_finite", "check_positive", "column",
+           "check_rows", "check_batch", "check_fields", "read_toml", "excerpt", "clearance_of",
+           "POSITION_LIMIT"]
+
+#: The largest absolute position [m] an apex may have: a double resolves 1.2e-7 m there, and
+#: every step is computed relative to its apex, so results do not depend on x below it.
+POSITION_LIMIT = 1e9
+#: How much of a user's value an error message repeats.
+EXCERPT = 60
+
+
+def excerpt(value, limit: int = EXCERPT) -> str:
+    """``repr(value)``, cut to about ``limit`` characters: error messages name what they were
+    given without echoing a megabyte of it."""
+    r = repr(value)
+    return r if len(r) <= limit else f"{r[:limit - 12]}...({len(r)} chars)"
+
+
+def check_number(name: str, value) -> float:
+    """``value`` as a float if it is a real number (not a string, not a boolean), else
+    ``ValueError`` naming it; infinities and NaN pass (``check_finite`` refuses them)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {excerpt(value)}")
+    try:
+        return float(value)
+    except OverflowError:  # an integer beyond the double range
+        raise ValueError(f"{name} must be finite, got an integer of {len(str(value))} digits") from None
 
 
 def check_finite(name: str, value) -> float:
     """Return ``value`` as a float, or raise ``ValueError`` naming it if it is not a finite number."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    v = check_number(name, value)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {v!r}")
     return v
@@ -38,17 +61,29 @@ def check_positive(name: str, value) -> float:
 
 
 def read_toml(path, what: str) -> dict:
-    """Parse the TOML file ``path``; ``ValueError`` saying which ``what`` file is missing or bad."""
+    """Parse the TOML file ``path``; ``ValueError`` saying which ``what`` file is missing,
+    unreadable or not TOML."""
     import tomllib
     from pathlib import Path
 
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ValueError(f"{what} file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ValueError(f"{what} file {str(path)!r} is a folder, not a file") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{what} file {str(path)!r} is not UTF-8 text") from None
+    except OSError as e:
+        raise ValueError(f"{what} file {str(path)!r} cannot be read: {e.strerror or e}") from None
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{what} file {str(path)!r} is not valid TOML: {e}") from None
+
+
+def clearance_of(value, params) -> float:
+    """The clearance of a step [m]: ``value``, or the leg length ``params.l0`` when None."""
+    return params.l0 if value is None else check_finite("clearance", value)
 
 
 def column(name: str, v, n: int) -> np.ndarray:
@@ -98,6 +133,9 @@ def check_batch(apex, control, l0: float):
                          f"({', '.join(CONTROL.fields)}), got {control.shape}")
     for f, a in APEX.columns(apex).items():
         column(f"apex.{f}", a, n)
+        if f in ("x", "y"):
+            check_rows(f"apex.{f}", a, np.abs(a) <= POSITION_LIMIT,
+                       f"beyond the documented range |{f}| <= {POSITION_LIMIT:g} m")
     rules = _control_rules(l0)
     for f, a in CONTROL.columns(control).items():
         column(f, a, n)
@@ -219,6 +257,11 @@ class Apex:
     def __post_init__(self):
         for name in ("x", "y", "vx"):
             object.__setattr__(self, name, check_finite(f"apex.{name}", getattr(self, name)))
+        for name in ("x", "y"):
+            v = getattr(self, name)
+            if abs(v) > POSITION_LIMIT:
+                raise ValueError(f"apex.{name} = {v!r} is beyond the documented range "
+                                 f"|{name}| <= {POSITION_LIMIT:g} m")
 
     @classmethod
     def from_dict(cls, d: dict) -> "Apex":
@@ -241,10 +284,11 @@ def check_fields(what: str, d, allowed, required=()) -> dict:
     """``d`` if it is a mapping whose keys are among ``allowed`` and include ``required``;
     else ``ValueError`` saying which fields of ``what`` are unknown or missing."""
     if not isinstance(d, dict):
-        raise ValueError(f"{what} must be an object with fields, got {d!r}")
-    unknown = sorted(set(d) - set(allowed))
+        raise ValueError(f"{what} must be an object with fields, got {excerpt(d)}")
+    unknown = sorted(set(d) - set(allowed), key=str)
     if unknown:
-        raise ValueError(f"{what}: unknown field(s) {unknown}; expected some of {sorted(allowed)}")
+        raise ValueError(f"{what}: unknown field(s) {excerpt(unknown)}; expected some of "
+                         f"{sorted(allowed)}")
     missing = [f for f in required if f not in d]
     if missing:
         raise ValueError(f"{what}: missing field(s) {missing}")

@@ -8,7 +8,7 @@ the whole step; batch results store statuses as codes, indices into ``STATUSES``
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -16,7 +16,8 @@ import numpy as np
 from .layouts import EVENT
 from .model import Apex
 
-__all__ = ["Status", "STATUSES", "STATUS_CODE", "EventState", "Trajectory", "StepResult"]
+__all__ = ["Status", "STATUSES", "STATUS_CODE", "NO_ASCENT", "EventState", "Trajectory",
+           "StepResult"]
 
 
 class Status(str, Enum):
@@ -31,6 +32,9 @@ class Status(str, Enum):
     LOW_APEX = "low_apex"              # next apex below the leg's clearance (or no ascent at all)
     INVALID = "invalid"                # an analytic map left its domain (maps only, never exact)
 
+
+#: Why a step that lifts off without rising has no apex (a LOW_APEX with no apex).
+NO_ASCENT = "no ascent after liftoff (vy <= 0)"
 
 #: Every status, in the order of the integer codes batch results store.
 STATUSES: tuple[Status, ...] = tuple(Status)
@@ -73,6 +77,10 @@ class EventState:
     def as_list(self) -> list[float]:
         """The state in the ``EVENT`` layout."""
         return [getattr(self, f) for f in EVENT.fields]
+
+    def translated(self, dx: float) -> "EventState":
+        """The same state ``dx`` further along x."""
+        return replace(self, x=self.x + dx)
 
 
 @dataclass(frozen=True)
@@ -127,6 +135,21 @@ class StepResult:
     @property
     def ok(self) -> bool:
         return self.status is Status.OK
+
+    def translated(self, dx: float) -> "StepResult":
+        """The same step ``dx`` further along x: every step is computed in the frame of its
+        starting apex and moved back, so its physics does not depend on where it happens."""
+        if dx == 0:
+            return self
+        moved = {name: getattr(self, name).translated(dx) for name in ("touchdown", "bottom", "liftoff")
+                 if getattr(self, name) is not None}
+        if self.apex is not None:
+            moved["apex"] = Apex(self.apex.x + dx, self.apex.y, self.apex.vx)
+        if self.x_toe is not None:
+            moved["x_toe"] = self.x_toe + dx
+        if self.trajectory is not None:
+            moved["trajectory"] = replace(self.trajectory, x=self.trajectory.x + dx)
+        return replace(self, **moved)
 
     def as_dict(self) -> dict:
         """JSON-ready dict (no trajectory): the output line of ``slipopt step``."""

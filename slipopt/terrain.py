@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import check_fields, check_finite, read_toml
+from .model import check_fields, check_finite, check_number, excerpt, read_toml
 
 __all__ = ["Segment", "Terrain", "Entry", "QuadraticPath"]
 
@@ -40,8 +40,8 @@ class Segment:
     foothold: bool = True
 
     def __post_init__(self):
-        x0 = float(self.x0)
-        x1 = float(self.x1)
+        x0 = check_number("segment x0", self.x0)
+        x1 = check_number("segment x1", self.x1)
         if math.isnan(x0) or math.isnan(x1) or not x0 < x1:
             raise ValueError(f"segment needs x0 < x1, got x0={self.x0!r}, x1={self.x1!r}")
         object.__setattr__(self, "x0", x0)
@@ -108,16 +108,27 @@ class Terrain:
 
     @classmethod
     def load(cls, spec) -> "Terrain":
-        """A terrain from ``None`` (flat at 0), a path, a list of segment dicts, or a Terrain."""
+        """A terrain from ``None`` (flat at 0), a file path, the name of a shipped terrain
+        (``"steps"``: ``problems/terrains/steps.toml``), a list of segment dicts, or a Terrain.
+        A path that exists wins over a name."""
         if spec is None:
             return cls.flat()
         if isinstance(spec, Terrain):
             return spec
         if isinstance(spec, (str, Path)):
-            return cls.from_toml(spec)
+            from .resources import resolve
+
+            return cls.from_toml(resolve("terrains", spec))
         if isinstance(spec, list):
             return cls(spec)
-        raise ValueError(f"terrain must be a file path or a list of segments, got {spec!r}")
+        raise ValueError(f"terrain must be a file path, a terrain name or a list of segments, "
+                         f"got {excerpt(spec)}")
+
+    def shifted(self, dx: float) -> "Terrain":
+        """The same ground in a frame whose origin is at ``x = dx``."""
+        if dx == 0:
+            return self
+        return Terrain([Segment(s.x0 - dx, s.x1 - dx, s.height, s.foothold) for s in self.segments])
 
     # queries --------------------------------------------------------------------------------
     def segment_index(self, x: float) -> int | None:
@@ -215,6 +226,7 @@ class QuadraticPath:
 
 
 def _segment(s, i: int) -> Segment:
+    """Segment ``i`` of a terrain file or a JSON list, checked field by field."""
     try:
         check_fields(f"segment {i}", s, ("x0", "x1", "height", "foothold"), ("x0", "x1", "height"))
         return Segment(**s)

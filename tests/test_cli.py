@@ -38,11 +38,10 @@ def test_errors_and_failures_do_not_stop_other_lines():
              json.dumps(hole), json.dumps(dict(REQ, model="nope")), json.dumps(REQ),
              json.dumps(dict(REQ, params={"m": -1})), json.dumps({"apex": REQ["apex"]})]
     out = _run(lines)
-    assert len(out) == len(lines)
-    assert [o["status"] for o in out] == ["error", "error", "error", "hole", "error", "ok", "error",
-                                          "error"]
-    assert "theta_td" in out[1]["error"] and "nope" in out[4]["error"] and "m must be" in out[6]["error"]
-    assert "control" in out[7]["error"]
+    assert len(out) == len(lines) - 1  # one answer per non-blank line
+    assert [o["status"] for o in out] == ["error", "error", "hole", "error", "ok", "error", "error"]
+    assert "theta_td" in out[1]["error"] and "nope" in out[3]["error"] and "m must be" in out[5]["error"]
+    assert "control" in out[6]["error"]
 
 
 def test_defaults_for_optional_fields():

@@ -21,7 +21,7 @@ PKG = ROOT / "slipopt"
 # from the layers below it, never from above. ``exact`` and ``maps`` share a layer but do not
 # import each other.
 LAYERS = [
-    {"layouts", "model", "steps", "terrain", "symbolic", "jit"},
+    {"layouts", "model", "steps", "terrain", "symbolic", "jit", "resources"},
     {"dynamics"},
     {"exact", "maps"},
     {"models", "accuracy"},

@@ -24,16 +24,48 @@ from ..layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
 from ..maps.batch import apex_map_batch
 from ..model import Params
 from ..steps import STATUS_CODE, Status
-from .atomic import atomic_path
+from .atomic import atomic_path, remove_stale
 from .metrics import pe_ap, pe_lov
 from .runner import Runner, progress_bar
 from .study import STATE_AXES, Study
 
-__all__ = ["StudyResult", "run_study", "truth_chunk", "neutral_chunk"]
+__all__ = ["StudyResult", "run_study", "truth_chunk", "neutral_chunk", "check_size", "MAX_SAMPLES",
+           "BYTES_PER_SAMPLE"]
 
 _OK = STATUS_CODE[Status.OK]
 #: combos per neutral-angle chunk
 NEUTRAL_CHUNK = 4000
+#: the largest study run without ``force`` (20 times Table 3.2)
+MAX_SAMPLES = 5_000_000
+#: peak memory of a run per sample [bytes]: 314 MB for table3_2 (258,570 samples), measured
+BYTES_PER_SAMPLE = 1300
+
+
+def _available_memory() -> int | None:
+    """Memory the machine can still give [bytes] (Linux's MemAvailable), or None."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def check_size(study: Study, force: bool = False) -> None:
+    """``ValueError`` if ``study`` has more than ``MAX_SAMPLES`` samples or would need more
+    memory than the machine has free, unless ``force``."""
+    if force:
+        return
+    need = study.size * BYTES_PER_SAMPLE
+    free = _available_memory()
+    if study.size > MAX_SAMPLES:
+        raise ValueError(f"study {study.name!r} has {study.size:,} samples, more than the limit of "
+                         f"{MAX_SAMPLES:,} (about {need / 2**30:.1f} GiB); --force runs it anyway")
+    if free is not None and need > free:
+        raise ValueError(f"study {study.name!r} needs about {need / 2**30:.1f} GiB and the machine "
+                         f"has {free / 2**30:.1f} GiB free; --force runs it anyway")
 #: the liftoff velocity inside an event row, and inside a body state
 _V_EVENT, _V_BODY = EVENT.offset(VELOCITY, "vx"), BODY.offset(VELOCITY, "vx")
 
@@ -73,15 +105,20 @@ def _open_cache(out, study: Study) -> Path | None:
     out = Path(out)
     for sub in ("truth", "neutral"):
         (out / sub).mkdir(parents=True, exist_ok=True)
+        remove_stale(out / sub)
     meta = out / "study.json"
     fp = _fingerprint(study)
     if meta.exists():
-        old = json.loads(meta.read_text()).get("fingerprint")
+        try:
+            old = json.loads(meta.read_text()).get("fingerprint")
+        except (ValueError, AttributeError):
+            raise ValueError(f"{str(meta)!r} is not a study cache's record; use another --out") from None
         if old != fp:
             raise ValueError(f"{str(out)!r} holds a run of a different study grid "
                              f"(fingerprint {old}, now {fp}); use another --out")
     else:
-        meta.write_text(json.dumps({"name": study.name, "fingerprint": fp}))
+        with atomic_path(meta) as tmp:
+            tmp.write_text(json.dumps({"name": study.name, "fingerprint": fp}))
     return out
 
 

@@ -6,10 +6,19 @@ as they land (``store``), so they can be written to the cache at once.
 
 from __future__ import annotations
 
+import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-__all__ = ["Runner", "progress_bar"]
+__all__ = ["Runner", "progress_bar", "SCHEDULER_TIMEOUT"]
+
+#: how long to try to reach a Dask scheduler [s]
+SCHEDULER_TIMEOUT = 5
+
+
+def _ignore_sigint():
+    """Workers leave Ctrl-C to the command, which stops them (no traceback from each)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class Runner:
@@ -24,7 +33,11 @@ class Runner:
                 from dask.distributed import Client
             except ImportError:
                 raise ValueError("--scheduler needs dask.distributed: pip install 'slipopt[dask]'") from None
-            self.client = Client(scheduler)
+            try:
+                self.client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+            except (OSError, TimeoutError, ValueError) as e:
+                raise ValueError(f"cannot reach the Dask scheduler at {scheduler!r} within "
+                                 f"{SCHEDULER_TIMEOUT} s: {e}") from None
 
     def run(self, fn, jobs, store, progress):
         """``jobs``: list of ``(key, args)``; ``store(key, result)`` is called in this process."""
@@ -40,7 +53,7 @@ class Runner:
         elif self.workers > 1:
             from concurrent.futures import as_completed
 
-            with ProcessPoolExecutor(self.workers) as ex:
+            with ProcessPoolExecutor(self.workers, initializer=_ignore_sigint) as ex:
                 futs = {ex.submit(fn, *args): key for key, args in jobs}
                 for fut in as_completed(futs):
                     store(futs[fut], fut.result())

@@ -36,12 +36,14 @@ def face_word(entry: Entry) -> str:
     return "ground" if entry.face == "top" else "wall"
 
 
-def find_foothold(apex: Apex, control: Control, params: Params, terrain: Terrain) -> Foothold:
+def find_foothold(apex: Apex, control: Control, params: Params, terrain: Terrain,
+                  frame_x: float = 0.0) -> Foothold:
     """Follow the toe (placed at ``theta_td``, ``r_td``) and the body down from apex.
 
     Raises ``ValueError`` if the toe would start under the ground. Failures: the body hits the
     ground or a wall first (BODY_COLLISION), the toe falls past the terrain or into a hole
-    (HOLE), or hits a wall (TOE_WALL).
+    (HOLE), or hits a wall (TOE_WALL). ``frame_x`` is where the frame of ``apex`` and
+    ``terrain`` starts, for the positions the messages give.
     """
     p, terr = params, terrain
     d = evaluate(flight.descent(), x=apex.x, y=apex.y, vx=apex.vx, theta_td=control.theta_td,
@@ -63,16 +65,18 @@ def find_foothold(apex: Apex, control: Control, params: Params, terrain: Terrain
     body_hit = terr.first_entry(body, t_contact)
     if body_hit is not None:
         return Foothold(Status.BODY_COLLISION,
-                        f"body hits the {face_word(body_hit)} at x = {body_hit.x:.6g} in descent",
+                        f"body hits the {face_word(body_hit)} at x = {body_hit.x + frame_x:.6g} "
+                        "in descent",
                         body_hit.t)
     if toe_hit is None:
         return Foothold(Status.HOLE, "the toe falls past the end of the terrain", t_max)
     if toe_hit.face == "wall":
-        return Foothold(Status.TOE_WALL, f"toe hits a wall at x = {toe_hit.x:.6g}, "
+        return Foothold(Status.TOE_WALL, f"toe hits a wall at x = {toe_hit.x + frame_x:.6g}, "
                                          f"y = {toe_hit.y:.6g}", toe_hit.t)
     seg = terr.segments[toe_hit.segment] if toe_hit.segment is not None else None
     if seg is None or not seg.foothold:
-        return Foothold(Status.HOLE, f"toe comes down on a hole at x = {toe_hit.x:.6g}", toe_hit.t)
+        return Foothold(Status.HOLE, f"toe comes down on a hole at x = {toe_hit.x + frame_x:.6g}",
+                        toe_hit.t)
     return Foothold(Status.OK, "", toe_hit.t, seg.height, toe_hit.segment)
 
 

@@ -24,8 +24,8 @@ from ..dynamics.coordinates import polar_to_cartesian
 from ..dynamics.events import MAX_PERIODS, STATUS_OF_EVENT, Event
 from ..jit import BlockFunction
 from ..layouts import APEX, BODY, CONTROL, EVENT, POLAR, STANCE_PARAM, STANCE_STATE
-from ..model import Params, check_batch, check_rows, column
-from ..steps import STATUS_CODE, STATUSES, Status
+from ..model import Apex, Params, check_batch, check_rows, column
+from ..steps import STATUS_CODE, STATUSES, EventState, Status, StepResult
 from ..symbolic import evaluate_batch
 from .kernels import stance_chunk, stance_event
 
@@ -56,6 +56,8 @@ class BatchResult:
         Stance toe position [m].
     stance_time, t_apex : ndarray, (n,)
         Liftoff minus touchdown time, and time to the next apex [s]; NaN where not reached.
+    y_ground : ndarray, (n,)
+        Ground height under each step [m].
     """
 
     status: np.ndarray
@@ -66,6 +68,7 @@ class BatchResult:
     x_toe: np.ndarray
     stance_time: np.ndarray
     t_apex: np.ndarray
+    y_ground: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
@@ -74,6 +77,21 @@ class BatchResult:
 
     def statuses(self) -> list[Status]:
         return [STATUSES[i] for i in self.status]
+
+    def result(self, i: int) -> StepResult:
+        """Step ``i`` as the ``StepResult`` the reference simulator returns (without a
+        message: the batch names the failure class, not its circumstances)."""
+        def event(rows):
+            return None if np.isnan(rows[i]).any() else EventState.from_row(rows[i])
+
+        reached = np.isfinite(self.stance_time[i])
+        return StepResult(STATUSES[self.status[i]],
+                          apex=None if np.isnan(self.apex[i]).any() else Apex.from_array(self.apex[i]),
+                          touchdown=event(self.touchdown), bottom=event(self.bottom),
+                          liftoff=event(self.liftoff), x_toe=float(self.x_toe[i]),
+                          y_ground=None if self.y_ground is None else float(self.y_ground[i]),
+                          stance_time=float(self.stance_time[i]) if reached else None,
+                          t_apex=float(self.t_apex[i]) if np.isfinite(self.t_apex[i]) else None)
 
 
 @lru_cache(maxsize=None)
@@ -96,16 +114,24 @@ def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
         Shared ``m, l0, g, f_wind``.
     y_ground : float or array_like, (n,)
         Ground height under each step [m].
-    clearance : float, optional
+    clearance : float or array_like, (n,), optional
         Minimum next-apex height above the ground [m], default ``l0``; below: LOW_APEX.
+
+    Every step is computed in the frame of its own apex, so its result does not depend on
+    where along x it happens.
     """
     apex, control = check_batch(apex, control, params.l0)
     n = apex.shape[0]
     yg = column("y_ground", y_ground, n)
-    # not check_finite: the neutral-angle search passes -inf to keep every apex
-    clearance = params.l0 if clearance is None else float(clearance)
+    # not column(): the neutral-angle search passes -inf to keep every apex
+    clearance = np.broadcast_to(np.asarray(params.l0 if clearance is None else clearance,
+                                           dtype=float), (n,))
     u = CONTROL.columns(control)
-    td = _touchdown(apex, u, yg, params)
+    # every step in the frame of its apex (x = 0 there), moved back at the end
+    x0 = apex[:, APEX.x].copy()
+    local = apex.copy()
+    local[:, APEX.x] = 0.0
+    td = _touchdown(local, u, yg, params)
     q_td, t_td, x_toe = td["q_td"], td["t_fall"], td["x_toe"]
 
     status = np.zeros(n, dtype=int)
@@ -134,7 +160,12 @@ def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
 
     apex_next, t_apex = _ascent(lo_rows, run, status, yg, clearance, params)
     stance_time = np.where(run, t_lo - t_td, np.nan)
-    return BatchResult(status, apex_next, touchdown, bottom, liftoff, x_toe, stance_time, t_apex)
+    if np.any(x0 != 0):
+        for rows in (touchdown, bottom, liftoff):
+            rows[:, EVENT.x] += x0
+        apex_next[:, APEX.x] += x0
+        x_toe = x_toe + x0
+    return BatchResult(status, apex_next, touchdown, bottom, liftoff, x_toe, stance_time, t_apex, yg)
 
 
 def _touchdown(apex, u, yg, params: Params) -> dict:

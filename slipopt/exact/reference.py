@@ -24,8 +24,8 @@ from ..dynamics.events import MAX_PERIODS, STATUS_OF_EVENT, Event, event_state, 
 from ..dynamics.footholds import face_word, find_foothold, low_apex_message
 from ..dynamics.stance import stance_rhs
 from ..layouts import BODY, POLAR
-from ..model import Apex, Control, Params, check_finite
-from ..steps import Status, StepResult, Trajectory
+from ..model import Apex, Control, Params, clearance_of
+from ..steps import NO_ASCENT, Status, StepResult, Trajectory
 from ..symbolic import evaluate, evaluate_batch
 from ..terrain import QuadraticPath, Terrain
 
@@ -68,9 +68,12 @@ def step(apex: Apex, control: Control, params: Params = Params(), terrain=None, 
     if not isinstance(apex, Apex) or not isinstance(control, Control):
         raise ValueError("apex must be an Apex and control a Control")
     control.check_against(params)
-    clearance = params.l0 if clearance is None else check_finite("clearance", clearance)
+    clearance = clearance_of(clearance, params)
     rec = _Record(dense, params)
-    return _run(apex, control, params, terrain, clearance, rec, (rtol, atol))
+    # in the frame of the starting apex: no digits are lost to a large x
+    local = Apex(0.0, apex.y, apex.vx)
+    return _run(local, control, params, terrain.shifted(apex.x), clearance, rec,
+                (rtol, atol), apex.x).translated(apex.x)
 
 
 class _Record:
@@ -107,8 +110,9 @@ class _Record:
         self.pieces.append((t0 + ts, b["x"], b["y"], np.full(ts.size, phase)))
 
 
-def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance, rec: _Record, tol):
-    fh = find_foothold(a, u, p, terr)
+def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance, rec: _Record, tol, frame_x):
+    """The step from ``a`` in the frame that starts at ``x = frame_x`` (messages give world x)."""
+    fh = find_foothold(a, u, p, terr, frame_x)
     rec.flight(dict(x=a.x, y=a.y, vx=a.vx, vy=0.0), 0.0, fh.t, _DESCENT)
     if fh.status is not Status.OK:
         return rec.result(fh.status, fh.message)
@@ -143,13 +147,14 @@ def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance, rec: _Record,
     lo = event_state(t_lo, q_lo, x_toe, yg)
     rec.events["liftoff"] = lo
     base["stance_time"] = float(t_lo - t_td)
-    return _ascent(lo, p, terr, yg, clearance, rec, base)
+    return _ascent(lo, p, terr, yg, clearance, rec, base, frame_x)
 
 
-def _ascent(lo, p: Params, terr: Terrain, yg, clearance, rec: _Record, base: dict) -> StepResult:
+def _ascent(lo, p: Params, terr: Terrain, yg, clearance, rec: _Record, base: dict,
+            frame_x) -> StepResult:
     """Liftoff to the next apex (eq. 2.8, corrected), with the body checked against the terrain."""
     if lo.vy <= 0:
-        return rec.result(Status.LOW_APEX, "no ascent after liftoff (vy <= 0)", **base)
+        return rec.result(Status.LOW_APEX, NO_ASCENT, **base)
     body = {f: getattr(lo, f) for f in BODY.fields}
     ap = evaluate(flight.liftoff_to_apex(), **body, m=p.m, g=p.g, f_wind=p.f_wind)
     pc = evaluate(flight.path_coefficients(), **{f + "0": v for f, v in body.items()}, m=p.m,
@@ -158,7 +163,8 @@ def _ascent(lo, p: Params, terr: Terrain, yg, clearance, rec: _Record, base: dic
     rec.flight(body, lo.t, body_hit.t if body_hit else ap["t_rise"], _ASCENT)
     if body_hit is not None:
         return rec.result(Status.BODY_COLLISION,
-                          f"body hits the {face_word(body_hit)} at x = {body_hit.x:.6g} in ascent",
+                          f"body hits the {face_word(body_hit)} at x = "
+                          f"{body_hit.x + frame_x:.6g} in ascent",
                           **base)
     nxt = Apex(ap["x_apex"], ap["y_apex"], ap["vx_apex"])
     base.update(apex=nxt, t_apex=float(lo.t + ap["t_rise"]))

@@ -60,20 +60,24 @@ def _apex_expressions(method: StanceMap, detail: bool):
     apex, u = APEX.sym("apex"), CONTROL.sym("u")
     yg, m, l0, g, fw = (ca.SX.sym(n) for n in ("y_ground", "m", "l0", "g", "f_wind"))
     ud = CONTROL.unpack(u)
+    a = APEX.unpack(apex)
     par = dict(m=m, l0=l0, g=g)
-    td = flight.touchdown_polar().call(dict(APEX.unpack(apex), theta_td=ud["theta_td"],
-                                            r_td=ud["r_td"], y_ground=yg, m=m, g=g, f_wind=fw))
+    # the step in the frame of its apex (x = 0 there), moved back at the end: no digits lost
+    # to a large x
+    td = flight.touchdown_polar().call(dict(a, x=0, theta_td=ud["theta_td"], r_td=ud["r_td"],
+                                            y_ground=yg, m=m, g=g, f_wind=fw))
     q_td = td["q_td"]
     guard = Guard()
     q_lo, t_st = method.td_to_lo(guard, q_td, ud, par)
     lo = polar_to_cartesian().call(dict(q=q_lo, x_toe=td["x_toe"], y_ground=yg))
     ap = flight.liftoff_to_apex().call(dict({f: lo[f] for f in BODY.fields}, m=m, g=g, f_wind=fw))
     valid = ca.logic_and(ca.logic_and(guard.valid, td["valid"]), ap["valid"])
-    outs = dict(apex_next=APEX.pack(x=ap["x_apex"], y=ap["y_apex"], vx=ap["vx_apex"]),
-                liftoff=BODY.pack({f: lo[f] for f in BODY.fields}),
-                touchdown=BODY.pack(x=td["x_td"], y=td["y_td"], vx=td["vx_td"], vy=td["vy_td"]),
-                x_toe=td["x_toe"], stance_time=t_st, t_apex=td["t_fall"] + t_st + ap["t_rise"],
-                valid=valid)
+    x0 = a["x"]
+    outs = dict(apex_next=APEX.pack(x=x0 + ap["x_apex"], y=ap["y_apex"], vx=ap["vx_apex"]),
+                liftoff=BODY.pack(dict({f: lo[f] for f in BODY.fields}, x=x0 + lo["x"])),
+                touchdown=BODY.pack(x=x0 + td["x_td"], y=td["y_td"], vx=td["vx_td"], vy=td["vy_td"]),
+                x_toe=x0 + td["x_toe"], stance_time=t_st,
+                t_apex=td["t_fall"] + t_st + ap["t_rise"], valid=valid)
     if detail:
         g2 = Guard()
         q_b, t_b = method.td_to_bottom(g2, q_td, ud, par)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..dynamics.events import event_state
 from ..dynamics.footholds import find_foothold, low_apex_message
-from ..model import Apex, Control, Params, check_finite
+from ..model import Apex, Control, Params, clearance_of
 from ..steps import Status, StepResult
 from ..symbolic import evaluate
 from ..terrain import Terrain
@@ -28,8 +28,15 @@ def map_step(name: str, apex: Apex, control: Control, params: Params = Params(),
     if not method.two_phase and control.k_d != control.k_c:
         raise ValueError(f"k_d = {control.k_d!r} must equal k_c = {control.k_c!r}: "
                          f"{name!r} is a single-stiffness map (use a *_vs map)")
-    clearance = params.l0 if clearance is None else check_finite("clearance", clearance)
-    fh = find_foothold(apex, control, params, terrain)
+    clearance = clearance_of(clearance, params)
+    # in the frame of the starting apex, as the exact simulator
+    local = Apex(0.0, apex.y, apex.vx)
+    return _local_step(name, method, local, control, params, terrain.shifted(apex.x),
+                       clearance, apex.x).translated(apex.x)
+
+
+def _local_step(name, method, apex, control, params, terrain, clearance, frame_x) -> StepResult:
+    fh = find_foothold(apex, control, params, terrain, frame_x)
     if fh.status is not Status.OK:
         return StepResult(fh.status, fh.message)
     yg = fh.y_ground

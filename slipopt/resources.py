@@ -1,0 +1,63 @@
+"""The problem files shipped with slipopt (``problems/``, installed as ``slipopt.problems``),
+found by name from any working folder.
+
+``resolve("terrains", "steps")`` is ``problems/terrains/steps.toml``; a path the user gives that
+exists wins over a name, and a spec that is neither an existing file nor a known name is an
+error listing the names there are. Names are names: letters, digits, ``_``, ``-`` and ``.``,
+never a path.
+"""
+
+from __future__ import annotations
+
+import re
+from importlib import resources as _res
+from pathlib import Path
+
+from .model import excerpt
+
+__all__ = ["resolve", "names", "folder", "is_name", "KINDS"]
+
+#: the kinds of problem file, each a folder of ``problems/``
+KINDS = ("terrains", "studies", "deadbeat", "planning")
+_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}$")
+
+
+def is_name(spec: str) -> bool:
+    """Whether ``spec`` is a bare name (no folder, no ``..``)."""
+    return bool(_NAME.match(spec)) and ".." not in spec
+
+
+def folder(kind: str) -> Path:
+    """The installed folder of one kind of problem file."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown kind of problem file {kind!r}; kinds: {', '.join(KINDS)}")
+    return Path(str(_res.files("slipopt.problems").joinpath(kind)))
+
+
+def names(kind: str) -> list[str]:
+    """The names of the shipped files of ``kind``, without ``.toml``."""
+    f = folder(kind)
+    return sorted(p.stem for p in f.glob("*.toml")) if f.is_dir() else []
+
+
+def resolve(kind: str, spec) -> Path:
+    """The file ``spec`` names: an existing path as given; else the shipped file of that name
+    (with or without ``.toml``, or as ``problems/KIND/NAME.toml`` written from the repository
+    root); ``ValueError`` otherwise."""
+    text = str(spec)
+    what = {"terrains": "terrain", "studies": "study"}.get(kind, kind)
+    if len(text) > 4096 or "\0" in text:
+        raise ValueError(f"{what} file {excerpt(text)} is not a usable path")
+    path = Path(text)
+    if path.is_file():
+        return path
+    if path.exists():
+        raise ValueError(f"{what} file {text!r} is a folder, not a file")
+    name = path.name[:-5] if path.name.endswith(".toml") else path.name
+    if (is_name(text) or (path.parent.name == kind and is_name(path.name))):
+        shipped = folder(kind) / f"{name}.toml"
+        if shipped.is_file():
+            return shipped
+    if is_name(text) and not text.endswith(".toml"):
+        raise ValueError(f"no {what} named {excerpt(text)}; shipped: {', '.join(names(kind))}")
+    raise ValueError(f"{what} file {excerpt(text)} does not exist")
