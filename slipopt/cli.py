@@ -247,6 +247,9 @@ def main(argv=None) -> int:
         from .jsonl import _quiet_exit
 
         _quiet_exit(141)
+    finally:
+        # done: a Ctrl-C from now on must not kill the interpreter while it shuts down
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 if __name__ == "__main__":

@@ -1,32 +1,52 @@
 """The runtime compile cache: CasADi Functions compiled to C shared libraries, cached on disk,
-and called in bulk (``BlockFunction``).
+and evaluated over the rows of numpy arrays (``RowKernel``).
 
 This is how the batch simulator and the maps run fast inside Python; it is not the standalone C
-export for robots (``slipopt.codegen``). The generated source is hashed; a library built once is reused by later processes. The cache
-folder is ``$SLIPOPT_CACHE`` or ``~/.cache/slipopt``; the compiler is ``$CC``, else gcc or cc.
-Without a working compiler, ``BlockFunction`` evaluates the same Function in CasADi's virtual
-machine (same numbers, slower) after a warning.
+export for robots (``slipopt.codegen``). A library is named by a key computed without building
+any symbolic graph: the kernel's name and options, a hash of slipopt's own source files, the
+CasADi version, the compiler flags and the machine. A library built once is reused by later
+processes; the graph is built (and the C generated) only on a cache miss. The cache folder is
+``$SLIPOPT_CACHE`` or ``~/.cache/slipopt``; the compiler is ``$CC``, else gcc or cc. Without a
+working compiler, callers fall back to CasADi's virtual machine after a warning.
+
+A row kernel evaluates a Function on ``n`` points held as ``(n, rows)`` C-contiguous arrays
+(the column-major ``rows x n`` layout CasADi's code reads and writes): a C loop over the rows,
+with no padding and no block size, so one point costs one evaluation. ctypes releases the GIL,
+so large calls run on both cores.
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
+import json
 import os
 import platform
 import shutil
 import subprocess
 import tempfile
+import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
+from typing import Callable
 
-import casadi as ca
 import numpy as np
 
-__all__ = ["cache_dir", "library", "BlockFunction"]
+__all__ = ["cache_dir", "source_key", "Library", "compiled", "RowKernel", "BlockFunction",
+           "library", "threads", "CFLAGS", "C_OPTIONS"]
 
-_CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno")
+CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-fno-trapping-math",
+          "-fno-semantic-interposition")
+#: the code generator's options for every compiled kernel
+C_OPTIONS = {"casadi_real": "double", "casadi_int": "long long int", "with_header": False}
+# below this many rows a call runs in the calling thread
+_THREAD_MIN_ROWS = 256
+_P = ctypes.POINTER(ctypes.c_double)
+_VP = ctypes.c_void_p
+_LL = ctypes.POINTER(ctypes.c_longlong)
 
 
 def cache_dir() -> Path:
@@ -39,146 +59,264 @@ def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
 
 
-def library(functions: list[ca.Function], name: str) -> Path | None:
-    """Generate one C file holding ``functions`` and compile it to a shared library (cached).
+@lru_cache(maxsize=1)
+def source_key() -> str:
+    """A hash of everything a compiled kernel depends on apart from its own options: slipopt's
+    source files (every formula and driver), CasADi's version, the flags and the machine."""
+    import casadi as ca
 
-    Returns the library's path, or ``None`` (with a warning) when no compiler works.
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    for p in sorted(root.rglob("*")):
+        if p.suffix in (".py", ".c") and "__pycache__" not in p.parts:
+            h.update(str(p.relative_to(root)).encode())
+            h.update(p.read_bytes())
+    h.update(" ".join([*CFLAGS, ca.__version__, platform.machine(), str(_compiler())]).encode())
+    return h.hexdigest()[:16]
+
+
+_CORES = max(1, min(os.cpu_count() or 1, 4))
+
+
+def threads() -> int:
+    """Threads a large call is spread over: the machine's cores, at most 4."""
+    return _CORES
+
+
+@dataclass
+class Library:
+    """A loaded compiled kernel library and its metadata (whatever its writer recorded)."""
+
+    dll: ctypes.CDLL
+    meta: dict
+    path: Path
+
+
+_LOADED: dict[str, Library] = {}
+_LOCK = threading.Lock()
+
+
+def compiled(name: str, options: tuple, write: Callable[[Path], dict]) -> Library | None:
+    """The library ``name`` for ``options``, compiled on a cache miss.
+
+    ``write(folder)`` writes C sources into ``folder`` and returns the metadata to keep, with
+    ``"sources"`` listing the files to compile; it is only called on a miss. Returns ``None``
+    (with a warning) when no compiler works.
     """
-    cg = ca.CodeGenerator(f"{name}.c", {"casadi_real": "double", "casadi_int": "long long int",
-                                         "with_header": False})
-    for f in functions:
-        cg.add(f)
-    with tempfile.TemporaryDirectory() as tmp:
-        cg.generate(tmp + os.sep)
-        src = (Path(tmp) / f"{name}.c").read_text()
-    key = hashlib.sha256(" ".join([src, *_CFLAGS, ca.__version__, platform.machine()]).encode()).hexdigest()[:16]
+    key = hashlib.sha256(repr((name, options, source_key())).encode()).hexdigest()[:16]
     lib = cache_dir() / f"{name}_{key}.so"
-    if lib.exists():
-        return lib
+    meta_path = lib.with_suffix(".json")
+    with _LOCK:
+        if str(lib) in _LOADED:
+            return _LOADED[str(lib)]
+        if not (lib.exists() and meta_path.exists()):
+            if not _build(name, write, lib, meta_path):
+                return None
+        loaded = Library(ctypes.CDLL(str(lib)), json.loads(meta_path.read_text()), lib)
+        _LOADED[str(lib)] = loaded
+        return loaded
+
+
+def _build(name, write, lib: Path, meta_path: Path) -> bool:
     cc = _compiler()
     try:
         if cc is None:
             raise OSError("no C compiler found (set CC)")
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-            c_file = Path(tmp) / f"{name}.c"
-            c_file.write_text(src)
+            meta = write(Path(tmp))
+            sources = [str(Path(tmp) / s) for s in meta["sources"]]
             out = Path(tmp) / lib.name
-            subprocess.run([cc, *_CFLAGS, str(c_file), "-o", str(out), "-lm"],
+            subprocess.run([cc, *CFLAGS, *sources, "-o", str(out), "-lm"],
                            check=True, capture_output=True, text=True)
-            os.replace(out, lib)  # atomic: a concurrent process sees all or nothing
+            tmp_meta = Path(tmp) / meta_path.name
+            tmp_meta.write_text(json.dumps(meta))
+            # atomic: a concurrent process sees all or nothing; the metadata last
+            os.replace(out, lib)
+            os.replace(tmp_meta, meta_path)
     except (OSError, subprocess.CalledProcessError) as e:
         detail = getattr(e, "stderr", "") or str(e)
         warnings.warn(f"slipopt: compiling {name} failed ({detail.strip()[:200]}); "
-                      "using CasADi's virtual machine instead", RuntimeWarning, stacklevel=3)
-        return None
-    return lib
+                      "using CasADi's virtual machine instead", RuntimeWarning, stacklevel=4)
+        return False
+    return True
 
 
-_P = ctypes.POINTER(ctypes.c_double)
+_ROWS_DRIVER = r"""
+#include <stdlib.h>
+
+/* Evaluate {f} on rows i0 <= i < i1: input k of row i at in[k] + i * in_stride[k]
+   (stride 0: shared by every row), output k at out[k] + i * out_stride[k]. */
+CASADI_SYMBOL_EXPORT int {f}_rows(const casadi_real** in, const long long* in_stride,
+                                  casadi_real** out, const long long* out_stride,
+                                  long long i0, long long i1) {{
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  {f}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  if (sz_arg < {n_in}) sz_arg = {n_in};
+  if (sz_res < {n_out}) sz_res = {n_out};
+  const casadi_real** arg = malloc(sizeof(casadi_real*) * sz_arg);
+  casadi_real** res = malloc(sizeof(casadi_real*) * sz_res);
+  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+  int flag = 0;
+  if (!arg || !res || !iw || !w) flag = 2;
+  for (long long i = i0; i < i1 && !flag; ++i) {{
+    for (int k = 0; k < {n_in}; ++k) arg[k] = in[k] + i * in_stride[k];
+    for (int k = 0; k < {n_out}; ++k) res[k] = out[k] + i * out_stride[k];
+    flag = {f}(arg, res, iw, w, 0);
+  }}
+  free(arg); free(res); free(iw); free(w);
+  return flag;
+}}
+"""
 
 
-class BlockFunction:
-    """A Function evaluated over many points by blocks of compiled C, called through ctypes.
+def write_function(f, folder: Path, file: str, extra_c: str = "") -> None:
+    """Generate ``f`` (and its dependencies) into ``folder / file`` with ``C_OPTIONS``,
+    followed by ``extra_c``."""
+    import casadi as ca
 
-    ``f`` maps column inputs to column outputs; the inputs named in ``shared`` (by their input
-    names) are scalars (or columns) common to all points. Point data are ``(n, rows)`` C-contiguous arrays, which is the
-    column-major ``rows x n`` layout CasADi's generated code reads and writes, so nothing is
-    converted or copied apart from padding the last block. ctypes releases the GIL during the
-    call, so blocks run on ``threads`` cores at once. Without a compiler, the same calls go
-    through ``Function.map`` in CasADi's virtual machine.
+    cg = ca.CodeGenerator(file, dict(C_OPTIONS))
+    for g in (f if isinstance(f, (list, tuple)) else [f]):
+        cg.add(g)
+    cg.generate(str(folder) + os.sep)
+    if extra_c:
+        with open(folder / file, "a") as fh:
+            fh.write(extra_c)
+
+
+def _signature(f) -> dict:
+    return {"name": f.name(), "name_in": list(f.name_in()), "name_out": list(f.name_out()),
+            "rows_in": [f.size1_in(i) for i in range(f.n_in())],
+            "rows_out": [f.size1_out(i) for i in range(f.n_out())]}
+
+
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(threads(), thread_name_prefix="slipopt-kernel")
+    return _POOL
+
+
+def run_rows(call: Callable[[int, int], int], n: int, what: str) -> None:
+    """``call(i0, i1)`` over ``[0, n)``: in this thread for small ``n``, else split over the
+    kernel threads; ``RuntimeError`` if any part fails."""
+    k = threads()
+    if n < _THREAD_MIN_ROWS or k == 1:
+        flags = [call(0, n)]
+    else:
+        # more parts than threads: rows differ in cost, and the parts even it out
+        edges = np.linspace(0, n, 4 * k + 1).astype(int)
+        flags = list(_pool().map(lambda j: call(int(edges[j]), int(edges[j + 1])), range(4 * k)))
+    if any(flags):
+        raise RuntimeError(f"{what} failed in generated code (flag {max(flags)})")
+
+
+class RowKernel:
+    """A Function evaluated over the rows of numpy arrays by compiled C (module docstring).
+
+    ``build()`` returns the Function; it is called only when the library must be compiled, or
+    to fall back to the virtual machine. ``options`` name the Function's definition in the cache
+    key; ``shared`` names the inputs common to every row.
     """
 
-    def __init__(self, f: ca.Function, name: str, block: int = 2048, shared: tuple = (),
-                 threads: int | None = None):
-        self.f, self.block = f, block
-        self.shared = tuple(f.index_in(s) for s in shared)
-        self.rows_in = [f.size1_in(i) for i in range(f.n_in())]
-        self.rows_out = [f.size1_out(i) for i in range(f.n_out())]
-        self.threads = threads or min(os.cpu_count() or 1, 4)
-        fm = f.map(f"{f.name()}_blk", "serial", block, list(self.shared), [])
-        lib = library([fm], name)
+    def __init__(self, name: str, options: tuple, build: Callable, shared: tuple = ()):
+        self.name, self._build, self._f = name, build, None
+
+        def write(folder: Path) -> dict:
+            f = self.function
+            meta = _signature(f)
+            drv = _ROWS_DRIVER.format(f=f.name(), n_in=f.n_in(), n_out=f.n_out())
+            write_function(f, folder, f"{name}.c", drv)
+            return dict(meta, sources=[f"{name}.c"])
+
+        self.lib = compiled(name, options, write)
+        meta = self.lib.meta if self.lib is not None else _signature(self.function)
+        self.name_in, self.name_out = meta["name_in"], meta["name_out"]
+        self.rows_in, self.rows_out = meta["rows_in"], meta["rows_out"]
+        self.shared = tuple(self.name_in.index(s) for s in shared)
         self._c = None
-        self._fm = fm
-        if lib is not None:
-            dll = ctypes.CDLL(str(lib))
-            fn = getattr(dll, fm.name())
+        if self.lib is not None:
+            fn = getattr(self.lib.dll, meta["name"] + "_rows")
             fn.restype = ctypes.c_int
-            fn.argtypes = [ctypes.POINTER(_P), ctypes.POINTER(_P), ctypes.POINTER(ctypes.c_longlong),
-                           _P, ctypes.c_int]
-            work = getattr(dll, fm.name() + "_work")
-            sz = [ctypes.c_longlong() for _ in range(4)]
-            work(*[ctypes.byref(z) for z in sz])
-            self._sizes = [max(z.value, 1) for z in sz]
-            self._c, self._dll = fn, dll
+            fn.argtypes = [ctypes.POINTER(_VP), _LL, ctypes.POINTER(_VP), _LL, ctypes.c_longlong,
+                           ctypes.c_longlong]
+            self._c = fn
+        self._in_s = (ctypes.c_longlong * len(self.rows_in))(
+            *[0 if i in self.shared else r for i, r in enumerate(self.rows_in)])
+        self._out_s = (ctypes.c_longlong * len(self.rows_out))(*self.rows_out)
 
-    def _worker(self, ins, outs, starts):
-        """Evaluate the blocks starting at ``starts``, with this thread's own work memory.
+    @property
+    def function(self):
+        """The CasADi Function (built on first use)."""
+        if self._f is None:
+            self._f = self._build()
+        return self._f
 
-        Full blocks read and write the callers' arrays in place; only a last, partial block
-        goes through padded copies.
-        """
-        n_arg, n_res, n_iw, n_w = self._sizes
-        iw = np.zeros(n_iw, dtype=np.int64)
-        w = np.zeros(n_w)
-        arg, res = (_P * n_arg)(), (_P * n_res)()
-        B, n = self.block, outs[0].shape[0]
-        iw_p, w_p = iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)), w.ctypes.data_as(_P)
-        for i in self.shared:
-            arg[i] = ins[i].ctypes.data_as(_P)
-        for s0 in starts:
-            s1 = min(s0 + B, n)
-            full = s1 - s0 == B
-            blk_out = [o[s0:s1] if full else np.empty((B, o.shape[1])) for o in outs]
-            keep = []  # padded copies stay alive until the call returns
-            for i, a in enumerate(ins):
-                if i not in self.shared:
-                    keep.append(a[s0:s1] if full else _pad(a[s0:s1], B))
-                    arg[i] = keep[-1].ctypes.data_as(_P)
-            for i, a in enumerate(blk_out):
-                res[i] = a.ctypes.data_as(_P)
-            if self._c(arg, res, iw_p, w_p, 0):
-                raise RuntimeError(f"{self.f.name()} failed in generated code")
-            if not full:
-                for o, r in zip(outs, blk_out):
-                    o[s0:s1] = r[: s1 - s0]
+    @property
+    def compiled(self) -> bool:
+        return self._c is not None
 
     def __call__(self, *inputs) -> list[np.ndarray]:
-        """Evaluate at ``n`` points: mapped inputs ``(n, rows)``, shared ones scalars or
-        ``(rows,)``; returns one ``(n, rows)`` array per output."""
-        n = None
-        ins = []
+        """Evaluate at ``n`` points: per-row inputs ``(n, rows)`` (or ``(n,)`` for one row),
+        shared ones scalars or ``(rows,)``; returns one ``(n, rows)`` array per output."""
+        ins, n = [], None
         for i, a in enumerate(inputs):
-            a = np.asarray(a, dtype=float)
             if i in self.shared:
-                ins.append(np.ascontiguousarray(np.broadcast_to(a, (self.rows_in[i],))))
-            else:
-                a = np.ascontiguousarray(a.reshape(a.shape[0], -1))
-                n = a.shape[0] if n is None else n
-                if a.shape != (n, self.rows_in[i]):
-                    raise ValueError(f"input {i} of {self.f.name()} must be ({n}, {self.rows_in[i]}), "
-                                     f"got {a.shape}")
-                ins.append(a)
+                a = np.asarray(a, dtype=float)
+                ins.append(a.reshape(1).copy() if a.size == 1 and self.rows_in[i] == 1 else
+                           np.ascontiguousarray(np.broadcast_to(a, (self.rows_in[i],))))
+                continue
+            a = np.ascontiguousarray(a, dtype=float)
+            a = a.reshape(a.shape[0], -1)
+            n = a.shape[0] if n is None else n
+            if a.shape != (n, self.rows_in[i]):
+                raise ValueError(f"input {self.name_in[i]!r} of {self.name} must be "
+                                 f"({n}, {self.rows_in[i]}), got {a.shape}")
+            ins.append(a)
+        n = 1 if n is None else n
         outs = [np.empty((n, r)) for r in self.rows_out]
-        starts = list(range(0, n, self.block))
         if self._c is None:
-            for s0 in starts:
-                s1 = min(s0 + self.block, n)
-                res = self._fm(*[a if i in self.shared else _pad(a[s0:s1], self.block).T
-                                 for i, a in enumerate(ins)])
-                res = res if isinstance(res, (list, tuple)) else [res]
-                for o, r in zip(outs, res):
-                    o[s0:s1] = np.asarray(r.full()).T[: s1 - s0]
-            return outs
-        k = min(self.threads, len(starts))
-        if k <= 1:
-            self._worker(ins, outs, starts)
-        else:
-            with ThreadPoolExecutor(k) as ex:
-                list(ex.map(lambda j: self._worker(ins, outs, starts[j::k]), range(k)))
+            return self._vm(ins, outs, n)
+        in_p = (_VP * len(ins))(*[a.ctypes.data for a in ins])
+        out_p = (_VP * len(outs))(*[a.ctypes.data for a in outs])
+        in_s, out_s = self._in_s, self._out_s
+        run_rows(lambda i0, i1: self._c(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
+        return outs
+
+    def _vm(self, ins, outs, n):
+        from .symbolic import mapped
+
+        fm = mapped(self.function, n)
+        args = [a if i in self.shared else a.T for i, a in enumerate(ins)]
+        res = fm(*args)
+        res = res if isinstance(res, (list, tuple)) else [res]
+        for o, r in zip(outs, res):
+            o[:] = np.asarray(r.full()).T
         return outs
 
 
-def _pad(a, B):
-    if a.shape[0] == B:
-        return a
-    return np.ascontiguousarray(np.concatenate([a, np.repeat(a[-1:], B - a.shape[0], axis=0)]))
+class BlockFunction(RowKernel):
+    """The row kernel of an already built Function ``f`` (the interface of earlier versions:
+    ``block`` and ``threads`` are accepted and no longer needed). Its cache key hashes ``f``'s
+    serialisation."""
+
+    def __init__(self, f, name: str, block: int = 2048, shared: tuple = (), threads: int | None = None):
+        key = hashlib.sha256(f.serialize().encode()).hexdigest()[:16]
+        super().__init__(name, (key,), lambda: f, shared)
+        self._f = f
+
+
+def library(functions: list, name: str) -> Path | None:
+    """Compile ``functions`` into one cached shared library (the interface of earlier
+    versions); returns its path, or ``None`` without a compiler."""
+    key = hashlib.sha256("".join(f.serialize() for f in functions).encode()).hexdigest()[:16]
+
+    def write(folder: Path) -> dict:
+        write_function(list(functions), folder, f"{name}.c")
+        return {"sources": [f"{name}.c"]}
+
+    lib = compiled(name, (key,), write)
+    return None if lib is None else lib.path

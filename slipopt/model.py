@@ -108,20 +108,34 @@ def check_rows(name: str, a: np.ndarray, ok: np.ndarray, why: str) -> None:
         raise ValueError(f"{name}[{i}] = {a[i]!r}: {why}")
 
 
-def _control_rules(l0: float | None):
-    """The bounds of every control field, written once (``Control`` and ``check_batch``):
-    ``(field, test on an array, why)``. Leg lengths are checked against ``l0`` when it is
-    known, else only for being positive."""
-    leg = ((lambda a: (a > 0) & (a <= l0), f"must lie in (0, l0 = {l0!r}]") if l0 is not None
-           else (lambda a: a > 0, "must be positive"))
-    stiff = (lambda a: a > 0, "must be positive")
-    return {"theta_td": (lambda a: np.abs(a) < math.pi / 2, "must lie in (-pi/2, pi/2)"),
+@dataclass(frozen=True)
+class _Interval:
+    """An open lower bound and an upper bound (open or closed): every control rule's shape."""
+
+    low: float
+    high: float
+    high_closed: bool
+    why: str
+
+    def holds(self, a):
+        """Elementwise test (numbers or arrays)."""
+        return (a > self.low) & ((a <= self.high) if self.high_closed else (a < self.high))
+
+
+def _control_rules(l0: float | None) -> dict[str, _Interval]:
+    """The bounds of every control field, written once (``Control`` and ``check_batch``). Leg
+    lengths are checked against ``l0`` when it is known, else only for being positive."""
+    leg = (_Interval(0.0, l0, True, f"must lie in (0, l0 = {l0!r}]") if l0 is not None
+           else _Interval(0.0, math.inf, False, "must be positive"))
+    stiff = _Interval(0.0, math.inf, False, "must be positive")
+    return {"theta_td": _Interval(-math.pi / 2, math.pi / 2, False, "must lie in (-pi/2, pi/2)"),
             "r_td": leg, "r_lo": leg, "k_c": stiff, "k_d": stiff}
 
 
 def check_batch(apex, control, l0: float):
     """Validate batch inputs: ``apex (n, 3)`` in the ``APEX`` layout and ``control (n, 5)`` in
-    the ``CONTROL`` layout (``slipopt.layouts``); returns them as float arrays."""
+    the ``CONTROL`` layout (``slipopt.layouts``); returns them as float arrays. ``ValueError``
+    names the first bad entry."""
     apex = np.atleast_2d(np.asarray(apex, dtype=float))
     control = np.atleast_2d(np.asarray(control, dtype=float))
     if apex.ndim != 2 or apex.shape[1] != APEX.size:
@@ -131,16 +145,24 @@ def check_batch(apex, control, l0: float):
     if control.shape != (n, CONTROL.size):
         raise ValueError(f"control must have shape ({n}, {CONTROL.size}) "
                          f"({', '.join(CONTROL.fields)}), got {control.shape}")
-    for f, a in APEX.columns(apex).items():
-        column(f"apex.{f}", a, n)
-        if f in ("x", "y"):
-            check_rows(f"apex.{f}", a, np.abs(a) <= POSITION_LIMIT,
-                       f"beyond the documented range |{f}| <= {POSITION_LIMIT:g} m")
     rules = _control_rules(l0)
-    for f, a in CONTROL.columns(control).items():
-        column(f, a, n)
-        test, why = rules[f]
-        check_rows(f, a, test(a), why)
+    # Every rule is an interval, so a column obeys it when its extremes do: one reduction of
+    # each array tests everything, and the field by field search only names a failure.
+    lo, hi = control.min(axis=0).tolist(), control.max(axis=0).tolist()
+    a_lo, a_hi = apex.min(axis=0).tolist(), apex.max(axis=0).tolist()
+    fine = (math.isfinite(apex.sum()) and math.isfinite(control.sum())
+            and max(-a_lo[APEX.x], a_hi[APEX.x], -a_lo[APEX.y], a_hi[APEX.y]) <= POSITION_LIMIT
+            and all(rules[f].holds(lo[i]) and rules[f].holds(hi[i])
+                    for i, f in enumerate(CONTROL.fields)))
+    if not fine:
+        for f, a in APEX.columns(apex).items():
+            column(f"apex.{f}", a, n)
+            if f in ("x", "y"):
+                check_rows(f"apex.{f}", a, np.abs(a) <= POSITION_LIMIT,
+                           f"beyond the documented range |{f}| <= {POSITION_LIMIT:g} m")
+        for f, a in CONTROL.columns(control).items():
+            column(f, a, n)
+            check_rows(f, a, rules[f].holds(a), rules[f].why)
     return apex, control
 
 
@@ -202,10 +224,10 @@ class Control:
     k_d: float
 
     def __post_init__(self):
-        for name, (test, why) in _control_rules(None).items():
+        for name, rule in _control_rules(None).items():
             v = check_finite(name, getattr(self, name))
-            if not test(np.float64(v)):
-                raise ValueError(f"{name} {why}, got {v!r}")
+            if not rule.holds(v):
+                raise ValueError(f"{name} {rule.why}, got {v!r}")
             object.__setattr__(self, name, v)
 
     @classmethod

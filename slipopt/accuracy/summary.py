@@ -95,9 +95,14 @@ def _prefixed(prefix: str, apex, v_lo) -> dict:
     return cols
 
 
+#: gzip level of the per-sample table: level 1 writes it about 5 times faster than level 9
+#: for a file about 9 % larger (Table 3.2)
+TABLE_COMPRESSION = 1
+
+
 def write_table(result: StudyResult, path) -> list[str]:
     """One row per sample (inputs, validity, exact and per-method predictions and errors), as
-    gzip-compressed CSV; returns the column names."""
+    gzip-compressed CSV (``TABLE_COMPRESSION``); returns the column names."""
     s, ex = result.samples, result.exact
     cols = {a: s[a] for a in AXES}
     cols.update(theta_neutral=s["theta_neutral"], theta_td=s["theta_td"],
@@ -111,7 +116,7 @@ def write_table(result: StudyResult, path) -> list[str]:
                      f"{m}_pe_lov": result.pe_lov[m]})
     names = list(cols)
     table = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
-    with atomic_path(path) as tmp, gzip.open(tmp, "wt") as f:
+    with atomic_path(path) as tmp, gzip.open(tmp, "wt", compresslevel=TABLE_COMPRESSION) as f:
         f.write(",".join(names) + "\n")
         np.savetxt(f, table, delimiter=",", fmt="%.10g")
     return names

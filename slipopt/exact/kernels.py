@@ -17,12 +17,18 @@ from functools import lru_cache
 
 import casadi as ca
 
-from ..dynamics.events import event_surfaces
+import math
+
+from ..dynamics.events import MAX_PERIODS, event_surfaces
 from ..dynamics.stance import stance_expressions
 from ..layouts import POLAR, STANCE_PARAM, STANCE_STATE
+from ..symbolic import function, sym
 from .tableau import A, B
 
-__all__ = ["stance_chunk", "stance_event"]
+__all__ = ["stance_setup", "stance_chunk", "stance_event", "STEP_SIZE"]
+
+#: RK8 step in units of ``1 / omega_ref``, ``omega_ref = sqrt(k/m + 4 theta_dot^2 + g/l0)``.
+STEP_SIZE = 0.1
 
 
 def _rk8(f, y, h):
@@ -39,6 +45,20 @@ def _rk8(f, y, h):
 def _polar(s):
     """The polar state inside a ``STANCE_STATE`` column."""
     return s[STANCE_STATE.offset(POLAR, "theta")]
+
+
+@lru_cache(maxsize=None)
+def stance_setup() -> ca.Function:
+    """The fixed RK8 step ``h`` [s] and the time limit ``t_end`` [s] of a stance subphase that
+    starts at ``q0`` at time ``t0`` with stiffness ``k``: ``h = STEP_SIZE / omega_ref`` with
+    ``omega_ref = sqrt(k/m + 4 theta_dot^2 + g/l0)`` (the spring, the leg's rotation and
+    gravity), and ``MAX_PERIODS`` undamped spring periods after ``t0``."""
+    q0 = POLAR.sym("q0")
+    k, t0, m, l0, g = sym("k", "t0", "m", "l0", "g")
+    omega_ref = ca.sqrt(k / m + 4 * q0[POLAR.theta_dot] ** 2 + g / l0)
+    return function("stance_setup", dict(q0=q0, k=k, t0=t0, m=m, l0=l0, g=g),
+                    dict(h=STEP_SIZE / omega_ref,
+                         t_end=t0 + MAX_PERIODS * 2 * math.pi / ca.sqrt(k / m)))
 
 
 @lru_cache(maxsize=None)

@@ -67,13 +67,18 @@ def neutral_angle(apex: Apex, k_c: float, k_d: float | None = None, params: Para
 
 
 def neutral_angle_batch(y, vx, k_c, k_d=None, params: Params = Params(),
-                        definition: str = "symmetric", iterations: int = 52) -> np.ndarray:
-    """Neutral angles [rad] of many apex states at once (vectorised bisection on ``step_batch``).
+                        definition: str = "symmetric", xtol: float = 2e-16) -> np.ndarray:
+    """Neutral angles [rad] of many apex states at once: a vectorised bracketing root search
+    (Chandrupatla's method, ``scipy.optimize.elementwise.find_root``: inverse quadratic
+    interpolation safeguarded by bisection) on ``step_batch``, about 16 passes.
 
-    ``y, vx, k_c, k_d`` broadcast to one shape; apex heights are above flat ground at 0.
-    ``iterations`` halvings of the bracket give ``1.45 / 2**52 ~ 3e-16`` rad. NaN marks a state
-    whose residual does not change sign over the bracket (none in the thesis's domains).
+    ``y, vx, k_c, k_d`` broadcast to one shape; apex heights are above flat ground at 0. Each
+    root is found to ``xtol`` [rad] (the bisection of earlier versions stopped at
+    ``1.45 / 2**52 ~ 3e-16``). NaN marks a state whose residual does not change sign over the
+    bracket (none in the thesis's domains).
     """
+    from scipy.optimize.elementwise import find_root
+
     _check_definition(definition)
     y, vx, k_c = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (y, vx, k_c)))
     k_d = k_c if k_d is None else np.broadcast_to(np.asarray(k_d, dtype=float), y.shape)
@@ -81,29 +86,29 @@ def neutral_angle_batch(y, vx, k_c, k_d=None, params: Params = Params(),
     y, vx, k_c, k_d = (a.ravel() for a in (y, vx, k_c, k_d))
     sign = np.where(vx < 0, -1.0, 1.0)
     speed = np.abs(vx)
-    n = y.size
     l0 = params.l0
 
-    def residual(theta):
-        ctrl = CONTROL.stack(theta_td=theta, r_td=np.full(n, l0), r_lo=np.full(n, l0), k_c=k_c,
+    def residual(theta, y, speed, k_c, k_d):
+        # the solver passes the states still searching, in its own shape
+        shp = theta.shape
+        theta, y, speed, k_c, k_d = (np.broadcast_to(a, shp).ravel()
+                                     for a in (theta, y, speed, k_c, k_d))
+        m = theta.size
+        ctrl = CONTROL.stack(theta_td=theta, r_td=np.full(m, l0), r_lo=np.full(m, l0), k_c=k_c,
                              k_d=k_d)
-        br = step_batch(APEX.stack(x=np.zeros(n), y=y, vx=speed), ctrl, params, clearance=-np.inf)
+        br = step_batch(APEX.stack(x=np.zeros(m), y=y, vx=speed), ctrl, params, clearance=-np.inf)
         if definition == "vertical_bottom":
             res = br.bottom[:, EVENT.theta]
         else:
             res = br.liftoff[:, EVENT.theta] + theta
-        return np.where(np.isfinite(res), res, 1.0)
+        return np.where(np.isfinite(res), res, 1.0).reshape(shp)
 
-    lo = np.zeros(n)
-    hi = np.full(n, _BRACKET[1])
+    lo = np.zeros(y.size)
+    hi = np.full(y.size, _BRACKET[1])
     if (y < l0).any():
         hi = np.where(y < l0, np.arccos(np.minimum(y / l0, 1.0)) - 1e-9, hi)
-    bad = residual(hi) <= 0
-    for _ in range(iterations):
-        mid = (lo + hi) / 2
-        pos = residual(mid) > 0
-        hi = np.where(pos, mid, hi)
-        lo = np.where(pos, lo, mid)
-    out = np.where(bad, np.nan, (lo + hi) / 2) * sign
+    found = find_root(residual, (lo, hi), args=(y, speed, k_c, k_d),
+                      tolerances=dict(xatol=xtol, xrtol=xtol, fatol=0.0, frtol=0.0))
+    out = np.where(found.success, found.x, np.nan) * sign
     out[speed == 0] = 0.0
     return out.reshape(shape)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..jit import BlockFunction
+from ..jit import RowKernel
 from ..layouts import CONTROL
 from ..model import Params, check_batch, check_rows, column
 from ..symbolic import mapped
@@ -21,17 +21,20 @@ from .functions import functions_of
 
 __all__ = ["MapBatch", "apex_map_batch"]
 
-_COMPILED: dict[tuple, BlockFunction] = {}
+_COMPILED: dict[tuple, RowKernel] = {}
 #: inputs of ``apex_map`` shared by every point; the others (apex, u, y_ground) are per point
 _SHARED = ("m", "l0", "g", "f_wind")
+#: the outputs of every map's ``apex_map`` (``slipopt.maps.functions``)
+_OUTPUTS = ("apex_next", "liftoff", "touchdown", "x_toe", "stance_time", "t_apex", "valid")
 
 
-def _compiled_apex_map(method: StanceMap) -> BlockFunction:
+def _compiled_apex_map(method: StanceMap) -> RowKernel:
+    """The compiled apex map of ``method``; with a warm cache its symbolic graph is never
+    built (the cache key is the map's definition key)."""
     key = method.key()
     if key not in _COMPILED:
-        _COMPILED[key] = BlockFunction(functions_of(method).apex_map,
-                                       "slipopt_map_" + "_".join(str(k) for k in key),
-                                       shared=_SHARED)
+        _COMPILED[key] = RowKernel("slipopt_map_" + "_".join(str(k) for k in key), key,
+                                   lambda: functions_of(method).apex_map, shared=_SHARED)
     return _COMPILED[key]
 
 
@@ -68,11 +71,13 @@ def apex_map_batch(name: str, apex, control, params: Params = Params(), y_ground
         check_rows("k_d", k_d, k_d == k_c, f"must equal k_c: {name!r} is a single-stiffness map")
     shared = [getattr(params, p) for p in _SHARED]
     if compile:
-        out = _compiled_apex_map(method)(apex, control, yg[:, None], *shared)
+        kernel = _compiled_apex_map(method)
+        assert tuple(kernel.name_out) == _OUTPUTS
+        out = kernel(apex, control, yg[:, None], *shared)
     else:
         f = functions_of(method).apex_map
         out = [o.full().T for o in mapped(f, n)(apex.T, control.T, yg[None, :], *shared)]
-    res = dict(zip(functions_of(method).apex_map.name_out(), out))
+    res = dict(zip(_OUTPUTS, out))
     ok = res["valid"].ravel() > 0.5
     cols = [res["apex_next"], res["liftoff"], res["x_toe"].ravel(), res["stance_time"].ravel(),
             res["t_apex"].ravel()]
