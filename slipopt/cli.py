@@ -1,4 +1,5 @@
-"""Command line: ``slipopt step``, ``slipopt models``, ``slipopt accuracy``, ``slipopt demo``.
+"""Command line: ``slipopt step``, ``slipopt deadbeat``, ``slipopt models``, ``slipopt accuracy``,
+``slipopt demo``.
 
 A thin layer over the library: every command calls the public API and formats its answer. What
 every command keeps:
@@ -59,8 +60,9 @@ def _count_lines(path) -> int | None:
 
 
 def _cmd_step(args) -> int:
-    from .jsonl import STEP, serve
+    from .jsonl import DEADBEAT, STEP, serve
 
+    service = DEADBEAT if args.command == "deadbeat" else STEP
     if args.input and args.input != "-":
         if os.path.isdir(args.input):
             raise CommandError(f"cannot read {args.input!r}: it is a folder")
@@ -69,9 +71,9 @@ def _cmd_step(args) -> int:
         except OSError as e:
             raise _os_error(e, "read") from None
         with stream:
-            serve(stream, sys.stdout, STEP, total=_count_lines(args.input))
+            serve(stream, sys.stdout, service, total=_count_lines(args.input))
     else:
-        serve(sys.stdin.buffer, sys.stdout, STEP)
+        serve(sys.stdin.buffer, sys.stdout, service)
     return 0
 
 
@@ -212,6 +214,9 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("step", help="answer JSON-lines step requests (stdin or --input)")
     p.add_argument("--input", help="file of JSON lines (default: standard input)")
     p.set_defaults(func=_cmd_step, interrupt="slipopt step: interrupted")
+    p = sub.add_parser("deadbeat", help="answer JSON-lines deadbeat requests (stdin or --input)")
+    p.add_argument("--input", help="file of JSON lines (default: standard input)")
+    p.set_defaults(func=_cmd_step, interrupt="slipopt deadbeat: interrupted")
     p = sub.add_parser("models", help="list the step models, one per line")
     p.set_defaults(func=_cmd_models, interrupt="slipopt models: interrupted")
     p = sub.add_parser("accuracy", help="run an accuracy study (sections 3.2.2, 3.3.3)")

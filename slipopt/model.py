@@ -286,8 +286,14 @@ class Apex:
                                  f"|{name}| <= {POSITION_LIMIT:g} m")
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Apex":
-        return cls(**_known_keys(cls, d, "apex"))
+    def from_dict(cls, d: dict, what: str = "apex") -> "Apex":
+        """From a mapping ``x, y, vx``; messages name the fields ``WHAT.x`` and so on."""
+        try:
+            return cls(**_known_keys(cls, d, what))
+        except ValueError as e:
+            if what == "apex":
+                raise
+            raise ValueError(str(e).replace("apex.", f"{what}.", 1)) from None
 
     @classmethod
     def from_array(cls, a) -> "Apex":

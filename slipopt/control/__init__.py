@@ -1,7 +1,10 @@
-"""Controllers: the deadbeat modes of chapter 5 (``modes``) and the controllers built on any
-model (``deadbeat``). A controller is built once and called per step, ``make_step(apex, target)``."""
+"""Controllers: the deadbeat modes of chapter 5 (``modes``), the problems they pose on any model
+(``problem``), the solvers (``gauss_newton``, ``nlp``), the controller (``deadbeat``) and the
+thesis's nested searches for comparison (``nested``). A controller is built once and called per
+step, ``make_step(apex, target)``."""
 
-from .deadbeat import DeadbeatResult
+from .bounds import Bounds
+from .deadbeat import Deadbeat, DeadbeatResult
 from .modes import MODES, Mode
 
-__all__ = ["Mode", "MODES", "DeadbeatResult"]
+__all__ = ["Deadbeat", "DeadbeatResult", "Bounds", "Mode", "MODES"]

@@ -1,16 +1,69 @@
 """Position-aware deadbeat control (chapter 5): the control that takes the hopper from one apex
-to a chosen next apex, as one NLP solve per step.
+to a chosen next apex (position, height and speed), as one solve of one NLP per step.
 
-Every solve answers with a ``DeadbeatResult``.
+A ``Deadbeat`` controller is built once for a mode (``LLC``, ``LSC``, ``TPSC``, ``free``) and a
+model (any stance map of ``slipopt models``, or ``"exact"``), and called per step::
+
+    from slipopt import Apex
+    from slipopt.control import Deadbeat
+    ctrl = Deadbeat("LSC", "momentum_vs")
+    res = ctrl.make_step(Apex(0.0, 1.2, 3.0), Apex(1.7, 1.3, 2.5))
+    res.status, res.control, res.predicted, res.residual
+
+Solvers (``solver``): ``"gauss_newton"``, slipopt's compiled fixed-iteration projected
+Gauss-Newton (``slipopt.control.gauss_newton``); ``"ipopt"`` and ``"sqpmethod"`` (with
+``qrqp``), CasADi's ``nlpsol`` on the same NLP (``slipopt.control.nlp``); ``"auto"`` (the default)
+runs Gauss-Newton and hands a solve to IPOPT only when a constraint the box cannot hold
+(TPSC's ``k_d``, the toe's segment) is violated; the free mode starts with ``sqpmethod``.
+
+Status, decided from the solution itself, never from a solver's own flag:
+
+* ``ok``: the target is reached (weighted residual <= ``TOL``) or, on a model that does not
+  conserve the mode's energy balance, the least-squares residual is at its unconstrained
+  minimum (no bound held, stationary);
+* ``infeasible``: the bounds ``U`` (or the toe's segment) keep the target out of reach; the
+  control returned is the allowed one closest to the target in the weighted distance;
+* ``failed``: the solver found neither.
+
+On a terrain the controller solves once per foothold segment the toe can reach (at most
+``max_candidates``, nearest first) with the toe kept ``margin`` inside the segment and that
+segment's height, checks the exact descent lands there and the ascent clears the terrain, and
+returns the best; the result names the segment.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import time
+from dataclasses import dataclass, field
 
-from ..model import Apex, Control
+import numpy as np
 
-__all__ = ["DeadbeatResult"]
+from ..dynamics import flight
+from ..dynamics.footholds import find_foothold
+from ..layouts import APEX, BODY, CONTROL
+from ..maps.catalog import get_map
+from ..model import Apex, Control, Params, check_positive, excerpt
+from ..steps import Status
+from ..symbolic import evaluate, evaluate_batch
+from ..terrain import QuadraticPath, Terrain
+from .bounds import Bounds
+from .gauss_newton import GaussNewton
+from .modes import DB_PARAM, get_mode
+from .nlp import NLP
+from .problem import EXACT_STEPS, exact_problem, map_problem
+
+__all__ = ["Deadbeat", "DeadbeatResult", "TOL", "STATIONARY", "SOLVER_NAMES", "EXACT_GUIDE"]
+
+#: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
+TOL = 1e-9
+#: a projected least-squares gradient at most this is a minimum
+STATIONARY = 1e-8
+#: the solvers a controller takes
+SOLVER_NAMES = ("auto", "gauss_newton", "ipopt", "sqpmethod")
+#: the map whose solution starts the exact-dynamics controller
+EXACT_GUIDE = "momentum_vs"
+_RANK = {"ok": 0, "infeasible": 1, "failed": 2}
 
 
 @dataclass(frozen=True)
@@ -20,20 +73,23 @@ class DeadbeatResult:
     Attributes
     ----------
     status : str
-        ``"ok"`` (target reached), ``"infeasible"`` (the bounds keep it out of reach; ``control``
-        is the closest allowed one) or ``"failed"`` (the solver failed).
+        ``"ok"``, ``"infeasible"`` or ``"failed"`` (module docstring).
     control : Control or None
-        The full control ``u`` (eq. 5.1).
+        The full control ``u`` (eq. 5.1); ``None`` only when no foothold is reachable.
     predicted : Apex or None
         The next apex the model predicts for ``control``.
     residual : float
-        Weighted distance of ``predicted`` from the target.
+        Weighted distance of ``predicted`` from the target (``TOL``).
     segment : int or None
         Index of the terrain segment the toe lands on.
     iterations : int
-        Solver iterations.
+        Solver iterations (summed over the solves the step needed).
     solve_time_s : float
-        Wall time of the solve [s].
+        Wall time of the step [s].
+    solver : str
+        Which solver produced ``control``.
+    message : str
+        Why, when the status is not ``ok``.
     """
 
     status: str
@@ -43,3 +99,417 @@ class DeadbeatResult:
     segment: int | None = None
     iterations: int = 0
     solve_time_s: float = 0.0
+    solver: str = ""
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def as_dict(self) -> dict:
+        """The JSON-ready answer of ``slipopt deadbeat``."""
+        d = {"status": self.status,
+             "control": None if self.control is None else self.control.as_dict(),
+             "predicted": None if self.predicted is None else self.predicted.as_dict(),
+             "residual": self.residual if math.isfinite(self.residual) else None,
+             "segment": self.segment, "iterations": self.iterations,
+             "solve_time_s": self.solve_time_s, "solver": self.solver}
+        if self.message:
+            d["message"] = self.message
+        return d
+
+
+@dataclass
+class _Candidate:
+    segment: int
+    height: float
+    toe: tuple = (-np.inf, np.inf)
+
+
+@dataclass
+class _Solution:
+    status: str
+    z: np.ndarray
+    ev: dict
+    iterations: int
+    solver: str
+    message: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def residual(self) -> float:
+        return float(self.ev["target_rnorm"][0, 0])
+
+
+class Deadbeat:
+    """A deadbeat controller for one mode on one model (module docstring).
+
+    Parameters
+    ----------
+    mode : {"LLC", "LSC", "TPSC", "free"}
+    model : str
+        A stance map's name, or ``"exact"`` for the exact-dynamics controller.
+    params : Params
+    bounds : Bounds, dict or None
+        The bounds ``U`` (``Bounds.from_dict``); default ``Bounds.default(params)``.
+    solver : {"auto", "gauss_newton", "ipopt", "sqpmethod"}
+    margin : float
+        How far inside its segment the toe must land on a terrain [m].
+    max_candidates : int
+        Foothold segments tried per step, nearest first.
+    k_nom : float, optional
+        The free mode's nominal stiffness [N/m], default 500 N/m per kg.
+    **options
+        Options of the stance map (``iterations``, ``bottom`` for the iterative maps).
+    """
+
+    def __init__(self, mode: str = "LSC", model: str = "momentum_vs", params: Params = Params(),
+                 bounds=None, solver: str = "auto", margin: float = 0.02, max_candidates: int = 4,
+                 k_nom: float | None = None, exact_steps: int = EXACT_STEPS, **options):
+        self.mode = get_mode(mode)
+        if not isinstance(model, str):
+            raise ValueError(f"model must be a name, got {excerpt(model)}")
+        if not isinstance(params, Params):
+            raise ValueError("params must be a Params")
+        if solver not in SOLVER_NAMES:
+            raise ValueError(f"unknown solver {excerpt(solver)}; solvers: {', '.join(SOLVER_NAMES)}")
+        self.params, self.model, self.solver = params, model, solver
+        self.bounds = bounds if isinstance(bounds, Bounds) else Bounds.from_dict(bounds, params)
+        self.margin = check_positive("margin", margin) if margin != 0 else 0.0
+        if not isinstance(max_candidates, int) or isinstance(max_candidates, bool) or max_candidates < 1:
+            raise ValueError(f"max_candidates must be a positive integer, got {excerpt(max_candidates)}")
+        self.max_candidates = max_candidates
+        self.k_nom = params.m * 500.0 if k_nom is None else check_positive("k_nom", k_nom)
+        self._check_fixed_legs()
+        if model == "exact":
+            if options:
+                raise ValueError(f"the exact model takes no options, got {sorted(options)}")
+            self._guide = Deadbeat(mode, EXACT_GUIDE, params, self.bounds, "auto", margin,
+                                   max_candidates, k_nom)
+            self.consistent = True
+            key = ("exact", self.mode.name, exact_steps)
+            build = lambda: exact_problem(self.mode, exact_steps)  # noqa: E731
+        else:
+            method = get_map(model, **options)
+            if self.mode.two_phase and not method.two_phase:
+                raise ValueError(f"mode {self.mode.name} sets k_c and k_d apart: it needs a two-phase "
+                                 f"model (a *_vs map or exact), not {model!r}")
+            self._guide, self.consistent = None, method.energy_consistent
+            key = ("map", self.mode.name) + method.key()
+            build = lambda: map_problem(self.mode, method)  # noqa: E731
+        self.consistent = self.consistent and params.f_wind == 0
+        name = "slipopt_db_" + "_".join(str(k) for k in key)
+        self._build, self._name = build, name
+        self._gn = GaussNewton(name, key, build)
+        self._nlp: NLP | None = None
+        self._last: np.ndarray | None = None
+        self._warm: dict | None = None
+
+    # --- set-up ------------------------------------------------------------------------------
+
+    def _check_fixed_legs(self):
+        """TPSC keeps both legs at l0 and LSC one of them: l0 must be allowed."""
+        l0, b = self.params.l0, self.bounds
+        legs = {"TPSC": ("r_td", "r_lo"), "LSC": ("r_td", "r_lo")}.get(self.mode.name, ())
+        for f in legs:
+            i = getattr(CONTROL, f)
+            if not b.lo[i] <= l0 <= b.hi[i]:
+                raise ValueError(f"mode {self.mode.name} keeps {f} at l0 = {l0!r} (at least on some "
+                                 f"steps), outside bounds.{f} = [{b.lo[i]!r}, {b.hi[i]!r}]")
+
+    @property
+    def nlp(self) -> NLP:
+        """The mode's NLP for IPOPT and sqpmethod (built on first use)."""
+        if self._nlp is None:
+            self._nlp = NLP(self._build(), self.consistent, self._name)
+        return self._nlp
+
+    def _p(self, apex: Apex, target: Apex, k: float, height: float) -> np.ndarray:
+        pr = self.params
+        return DB_PARAM.pack(x=apex.x, y=apex.y, vx=apex.vx, x_target=target.x, y_target=target.y,
+                             vx_target=target.vx, k=k, y_ground=height, m=pr.m, l0=pr.l0, g=pr.g,
+                             f_wind=pr.f_wind, k_nom=self.k_nom)
+
+    # --- one step ------------------------------------------------------------------------------
+
+    def make_step(self, apex: Apex, target: Apex, k: float | None = None, terrain=None,
+                  guess=None) -> DeadbeatResult:
+        """The control from ``apex`` to ``target`` (module docstring). ``k`` is LLC's fixed
+        stiffness [N/m]; ``terrain`` a ``Terrain``, a name, a path or None (flat at 0);
+        ``guess`` a starting point for the free controls (``Mode.layout``)."""
+        t0 = time.perf_counter()
+        if not isinstance(apex, Apex) or not isinstance(target, Apex):
+            raise ValueError("apex and target must be Apex states")
+        if self.mode.name == "LLC":
+            if k is None:
+                raise ValueError("mode LLC needs the leg stiffness k [N/m]")
+            k = check_positive("k", k)
+        elif k is not None:
+            raise ValueError(f"k is LLC's fixed stiffness; mode {self.mode.name} chooses its own")
+        terrain = Terrain.load(terrain)
+        cands = self._candidates(apex, terrain)
+        ground = terrain.height_at(target.x)
+        if not math.isfinite(ground):
+            ground = max(c.height for c in cands) if cands else -math.inf
+        if target.y <= ground:
+            raise ValueError(f"target.y = {target.y!r} is below the ground at x = {target.x!r} "
+                             f"(height {ground!r})")
+        if not cands:
+            return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
+                                  time.perf_counter() - t0, self.solver,
+                                  "no foothold segment is within reach of the leg")
+        best, iters = None, 0
+        for c in cands:
+            sol = self._solve_at(apex, target, k or 0.0, c, guess)
+            iters += sol.iterations
+            if len(terrain.segments) > 1 and sol.status != "failed":
+                why = self._flight_blocked(apex, sol, terrain, c)
+                if why:
+                    sol = _Solution("infeasible" if sol.status == "ok" else sol.status, sol.z,
+                                    sol.ev, sol.iterations, sol.solver, why)
+            sol.extra["segment"] = c.segment
+            if best is None or (_RANK[sol.status], sol.residual) < (_RANK[best.status], best.residual):
+                best = sol
+            if best.status == "ok" and self.consistent:
+                break  # a reached target: the nearest foothold that reaches it
+        self._last = best.z.copy()
+        ev = best.ev
+        control = Control.from_array(ev["u"][0])
+        predicted = Apex.from_array(ev["apex_next"][0]) if np.isfinite(ev["apex_next"]).all() else None
+        return DeadbeatResult(best.status, control, predicted, best.residual, best.extra["segment"],
+                              iters, time.perf_counter() - t0, best.solver, best.message)
+
+    # --- footholds -----------------------------------------------------------------------------
+
+    def _candidates(self, apex: Apex, terrain: Terrain) -> list[_Candidate]:
+        """The foothold segments the toe can reach under the bounds, nearest first: for each,
+        the toe positions of a grid of touchdown angles and leg lengths (eq. 2.5 at the
+        segment's height) must meet it."""
+        segs = terrain.segments
+        if len(segs) == 1:
+            return [_Candidate(0, segs[0].height)] if segs[0].foothold else []
+        b, pr = self.bounds, self.params
+        feet = [i for i, s in enumerate(segs) if s.foothold]
+        th = np.linspace(b.lo[CONTROL.theta_td], b.hi[CONTROL.theta_td], 25)
+        r = np.linspace(b.lo[CONTROL.r_td], b.hi[CONTROL.r_td], 3)
+        TH, RR, SI = (a.ravel() for a in np.meshgrid(th, r, feet))
+        heights = np.array([segs[i].height for i in SI])
+        td = evaluate_batch(flight.apex_to_touchdown(), TH.size, x=apex.x, y=apex.y, vx=apex.vx,
+                            theta_td=TH, r_td=RR, y_ground=heights, m=pr.m, g=pr.g,
+                            f_wind=pr.f_wind)
+        out = []
+        for i in feet:
+            s = segs[i]
+            reach = td["x_toe"][(SI == i) & (td["valid"] > 0.5)]
+            lo, hi = s.x0 + self.margin, s.x1 - self.margin
+            if reach.size and reach.min() <= hi and reach.max() >= lo and lo < hi:
+                middle = 0.5 * (reach.min() + reach.max())
+                nearest = min(max(middle, lo), hi)
+                out.append((abs(nearest - middle), _Candidate(i, s.height, (lo, hi))))
+        out.sort(key=lambda t: t[0])
+        return [c for _, c in out[: self.max_candidates]]
+
+    def _flight_blocked(self, apex: Apex, sol: _Solution, terrain: Terrain, c: _Candidate) -> str:
+        """Why the step cannot fly as planned on ``terrain`` ("" if it can): the exact descent
+        must land on segment ``c`` and the ascent from the predicted liftoff clear the ground."""
+        u = Control.from_array(sol.ev["u"][0])
+        try:
+            u.check_against(self.params)
+            fh = find_foothold(apex, u, self.params, terrain)
+        except ValueError as e:
+            return str(e)
+        if fh.status is not Status.OK:
+            return f"descent: {fh.message}"
+        if fh.segment != c.segment:
+            return f"the toe lands on segment {fh.segment}, not {c.segment}"
+        lo = BODY.unpack(sol.ev["liftoff"][0])
+        pr = self.params
+        if not all(math.isfinite(v) for v in lo.values()) or lo["vy"] <= 0:
+            return ""
+        pc = evaluate(flight.path_coefficients(), x0=lo["x"], y0=lo["y"], vx0=lo["vx"], vy0=lo["vy"],
+                      m=pr.m, g=pr.g, f_wind=pr.f_wind)
+        hit = terrain.first_entry(QuadraticPath(tuple(pc["cx"]), tuple(pc["cy"])), lo["vy"] / pr.g)
+        return f"the body would hit the terrain at x = {hit.x:.6g} in ascent" if hit else ""
+
+    # --- solving -----------------------------------------------------------------------------
+
+    def _solve_at(self, apex, target, k, c: _Candidate, guess) -> _Solution:
+        p = self._p(apex, target, k, c.height)
+        ulo, uhi = self.bounds.lo, self.bounds.hi
+        if self._guide is not None:
+            return self._solve_exact(apex, target, k, c, p, guess)
+        starts = [s for s in (guess, self._last) if s is not None]
+        if self.mode.name == "free":
+            return self._solve_free(p, starts, c)
+        kind = "gauss_newton" if self.solver == "auto" else self.solver
+        if kind == "gauss_newton":
+            sol = self._gauss_newton(p, starts, c)
+            if self.solver == "auto" and sol.status != "ok" and sol.message.startswith("constraint"):
+                sol = self._with_nlp("ipopt", p, [sol.z], c, sol.iterations)
+            return sol
+        # an explicit nlpsol back-end: from the warm start, then the three best of the grid
+        best, iters = None, 0
+        for z0 in list(starts[:1]) + list(self._best_start(p, starts, 3)):
+            sol = self._with_nlp(kind, p, [z0], c, iters)
+            iters = sol.iterations
+            if best is None or (_RANK[sol.status], sol.residual) < (_RANK[best.status], best.residual):
+                best = sol
+            if best.status == "ok":
+                break
+        best.iterations = iters
+        return best
+
+    def _grid(self, p) -> np.ndarray:
+        """Starting points over the box: 9 touchdown angles by 5 values of the mode's other
+        control (stiffness geometrically); in the free mode rest-length legs and one stiffness."""
+        box = self._gn.evaluate(np.zeros(self._gn.nz), p, self.bounds.lo, self.bounds.hi)
+        lb, ub = box["lbz"][0], box["ubz"][0]
+        th = np.linspace(lb[0], ub[0], 11)[1:-1]
+        if self.mode.name == "free":
+            l0 = self.params.l0
+            ks = np.geomspace(max(lb[CONTROL.k_c], lb[CONTROL.k_d]), min(ub[CONTROL.k_c], ub[CONTROL.k_d]), 5)
+            legs = float(np.clip(l0, max(lb[CONTROL.r_td], lb[CONTROL.r_lo]),
+                                 min(ub[CONTROL.r_td], ub[CONTROL.r_lo])))
+            return np.array([CONTROL.pack(theta_td=a, r_td=legs, r_lo=legs, k_c=k, k_d=k)
+                             for a in th for k in ks])
+        if self.mode.free[1].startswith("k"):
+            second = np.geomspace(max(lb[1], 1e-9), ub[1], 5)
+        else:
+            second = np.linspace(lb[1], ub[1], 7)[1:-1]
+        return np.array([[a, b] for a in th for b in second])
+
+    def _best_start(self, p, starts, count: int = 1) -> np.ndarray:
+        pts = self._grid(p)
+        if starts:
+            pts = np.vstack([np.atleast_2d(s) for s in starts if np.size(s) == self._gn.nz] + [pts])
+        c = self._gn.cost(pts, p, self.bounds.lo, self.bounds.hi)
+        score = np.where(c["valid"][:, 0] > 0.5, c["target_rnorm"][:, 0], np.inf)
+        order = np.argsort(score, kind="stable")
+        return pts[order[:count]]
+
+    def _gauss_newton(self, p, starts, c: _Candidate) -> _Solution:
+        ulo, uhi = self.bounds.lo, self.bounds.hi
+        iters = 0
+        if starts:
+            z0 = np.atleast_2d(np.asarray(starts[0], dtype=float))
+            if z0.shape[1] == self._gn.nz and np.isfinite(z0).all():
+                z, it, _ = self._gn.solve(z0, p, ulo, uhi)
+                sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
+                if sol.status == "ok":
+                    return sol
+                iters = sol.iterations
+        z0 = self._best_start(p, starts, 3)
+        z, it, cost = self._gn.solve(z0, p, ulo, uhi)
+        sols = [self._judge(z[i], p, c, int(it[i]), "gauss_newton") for i in range(len(z))]
+        best = min(sols, key=lambda s: (_RANK[s.status], s.residual))
+        best.iterations = iters + int(it.sum())
+        return best
+
+    def _with_nlp(self, kind, p, starts, c: _Candidate, iters_before: int = 0) -> _Solution:
+        z, it, _, lam = self.nlp.solve(kind, starts[0], p, self.bounds.lo, self.bounds.hi, c.toe,
+                                       self._warm if kind == "ipopt" else None)
+        if kind == "ipopt":
+            self._warm = lam
+        sol = self._judge(z, p, c, it, kind)
+        sol.iterations += iters_before
+        return sol
+
+    def _solve_free(self, p, starts, c: _Candidate) -> _Solution:
+        """Minimum effort: sqpmethod, then IPOPT; if neither reaches the target, the closest
+        allowed control by Gauss-Newton on the residual alone."""
+        z0 = starts[0] if starts else None
+        if z0 is None or np.size(z0) != self._gn.nz:
+            z0 = self._gauss_newton(p, [], c).z
+        iters = 0
+        kinds = ("sqpmethod", "ipopt") if self.solver in ("auto", "gauss_newton") else (self.solver,)
+        for kind in kinds:
+            sol = self._with_nlp(kind, p, [z0], c, iters)
+            iters = sol.iterations
+            if sol.status == "ok":
+                return sol
+        sol = self._gauss_newton(p, [z0], c)
+        sol.iterations += iters
+        return sol
+
+    def _solve_exact(self, apex, target, k, c: _Candidate, p, guess) -> _Solution:
+        """Warm-started from the guide map's control and its stance durations."""
+        ulo, uhi = self.bounds.lo, self.bounds.hi
+        starts = [s for s in (guess, self._last) if s is not None and np.size(s) == self._gn.nz]
+        iters = 0
+        for z0 in starts:
+            z, it, _ = self._gn.solve(np.atleast_2d(z0), p, ulo, uhi)
+            sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
+            iters += sol.iterations
+            if sol.status == "ok":
+                return sol
+        g = self._guide._solve_at(apex, target, k, c, None)
+        t_b = float(g.ev["t_b"][0, 0])
+        t_d = float(g.ev["stance_time"][0, 0]) - t_b
+        z0 = np.r_[g.z, t_b, t_d]
+        if self.mode.name == "free" or self.solver in ("ipopt", "sqpmethod"):
+            kinds = ((self.solver,) if self.solver in ("ipopt", "sqpmethod") else ("sqpmethod", "ipopt"))
+            sol = None
+            for kind in kinds:
+                sol = self._with_nlp(kind, p, [z0], c, iters + g.iterations)
+                if sol.status == "ok":
+                    return sol
+            return sol
+        z, it, _ = self._gn.solve(z0, p, ulo, uhi)
+        sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
+        sol.iterations += iters + g.iterations
+        if sol.status != "ok" and self.solver == "auto":
+            sol = self._with_nlp("ipopt", p, [sol.z], c, sol.iterations)
+        return sol
+
+    def _judge(self, z, p, c: _Candidate, iterations: int, solver: str) -> _Solution:
+        """The status of a solution ``z`` (module docstring)."""
+        ev = self._gn.evaluate(z, p, self.bounds.lo, self.bounds.hi)
+        scalars = {k: float(v[0, 0]) for k, v in ev.items() if v.shape[1] == 1}
+        finite = np.isfinite(ev["u"]).all() and np.isfinite(ev["apex_next"]).all() and np.isfinite(
+            scalars["rnorm"])
+        if not finite or scalars["valid"] < 0.5:
+            return _Solution("failed", np.asarray(z, dtype=float), ev, iterations, solver,
+                             "the model leaves its domain at the solution")
+        g, glo, ghi = ev["g"][0], ev["g_lo"][0], ev["g_hi"][0]
+        g_ok = bool(np.all(g >= glo - 1e-9 * np.abs(glo) - 1e-12) and np.all(g <= ghi + 1e-9 * np.abs(ghi) + 1e-12))
+        toe = scalars["x_toe"]
+        toe_ok = c.toe[0] - 1e-12 <= toe <= c.toe[1] + 1e-12
+        # a constraint on its bound holds the solution there as a held box bound does
+        tight = lambda v, b: np.isfinite(b) & (np.abs(v - b) <= 1e-9 * np.maximum(1.0, np.abs(b)))  # noqa: E731
+        g_active = bool(np.any(tight(g, glo) | tight(g, ghi)))
+        toe_active = bool(tight(toe, c.toe[0]) or tight(toe, c.toe[1]))
+        held = scalars["n_held"] > 0 or not g_ok or not toe_ok or g_active or toe_active
+        if not (g_ok and toe_ok):  # violated: only the NLP with its constraints can answer
+            why = "constraint: " + ("k_d outside its bounds" if not g_ok else
+                                    f"the toe at x = {toe:.6g} is outside its segment")
+        elif toe_active:
+            why = (f"the toe's segment (x in [{c.toe[0]:.6g}, {c.toe[1]:.6g}] with the margin) keeps "
+                   "the target out of reach")
+        elif g_active:
+            why = "the bounds of k_d keep the target out of reach"
+        else:
+            why = ""
+        # the exact model's events count as part of the target: all must vanish
+        reached = scalars["rnorm"] <= TOL and g_ok and toe_ok
+        if reached:
+            status = "ok"
+        elif self.consistent or self.mode.name == "free":
+            # the target is reachable in principle (the mode fixes the energy balance the
+            # model keeps, or it frees every control): short of it, bounds or a failure
+            if held or scalars["n_at_bound"] > 0:
+                status = "infeasible"
+                why = why or "the bounds keep the target out of reach"
+            else:
+                status = "failed"
+                why = why or "no control within the bounds reaches the target"
+        else:
+            stationary = scalars["pgrad"] <= STATIONARY
+            if stationary and scalars["n_at_bound"] == 0 and not held:
+                status = "ok"
+            elif held or scalars["n_at_bound"] > 0:
+                status = "infeasible"
+                why = why or "the least-squares minimum lies on the bounds"
+            else:
+                status = "failed"
+                why = why or "the solver did not reach a least-squares minimum"
+        return _Solution(status, np.asarray(z, dtype=float).ravel(), ev, iterations, solver, why)

@@ -1,38 +1,142 @@
-"""The deadbeat control modes (chapter 5): which controls each mode frees, and which it fixes
-by its energy relation.
+"""The deadbeat control modes (chapter 5): which controls each mode frees, and how its energy
+relation fixes the others. Every relation is written once, in SX, for the NLPs, the fixed-
+iteration solver and the generated C alike.
 
 =========  ===========================  ==========================================
-mode       free                         fixed by
+mode       free (``z``)                 fixed by
 =========  ===========================  ==========================================
 ``LLC``    ``theta_td``, ``r_td``       ``k`` given; ``r_lo`` from eq. 5.3
 ``LSC``    ``theta_td``, ``k``          ``k_c = k_d = k``; leg lengths, Table 5.1
 ``TPSC``   ``theta_td``, ``k_c``        ``r_td = r_lo = l0``; ``k_d``, Table 5.2
 ``free``   all five controls            an effort cost (slipopt's fourth mode)
 =========  ===========================  ==========================================
+
+``dE = E(target) - E(apex)`` is the change of the apex energy ``E = m vx^2 / 2 + m g y`` the step
+must make (eq. 5.3). Table 5.1 is used with the sign of its ``dE < 0`` branch corrected
+(spec-notes erratum 4): ``r_lo = l0 - sqrt(-2 dE / k)``. Table 5.2 prints
+``k_d = k_c - 2 dE / (l0 - r_b)^2``; with this ``dE`` the energy balance of eq. 3.14 (the step
+gains ``(k_d - k_c)(l0 - r_b)^2 / 2``, confirmed by the exact simulator) gives
+``k_d = k_c + 2 dE / (l0 - r_b)^2``, which is used (docs/conventions.md, erratum 8).
+
+Every bound a relation puts on a fixed control becomes a bound on the free ones where it can
+(``box``: LLC's ``r_lo`` bounds ``r_td``; LSC's leg lengths bound ``k``), so those two modes are
+boxes only; TPSC's ``k_d`` depends on the bottom length and stays a constraint.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Mode", "MODES"]
+import casadi as ca
+
+from ..dynamics import flight
+from ..layouts import CONTROL, Layout
+
+__all__ = ["Mode", "MODES", "get_mode", "energy_change", "DB_PARAM"]
+
+#: The parameters of a deadbeat problem: the current apex, the target apex, the fixed stiffness
+#: of LLC, the ground height under the step, the physical parameters, and the nominal stiffness
+#: of the effort cost (free mode).
+DB_PARAM = Layout("DB_PARAM", ("x", "y", "vx", "x_target", "y_target", "vx_target", "k",
+                               "y_ground", "m", "l0", "g", "f_wind", "k_nom"))
+
+
+def energy_change(p) -> ca.SX:
+    """``dE = E(target) - E(apex)`` [J] from the parameters ``p`` (``DB_PARAM``), eq. 5.3."""
+    P = DB_PARAM.unpack(p)
+    E = flight.energy()
+    e1 = E.call(dict(y=P["y_target"], vx=P["vx_target"], vy=0, m=P["m"], g=P["g"]))["E"]
+    e0 = E.call(dict(y=P["y"], vx=P["vx"], vy=0, m=P["m"], g=P["g"]))["E"]
+    return e1 - e0
 
 
 @dataclass(frozen=True)
 class Mode:
-    """A deadbeat mode: its name, free controls (``CONTROL`` field names, or ``k`` for one
-    stiffness) and whether it needs a two-phase model."""
+    """A deadbeat mode: its name, its free controls ``z`` (``layout``) and whether it needs a
+    two-phase model. The methods are SX: ``control`` the full control from ``z``, ``box`` the
+    bounds of ``z`` implied by the bounds ``U`` of every control, ``constraints`` what the box
+    cannot say."""
 
     name: str
     free: tuple[str, ...]
     two_phase: bool = False
     description: str = ""
 
+    @property
+    def layout(self) -> Layout:
+        return Layout(f"Z_{self.name}", self.free)
+
+    def control(self, z, p, r_b=None) -> dict:
+        """The full control (``CONTROL`` fields) from the free controls ``z`` and the
+        parameters ``p``; TPSC needs the model's bottom length ``r_b`` [m]."""
+        Z, P = self.layout.unpack(z), DB_PARAM.unpack(p)
+        l0, dE = P["l0"], energy_change(p)
+        if self.name == "LLC":
+            k = P["k"]
+            # eq. 5.3: (l0 - r_lo)^2 = (l0 - r_td)^2 - 2 dE / k; box() keeps the root real
+            r_lo = l0 - ca.sqrt(ca.fmax((l0 - Z["r_td"]) ** 2 - 2 * dE / k, 1e-30 * l0**2))
+            return dict(theta_td=Z["theta_td"], r_td=Z["r_td"], r_lo=r_lo, k_c=k, k_d=k)
+        if self.name == "LSC":
+            k = Z["k"]
+            # Table 5.1 (dE < 0 corrected): the energy goes in at touchdown or out at liftoff;
+            # sqrt(2 |dE|) / sqrt(k), with the root kept off 0 (1e-150 changes no leg length),
+            # keeps every derivative finite at dE = 0
+            d = ca.sqrt(ca.fmax(2 * ca.fabs(dE), 1e-300)) / ca.sqrt(k)
+            return dict(theta_td=Z["theta_td"], r_td=ca.if_else(dE > 0, l0 - d, l0),
+                        r_lo=ca.if_else(dE > 0, l0, l0 - d), k_c=k, k_d=k)
+        if self.name == "TPSC":
+            k_c = Z["k_c"]
+            # Table 5.2 with its sign corrected (eq. 3.14: the step gains (k_d - k_c)(l0 - r_b)^2 / 2),
+            # with the model's own bottom length
+            return dict(theta_td=Z["theta_td"], r_td=l0, r_lo=l0, k_c=k_c,
+                        k_d=k_c + 2 * dE / ca.fmax((l0 - r_b) ** 2, 1e-12 * l0**2))
+        return dict(Z)
+
+    def box(self, p, ulo, uhi):
+        """``(lbz, ubz)``: the bounds of ``z`` implied by the bounds ``ulo``, ``uhi`` of every
+        control (``CONTROL`` layout) through the mode's relation."""
+        P, lo, hi = DB_PARAM.unpack(p), CONTROL.unpack(ulo), CONTROL.unpack(uhi)
+        l0, dE = P["l0"], energy_change(p)
+        if self.name == "LLC":
+            # r_lo in [lo, hi] <=> (l0 - r_td)^2 in [(l0 - hi)^2, (l0 - lo)^2] + 2 dE / k
+            s_lo = ca.sqrt(ca.fmax((l0 - hi["r_lo"]) ** 2 + 2 * dE / P["k"], 1e-300))
+            s_hi = ca.sqrt(ca.fmax((l0 - lo["r_lo"]) ** 2 + 2 * dE / P["k"], 1e-300))
+            r_lo_b, r_hi_b = ca.fmax(lo["r_td"], l0 - s_hi), ca.fmin(hi["r_td"], l0 - s_lo)
+            return (ca.vertcat(lo["theta_td"], r_lo_b), ca.vertcat(hi["theta_td"], r_hi_b))
+        if self.name == "LSC":
+            # the changed leg l0 - sqrt(2 |dE| / k) within its bounds bounds k
+            lo_leg = ca.if_else(dE > 0, lo["r_td"], lo["r_lo"])
+            hi_leg = ca.if_else(dE > 0, hi["r_td"], hi["r_lo"])
+            k_lo = ca.fmax(lo["k_c"], lo["k_d"])
+            k_hi = ca.fmin(hi["k_c"], hi["k_d"])
+            two_de = 2 * ca.fabs(dE)
+            k_lo = ca.fmax(k_lo, two_de / ca.fmax((l0 - lo_leg) ** 2, 1e-300))
+            k_hi = ca.if_else(l0 - hi_leg > 0,
+                              ca.fmin(k_hi, two_de / ca.fmax((l0 - hi_leg) ** 2, 1e-300)), k_hi)
+            return (ca.vertcat(lo["theta_td"], k_lo), ca.vertcat(hi["theta_td"], k_hi))
+        if self.name == "TPSC":
+            return (ca.vertcat(lo["theta_td"], lo["k_c"]), ca.vertcat(hi["theta_td"], hi["k_c"]))
+        return (ca.vertcat(*[lo[f] for f in self.free]), ca.vertcat(*[hi[f] for f in self.free]))
+
+    def constraints(self, u: dict, ulo, uhi) -> list:
+        """``(expression, low, high)`` of every bound the box cannot hold: TPSC's ``k_d``."""
+        lo, hi = CONTROL.unpack(ulo), CONTROL.unpack(uhi)
+        if self.name == "TPSC":
+            return [(u["k_d"], lo["k_d"], hi["k_d"])]
+        return []
+
 
 MODES: dict[str, Mode] = {m.name: m for m in (
     Mode("LLC", ("theta_td", "r_td"), description="leg length control, eq. 5.3"),
     Mode("LSC", ("theta_td", "k"), description="leg stiffness control, Table 5.1"),
     Mode("TPSC", ("theta_td", "k_c"), True, "two-phase stiffness control, Table 5.2"),
-    Mode("free", ("theta_td", "r_td", "r_lo", "k_c", "k_d"), True,
-         "all five controls, minimum effort (slipopt)"),
+    Mode("free", CONTROL.fields, True, "all five controls, minimum effort (slipopt)"),
 )}
+
+
+def get_mode(name) -> Mode:
+    """The mode ``name``; ``ValueError`` listing the modes otherwise."""
+    if not isinstance(name, str) or name not in MODES:
+        raise ValueError(f"unknown mode {name!r}; modes: {', '.join(MODES)}")
+    return MODES[name]
+

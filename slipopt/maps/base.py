@@ -26,6 +26,10 @@ class StanceMap:
     description = ""
     #: False for single-stiffness maps: they need ``k_d == k_c``
     two_phase = False
+    #: True when the liftoff speed comes from the true energy, so that the predicted apex energy
+    #: changes by exactly the spring energies of eqs. 5.3 and 3.14 (no wind): for such a map a
+    #: deadbeat target's height and speed are one condition
+    energy_consistent = False
 
     def td_to_bottom(self, guard: Guard, q_td, u, par):
         raise NotImplementedError

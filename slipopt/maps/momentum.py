@@ -133,6 +133,7 @@ class MomentumVS(StanceMap):
     description = ("slipopt: torque-integrated mean momentum, exact-in-rho sweep, energy-consistent "
                    "liftoff; two-phase (k_c, k_d)")
     two_phase = True
+    energy_consistent = True
 
     def _subphase(self, guard, q0, p0, k, kind, rho_end, par):
         m, l0, g = par["m"], par["l0"], par["g"]

@@ -102,6 +102,7 @@ class IterativeVS(StanceMap):
     name = "iterative_vs"
     description = "two-phase Schwind iterative mean-value map, n iterations (sec. 3.3.2)"
     two_phase = True
+    energy_consistent = True
 
     def __init__(self, iterations: int = 10, bottom: str = "consistent", xi_touchdown: str = "bottom",
                  zeroth: str = "start"):

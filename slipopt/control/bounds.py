@@ -1,0 +1,80 @@
+"""The control bounds ``U`` of a deadbeat controller: an interval for every control.
+
+Default (documented in docs/deadbeat.md): ``theta_td`` in [-1, 1] rad, leg lengths in
+[0.8 l0, l0], stiffnesses in [100, 3000] N/m per kg of body mass (so [100, 3000] N/m for the
+thesis's m = 1 kg).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..layouts import CONTROL
+from ..model import Params, check_finite, check_fields, excerpt
+
+__all__ = ["Bounds", "DEFAULT_THETA", "DEFAULT_LEG", "DEFAULT_STIFFNESS"]
+
+#: touchdown angle [rad]
+DEFAULT_THETA = (-1.0, 1.0)
+#: leg lengths, in units of l0
+DEFAULT_LEG = (0.8, 1.0)
+#: stiffness per kg of body mass [N/m/kg]
+DEFAULT_STIFFNESS = (100.0, 3000.0)
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Lower and upper bounds of every control, arrays in the ``CONTROL`` layout."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def __post_init__(self):
+        lo = np.asarray(self.lo, dtype=float).reshape(CONTROL.size)
+        hi = np.asarray(self.hi, dtype=float).reshape(CONTROL.size)
+        for i, f in enumerate(CONTROL.fields):
+            if not (math.isfinite(lo[i]) and math.isfinite(hi[i])):
+                raise ValueError(f"bounds.{f} must be finite, got [{lo[i]!r}, {hi[i]!r}]")
+            if lo[i] > hi[i]:
+                raise ValueError(f"bounds.{f}: lower bound {lo[i]!r} is above upper bound {hi[i]!r}")
+        th = CONTROL.theta_td
+        if lo[th] <= -math.pi / 2 or hi[th] >= math.pi / 2:
+            raise ValueError("bounds.theta_td must lie inside (-pi/2, pi/2)")
+        for f in ("r_td", "r_lo", "k_c", "k_d"):
+            if lo[getattr(CONTROL, f)] <= 0:
+                raise ValueError(f"bounds.{f} must be positive, got lower bound {lo[getattr(CONTROL, f)]!r}")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+
+    @classmethod
+    def default(cls, params: Params = Params()) -> "Bounds":
+        """The default ``U`` for ``params`` (module docstring)."""
+        l0, m = params.l0, params.m
+        iv = {"theta_td": DEFAULT_THETA, "r_td": tuple(l0 * v for v in DEFAULT_LEG),
+              "r_lo": tuple(l0 * v for v in DEFAULT_LEG),
+              "k_c": tuple(m * v for v in DEFAULT_STIFFNESS), "k_d": tuple(m * v for v in DEFAULT_STIFFNESS)}
+        return cls(np.array([iv[f][0] for f in CONTROL.fields]), np.array([iv[f][1] for f in CONTROL.fields]))
+
+    @classmethod
+    def from_dict(cls, d, params: Params = Params()) -> "Bounds":
+        """The default bounds with the intervals ``d`` gives replaced: ``{"theta_td": [lo, hi],
+        "k_c": [lo, hi], ...}``; ``"r"`` sets both leg lengths and ``"k"`` both stiffnesses."""
+        b = cls.default(params)
+        if d is None:
+            return b
+        check_fields("bounds", d, CONTROL.fields + ("r", "k"))
+        lo, hi = b.lo.copy(), b.hi.copy()
+        alias = {"r": ("r_td", "r_lo"), "k": ("k_c", "k_d")}
+        for key, v in d.items():
+            if not isinstance(v, list) or len(v) != 2:
+                raise ValueError(f"bounds.{key} must be [low, high], got {excerpt(v)}")
+            a, z = (check_finite(f"bounds.{key}", x) for x in v)
+            for f in alias.get(key, (key,)):
+                lo[getattr(CONTROL, f)], hi[getattr(CONTROL, f)] = a, z
+        return cls(lo, hi)
+
+    def as_dict(self) -> dict:
+        return {f: [float(self.lo[i]), float(self.hi[i])] for i, f in enumerate(CONTROL.fields)}

@@ -1,0 +1,94 @@
+"""A deadbeat problem as one CasADi NLP, built once and solved by IPOPT or ``sqpmethod``.
+
+``x`` are the free controls ``z`` (the box of ``Problem.lbz``, ``ubz``), the NLP parameters are
+``(p, ulo, uhi)``, so one built solver serves every step, target and bounds. The constraints
+``g``, in order: the exact model's bottom and liftoff conditions (``= 0``), the mode's
+constraints (TPSC's ``k_d``), the toe inside its foothold segment (``x_toe`` within bounds the
+caller gives; unbounded on flat ground), and in the free mode the target itself (``= 0``).
+
+Objective: the least squares ``|r|^2 / 2`` of the target residual (LLC, LSC, TPSC), or the
+free mode's effort (``problem.effort``) with the target's three conditions as constraints (the
+free controls do not fix the energy change, so height and speed are two conditions there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .problem import Problem, effort
+
+__all__ = ["NLP", "SOLVERS"]
+
+#: the nlpsol back-ends a deadbeat NLP can be solved with
+SOLVERS = ("ipopt", "sqpmethod")
+
+
+def _options(kind: str) -> dict:
+    if kind == "ipopt":
+        # no relaxed bounds, tight constraints: an answer is an allowed control
+        return {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "acceptable_tol": 1e-10,
+                          "max_iter": 200, "bound_relax_factor": 0.0, "constr_viol_tol": 1e-10},
+                "print_time": False, "calc_lam_p": False}
+    return {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
+                                               "print_info": False, "error_on_fail": False},
+            "print_header": False, "print_iteration": False, "print_status": False,
+            "tol_pr": 1e-12, "tol_du": 1e-12, "max_iter": 100, "error_on_fail": False,
+            "print_time": False, "calc_lam_p": False}
+
+
+@dataclass
+class NLP:
+    """The built NLP of one problem and its solvers (built on first use)."""
+
+    problem: Problem
+    consistent: bool
+    name: str
+
+    def __post_init__(self):
+        pr = self.problem
+        r = pr.residual
+        rows = pr.target_rows
+        events = [r[i] for i in range(rows, r.numel())]
+        cons = [c for c, _, _ in pr.constraints]
+        self.free_mode = pr.mode.name == "free"
+        u = dict(zip(("theta_td", "r_td", "r_lo", "k_c", "k_d"), ca.vertsplit(pr.u)))
+        if self.free_mode:
+            # free controls do not fix the energy change: height and speed are two conditions
+            target = [r[i] for i in range(rows)]
+            f = effort(u, pr.p)
+        else:
+            target, f = [], 0.5 * ca.sumsqr(r[:rows])
+        g = ca.vertcat(*events, *cons, pr.x_toe, *target)
+        self.n_events, self.n_cons, self.n_target = len(events), len(cons), len(target)
+        self.nlp = {"x": pr.z, "p": ca.vertcat(pr.p, pr.ulo, pr.uhi), "f": f, "g": g}
+        empty = type(pr.p).zeros(0, 1)
+        glo = ca.vertcat(*[lo for _, lo, _ in pr.constraints]) if cons else empty
+        ghi = ca.vertcat(*[hi for _, _, hi in pr.constraints]) if cons else empty
+        self.bounds = ca.Function(f"{self.name}_nlp_bounds", [pr.p, pr.ulo, pr.uhi],
+                                  [pr.lbz, pr.ubz, glo, ghi])
+        self._solvers: dict = {}
+
+    def solver(self, kind: str) -> ca.Function:
+        if kind not in SOLVERS:
+            raise ValueError(f"unknown solver {kind!r}; solvers: {', '.join(SOLVERS)}")
+        if kind not in self._solvers:
+            self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp, _options(kind))
+        return self._solvers[kind]
+
+    def solve(self, kind: str, z0, p, ulo, uhi, toe=(-np.inf, np.inf), warm: dict | None = None):
+        """Solve from ``z0``; returns ``(z, iterations, success flag, multipliers)``."""
+        lbz, ubz, glo, ghi = (np.asarray(v).ravel() for v in self.bounds(p, ulo, uhi))
+        lbg = np.r_[np.zeros(self.n_events), glo, toe[0], np.zeros(self.n_target)]
+        ubg = np.r_[np.zeros(self.n_events), ghi, toe[1], np.zeros(self.n_target)]
+        z0 = np.clip(np.asarray(z0, dtype=float).ravel(), lbz, ubz)
+        args = dict(x0=z0, p=np.r_[p, ulo, uhi], lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+        if warm:
+            args.update(lam_x0=warm["lam_x"], lam_g0=warm["lam_g"])
+        S = self.solver(kind)
+        res = S(**args)
+        st = S.stats()
+        lam = {"lam_x": np.asarray(res["lam_x"]).ravel(), "lam_g": np.asarray(res["lam_g"]).ravel()}
+        return np.asarray(res["x"]).ravel(), int(st.get("iter_count", 0)), bool(st.get("success")), lam

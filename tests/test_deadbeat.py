@@ -1,0 +1,234 @@
+"""Deadbeat control (chapter 5): targets made by the simulators from known controls must be
+reached, unreachable ones reported with an allowed control, the thesis's nested searches and the
+single NLP must agree, terrain footholds must be footholds, and bad input must be refused."""
+
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from slipopt import Apex, Control, Params, Terrain, step
+from slipopt.control import Deadbeat
+from slipopt.control.bounds import Bounds
+from slipopt.control.nested import _relations, nested_deadbeat
+from slipopt.dynamics import flight
+from slipopt.jsonl import DEADBEAT, run_lines
+from slipopt.layouts import CONTROL
+from slipopt.maps import apex_map_batch, map_step
+from slipopt.symbolic import evaluate
+
+A = Apex(0.0, 1.2, 3.0)
+# a known control per mode, inside the default bounds, and LLC's stiffness
+TRUE = {"LLC": Control(0.28, 0.95, 0.97, 500.0, 500.0), "LSC": Control(0.28, 1.0, 0.96, 450.0, 450.0),
+        "TPSC": Control(0.28, 1.0, 1.0, 450.0, 520.0), "free": Control(0.27, 0.95, 0.97, 450.0, 520.0)}
+K = {"LLC": 500.0}
+
+
+def _gap(a: Apex, b: Apex) -> float:
+    return max(abs(x - y) for x, y in zip(a.as_list(), b.as_list()))
+
+
+def _within(u: Control, b: Bounds) -> bool:
+    v = np.array(u.as_list())
+    return bool(np.all(v >= b.lo - 1e-12) and np.all(v <= b.hi + 1e-12))
+
+
+@pytest.mark.parametrize("mode", list(TRUE))
+def test_exact_controller_reaches_exact_targets(mode):
+    ctrl = Deadbeat(mode, "exact")
+    for apex, scale in ((A, 1.0), (Apex(0.5, 1.35, 2.0), 0.9)):
+        u = TRUE[mode]
+        u = Control(u.theta_td * scale, u.r_td, u.r_lo, u.k_c, u.k_d)
+        target = step(apex, u).apex
+        res = ctrl.make_step(apex, target, k=K.get(mode))
+        assert res.status == "ok", res.message
+        reached = step(apex, res.control).apex
+        assert _gap(reached, target) <= 1e-7  # on the exact simulator itself
+        assert _within(res.control, ctrl.bounds)
+
+
+@pytest.mark.parametrize("model", ["momentum_vs", "iterative_vs"])
+@pytest.mark.parametrize("mode", list(TRUE))
+def test_map_controllers_reach_their_own_predictions(mode, model):
+    # energy-consistent maps: the mode's relation holds on their predictions, so a target they
+    # predicted for a control of the mode is reachable
+    ctrl = Deadbeat(mode, model, **({"iterations": 6} if model == "iterative_vs" else {}))
+    opts = {"iterations": 6} if model == "iterative_vs" else {}
+    target = map_step(model, A, TRUE[mode], **opts).apex
+    res = ctrl.make_step(A, target, k=K.get(mode))
+    assert res.status == "ok", res.message
+    assert res.residual <= 1e-8
+    again = map_step(model, A, res.control, **opts).apex  # the map's own prediction, not the solver's
+    assert _gap(again, target) <= 1e-8
+
+
+@pytest.mark.parametrize("mode", ["LSC", "TPSC"])
+def test_a_map_that_breaks_the_energy_balance_gets_its_least_squares_minimum(mode):
+    # gravity_vs does not keep eq. 5.3: the three target conditions overdetermine the two
+    # unknowns, and the answer must be a minimum of the weighted residual: no nearby control
+    # of the mode (finite steps along each free control) does better
+    ctrl = Deadbeat(mode, "gravity_vs")
+    target = map_step("gravity_vs", A, TRUE[mode]).apex
+    res = ctrl.make_step(A, target)
+    assert res.status == "ok" and res.residual > 1e-6
+    rel, _ = _relations(mode)
+    p = ctrl._p(A, target, 0.0, 0.0)
+    z = np.array([res.control.theta_td, res.control.k_c])
+    w = np.array([1.0, 1.0, 1 / math.sqrt(9.81)])
+    for dz in ([1e-4, 0], [-1e-4, 0], [0, 0.05], [0, -0.05]):
+        zz = z + dz
+        r_b = map_step("gravity_vs", A, Control(zz[0], 1, 1, zz[1], zz[1])).bottom.r
+        u = Control.from_array(np.asarray(rel(zz, p, r_b)).ravel())
+        near = map_step("gravity_vs", A, u).apex
+        assert np.linalg.norm((np.array(near.as_list()) - target.as_list()) * w) >= res.residual - 1e-12
+
+
+def test_energy_of_the_modes_relations():
+    # LLC and LSC put exactly dE = E(target) - E(apex) into the springs (eq. 5.3, Table 5.1)
+    target = Apex(1.7, 1.33, 2.6)
+    E = lambda a: evaluate(flight.energy(), y=a.y, vx=a.vx, vy=0, m=1.0, g=9.81)["E"]  # noqa: E731
+    dE = E(target) - E(A)
+    for mode in ("LLC", "LSC"):
+        u = Deadbeat(mode, "momentum_vs").make_step(A, target, k=K.get(mode)).control
+        spring = 0.5 * u.k_c * ((1 - u.r_td) ** 2 - (1 - u.r_lo) ** 2)
+        assert spring == pytest.approx(dE, abs=1e-12)
+    u = Deadbeat("TPSC", "momentum_vs").make_step(A, target).control
+    r_b = map_step("momentum_vs", A, u).bottom.r
+    assert 0.5 * (u.k_d - u.k_c) * (1 - r_b) ** 2 == pytest.approx(dE, abs=1e-12)  # eq. 3.14
+
+
+@pytest.mark.parametrize("mode", ["LLC", "LSC", "TPSC"])
+def test_unreachable_target_is_infeasible_with_an_allowed_control(mode):
+    ctrl = Deadbeat(mode, "momentum_vs")
+    far = Apex(9.0, 1.3, 2.5)  # 9 m in one hop from 3 m/s
+    res = ctrl.make_step(A, far, k=K.get(mode))
+    assert res.status == "infeasible" and res.control is not None
+    assert _within(res.control, ctrl.bounds) and res.residual > 1.0
+    if mode == "TPSC":
+        return
+    # the closest allowed control: no control of the mode on a fine grid of its box comes closer
+    rel, box = _relations(mode)
+    p = ctrl._p(A, far, K.get(mode, 0.0), 0.0)
+    lb, ub = (np.asarray(v).ravel() for v in box(p, ctrl.bounds.lo, ctrl.bounds.hi))
+    grid = [(a, b) for a in np.linspace(lb[0], ub[0], 41) for b in np.linspace(lb[1], ub[1], 21)]
+    u = np.array([np.asarray(rel(z, p, 1.0)).ravel() for z in grid])
+    pred = apex_map_batch("momentum_vs", np.tile(A.as_list(), (len(u), 1)), u).apex
+    w = np.array([1.0, 1.0, 1 / math.sqrt(9.81)])
+    best = np.nanmin(np.linalg.norm((pred - far.as_list()) * w, axis=1))
+    assert res.residual <= best + 1e-9
+
+
+@pytest.mark.parametrize("mode", ["LLC", "LSC", "TPSC"])
+def test_nested_line_searches_agree_with_the_nlp(mode):
+    target = map_step("momentum_vs", A, TRUE[mode]).apex
+    nested = nested_deadbeat(mode, "momentum_vs", A, target, k=K.get(mode))
+    nlp = Deadbeat(mode, "momentum_vs").make_step(A, target, k=K.get(mode))
+    assert nested.status == nlp.status == "ok"
+    a, b = np.array(nested.control.as_list()), np.array(nlp.control.as_list())
+    assert np.allclose(a, b, rtol=1e-5, atol=1e-6)
+    assert nested.iterations > 100 * 1  # the nested searches evaluate the map hundreds of times
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "sqpmethod"])
+def test_nlpsol_back_ends_give_the_same_control(solver):
+    target = map_step("momentum_vs", A, TRUE["LSC"]).apex
+    gn = Deadbeat("LSC", "momentum_vs").make_step(A, target)
+    other = Deadbeat("LSC", "momentum_vs", solver=solver).make_step(A, target)
+    assert other.status == "ok" and other.solver == solver
+    assert np.allclose(gn.control.as_list(), other.control.as_list(), rtol=1e-7)
+
+
+def test_stairs_foothold_is_a_foothold_and_the_flight_clears_the_walls():
+    terr = Terrain.load("stairs")
+    ctrl = Deadbeat("LSC", "momentum_vs")
+    apex = Apex(1.5, 1.4, 2.5)
+    for u in (Control(0.22, 1.0, 0.97, 600, 600), Control(0.15, 1, 1, 700, 700)):
+        target = map_step("momentum_vs", apex, u, terrain=terr).apex
+        res = ctrl.make_step(apex, target, terrain=terr)
+        assert res.status == "ok", res.message
+        seg = terr.segments[res.segment]
+        ex = step(apex, res.control, terrain=terr)  # the exact step on the stairs
+        assert ex.status.value in ("ok", "low_apex"), ex.message
+        assert seg.foothold and seg.x0 + ctrl.margin - 1e-9 <= ex.x_toe <= seg.x1 - ctrl.margin + 1e-9
+        assert ex.y_ground == seg.height
+
+
+def test_a_foothold_too_close_to_an_edge_is_refused():
+    terr = Terrain.load("stairs")
+    apex = Apex(1.0, 1.3, 2.5)
+    u = Control(0.3, 0.95, 1.0, 500, 500)  # lands 1.2 cm before the first stair
+    m = map_step("momentum_vs", apex, u, terrain=terr)
+    assert 2.0 - 0.02 < m.x_toe < 2.0
+    res = Deadbeat("LSC", "momentum_vs").make_step(apex, m.apex, terrain=terr)
+    assert res.status == "infeasible" and "segment" in res.message
+
+
+def _db(lines):
+    out = io.StringIO()
+    run_lines(lines, out, DEADBEAT)
+    return [json.loads(s) for s in out.getvalue().splitlines()]
+
+
+GOOD = {"mode": "LSC", "apex": {"x": 0, "y": 1.2, "vx": 3.0}, "target": {"x": 1.7, "y": 1.3, "vx": 2.5}}
+
+
+@pytest.mark.parametrize("change,word", [
+    ({"apex": {"x": 0, "y": float("nan"), "vx": 3}}, "NaN"),
+    ({"target": {"x": 1.7, "y": -0.5, "vx": 2.5}}, "below the ground"),
+    ({"bounds": {"k": [900, 200]}}, "lower bound"),
+    ({"mode": "LXC"}, "unknown mode"),
+    ({"model": "nope"}, "unknown model"),
+    ({"mode": "TPSC", "model": "geyer"}, "two-phase"),
+    ({"mode": "LLC"}, "needs the leg stiffness"),
+    ({"k": 500}, "LLC's fixed stiffness"),
+    ({"solver": "newton"}, "unknown solver"),
+    ({"bounds": {"r_td": [0.8, 0.95]}}, "keeps r_td at l0"),
+    ({"target": {"x": 1.7, "y": "1.3", "vx": 2.5}}, "target.y must be a number"),
+])
+def test_every_bad_input_class_is_an_error_line(change, word):
+    line = json.dumps(dict(GOOD, **change)).replace("NaN", "NaN")
+    out = _db([line, json.dumps(GOOD)])
+    assert out[0]["status"] == "error" and word in out[0]["error"], out[0]
+    assert out[1]["status"] == "ok"
+
+
+def test_deadbeat_lines_answer_in_order_with_the_documented_fields():
+    lines = [json.dumps(GOOD), json.dumps(dict(GOOD, mode="LLC", k=500, model="gravity_vs")),
+             json.dumps(dict(GOOD, target={"x": 9.0, "y": 1.3, "vx": 2.5})),
+             json.dumps(dict(GOOD, model="exact")), "", "not json"]
+    out = _db(lines)
+    assert [o["status"] for o in out] == ["ok", "ok", "infeasible", "ok", "error"]
+    for o in out[:4]:
+        assert set(o) >= {"status", "control", "predicted", "residual", "segment", "iterations",
+                          "solve_time_s"}
+        assert set(o["control"]) == set(CONTROL.fields)
+    assert abs(out[0]["predicted"]["x"] - 1.7) <= 1e-9
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["LSC", "LLC", "TPSC", "free", 3]), st.floats(1.0, 1.6), st.floats(0.0, 5.0),
+       st.floats(-1.0, 4.0), st.floats(0.9, 1.8), st.floats(-1.0, 5.0),
+       st.sampled_from([None, 500.0, "x", -2.0]))
+def test_deadbeat_lines_keep_the_contract(mode, y, vx, xt, yt, vxt, k):
+    req = {"mode": mode, "apex": {"x": 0.0, "y": y, "vx": vx}, "target": {"x": xt, "y": yt, "vx": vxt}}
+    if k is not None:
+        req["k"] = k
+    out = _db([json.dumps(req)])
+    assert len(out) == 1 and out[0]["status"] in ("ok", "infeasible", "failed", "error")
+    if out[0]["status"] != "error":
+        u = out[0]["control"]
+        b = Bounds.default()
+        assert all(b.lo[i] - 1e-9 <= u[f] <= b.hi[i] + 1e-9 for i, f in enumerate(CONTROL.fields))
+    else:
+        assert "internal error" not in out[0]["error"]
+
+
+def test_params_scale_the_default_bounds():
+    b = Bounds.default(Params(m=2.0, l0=1.5))
+    assert b.lo[CONTROL.k_c] == 200.0 and b.hi[CONTROL.k_d] == 6000.0
+    assert b.lo[CONTROL.r_td] == pytest.approx(1.2) and b.hi[CONTROL.r_lo] == 1.5
+    assert tuple(b.lo[[CONTROL.theta_td]]) == (-1.0,)
