@@ -238,6 +238,8 @@ class Control:
     @classmethod
     def from_dict(cls, d: dict, l0: float = 1.0) -> "Control":
         """Build from a mapping; ``r_td``, ``r_lo`` default to ``l0`` and ``k_d`` to ``k_c``."""
+        if not isinstance(d, dict):
+            raise ValueError(f"control must be an object with fields, got {excerpt(d)}")
         d = dict(d)
         d.setdefault("r_td", l0)
         d.setdefault("r_lo", l0)

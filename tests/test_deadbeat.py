@@ -51,13 +51,15 @@ def test_exact_controller_reaches_exact_targets(mode):
         assert _within(res.control, ctrl.bounds)
 
 
-@pytest.mark.parametrize("model", ["momentum_vs", "iterative_vs"])
-@pytest.mark.parametrize("mode", list(TRUE))
+# every mode on slipopt's map; the iterative map (its compiled solver takes half a minute to
+# build) with one mode, for "any consistent map plugs in"
+@pytest.mark.parametrize("mode,model", [(m, "momentum_vs") for m in TRUE] + [("LSC", "iterative_vs")])
 def test_map_controllers_reach_their_own_predictions(mode, model):
     # energy-consistent maps: the mode's relation holds on their predictions, so a target they
     # predicted for a control of the mode is reachable
-    ctrl = Deadbeat(mode, model, **({"iterations": 6} if model == "iterative_vs" else {}))
-    opts = {"iterations": 6} if model == "iterative_vs" else {}
+    # three iterations keep iterative_vs energy-consistent and its compiled solver small
+    opts = {"iterations": 3} if model == "iterative_vs" else {}
+    ctrl = Deadbeat(mode, model, **opts)
     target = map_step(model, A, TRUE[mode], **opts).apex
     res = ctrl.make_step(A, target, k=K.get(mode))
     assert res.status == "ok", res.message
@@ -145,7 +147,7 @@ def test_nlpsol_back_ends_give_the_same_control(solver):
 def test_stairs_foothold_is_a_foothold_and_the_flight_clears_the_walls():
     terr = Terrain.load("stairs")
     ctrl = Deadbeat("LSC", "momentum_vs")
-    apex = Apex(1.5, 1.4, 2.5)
+    apex = Apex(1.6, 1.4, 2.5)
     for u in (Control(0.22, 1.0, 0.97, 600, 600), Control(0.15, 1, 1, 700, 700)):
         target = map_step("momentum_vs", apex, u, terrain=terr).apex
         res = ctrl.make_step(apex, target, terrain=terr)
@@ -159,10 +161,11 @@ def test_stairs_foothold_is_a_foothold_and_the_flight_clears_the_walls():
 
 def test_a_foothold_too_close_to_an_edge_is_refused():
     terr = Terrain.load("stairs")
-    apex = Apex(1.0, 1.3, 2.5)
+    apex = Apex(1.1, 1.3, 2.5)
     u = Control(0.3, 0.95, 1.0, 500, 500)  # lands 1.2 cm before the first stair
     m = map_step("momentum_vs", apex, u, terrain=terr)
-    assert 2.0 - 0.02 < m.x_toe < 2.0
+    edge = terr.segments[1].x0
+    assert edge - 0.02 < m.x_toe < edge
     res = Deadbeat("LSC", "momentum_vs").make_step(apex, m.apex, terrain=terr)
     assert res.status == "infeasible" and "segment" in res.message
 

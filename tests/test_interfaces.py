@@ -4,7 +4,6 @@ position-independent physics, file-system and scheduler errors, Ctrl-C, resource
 import io
 import json
 import math
-import os
 import random
 import signal
 import socket
@@ -61,6 +60,8 @@ def _lines(p):
     (json.dumps(dict(GOOD, model="m" * 1_000_000)), "unknown model"),
     (json.dumps(dict(GOOD, terrain="nope")), "no terrain named 'nope'"),
     ("x" * (MAX_LINE_BYTES + 10), "longer than"),
+    (json.dumps(dict(GOOD, control=None)), "control must be an object"),
+    (json.dumps(dict(GOOD, control=[0.3, 1, 1, 500, 500])), "control must be an object"),
 ])
 def test_bad_line_is_one_short_error_and_later_lines_are_answered(line, word):
     out = _answers([line, json.dumps(GOOD)])
@@ -348,3 +349,49 @@ def test_arbitrary_bytes_through_the_command(tmp_path):
     assert p.returncode == 0 and p.stderr == b""
     out = _lines(p)
     assert len(out) == sum(1 for x in lines if x.strip()) and sum(o["status"] == "ok" for o in out) == 3
+
+
+# --- slipopt deadbeat inherits the contract -------------------------------------------------
+
+DB_GOOD = {"mode": "LSC", "apex": {"x": 0.0, "y": 1.2, "vx": 3.0}, "target": {"x": 1.7, "y": 1.3, "vx": 2.5}}
+
+
+def test_deadbeat_command_answers_every_non_blank_line_in_order(tmp_path):
+    rng = random.Random(3)
+    noise = [bytes(rng.randrange(256) for _ in range(rng.randrange(1, 60))).replace(b"\n", b"")
+             for _ in range(12)]
+    good = [json.dumps(dict(DB_GOOD, target={"x": 1.6 + 0.02 * i, "y": 1.3, "vx": 2.5})).encode()
+            for i in range(4)]
+    lines = noise + good + [b"", b"  ", b'{"mode": "LSC", "apex": "\xff"}']
+    rng.shuffle(lines)
+    f = tmp_path / "in.bin"
+    f.write_bytes(b"\n".join(lines) + b"\n")
+    p = _cli("deadbeat", "--input", str(f))
+    out = _lines(p)
+    assert p.returncode == 0 and p.stderr == b""
+    assert len(out) == sum(1 for x in lines if x.strip())
+    answered = [o for o in out if o["status"] != "error"]
+    # the good lines, in their order: each reaches its own target
+    order = [json.loads(x)["target"]["x"] for x in lines if x in good]
+    assert [o["status"] for o in answered] == ["ok"] * 4
+    assert [round(o["predicted"]["x"], 9) for o in answered] == [round(x, 9) for x in order]
+    assert all("internal error" not in o["error"] for o in out if o["status"] == "error")
+
+
+def test_ctrl_c_stops_deadbeat_with_one_line():
+    p = subprocess.Popen([sys.executable, "-m", "slipopt", "deadbeat"], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    p.stdin.write((json.dumps(DB_GOOD) + "\n").encode())
+    p.stdin.flush()
+    assert json.loads(p.stdout.readline())["status"] == "ok"  # answered while stdin is open
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=10)
+    assert p.returncode == 130 and p.stderr.read().decode() == "slipopt deadbeat: interrupted\n"
+
+
+def test_deadbeat_closed_output_pipe_ends_quietly(tmp_path):
+    f = tmp_path / "in.jsonl"
+    f.write_text((json.dumps(DB_GOOD) + "\n") * 3000)
+    p = subprocess.run(f"{sys.executable} -m slipopt deadbeat --input {f} | head -1", shell=True,
+                       cwd=ROOT, capture_output=True, timeout=120)
+    assert len(p.stdout.splitlines()) == 1 and p.stderr == b""

@@ -1,7 +1,8 @@
 """Controllers: the deadbeat modes of chapter 5 (``modes``), the problems they pose on any model
 (``problem``), the solvers (``gauss_newton``, ``nlp``), the controller (``deadbeat``) and the
-thesis's nested searches for comparison (``nested``). A controller is built once and called per
-step, ``make_step(apex, target)``."""
+thesis's nested searches for comparison (``nested``), and the apex-sequence tracking runs of
+section 5.3 (``tracking``, with their figures in ``figures``). A controller is built once and
+called per step, ``make_step(apex, target)``."""
 
 from .bounds import Bounds
 from .deadbeat import Deadbeat, DeadbeatResult

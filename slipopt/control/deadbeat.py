@@ -21,12 +21,15 @@ Status, decided from the solution itself, never from a solver's own flag:
 * ``ok``: the target is reached (weighted residual <= ``TOL``) or, on a model that does not
   conserve the mode's energy balance, the least-squares residual is at its unconstrained
   minimum (no bound held, stationary);
-* ``infeasible``: the bounds ``U`` (or the toe's segment) keep the target out of reach; the
-  control returned is the allowed one closest to the target in the weighted distance;
-* ``failed``: the solver found neither.
+* ``infeasible``: the bounds ``U`` (or the toe's segment) keep the target out of reach, or the
+  mode's controls cannot reach it at all; the control returned is the allowed one closest to
+  the target in the weighted distance (a least-squares minimum);
+* ``failed``: the solver found neither (it stopped short of the target and of a minimum, or
+  the model left its domain).
 
 On a terrain the controller solves once per foothold segment the toe can reach (at most
-``max_candidates``, nearest first) with the toe kept ``margin`` inside the segment and that
+``max_candidates``, the most promising first: by the best residual of the starting grid with
+the toe inside the segment) with the toe kept ``margin`` inside the segment and that
 segment's height, checks the exact descent lands there and the ascent clears the terrain, and
 returns the best; the result names the segment.
 """
@@ -41,7 +44,7 @@ import numpy as np
 
 from ..dynamics import flight
 from ..dynamics.footholds import find_foothold
-from ..layouts import APEX, BODY, CONTROL
+from ..layouts import BODY, CONTROL
 from ..maps.catalog import get_map
 from ..model import Apex, Control, Params, check_positive, excerpt
 from ..steps import Status
@@ -124,6 +127,8 @@ class _Candidate:
     segment: int
     height: float
     toe: tuple = (-np.inf, np.inf)
+    #: the best starting points of the grid for this candidate (``Deadbeat._rank``)
+    starts: np.ndarray | None = None
 
 
 @dataclass
@@ -135,10 +140,36 @@ class _Solution:
     solver: str
     message: str = ""
     extra: dict = field(default_factory=dict)
+    #: the exact flight cannot follow the plan on the terrain (``Deadbeat._flight_blocked``)
+    blocked: bool = False
 
     @property
     def residual(self) -> float:
         return float(self.ev["target_rnorm"][0, 0])
+
+    @property
+    def violates(self) -> bool:
+        """Whether a constraint the box cannot hold (k_d, the toe's segment) is violated."""
+        return self.message.startswith("constraint")
+
+    @property
+    def key(self) -> tuple:
+        """Better solutions sort first: allowed (no violated constraint, a flight that can
+        follow the plan), then by status, then by residual."""
+        return (self.violates or self.blocked, _RANK[self.status], self.residual)
+
+
+def _toe_inside(x_toe, c: _Candidate | None):
+    return c is None or c.toe[0] <= x_toe <= c.toe[1]
+
+
+def _start_order(cost: dict, c: _Candidate | None) -> np.ndarray:
+    """Indices of the points of ``cost`` (``GaussNewton.cost``) best first: valid points with
+    the toe inside ``c``'s segment, then the other valid ones, each by target residual."""
+    valid = cost["valid"][:, 0] > 0.5
+    inside = np.array([_toe_inside(x, c) for x in cost["x_toe"][:, 0]], dtype=bool)
+    key = np.where(valid, cost["target_rnorm"][:, 0], np.inf)
+    return np.lexsort((key, ~(valid & inside)))
 
 
 class Deadbeat:
@@ -224,6 +255,16 @@ class Deadbeat:
             self._nlp = NLP(self._build(), self.consistent, self._name)
         return self._nlp
 
+    def prepare(self) -> "Deadbeat":
+        """Build now what the first solves would build (the NLP and its solvers, the guide of
+        the exact controller), so that no step pays for it: the compiled Gauss-Newton is
+        ready from construction. Returns the controller."""
+        for kind in ("ipopt", "sqpmethod"):
+            self.nlp.solver(kind)
+        if self._guide is not None:
+            self._guide.prepare()
+        return self
+
     def _p(self, apex: Apex, target: Apex, k: float, height: float) -> np.ndarray:
         pr = self.params
         return DB_PARAM.pack(x=apex.x, y=apex.y, vx=apex.vx, x_target=target.x, y_target=target.y,
@@ -258,20 +299,32 @@ class Deadbeat:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver,
                                   "no foothold segment is within reach of the leg")
-        best, iters = None, 0
-        for c in cands:
-            sol = self._solve_at(apex, target, k or 0.0, c, guess)
-            iters += sol.iterations
-            if len(terrain.segments) > 1 and sol.status != "failed":
-                why = self._flight_blocked(apex, sol, terrain, c)
-                if why:
-                    sol = _Solution("infeasible" if sol.status == "ok" else sol.status, sol.z,
-                                    sol.ev, sol.iterations, sol.solver, why)
-            sol.extra["segment"] = c.segment
-            if best is None or (_RANK[sol.status], sol.residual) < (_RANK[best.status], best.residual):
-                best = sol
-            if best.status == "ok" and self.consistent:
-                break  # a reached target: the nearest foothold that reaches it
+        if len(cands) > 1:
+            cands = self._rank(apex, target, k or 0.0, cands)
+        # Gauss-Newton on every candidate first; the NLP (with the toe's segment and k_d as
+        # constraints) only when no candidate is reached that way
+        best, iters, tried = None, 0, []
+        for final in (False, True):
+            for c, sol in (((c, None) for c in cands) if not final else tried):
+                if sol is None:
+                    sol = self._solve_at(apex, target, k or 0.0, c, guess, fallback=False)
+                    tried.append((c, sol))
+                    iters += sol.iterations
+                elif self._needs_nlp(sol) and (best.status != "ok" or sol.status == "failed"):
+                    # a constraint's NLP answer is at best infeasible: it cannot beat an ok
+                    before = sol.iterations
+                    sol = self._finish(sol, c)
+                    iters += sol.iterations - before
+                else:
+                    continue
+                sol = self._checked(apex, sol, terrain, c)
+                if best is None or sol.key < best.key:
+                    best = sol
+                if best.status == "ok" and (self.consistent or best.residual <= TOL):
+                    break  # a reached target: the most promising foothold that reaches it
+            if best.status == "ok" and (self.consistent or best.residual <= TOL or not any(
+                    s.status == "failed" and self._needs_nlp(s) for _, s in tried)):
+                break
         self._last = best.z.copy()
         ev = best.ev
         control = Control.from_array(ev["u"][0])
@@ -290,8 +343,10 @@ class Deadbeat:
             return [_Candidate(0, segs[0].height)] if segs[0].foothold else []
         b, pr = self.bounds, self.params
         feet = [i for i, s in enumerate(segs) if s.foothold]
-        th = np.linspace(b.lo[CONTROL.theta_td], b.hi[CONTROL.theta_td], 25)
-        r = np.linspace(b.lo[CONTROL.r_td], b.hi[CONTROL.r_td], 3)
+        # the toe moves smoothly with the angle and the leg (eq. 2.5): a coarse grid gives
+        # each segment's reach interval to millimetres (an interior extreme is flat)
+        th = np.linspace(b.lo[CONTROL.theta_td], b.hi[CONTROL.theta_td], 9)
+        r = np.linspace(b.lo[CONTROL.r_td], b.hi[CONTROL.r_td], 2)
         TH, RR, SI = (a.ravel() for a in np.meshgrid(th, r, feet))
         heights = np.array([segs[i].height for i in SI])
         td = evaluate_batch(flight.apex_to_touchdown(), TH.size, x=apex.x, y=apex.y, vx=apex.vx,
@@ -308,6 +363,38 @@ class Deadbeat:
                 out.append((abs(nearest - middle), _Candidate(i, s.height, (lo, hi))))
         out.sort(key=lambda t: t[0])
         return [c for _, c in out[: self.max_candidates]]
+
+    def _rank(self, apex: Apex, target: Apex, k: float, cands: list[_Candidate]) -> list[_Candidate]:
+        """The candidates, most promising first: by the smallest residual over the grid of
+        starting points whose toe lands inside the candidate (the exact controller asks its
+        guide map), in one evaluation of all their grids; the nearest first among equals."""
+        ctrl = self._guide or self
+        ps = [ctrl._p(apex, target, k, c.height) for c in cands]
+        grids = [ctrl._grid(p) for p in ps]
+        cost = ctrl._gn.cost(np.vstack(grids), np.vstack([np.broadcast_to(p, (len(g), p.size))
+                                                          for p, g in zip(ps, grids)]),
+                             self.bounds.lo, self.bounds.hi)
+        score, i0 = [], 0
+        for c, g in zip(cands, grids):
+            sl = slice(i0, i0 + len(g))
+            i0 += len(g)
+            order = _start_order({k: v[sl] for k, v in cost.items()}, c)
+            c.starts = g[order[:3]]
+            first = order[0]
+            inside = _toe_inside(cost["x_toe"][sl][first, 0], c) and cost["valid"][sl][first, 0] > 0.5
+            score.append(float(cost["target_rnorm"][sl][first, 0]) if inside else np.inf)
+        order = sorted(range(len(cands)), key=lambda i: (score[i], i))
+        return [cands[i] for i in order]
+
+    def _checked(self, apex: Apex, sol: _Solution, terrain: Terrain, c: _Candidate) -> _Solution:
+        """``sol`` with its segment, demoted to ``infeasible`` when the flight is blocked."""
+        if len(terrain.segments) > 1 and sol.status != "failed":
+            why = self._flight_blocked(apex, sol, terrain, c)
+            if why:
+                sol = _Solution("infeasible" if sol.status == "ok" else sol.status, sol.z,
+                                sol.ev, sol.iterations, sol.solver, why, dict(sol.extra), True)
+        sol.extra["segment"] = c.segment
+        return sol
 
     def _flight_blocked(self, apex: Apex, sol: _Solution, terrain: Terrain, c: _Candidate) -> str:
         """Why the step cannot fly as planned on ``terrain`` ("" if it can): the exact descent
@@ -333,26 +420,48 @@ class Deadbeat:
 
     # --- solving -----------------------------------------------------------------------------
 
-    def _solve_at(self, apex, target, k, c: _Candidate, guess) -> _Solution:
+    def _solve_at(self, apex, target, k, c: _Candidate, guess, fallback: bool = True) -> _Solution:
+        """One candidate's solve; with ``fallback`` False the auto solver's IPOPT finish
+        (``_finish``) is left to the caller."""
         p = self._p(apex, target, k, c.height)
-        ulo, uhi = self.bounds.lo, self.bounds.hi
         if self._guide is not None:
-            return self._solve_exact(apex, target, k, c, p, guess)
-        starts = [s for s in (guess, self._last) if s is not None]
-        if self.mode.name == "free":
-            return self._solve_free(p, starts, c)
-        kind = "gauss_newton" if self.solver == "auto" else self.solver
-        if kind == "gauss_newton":
-            sol = self._gauss_newton(p, starts, c)
-            if self.solver == "auto" and sol.status != "ok" and sol.message.startswith("constraint"):
-                sol = self._with_nlp("ipopt", p, [sol.z], c, sol.iterations)
-            return sol
+            sol = self._solve_exact(apex, target, k, c, p, guess)
+        else:
+            starts = [s for s in (guess, self._last) if s is not None]
+            if self.mode.name == "free":
+                return self._solve_free(p, starts, c)
+            kind = "gauss_newton" if self.solver == "auto" else self.solver
+            if kind == "gauss_newton":
+                sol = self._gauss_newton(p, starts, c)
+            else:
+                return self._solve_nlp(kind, p, starts, c)
+        sol.extra["p"] = p
+        return self._finish(sol, c) if fallback and self._needs_nlp(sol) else sol
+
+    def _needs_nlp(self, sol: _Solution) -> bool:
+        """Whether the auto solver hands ``sol`` on to IPOPT: a violated constraint (only the
+        NLP holds TPSC's k_d and the toe's segment), a least-squares minimum Gauss-Newton
+        approaches only linearly (a large residual), or an exact solve short of its target."""
+        if self.solver != "auto" or self.mode.name == "free" or "p" not in sol.extra:
+            return False
+        if self._guide is not None:
+            return sol.status != "ok"
+        return sol.status == "failed" or (sol.status != "ok" and sol.violates)
+
+    def _finish(self, sol: _Solution, c: _Candidate) -> _Solution:
+        """IPOPT from ``sol``; the better of the two."""
+        alt = self._with_nlp("ipopt", sol.extra["p"], [sol.z], c, sol.iterations)
+        alt.extra = {k: v for k, v in sol.extra.items() if k != "p"}
+        return alt if alt.key <= sol.key else (
+            _Solution(sol.status, sol.z, sol.ev, alt.iterations, sol.solver, sol.message, alt.extra))
+
+    def _solve_nlp(self, kind, p, starts, c: _Candidate) -> _Solution:
         # an explicit nlpsol back-end: from the warm start, then the three best of the grid
         best, iters = None, 0
-        for z0 in list(starts[:1]) + list(self._best_start(p, starts, 3)):
+        for z0 in list(starts[:1]) + list(self._best_start(p, starts, 3, c)):
             sol = self._with_nlp(kind, p, [z0], c, iters)
             iters = sol.iterations
-            if best is None or (_RANK[sol.status], sol.residual) < (_RANK[best.status], best.residual):
+            if best is None or sol.key < best.key:
                 best = sol
             if best.status == "ok":
                 break
@@ -378,14 +487,15 @@ class Deadbeat:
             second = np.linspace(lb[1], ub[1], 7)[1:-1]
         return np.array([[a, b] for a in th for b in second])
 
-    def _best_start(self, p, starts, count: int = 1) -> np.ndarray:
-        pts = self._grid(p)
+    def _best_start(self, p, starts, count: int = 1, c: _Candidate | None = None) -> np.ndarray:
+        """The ``count`` best of the grid and ``starts``: valid, the toe inside the candidate
+        ``c``'s segment, then the smallest target residual; a candidate ranked by ``_rank``
+        brings its grid's best points instead of the whole grid."""
+        pts = self._grid(p) if c is None or c.starts is None else c.starts
         if starts:
             pts = np.vstack([np.atleast_2d(s) for s in starts if np.size(s) == self._gn.nz] + [pts])
-        c = self._gn.cost(pts, p, self.bounds.lo, self.bounds.hi)
-        score = np.where(c["valid"][:, 0] > 0.5, c["target_rnorm"][:, 0], np.inf)
-        order = np.argsort(score, kind="stable")
-        return pts[order[:count]]
+        cost = self._gn.cost(pts, p, self.bounds.lo, self.bounds.hi)
+        return pts[_start_order(cost, c)[:count]]
 
     def _gauss_newton(self, p, starts, c: _Candidate) -> _Solution:
         ulo, uhi = self.bounds.lo, self.bounds.hi
@@ -398,10 +508,10 @@ class Deadbeat:
                 if sol.status == "ok":
                     return sol
                 iters = sol.iterations
-        z0 = self._best_start(p, starts, 3)
+        z0 = self._best_start(p, starts, 3, c)
         z, it, cost = self._gn.solve(z0, p, ulo, uhi)
         sols = [self._judge(z[i], p, c, int(it[i]), "gauss_newton") for i in range(len(z))]
-        best = min(sols, key=lambda s: (_RANK[s.status], s.residual))
+        best = min(sols, key=lambda s: s.key)
         best.iterations = iters + int(it.sum())
         return best
 
@@ -442,7 +552,7 @@ class Deadbeat:
             iters += sol.iterations
             if sol.status == "ok":
                 return sol
-        g = self._guide._solve_at(apex, target, k, c, None)
+        g = self._guide._solve_at(apex, target, k, c, None, fallback=False)
         t_b = float(g.ev["t_b"][0, 0])
         t_d = float(g.ev["stance_time"][0, 0]) - t_b
         z0 = np.r_[g.z, t_b, t_d]
@@ -457,8 +567,6 @@ class Deadbeat:
         z, it, _ = self._gn.solve(z0, p, ulo, uhi)
         sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
         sol.iterations += iters + g.iterations
-        if sol.status != "ok" and self.solver == "auto":
-            sol = self._with_nlp("ipopt", p, [sol.z], c, sol.iterations)
         return sol
 
     def _judge(self, z, p, c: _Candidate, iterations: int, solver: str) -> _Solution:
@@ -471,11 +579,14 @@ class Deadbeat:
             return _Solution("failed", np.asarray(z, dtype=float), ev, iterations, solver,
                              "the model leaves its domain at the solution")
         g, glo, ghi = ev["g"][0], ev["g_lo"][0], ev["g_hi"][0]
-        g_ok = bool(np.all(g >= glo - 1e-9 * np.abs(glo) - 1e-12) and np.all(g <= ghi + 1e-9 * np.abs(ghi) + 1e-12))
+        g_ok = bool(np.all(g >= glo - 1e-9 * np.abs(glo) - 1e-12)
+                    and np.all(g <= ghi + 1e-9 * np.abs(ghi) + 1e-12))
         toe = scalars["x_toe"]
         toe_ok = c.toe[0] - 1e-12 <= toe <= c.toe[1] + 1e-12
         # a constraint on its bound holds the solution there as a held box bound does
-        tight = lambda v, b: np.isfinite(b) & (np.abs(v - b) <= 1e-9 * np.maximum(1.0, np.abs(b)))  # noqa: E731
+        def tight(v, b):
+            return np.isfinite(b) & (np.abs(v - b) <= 1e-9 * np.maximum(1.0, np.abs(b)))
+
         g_active = bool(np.any(tight(g, glo) | tight(g, ghi)))
         toe_active = bool(tight(toe, c.toe[0]) or tight(toe, c.toe[1]))
         held = scalars["n_held"] > 0 or not g_ok or not toe_ok or g_active or toe_active
@@ -499,9 +610,13 @@ class Deadbeat:
             if held or scalars["n_at_bound"] > 0:
                 status = "infeasible"
                 why = why or "the bounds keep the target out of reach"
+            elif scalars["pgrad"] <= STATIONARY:
+                status = "infeasible"
+                why = ("the mode cannot reach the target: the closest control it has lies "
+                       "inside the bounds")
             else:
                 status = "failed"
-                why = why or "no control within the bounds reaches the target"
+                why = "the solver stopped short of the target and of a least-squares minimum"
         else:
             stationary = scalars["pgrad"] <= STATIONARY
             if stationary and scalars["n_at_bound"] == 0 and not held:

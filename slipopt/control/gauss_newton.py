@@ -69,7 +69,7 @@ def _update(n: int, m: int) -> ca.Function:
 def gn_functions(problem: Problem, name: str):
     """``(iterate, evaluate, cost)``: one iteration ``(z, p, ulo, uhi) -> (z_next, cost, step,
     grad)``, the evaluation of a solution for its status, and the residual alone (for the
-    grid of starting points). Both are MX compositions of the
+    grid of starting points and the order of foothold candidates). All are MX compositions of the
     problem's own Functions (its residual, Jacobian and box), so the generated C holds each of
     them once, however large the problem."""
     n, m = problem.z.numel(), problem.residual.numel()
@@ -112,8 +112,9 @@ def gn_functions(problem: Problem, name: str):
     evaluate = ca.Function(f"{name}_eval", [z, p, ulo, uhi], list(outs.values()),
                            ["z", "p", "ulo", "uhi"], list(outs))
     cost = ca.Function(f"{name}_cost", [z, p, ulo, uhi],
-                       [ca.norm_2(R(zc, p)[:problem.target_rows]), ca.norm_2(R(zc, p)), model[3]],
-                       ["z", "p", "ulo", "uhi"], ["target_rnorm", "rnorm", "valid"])
+                       [ca.norm_2(R(zc, p)[:problem.target_rows]), ca.norm_2(R(zc, p)), model[3],
+                        model[2]],
+                       ["z", "p", "ulo", "uhi"], ["target_rnorm", "rnorm", "valid", "x_toe"])
     return iterate, evaluate, cost
 
 
@@ -154,6 +155,13 @@ CASADI_SYMBOL_EXPORT int {it}_solve_rows(const casadi_real* z0, const casadi_rea
 """
 
 _VP = ctypes.c_void_p
+
+
+def _n_rows(a: np.ndarray, n: int) -> np.ndarray:
+    """``a`` (rows of one problem each) as ``n`` C-contiguous rows: one row repeated."""
+    if a.shape[0] != n:
+        a = np.repeat(a, n, axis=0)
+    return a if a.flags.c_contiguous else np.ascontiguousarray(a)
 
 
 class GaussNewton:
@@ -215,7 +223,7 @@ class GaussNewton:
         """Solve ``n`` problems from their starting points: returns ``(z, iterations, cost)``."""
         ins = [np.atleast_2d(np.asarray(a, dtype=float)) for a in (z0, p, ulo, uhi)]
         n = max(a.shape[0] for a in ins)
-        z0, p, ulo, uhi = (np.ascontiguousarray(np.broadcast_to(a, (n, a.shape[1]))) for a in ins)
+        z0, p, ulo, uhi = (_n_rows(a, n) for a in ins)
         z, info = np.empty((n, self.nz)), np.empty((n, 2))
         if self.lib is None:
             return self._solve_vm(z0, p, ulo, uhi, max_iter)
@@ -243,14 +251,14 @@ class GaussNewton:
                           self.rows_out, z, p, ulo, uhi)
 
     def cost(self, z, p, ulo, uhi) -> dict:
-        """``target_rnorm``, ``rnorm`` and ``valid`` of ``n`` points (no Jacobian)."""
+        """``target_rnorm``, ``rnorm``, ``valid`` and ``x_toe`` of ``n`` points (no Jacobian)."""
         return self._call(2, self._cost_c if self.lib is not None else None,
-                          ["target_rnorm", "rnorm", "valid"], [1, 1, 1], z, p, ulo, uhi)
+                          ["target_rnorm", "rnorm", "valid", "x_toe"], [1, 1, 1, 1], z, p, ulo, uhi)
 
     def _call(self, which, c_fn, names, rows, *inputs) -> dict:
-        ins = [np.ascontiguousarray(np.atleast_2d(a), dtype=float) for a in inputs]
+        ins = [np.atleast_2d(np.asarray(a, dtype=float)) for a in inputs]
         n = max(a.shape[0] for a in ins)
-        ins = [np.ascontiguousarray(np.broadcast_to(a, (n, a.shape[1]))) for a in ins]
+        ins = [_n_rows(a, n) for a in ins]
         outs = [np.empty((n, r)) for r in rows]
         if c_fn is None:
             f = self.functions[which]

@@ -5,7 +5,7 @@ iteration solver and the generated C alike.
 =========  ===========================  ==========================================
 mode       free (``z``)                 fixed by
 =========  ===========================  ==========================================
-``LLC``    ``theta_td``, ``r_td``       ``k`` given; ``r_lo`` from eq. 5.3
+``LLC``    ``theta_td``, ``s``          ``k`` given; ``r_td``, ``r_lo`` from eq. 5.3
 ``LSC``    ``theta_td``, ``k``          ``k_c = k_d = k``; leg lengths, Table 5.1
 ``TPSC``   ``theta_td``, ``k_c``        ``r_td = r_lo = l0``; ``k_d``, Table 5.2
 ``free``   all five controls            an effort cost (slipopt's fourth mode)
@@ -17,6 +17,13 @@ must make (eq. 5.3). Table 5.1 is used with the sign of its ``dE < 0`` branch co
 ``k_d = k_c - 2 dE / (l0 - r_b)^2``; with this ``dE`` the energy balance of eq. 3.14 (the step
 gains ``(k_d - k_c)(l0 - r_b)^2 / 2``, confirmed by the exact simulator) gives
 ``k_d = k_c + 2 dE / (l0 - r_b)^2``, which is used (docs/conventions.md, erratum 8).
+
+LLC's second free control is the total leg shortening ``s = (l0 - r_td) + (l0 - r_lo)`` [m]
+rather than ``r_td``: eq. 5.3 reads ``(l0 - r_td)^2 - (l0 - r_lo)^2 = c`` with ``c = 2 dE / k``,
+so ``l0 - r_td = (s + c / s) / 2`` and ``l0 - r_lo = (s - c / s) / 2``, smooth on the whole box
+(both legs grow shorter as ``s`` grows, one to one with ``r_td``). Solved for ``r_lo`` from
+``r_td`` instead, the relation has an infinite derivative where ``r_lo`` reaches ``l0``, which
+is where the targets of LSC-like steps (one leg at rest length) put the solution.
 
 Every bound a relation puts on a fixed control becomes a bound on the free ones where it can
 (``box``: LLC's ``r_lo`` bounds ``r_td``; LSC's leg lengths bound ``k``), so those two modes are
@@ -73,9 +80,13 @@ class Mode:
         l0, dE = P["l0"], energy_change(p)
         if self.name == "LLC":
             k = P["k"]
-            # eq. 5.3: (l0 - r_lo)^2 = (l0 - r_td)^2 - 2 dE / k; box() keeps the root real
-            r_lo = l0 - ca.sqrt(ca.fmax((l0 - Z["r_td"]) ** 2 - 2 * dE / k, 1e-30 * l0**2))
-            return dict(theta_td=Z["theta_td"], r_td=Z["r_td"], r_lo=r_lo, k_c=k, k_d=k)
+            # eq. 5.3 as (a - b)(a + b) = c with a + b = s (module docstring); box() keeps
+            # s >= sqrt(|c|), and s = 0 only with c = 0 (both legs at l0)
+            c = 2 * dE / k
+            s = Z["s"]
+            q = c / ca.fmax(s, 1e-150 * l0)
+            return dict(theta_td=Z["theta_td"], r_td=l0 - (s + q) / 2, r_lo=l0 - (s - q) / 2,
+                        k_c=k, k_d=k)
         if self.name == "LSC":
             k = Z["k"]
             # Table 5.1 (dE < 0 corrected): the energy goes in at touchdown or out at liftoff;
@@ -98,11 +109,17 @@ class Mode:
         P, lo, hi = DB_PARAM.unpack(p), CONTROL.unpack(ulo), CONTROL.unpack(uhi)
         l0, dE = P["l0"], energy_change(p)
         if self.name == "LLC":
-            # r_lo in [lo, hi] <=> (l0 - r_td)^2 in [(l0 - hi)^2, (l0 - lo)^2] + 2 dE / k
-            s_lo = ca.sqrt(ca.fmax((l0 - hi["r_lo"]) ** 2 + 2 * dE / P["k"], 1e-300))
-            s_hi = ca.sqrt(ca.fmax((l0 - lo["r_lo"]) ** 2 + 2 * dE / P["k"], 1e-300))
-            r_lo_b, r_hi_b = ca.fmax(lo["r_td"], l0 - s_hi), ca.fmin(hi["r_td"], l0 - s_lo)
-            return (ca.vertcat(lo["theta_td"], r_lo_b), ca.vertcat(hi["theta_td"], r_hi_b))
+            # a = l0 - r_td = (s + c/s)/2 and b = l0 - r_lo = (s - c/s)/2 both grow with s on
+            # s >= sqrt(|c|) (where a, b >= 0): each shortening's interval gives one of s, by the
+            # larger roots of s^2 - 2 a s + c = 0 and s^2 - 2 b s - c = 0
+            c = 2 * dE / P["k"]
+            a_lo, a_hi = ca.fmax(l0 - hi["r_td"], 0), ca.fmax(l0 - lo["r_td"], 0)
+            b_lo, b_hi = ca.fmax(l0 - hi["r_lo"], 0), ca.fmax(l0 - lo["r_lo"], 0)
+            s_a = lambda a: a + ca.sqrt(ca.fmax(a**2 - c, 0))  # noqa: E731
+            s_b = lambda b: b + ca.sqrt(ca.fmax(b**2 + c, 0))  # noqa: E731
+            s_lo = ca.fmax(ca.sqrt(ca.fabs(c)), ca.fmax(s_a(a_lo), s_b(b_lo)))
+            s_hi = ca.fmin(s_a(a_hi), s_b(b_hi))
+            return (ca.vertcat(lo["theta_td"], s_lo), ca.vertcat(hi["theta_td"], s_hi))
         if self.name == "LSC":
             # the changed leg l0 - sqrt(2 |dE| / k) within its bounds bounds k
             lo_leg = ca.if_else(dE > 0, lo["r_td"], lo["r_lo"])
@@ -127,7 +144,7 @@ class Mode:
 
 
 MODES: dict[str, Mode] = {m.name: m for m in (
-    Mode("LLC", ("theta_td", "r_td"), description="leg length control, eq. 5.3"),
+    Mode("LLC", ("theta_td", "s"), description="leg length control, eq. 5.3"),
     Mode("LSC", ("theta_td", "k"), description="leg stiffness control, Table 5.1"),
     Mode("TPSC", ("theta_td", "k_c"), True, "two-phase stiffness control, Table 5.2"),
     Mode("free", CONTROL.fields, True, "all five controls, minimum effort (slipopt)"),

@@ -1,8 +1,9 @@
 """The thesis's deadbeat solver, for comparison: two nested one-dimensional searches
 (Tables 5.3 to 5.5) with the costs of eqs. 5.6 and 5.7, on a stance map.
 
-The outer search chooses the mode's second control (``r_td`` for LLC, ``k`` for LSC, ``k_c`` for
-TPSC), the inner one the touchdown angle for it; both are scipy's bounded scalar minimiser
+The outer search chooses the mode's second free control (for LLC the total leg shortening
+``s``, one to one with the thesis's ``r_td``; ``k`` for LSC; ``k_c`` for TPSC), the inner one
+the touchdown angle for it; both are scipy's bounded scalar minimiser
 (``minimize_scalar(method="bounded")``, Brent's method on an interval). The relations of the
 modes, the bounds and the map are the very ones the single-NLP controller uses.
 
@@ -32,10 +33,12 @@ from .bounds import Bounds
 from .deadbeat import TOL, DeadbeatResult
 from .modes import DB_PARAM, get_mode
 
-__all__ = ["nested_deadbeat", "WEIGHTS"]
+__all__ = ["nested_deadbeat", "WEIGHTS", "INVALID"]
 
 #: w1, w2, w3 of eqs. 5.6 and 5.7
 WEIGHTS = (1.0, 1.0, 1.0)
+#: the cost of a control outside the map's domain (no bottom, no liftoff): above any real cost
+INVALID = 1e10
 
 
 @lru_cache(maxsize=None)
@@ -87,8 +90,13 @@ def nested_deadbeat(mode: str, model: str, apex: Apex, target: Apex, k: float | 
             u[CONTROL.k_d] = u[CONTROL.k_c]
         return u, _call(F, apex, u, y_ground, params)
 
+    def usable(d) -> bool:
+        return float(d["valid"]) > 0.5 and bool(np.isfinite(d["apex_next"]).all())
+
     def inner_cost(theta, second):
         _, d = predict(theta, second)
+        if not usable(d):  # outside the map's domain: worse than any step it can predict
+            return INVALID
         ap, lo = np.asarray(d["apex_next"]).ravel(), BODY.unpack(np.asarray(d["liftoff"]).ravel())
         fall = math.sqrt(max(2 * (target.y - lo["y"]) / params.g, 0.0))
         f_dt = lo["x"] - (target.x - target.vx * fall)
@@ -103,6 +111,8 @@ def nested_deadbeat(mode: str, model: str, apex: Apex, target: Apex, k: float | 
     def outer_cost(second):
         th = best_theta(second)
         _, d = predict(th, second)
+        if not usable(d):
+            return INVALID
         ap = np.asarray(d["apex_next"]).ravel()
         return w2 * (target.vx - ap[APEX.vx]) ** 2 + w3 * float(np.linalg.norm(ap - tgt))
 
@@ -111,10 +121,14 @@ def nested_deadbeat(mode: str, model: str, apex: Apex, target: Apex, k: float | 
     second = float(res.x)
     theta = best_theta(second)
     u, d = predict(theta, second)
+    if not usable(d):
+        return DeadbeatResult("failed", Control.from_array(u), None, math.inf, 0, calls[0],
+                              time.perf_counter() - t0, "nested",
+                              "the searches ended outside the map's domain")
     ap = np.asarray(d["apex_next"]).ravel()
     w = np.array([1 / params.l0, 1 / params.l0, 1 / math.sqrt(params.g * params.l0)])
     residual = float(np.linalg.norm(w * (ap - tgt)))
-    status = "ok" if residual <= max(TOL, 1e3 * xatol) and float(d["valid"]) > 0.5 else "infeasible"
+    status = "ok" if residual <= max(TOL, 1e3 * xatol) else "infeasible"
     return DeadbeatResult(status, Control.from_array(u), Apex.from_array(ap), residual, 0, calls[0],
                           time.perf_counter() - t0, "nested")
 

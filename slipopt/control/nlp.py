@@ -31,12 +31,12 @@ def _options(kind: str) -> dict:
         # no relaxed bounds, tight constraints: an answer is an allowed control
         return {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "acceptable_tol": 1e-10,
                           "max_iter": 200, "bound_relax_factor": 0.0, "constr_viol_tol": 1e-10},
-                "print_time": False, "calc_lam_p": False}
+                "print_time": False, "calc_lam_p": False, "show_eval_warnings": False}
     return {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
                                                "print_info": False, "error_on_fail": False},
             "print_header": False, "print_iteration": False, "print_status": False,
             "tol_pr": 1e-12, "tol_du": 1e-12, "max_iter": 100, "error_on_fail": False,
-            "print_time": False, "calc_lam_p": False}
+            "print_time": False, "calc_lam_p": False, "show_eval_warnings": False}
 
 
 @dataclass

@@ -47,8 +47,10 @@ def _j2_sc(arc_, sin_x, cos_x):
     """Antiderivative of ``1 / (A - B cos(x))^2`` in ``x`` for ``|x| < pi`` (``A > B > 0``),
     from ``sin(x)`` and ``cos(x)`` (``tan(x/2) = sin / (1 + cos)``)."""
     A, B = 1 + arc_.a, arc_.b
-    s2 = A**2 - B**2
-    j1 = 2 / ca.sqrt(s2) * ca.atan(ca.sqrt((A + B) / (A - B)) * sin_x / (1 + cos_x))
+    # kept finite where the arc leaves its domain (A <= B: a leg through zero length, flagged
+    # invalid by the subphase), so that a solver never meets NaN; unchanged where A > B
+    s2 = ca.fmax(A**2 - B**2, 1e-300)
+    j1 = 2 / ca.sqrt(s2) * ca.atan(ca.sqrt((A + B) / ca.fmax(A - B, 1e-300)) * sin_x / (1 + cos_x))
     return B * sin_x / (s2 * (A - B * cos_x)) + A / s2 * j1
 
 

@@ -1,0 +1,118 @@
+"""Write the apex-sequence scenarios of section 5.3 (``problems/deadbeat/*.toml``).
+
+The thesis assumes a high-level planner that hands the controller a sequence of apexes each
+reachable within the control limits. This script plays that planner without using any
+controller of slipopt: each target is the exact SLIP's next apex (``slipopt.step``, DOP853
+at 1e-12) from the previous target under a known control, so every scenario is reachable by
+construction. The known control is a leg length control (LLC, section 5.1.1) with
+``k = 500`` N/m and the touchdown leg at ``R_TD = 0.92 l0``: the liftoff leg from eq. 5.3 for
+the wanted energy change, and the touchdown angle that gives the wanted apex speed, found by
+Brent's method on the exact step. Its legs are inside the default bounds, so no mode's
+solution is forced onto a bound by the way the targets were made. Each target records that
+control beside it.
+
+Run from the repository root (about a minute)::
+
+    python examples/deadbeat_scenarios.py [--out problems/deadbeat]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq
+
+import casadi as ca
+
+from slipopt import Apex, Control, Params, Terrain, step
+from slipopt.control.modes import DB_PARAM, get_mode
+
+K = 500.0  # N/m, the stiffness of the planning control and LLC's fixed stiffness
+R_TD = 0.92  # l0, the planning control's touchdown leg (eq. 5.3 keeps r_lo in [0.8, 1] l0)
+THETA_SCAN = np.linspace(-0.2, 1.0, 61)  # rad, where the touchdown angle is bracketed
+
+#: name -> (description, terrain, start (x, y, vx), wanted (y, vx) of each next apex)
+SCENARIOS = {
+    "symmetric": ("Symmetric steps on flat ground (Figs. 5.1 to 5.3): eight steps that keep "
+                  "the apex at 1.2 m and 2.5 m/s.", "flat", (0.0, 1.2, 2.5),
+                  [(1.2, 2.5)] * 8),
+    "speed_up": ("Non-symmetric steps on flat ground (Figs. 5.4 to 5.6): speeding up from 2.0 "
+                 "to 3.6 m/s at a 1.2 m apex, 0.2 m/s a step.", "flat", (0.0, 1.2, 2.0),
+                 [(1.2, 2.0 + 0.2 * i) for i in range(1, 9)]),
+    "slow_down": ("Non-symmetric steps on flat ground (Figs. 5.4 to 5.6): slowing down from "
+                  "3.6 to 2.0 m/s at a 1.2 m apex, 0.2 m/s a step.", "flat", (0.0, 1.2, 3.6),
+                  [(1.2, 3.6 - 0.2 * i) for i in range(1, 9)]),
+    "height": ("Non-symmetric steps on flat ground (Figs. 5.4 to 5.6): the apex rises from "
+               "1.2 to 1.5 m and back at 2.5 m/s, 0.1 m a step.", "flat", (0.0, 1.2, 2.5),
+               [(y, 2.5) for y in (1.3, 1.4, 1.5, 1.5, 1.4, 1.3, 1.2, 1.2)]),
+    "stairs": ("Stairs up and down (Figs. 5.7 to 5.9): three 0.1 m steps up and three down, "
+               "one hop a tread, the apex following the ground at 2.5 m/s.", "stairs",
+               (0.7, 1.2, 2.5), [(y, 2.5) for y in (1.3, 1.4, 1.5, 1.5, 1.4, 1.3, 1.2, 1.2)]),
+}
+
+
+def planned_control(start: Apex, y: float, vx: float, terrain: Terrain,
+                    params: Params = Params()) -> Control:
+    """The LLC control (``k = K``, ``r_td = R_TD l0``) whose exact step from ``start`` ends at
+    height ``y`` with speed ``vx``: ``r_lo`` by eq. 5.3 (slipopt's LLC relation, evaluated
+    numerically), the touchdown angle by Brent."""
+    p = DB_PARAM.pack(x=start.x, y=start.y, vx=start.vx, x_target=start.x, y_target=y,
+                      vx_target=vx, k=K, y_ground=0.0, m=params.m, l0=params.l0, g=params.g,
+                      f_wind=params.f_wind, k_nom=K)
+    llc = get_mode("LLC")
+
+    def control(theta):
+        u = llc.control(ca.DM([theta, R_TD * params.l0]), p)
+        return Control(**{name: float(value) for name, value in u.items()})
+
+    def speed_error(theta):
+        res = step(start, control(theta), params, terrain)
+        return res.apex.vx - vx if res.ok else math.nan
+
+    errs = [speed_error(t) for t in THETA_SCAN]
+    for a, b, fa, fb in zip(THETA_SCAN, THETA_SCAN[1:], errs, errs[1:]):
+        if fa > 0 >= fb:  # the apex speed falls as the leg lands further ahead
+            return control(brentq(speed_error, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps))
+    raise RuntimeError(f"no touchdown angle in [{THETA_SCAN[0]}, {THETA_SCAN[-1]}] reaches "
+                       f"vx = {vx} from {start}")
+
+
+def scenario_toml(name: str) -> str:
+    """The TOML text of one scenario."""
+    description, terrain_name, start, wanted = SCENARIOS[name]
+    terrain = Terrain.load(terrain_name)
+    lines = ["# Written by examples/deadbeat_scenarios.py: each target is the exact next apex from",
+             "# the previous one under the control beside it (LLC, k = 500 N/m).", "",
+             f'name = "{name}"', f'description = "{description}"', f'terrain = "{terrain_name}"',
+             f"k = {K!r}  # N/m, LLC's fixed stiffness", "",
+             "[start]", f"x = {start[0]!r}", f"y = {start[1]!r}", f"vx = {start[2]!r}"]
+    apex = Apex(*start)
+    for y, vx in wanted:
+        u = planned_control(apex, y, vx, terrain)
+        apex = step(apex, u, terrain=terrain).apex
+        ctl = ", ".join(f"{k} = {v!r}" for k, v in u.as_dict().items())
+        lines += ["", "[[target]]", f"x = {apex.x!r}", f"y = {apex.y!r}", f"vx = {apex.vx!r}",
+                  f"control = {{ {ctl} }}"]
+        print(f"{name}: theta_td = {u.theta_td:.4f}, r_td = {u.r_td:.4f}, r_lo = {u.r_lo:.4f} "
+              f"-> x = {apex.x:.3f}, y = {apex.y:.3f}, vx = {apex.vx:.3f}", flush=True)
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="problems/deadbeat", help="folder of the scenario files")
+    ap.add_argument("names", nargs="*", default=list(SCENARIOS), help="scenarios to write")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in args.names:
+        if name not in SCENARIOS:
+            ap.error(f"unknown scenario {name!r}; scenarios: {', '.join(SCENARIOS)}")
+        (out / f"{name}.toml").write_text(scenario_toml(name))
+
+
+if __name__ == "__main__":
+    main()
