@@ -235,3 +235,15 @@ def test_params_scale_the_default_bounds():
     assert b.lo[CONTROL.k_c] == 200.0 and b.hi[CONTROL.k_d] == 6000.0
     assert b.lo[CONTROL.r_td] == pytest.approx(1.2) and b.hi[CONTROL.r_lo] == 1.5
     assert tuple(b.lo[[CONTROL.theta_td]]) == (-1.0,)
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "sqpmethod"])
+def test_solvers_are_silent_unless_asked(solver, capfd):
+    target = Apex(1.7, 1.3, 2.5)
+    Deadbeat("TPSC", "momentum_vs", solver=solver).make_step(A, target)
+    Deadbeat("free", "momentum_vs").make_step(A, target)  # sqpmethod, then IPOPT if needed
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    Deadbeat("LSC", "momentum_vs", solver=solver, verbose=True).make_step(A, target)
+    out, _ = capfd.readouterr()
+    assert ("Ipopt" if solver == "ipopt" else "iter") in out

@@ -190,13 +190,16 @@ class Deadbeat:
         Foothold segments tried per step, nearest first.
     k_nom : float, optional
         The free mode's nominal stiffness [N/m], default 500 N/m per kg.
+    verbose : bool
+        Let IPOPT and sqpmethod print their iterations (silent by default).
     **options
         Options of the stance map (``iterations``, ``bottom`` for the iterative maps).
     """
 
     def __init__(self, mode: str = "LSC", model: str = "momentum_vs", params: Params = Params(),
                  bounds=None, solver: str = "auto", margin: float = 0.02, max_candidates: int = 4,
-                 k_nom: float | None = None, exact_steps: int = EXACT_STEPS, **options):
+                 k_nom: float | None = None, exact_steps: int = EXACT_STEPS, verbose: bool = False,
+                 **options):
         self.mode = get_mode(mode)
         if not isinstance(model, str):
             raise ValueError(f"model must be a name, got {excerpt(model)}")
@@ -204,7 +207,7 @@ class Deadbeat:
             raise ValueError("params must be a Params")
         if solver not in SOLVER_NAMES:
             raise ValueError(f"unknown solver {excerpt(solver)}; solvers: {', '.join(SOLVER_NAMES)}")
-        self.params, self.model, self.solver = params, model, solver
+        self.params, self.model, self.solver, self.verbose = params, model, solver, verbose
         self.bounds = bounds if isinstance(bounds, Bounds) else Bounds.from_dict(bounds, params)
         self.margin = check_positive("margin", margin) if margin != 0 else 0.0
         if not isinstance(max_candidates, int) or isinstance(max_candidates, bool) or max_candidates < 1:
@@ -252,7 +255,7 @@ class Deadbeat:
     def nlp(self) -> NLP:
         """The mode's NLP for IPOPT and sqpmethod (built on first use)."""
         if self._nlp is None:
-            self._nlp = NLP(self._build(), self.consistent, self._name)
+            self._nlp = NLP(self._build(), self.consistent, self._name, bool(self.verbose))
         return self._nlp
 
     def prepare(self) -> "Deadbeat":

@@ -26,7 +26,17 @@ __all__ = ["NLP", "SOLVERS"]
 SOLVERS = ("ipopt", "sqpmethod")
 
 
-def _options(kind: str) -> dict:
+def _options(kind: str, verbose: bool = False) -> dict:
+    """Silent solvers unless ``verbose``: then IPOPT's iteration log and timing, sqpmethod's
+    iterations and status."""
+    if verbose:
+        o = _options(kind)
+        if kind == "ipopt":
+            o["ipopt"].update(print_level=5, sb="no")
+            o["print_time"] = True
+        else:
+            o.update(print_header=True, print_iteration=True, print_status=True, print_time=True)
+        return o
     if kind == "ipopt":
         # no relaxed bounds, tight constraints: an answer is an allowed control
         return {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "acceptable_tol": 1e-10,
@@ -46,6 +56,7 @@ class NLP:
     problem: Problem
     consistent: bool
     name: str
+    verbose: bool = False
 
     def __post_init__(self):
         pr = self.problem
@@ -75,7 +86,8 @@ class NLP:
         if kind not in SOLVERS:
             raise ValueError(f"unknown solver {kind!r}; solvers: {', '.join(SOLVERS)}")
         if kind not in self._solvers:
-            self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp, _options(kind))
+            self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp,
+                                            _options(kind, self.verbose))
         return self._solvers[kind]
 
     def solve(self, kind: str, z0, p, ulo, uhi, toe=(-np.inf, np.inf), warm: dict | None = None):
