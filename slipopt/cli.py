@@ -1,5 +1,5 @@
 """Command line: ``slipopt step``, ``slipopt deadbeat``, ``slipopt models``, ``slipopt accuracy``,
-``slipopt demo``.
+``slipopt codegen``, ``slipopt demo``.
 
 A thin layer over the library: every command calls the public API and formats its answer. What
 every command keeps:
@@ -196,6 +196,39 @@ def _cmd_accuracy(args) -> int:
     return 0
 
 
+# --- codegen ------------------------------------------------------------------------------
+
+def _json_object(what: str, text):
+    import json
+
+    if text is None:
+        return None
+    try:
+        d = json.loads(text)
+    except ValueError as e:
+        raise CommandError(f"--{what} is not JSON: {e}") from None
+    if not isinstance(d, dict):
+        raise CommandError(f"--{what} must be a JSON object, got {text[:80]!r}")
+    return d
+
+
+def _cmd_codegen(args) -> int:
+    from .codegen.standalone import generate
+    from .model import Params
+
+    params = Params.from_dict(_json_object("params", args.params))
+    bounds = _json_object("bounds", args.bounds)
+    try:
+        written = generate(args.model, args.mode, args.out, params, bounds)
+    except OSError as e:
+        raise _os_error(e, "write the generated code into") from None
+    print(f"wrote {len(written)} files into {args.out}: the {args.model} map and its "
+          f"{args.mode} deadbeat solver in C")
+    print(f"build and run:  make -C {args.out} && echo '0 1.2 3 1.7 1.3 2.5"
+          f"{' 500' if args.mode == 'LLC' else ''}' | {os.path.join(args.out, 'deadbeat')}")
+    return 0
+
+
 # --- the command line ---------------------------------------------------------------------
 
 def _positive_int(text: str) -> int:
@@ -231,6 +264,13 @@ def _parser() -> argparse.ArgumentParser:
                    help="run a study larger than the size limit (docs/accuracy.md)")
     p.set_defaults(func=_cmd_accuracy,
                    interrupt="slipopt accuracy: interrupted; run again to resume from the cached chunks")
+    p = sub.add_parser("codegen", help="write a map and its deadbeat solver as standalone C")
+    p.add_argument("--model", required=True, help="a stance map (slipopt models)")
+    p.add_argument("--mode", default="LSC", help="LLC, LSC or TPSC (default LSC)")
+    p.add_argument("--out", required=True, help="folder to write into (created if needed)")
+    p.add_argument("--params", help='physical parameters compiled in, JSON: {"m": 1, "l0": 1, ...}')
+    p.add_argument("--bounds", help='bounds U compiled in, JSON: {"k": [100, 6000], ...}')
+    p.set_defaults(func=_cmd_codegen, interrupt="slipopt codegen: interrupted")
     p = sub.add_parser("demo", help="hop over a terrain and write a figure")
     p.add_argument("--out", default="demo.png", help="figure file (default demo.png)")
     p.add_argument("--terrain", default="steps",

@@ -51,17 +51,14 @@ from ..steps import Status
 from ..symbolic import evaluate, evaluate_batch
 from ..terrain import QuadraticPath, Terrain
 from .bounds import Bounds
-from .gauss_newton import GaussNewton
+from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
+from .gauss_newton import STATIONARY, TOL, GaussNewton
 from .modes import DB_PARAM, get_mode
 from .nlp import NLP
 from .problem import EXACT_STEPS, exact_problem, map_problem
 
 __all__ = ["Deadbeat", "DeadbeatResult", "TOL", "STATIONARY", "SOLVER_NAMES", "EXACT_GUIDE"]
 
-#: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
-TOL = 1e-9
-#: a projected least-squares gradient at most this is a minimum
-STATIONARY = 1e-8
 #: the solvers a controller takes
 SOLVER_NAMES = ("auto", "gauss_newton", "ipopt", "sqpmethod")
 #: the map whose solution starts the exact-dynamics controller
@@ -472,22 +469,24 @@ class Deadbeat:
         return best
 
     def _grid(self, p) -> np.ndarray:
-        """Starting points over the box: 9 touchdown angles by 5 values of the mode's other
-        control (stiffness geometrically); in the free mode rest-length legs and one stiffness."""
+        """Starting points over the box: ``GRID_ANGLES`` touchdown angles by ``GRID_SECOND`` values
+        of the mode's other control (stiffness geometrically); in the free mode rest-length legs
+        and one stiffness. ``slipopt_deadbeat.c`` makes the same grid."""
         box = self._gn.evaluate(np.zeros(self._gn.nz), p, self.bounds.lo, self.bounds.hi)
         lb, ub = box["lbz"][0], box["ubz"][0]
-        th = np.linspace(lb[0], ub[0], 11)[1:-1]
+        th = np.linspace(lb[0], ub[0], GRID_ANGLES + 2)[1:-1]
         if self.mode.name == "free":
             l0 = self.params.l0
-            ks = np.geomspace(max(lb[CONTROL.k_c], lb[CONTROL.k_d]), min(ub[CONTROL.k_c], ub[CONTROL.k_d]), 5)
+            ks = np.geomspace(max(lb[CONTROL.k_c], lb[CONTROL.k_d]), min(ub[CONTROL.k_c], ub[CONTROL.k_d]),
+                              GRID_SECOND)
             legs = float(np.clip(l0, max(lb[CONTROL.r_td], lb[CONTROL.r_lo]),
                                  min(ub[CONTROL.r_td], ub[CONTROL.r_lo])))
             return np.array([CONTROL.pack(theta_td=a, r_td=legs, r_lo=legs, k_c=k, k_d=k)
                              for a in th for k in ks])
         if self.mode.free[1].startswith("k"):
-            second = np.geomspace(max(lb[1], 1e-9), ub[1], 5)
+            second = np.geomspace(max(lb[1], 1e-9), ub[1], GRID_SECOND)
         else:
-            second = np.linspace(lb[1], ub[1], 7)[1:-1]
+            second = np.linspace(lb[1], ub[1], GRID_SECOND + 2)[1:-1]
         return np.array([[a, b] for a in th for b in second])
 
     def _best_start(self, p, starts, count: int = 1, c: _Candidate | None = None) -> np.ndarray:
@@ -511,11 +510,18 @@ class Deadbeat:
                 if sol.status == "ok":
                     return sol
                 iters = sol.iterations
-        z0 = self._best_start(p, starts, 3, c)
-        z, it, cost = self._gn.solve(z0, p, ulo, uhi)
-        sols = [self._judge(z[i], p, c, int(it[i]), "gauss_newton") for i in range(len(z))]
-        best = min(sols, key=lambda s: s.key)
-        best.iterations = iters + int(it.sum())
+        # from each of the three best starts in turn: the first that reaches the target, else
+        # the best (as the C driver's slipopt_db_solve)
+        best = None
+        for z0 in self._best_start(p, starts, N_STARTS, c):
+            z, it, _ = self._gn.solve(z0, p, ulo, uhi)
+            sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
+            iters += sol.iterations
+            if best is None or sol.key < best.key:
+                best = sol
+            if best.status == "ok" and not best.violates:
+                break
+        best.iterations = iters
         return best
 
     def _with_nlp(self, kind, p, starts, c: _Candidate, iters_before: int = 0) -> _Solution:

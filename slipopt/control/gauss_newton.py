@@ -1,5 +1,5 @@
 """slipopt's fixed-iteration solver of a deadbeat problem: projected Gauss-Newton with
-backtracking, written in SX, compiled to C and looped over rows by a small C driver.
+backtracking, its step written in SX, its loop in C (``slipopt_deadbeat.c``).
 
 One iteration from ``z`` (clipped into its box ``[lbz, ubz]``): the residual ``r`` and its
 Jacobian ``J``; the bounds whose gradient ``J' r`` pushes outwards are held (projected Newton);
@@ -7,11 +7,13 @@ the step ``dz = -(J'J + mu diag(J'J))^-1 J' r`` on the others (with more control
 conditions, the least-norm step ``-J' (J J' + mu)^-1 r``); the largest of the steps
 ``1, 1/2, ..., 1/256`` that lowers ``|r|^2 / 2`` after clipping is taken, else none. It converges
 quadratically to a zero residual and to the bound-constrained least-squares minimum otherwise.
-The C driver stops a row when the relative step or the cost is below its tolerance. Without a
-compiler the same Functions run in CasADi's virtual machine.
+A row stops when the relative step or the cost is below its tolerance. Without a compiler the
+same Functions run in CasADi's virtual machine (``gn_iterate``).
 
-The same functions are what ``slipopt codegen`` writes for robots, and what ``deadbeat_batch``
-maps over many problems.
+The compiled library of one problem holds the generated Functions and the C driver
+(``slipopt.control.c_solver``): Gauss-Newton over rows for the Python controllers, whole
+deadbeat solves over rows for ``deadbeat_batch``; ``slipopt codegen`` writes the same files for
+robots.
 """
 
 from __future__ import annotations
@@ -23,11 +25,17 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..jit import _ROWS_DRIVER, compiled, run_rows, write_function
+from ..jit import C_OPTIONS, _ROWS_DRIVER, compiled, run_rows
+from .c_solver import SolverConfig, write_solver
 from .problem import Problem
 
-__all__ = ["gn_functions", "GaussNewton", "STEP_TOL", "COST_TOL", "MAX_ITER", "ALPHAS"]
+__all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "TOL",
+           "STATIONARY", "STEP_TOL", "COST_TOL", "MAX_ITER", "ALPHAS", "NO_DECREASE"]
 
+#: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
+TOL = 1e-9
+#: a projected least-squares gradient at most this is a minimum
+STATIONARY = 1e-8
 #: stop when no control moved by more than this share of its range
 STEP_TOL = 1e-15
 #: or when the cost |r|^2 / 2 is below this
@@ -36,11 +44,14 @@ COST_TOL = 1e-30
 MAX_ITER = 40
 #: the step lengths tried, longest first
 ALPHAS = tuple(0.5**i for i in range(9))
+#: no step is tried when the linearised residual promises a decrease of the cost below this
+#: share of it (a few roundings of a double): the point is a least-squares minimum already
+NO_DECREASE = 1e-15
 # Levenberg-Marquardt damping: only against a singular J'J
 _MU = 1e-12
 
 
-def _update(n: int, m: int) -> ca.Function:
+def _update(n: int, m: int, name: str = "gn_update") -> ca.Function:
     """The projected Gauss-Newton step at ``z`` in ``[lb, ub]`` from the residual ``r`` (``m``)
     and its Jacobian ``J`` (``m x n``): ``(dz, projected gradient norm, held)``."""
     z, lb, ub = (ca.SX.sym(s, n) for s in ("z", "lb", "ub"))
@@ -62,97 +73,115 @@ def _update(n: int, m: int) -> ca.Function:
         JJ = ca.mtimes(Jf, Jf.T)
         JJ = JJ + (_MU * ca.trace(JJ) / m + 1e-300) * ca.SX.eye(m)
         dz = -ca.mtimes(S, ca.mtimes(Jf.T, ca.solve(JJ, r)))
-    return ca.Function("gn_update", [z, lb, ub, r, J], [dz, ca.norm_inf(free * grad), held],
+    return ca.Function(name, [z, lb, ub, r, J], [dz, ca.norm_inf(free * grad), held],
                        ["z", "lb", "ub", "r", "J"], ["dz", "pgrad", "held"], {"cse": True})
 
 
-def gn_functions(problem: Problem, name: str):
-    """``(iterate, evaluate, cost)``: one iteration ``(z, p, ulo, uhi) -> (z_next, cost, step,
-    grad)``, the evaluation of a solution for its status, and the residual alone (for the
-    grid of starting points and the order of foothold candidates). All are MX compositions of the
-    problem's own Functions (its residual, Jacobian and box), so the generated C holds each of
-    them once, however large the problem."""
-    n, m = problem.z.numel(), problem.residual.numel()
+def gn_parts(problem: Problem, name: str) -> dict:
+    """The Functions the C driver (``slipopt_deadbeat.c``) calls, by its names for them:
+
+    ``box(p, ulo, uhi) -> (lbz, ubz)``, ``r(z, p) -> r``, ``rv(z, p) -> (r, valid)``,
+    ``rj(z, p) -> (r, J)``,
+    ``update(z, lb, ub, r, J) -> (dz, pgrad, held)`` (``_update``), ``eval(z, p, ulo, uhi)``
+    (the status of a solution: the control, the prediction, the residuals, the bounds held) and
+    ``cost(z, p, ulo, uhi) -> (target_rnorm, rnorm, valid, x_toe)`` (no Jacobian: the grid of
+    starting points and the order of foothold candidates). ``eval`` and ``cost`` clip ``z`` into
+    its box, as the solver's iterates are."""
+    n = problem.z.numel()
     ins = [problem.z, problem.p, problem.ulo, problem.uhi]
-    R = ca.Function(f"{name}_r", ins[:2], [problem.residual])
-    box = ca.Function(f"{name}_box", [problem.p, problem.ulo, problem.uhi], [problem.lbz, problem.ubz])
-    g = ca.vertcat(*[c for c, _, _ in problem.constraints]) if problem.constraints else 0 * problem.z[0]
-    g_lo = ca.vertcat(*[lo for _, lo, _ in problem.constraints]) if problem.constraints else -ca.inf + 0 * problem.z[0]
-    g_hi = ca.vertcat(*[hi for _, _, hi in problem.constraints]) if problem.constraints else ca.inf + 0 * problem.z[0]
+    res = problem.residual
+    # every output dense: the C driver and the row drivers read plain column-major arrays (a
+    # structural zero of the Jacobian would otherwise shift the entries after it)
+    D = ca.densify
+    R = ca.Function(f"{name}_r", ins[:2], [D(res)], ["z", "p"], ["r"], {"cse": True})
+    # the residual with the validity flag in one pass of the map (the grid of starting points)
+    RV = ca.Function(f"{name}_rv", ins[:2], [D(res), D(problem.valid)], ["z", "p"], ["r", "valid"],
+                     {"cse": True})
+    RJ = ca.Function(f"{name}_rj", ins[:2], [D(res), D(ca.jacobian(res, problem.z))], ["z", "p"],
+                     ["r", "J"], {"cse": True})
+    box = ca.Function(f"{name}_box", [problem.p, problem.ulo, problem.uhi], [D(problem.lbz), D(problem.ubz)],
+                      ["p", "ulo", "uhi"], ["lbz", "ubz"])
+    cons = problem.constraints
+    zero = 0 * problem.z[0]
+    g = ca.vertcat(*[c for c, _, _ in cons]) if cons else zero
+    g_lo = ca.vertcat(*[lo for _, lo, _ in cons]) if cons else -ca.inf + zero
+    g_hi = ca.vertcat(*[hi for _, _, hi in cons]) if cons else ca.inf + zero
     said = dict(u=problem.u, apex_next=problem.apex_next, x_toe=problem.x_toe, valid=problem.valid,
                 g=g, g_lo=g_lo, g_hi=g_hi, **problem.extra)
     O = ca.Function(f"{name}_model", ins, list(said.values()), ["z", "p", "ulo", "uhi"], list(said))
-    U = _update(n, m)
+    U = _update(n, res.numel(), f"{name}_update")
 
     z, p = ca.MX.sym("z", n), ca.MX.sym("p", problem.p.numel())
     ulo, uhi = ca.MX.sym("ulo", problem.ulo.numel()), ca.MX.sym("uhi", problem.uhi.numel())
-    zs = ca.MX.sym("zs", n)
-    RJ = ca.Function(f"{name}_rj", [zs, p], [R(zs, p), ca.jacobian(R(zs, p), zs)])
     lb, ub = box(p, ulo, uhi)
     span = ca.fmax(ub - lb, 1e-300)
     zc = ca.fmin(ca.fmax(z, lb), ub)
     r0, J0 = RJ(zc, p)
-    dz, pgrad, held = U(zc, lb, ub, r0, J0)
-    c0 = 0.5 * ca.sumsqr(r0)
-    z_new, c_new = zc, c0
-    for a in reversed(ALPHAS):  # the longest step that lowers the cost wins
-        zt = ca.fmin(ca.fmax(zc + a * dz, lb), ub)
-        ct = 0.5 * ca.sumsqr(R(zt, p))
-        better = ct < c0
-        z_new, c_new = ca.if_else(better, zt, z_new), ca.if_else(better, ct, c_new)
-    step = ca.mmax(ca.fabs(z_new - zc) / span)
-    iterate = ca.Function(f"{name}_iter", [z, p, ulo, uhi], [z_new, c_new, step, pgrad],
-                          ["z", "p", "ulo", "uhi"], ["z_next", "cost", "step", "grad"])
-
+    _, pgrad, held = U(zc, lb, ub, r0, J0)
     # the status of a solution, at the clipped point as the solver's iterates are
     at_bound = ca.logic_or(zc <= lb + 1e-9 * span, zc >= ub - 1e-9 * span)
     model = O(zc, p, ulo, uhi)
     outs = dict(zip(said, model), rnorm=ca.norm_2(r0), target_rnorm=ca.norm_2(r0[:problem.target_rows]),
                 pgrad=pgrad, n_held=ca.sum1(held), n_at_bound=ca.sum1(at_bound), lbz=lb, ubz=ub)
-    evaluate = ca.Function(f"{name}_eval", [z, p, ulo, uhi], list(outs.values()),
+    evaluate = ca.Function(f"{name}_eval", [z, p, ulo, uhi], [D(v) for v in outs.values()],
                            ["z", "p", "ulo", "uhi"], list(outs))
+    rc = R(zc, p)
     cost = ca.Function(f"{name}_cost", [z, p, ulo, uhi],
-                       [ca.norm_2(R(zc, p)[:problem.target_rows]), ca.norm_2(R(zc, p)), model[3],
-                        model[2]],
+                       [D(v) for v in (ca.norm_2(rc[:problem.target_rows]), ca.norm_2(rc), model[3], model[2])],
                        ["z", "p", "ulo", "uhi"], ["target_rnorm", "rnorm", "valid", "x_toe"])
-    return iterate, evaluate, cost
+    if isinstance(problem.z, ca.SX):  # a map: one SX graph each, the map evaluated once in it
+        evaluate, cost = _fused(evaluate), _fused(cost)
+    return dict(box=box, r=R, rv=RV, rj=RJ, update=U, eval=evaluate, cost=cost)
 
 
-_GN_DRIVER = r"""
-/* Gauss-Newton on rows i0 <= i < i1: z0, p, ulo, uhi row by row; z_out and info = (iterations,
-   cost) row by row. */
-CASADI_SYMBOL_EXPORT int {it}_solve_rows(const casadi_real* z0, const casadi_real* p,
-    const casadi_real* ulo, const casadi_real* uhi, casadi_real* z_out, casadi_real* info,
-    long long max_iter, double step_tol, double cost_tol, long long i0, long long i1) {{
-  casadi_int sz_arg, sz_res, sz_iw, sz_w;
-  {it}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  if (sz_arg < 4) sz_arg = 4;
-  if (sz_res < 4) sz_res = 4;
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * sz_arg);
-  casadi_real** res = malloc(sizeof(casadi_real*) * sz_res);
-  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
-  int flag = (!arg || !res || !iw || !w) ? 2 : 0;
-  for (long long i = i0; i < i1 && !flag; ++i) {{
-    casadi_real z[{nz}], zn[{nz}], cost = 0, step = 0, grad = 0;
-    long long it = 0;
-    for (int j = 0; j < {nz}; ++j) z[j] = z0[i * {nz} + j];
-    while (it < max_iter) {{
-      arg[0] = z; arg[1] = p + i * {np}; arg[2] = ulo + i * {nu}; arg[3] = uhi + i * {nu};
-      res[0] = zn; res[1] = &cost; res[2] = &step; res[3] = &grad;
-      if ({it}(arg, res, iw, w, 0)) {{ flag = 1; break; }}
-      ++it;
-      for (int j = 0; j < {nz}; ++j) z[j] = zn[j];
-      if (step <= step_tol || cost <= cost_tol) break;
-    }}
-    for (int j = 0; j < {nz}; ++j) z_out[i * {nz} + j] = z[j];
-    info[2 * i] = (casadi_real) it;
-    info[2 * i + 1] = cost;
-  }}
-  free(arg); free(res); free(iw); free(w);
-  return flag;
-}}
-"""
+def _fused(f: ca.Function) -> ca.Function:
+    """``f`` (a composition of SX Functions) as one SX Function with common subexpressions
+    merged: the calls that each evaluate the map at the same point share one evaluation."""
+    e = f.expand()
+    ins = e.sx_in()
+    return ca.Function(f.name(), ins, e.call(ins), f.name_in(), f.name_out(), {"cse": True})
+
+
+def gn_iterate(parts: dict, name: str) -> ca.Function:
+    """One iteration ``(z, p, ulo, uhi) -> (z_next, cost, step, grad)`` as one Function of the
+    parts: the C driver's loop body, for CasADi's virtual machine (no compiler). The longest
+    step that lowers the cost wins, as in C."""
+    R, RJ, box, U = parts["r"], parts["rj"], parts["box"], parts["update"]
+    z, p = ca.MX.sym("z", R.size1_in(0)), ca.MX.sym("p", R.size1_in(1))
+    ulo, uhi = ca.MX.sym("ulo", box.size1_in(1)), ca.MX.sym("uhi", box.size1_in(2))
+    lb, ub = box(p, ulo, uhi)
+    span = ca.fmax(ub - lb, 1e-300)
+    zc = ca.fmin(ca.fmax(z, lb), ub)
+    r0, J0 = RJ(zc, p)
+    dz, pgrad, _ = U(zc, lb, ub, r0, J0)
+    c0 = 0.5 * ca.sumsqr(r0)
+    # the decrease the linearised residual promises; below the cost's rounding no step is tried
+    jd = ca.mtimes(J0, dz)
+    pred = -ca.dot(r0, jd) - 0.5 * ca.sumsqr(jd)
+    worth = pred > NO_DECREASE * c0
+    z_new, c_new = zc, c0
+    for a in reversed(ALPHAS):
+        zt = ca.fmin(ca.fmax(zc + a * dz, lb), ub)
+        ct = 0.5 * ca.sumsqr(R(zt, p))
+        better = ca.logic_and(worth, ct < c0)
+        z_new, c_new = ca.if_else(better, zt, z_new), ca.if_else(better, ct, c_new)
+    step = ca.mmax(ca.fabs(z_new - zc) / span)
+    return ca.Function(f"{name}_iter", [z, p, ulo, uhi], [z_new, c_new, step, pgrad],
+                       ["z", "p", "ulo", "uhi"], ["z_next", "cost", "step", "grad"])
+
+
+def gn_functions(problem: Problem, name: str):
+    """``(iterate, evaluate, cost)`` of ``problem`` (``gn_iterate``, ``gn_parts``)."""
+    parts = gn_parts(problem, name)
+    return gn_iterate(parts, name), parts["eval"], parts["cost"]
+
+
+def solver_config(problem: Problem, **defaults) -> SolverConfig:
+    """The C driver's configuration for ``problem`` with this module's constants;
+    ``defaults`` are the standalone code's ``params``, ``bounds`` and ``k_nom``."""
+    return SolverConfig(problem.mode, problem.consistent, problem.target_rows, TOL, STATIONARY,
+                        MAX_ITER, STEP_TOL, COST_TOL, len(ALPHAS), NO_DECREASE, **defaults)
+
 
 _VP = ctypes.c_void_p
 
@@ -165,7 +194,8 @@ def _n_rows(a: np.ndarray, n: int) -> np.ndarray:
 
 
 class GaussNewton:
-    """The compiled Gauss-Newton solver of one problem: ``solve`` many rows at once.
+    """The compiled Gauss-Newton solver of one problem: ``solve`` many rows at once, and whole
+    deadbeat solves over rows (``solve_deadbeat``).
 
     ``build()`` returns the ``Problem``; it is called only when the library is compiled (or
     without a compiler). ``options`` name the problem in the cache key.
@@ -173,32 +203,36 @@ class GaussNewton:
 
     def __init__(self, name: str, options: tuple, build):
         self.name, self._build = name, build
-        self._funcs = None
+        self._funcs = self._parts = self._problem = None
 
         def write(folder: Path) -> dict:
-            it, ev, co = self.functions
-            drv = _GN_DRIVER.format(it=it.name(), nz=it.size1_in(0), np=it.size1_in(1),
-                                    nu=it.size1_in(2))
-            for f in (ev, co):
-                drv += _ROWS_DRIVER.format(f=f.name(), n_in=f.n_in(), n_out=f.n_out())
-            write_function([it, ev, co], folder, f"{name}.c", drv)
-            return {"sources": [f"{name}.c"], "it": it.name(), "ev": ev.name(), "co": co.name(),
-                    "nz": it.size1_in(0), "name_out": list(ev.name_out()),
+            parts = self.parts
+            ev, co = parts["eval"], parts["cost"]
+            drv = "".join(_ROWS_DRIVER.format(f=f.name(), n_in=f.n_in(), n_out=f.n_out())
+                          for f in (ev, co))
+            sources = write_solver(folder, parts, solver_config(self.problem), f"{name}.c",
+                                   C_OPTIONS, drv)
+            return {"sources": sources, "ev": ev.name(), "co": co.name(), "nz": ev.size1_in(0),
+                    "name_out": list(ev.name_out()),
                     "rows_out": [ev.size1_out(i) for i in range(ev.n_out())]}
 
         self.lib = compiled(name, options, write)
         if self.lib is not None:
             meta = self.lib.meta
             self.nz, self.name_out, self.rows_out = meta["nz"], meta["name_out"], meta["rows_out"]
-            fn = getattr(self.lib.dll, meta["it"] + "_solve_rows")
+            fn = self.lib.dll.slipopt_db_gn_rows
             fn.restype = ctypes.c_int
             fn.argtypes = [_VP] * 6 + [ctypes.c_longlong, ctypes.c_double, ctypes.c_double,
                                        ctypes.c_longlong, ctypes.c_longlong]
             self._solve_c = fn
+            fn = self.lib.dll.slipopt_db_solve_rows
+            fn.restype = ctypes.c_int
+            fn.argtypes = [_VP] * 7 + [ctypes.c_longlong, ctypes.c_longlong]
+            self._deadbeat_c = fn
             self._eval_c, self._cost_c = (self._rows(meta[k]) for k in ("ev", "co"))
         else:
-            it, ev, _ = self.functions
-            self.nz, self.name_out = it.size1_in(0), list(ev.name_out())
+            ev = self.parts["eval"]
+            self.nz, self.name_out = ev.size1_in(0), list(ev.name_out())
             self.rows_out = [ev.size1_out(i) for i in range(ev.n_out())]
 
     def _rows(self, fname):
@@ -210,9 +244,23 @@ class GaussNewton:
         return fn
 
     @property
+    def problem(self) -> Problem:
+        if self._problem is None:
+            self._problem = self._build()
+        return self._problem
+
+    @property
+    def parts(self) -> dict:
+        """The Functions of ``gn_parts`` (built on first use)."""
+        if self._parts is None:
+            self._parts = gn_parts(self.problem, self.name)
+        return self._parts
+
+    @property
     def functions(self):
+        """``(iterate, evaluate, cost)`` (``gn_functions``)."""
         if self._funcs is None:
-            self._funcs = gn_functions(self._build(), self.name)
+            self._funcs = (gn_iterate(self.parts, self.name), self.parts["eval"], self.parts["cost"])
         return self._funcs
 
     @cached_property
@@ -274,3 +322,22 @@ class GaussNewton:
             out_s = (ctypes.c_longlong * len(outs))(*rows)
             run_rows(lambda i0, i1: c_fn(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
         return dict(zip(names, outs))
+
+    @property
+    def batch_compiled(self) -> bool:
+        """Whether whole deadbeat solves run in C (``solve_deadbeat``)."""
+        return self.lib is not None
+
+    def solve_deadbeat(self, apex, target, k, setup: np.ndarray):
+        """``n`` deadbeat solves on flat ground by the C driver (``slipopt_db_solve``):
+        ``apex``, ``target`` ``(n, 3)``, ``k`` ``(n,)``, ``setup`` the packed
+        ``slipopt_db_setup`` (``SETUP`` layout). Returns ``(u (n, 5), apex_next (n, 3),
+        residual (n,), status (n,) int, iterations (n,) int)``."""
+        apex, target = (np.ascontiguousarray(a, dtype=float).reshape(-1, 3) for a in (apex, target))
+        n = apex.shape[0]
+        k = np.ascontiguousarray(np.broadcast_to(np.asarray(k, dtype=float), (n,)))
+        setup = np.ascontiguousarray(setup, dtype=float)
+        u, nxt, info = np.empty((n, 5)), np.empty((n, 3)), np.empty((n, 3))
+        ptrs = [a.ctypes.data for a in (setup, apex, target, k, u, nxt, info)]
+        run_rows(lambda i0, i1: self._deadbeat_c(*ptrs, i0, i1), n, self.name)
+        return u, nxt, info[:, 0], info[:, 1].astype(int), info[:, 2].astype(int)

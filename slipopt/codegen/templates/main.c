@@ -1,0 +1,69 @@
+/* deadbeat: slipopt's $mode deadbeat controller on the $model map, as a program.
+
+   Reads lines of $n_in numbers on stdin: $in_fields
+   and prints per line: theta_td r_td r_lo k_c k_d x_pred y_pred vx_pred status
+   (status ok, infeasible or failed; units m, m/s, rad, N/m). A malformed line prints
+   "line N: error: why" on stderr and a line of nan fields with status "error" on stdout, so that
+   output line i always answers input line i; blank lines are skipped. Exit status 1 if any line
+   was malformed, else 0. Written by slipopt codegen; do not edit. */
+#include <ctype.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "slipopt_deadbeat.h"
+
+#define N_IN $n_in
+
+/* the numbers of one line: their count, 0 for a blank line, -1 (with why) if malformed */
+static int parse(const char* s, double* v, const char** why) {
+  int k = 0;
+  for (;;) {
+    while (isspace((unsigned char)*s)) ++s;
+    if (!*s) break;
+    if (k == N_IN) { *why = "too many numbers"; return -1; }
+    char* end;
+    double x = strtod(s, &end);
+    if (end == s || (*end && !isspace((unsigned char)*end))) { *why = "not a number"; return -1; }
+    if (!isfinite(x)) { *why = "not a finite number"; return -1; }
+    v[k++] = x;
+    s = end;
+  }
+  if (k > 0 && k < N_IN) { *why = "too few numbers"; return -1; }
+  return k;
+}
+
+int main(void) {
+  slipopt_db_setup setup;
+  slipopt_db_default_setup(&setup);
+  char* line = NULL;
+  size_t cap = 0;
+  long long lineno = 0;
+  int bad = 0;
+  while (getline(&line, &cap, stdin) != -1) {
+    double v[N_IN], k = 0;
+    const char* why = "";
+    ++lineno;
+    int n = parse(line, v, &why);
+    if (n == 0) continue;
+    if (n > 0 && (v[1] <= 0 || v[4] <= 0)) { why = "the apex heights y and y_target must be above the ground (0)"; n = -1; }
+    if (n > 0 && N_IN == 7 && !((k = v[6]) > 0)) { why = "the stiffness k must be positive"; n = -1; }
+    if (n < 0) {
+      fprintf(stderr, "line %lld: error: %s (expected %d numbers: %s)\n", lineno, why, N_IN,
+              "$in_fields");
+      printf("nan nan nan nan nan nan nan nan error\n");
+      fflush(stdout);
+      bad = 1;
+      continue;
+    }
+    slipopt_db_result r;
+    slipopt_db_solve(&setup, v, v + 3, k, &r);
+    for (int j = 0; j < 5; ++j) printf("%.17g ", r.u[j]);
+    for (int j = 0; j < 3; ++j) printf("%.17g ", r.apex[j]);
+    printf("%s\n", slipopt_db_status_name(r.status));
+    fflush(stdout);
+  }
+  free(line);
+  return bad;
+}

@@ -1,0 +1,152 @@
+"""Many deadbeat problems at once, in compiled code: ``deadbeat_batch`` (for the planner's
+domains and goal sets, and for studies of where a controller reaches).
+
+Each row is solved by the C driver of ``slipopt.control.c_solver``, the same code the Python
+controller's Gauss-Newton runs and ``slipopt codegen`` ships: the three best points of the
+controller's grid, projected Gauss-Newton from each in turn until one reaches the target, and
+the status from the solution (``Deadbeat._judge`` on flat ground). The rows are spread over the
+machine's cores. What the batch does not do, the single solve can: terrains (the ground is flat at
+height 0), the exact model, the free mode's minimum effort, and IPOPT's rescue of a solve
+Gauss-Newton cannot finish (a row the controller's ``auto`` solver would hand to IPOPT is
+``failed`` here). Where both report ``ok`` their controls agree to 1e-8.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..layouts import APEX, CONTROL
+from ..model import Apex, Params, check_positive
+from .c_solver import pack_setup
+from .deadbeat import Deadbeat
+
+__all__ = ["deadbeat_batch", "DeadbeatBatch", "STATUSES"]
+
+#: the driver's status codes, by value
+STATUSES = ("ok", "infeasible", "failed")
+
+
+@dataclass(frozen=True)
+class DeadbeatBatch:
+    """The answers of ``n`` deadbeat solves.
+
+    Attributes
+    ----------
+    status : numpy.ndarray of str, (n,)
+        ``"ok"``, ``"infeasible"`` or ``"failed"`` per row (``slipopt.control.deadbeat``).
+    control : numpy.ndarray, (n, 5)
+        The controls, ``CONTROL`` layout.
+    predicted : numpy.ndarray, (n, 3)
+        The next apexes the map predicts for them, ``APEX`` layout.
+    residual : numpy.ndarray, (n,)
+        Weighted distances of the predictions from the targets (``TOL``).
+    iterations : numpy.ndarray of int, (n,)
+        Gauss-Newton iterations per row.
+    """
+
+    status: np.ndarray
+    control: np.ndarray
+    predicted: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Which rows reached their targets."""
+        return self.status == "ok"
+
+    def counts(self) -> dict:
+        """How many rows have each status."""
+        return {s: int(np.sum(self.status == s)) for s in STATUSES}
+
+
+def _rows(name: str, a) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 1 and a.size == APEX.size:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != APEX.size:
+        raise ValueError(f"{name} must be an (n, 3) array of apexes (x, y, vx), got shape {a.shape}")
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{name}[{i}] = {a[i].tolist()} is not finite")
+    return np.ascontiguousarray(a)
+
+
+_CONTROLLERS: dict = {}
+
+
+def _controller(mode, model, params, bounds, k_nom, options) -> Deadbeat:
+    key = (mode, model, params, None if bounds is None else repr(bounds), k_nom, tuple(sorted(options.items())))
+    ctrl = _CONTROLLERS.get(key)
+    if ctrl is None:
+        # Gauss-Newton alone, as in C (no IPOPT rescue), for the fallback without a compiler
+        ctrl = _CONTROLLERS[key] = Deadbeat(mode, model, params, bounds, "gauss_newton",
+                                            k_nom=k_nom, **options)
+    return ctrl
+
+
+def deadbeat_batch(mode: str, model: str, apex, target, k=None, params: Params = Params(),
+                   bounds=None, k_nom: float | None = None, **options) -> DeadbeatBatch:
+    """Solve ``n`` deadbeat problems of ``mode`` on the stance map ``model`` on flat ground:
+    from ``apex[i]`` to ``target[i]`` (``(n, 3)`` arrays, ``APEX`` layout; one row is broadcast
+    against the other). ``k`` is LLC's fixed stiffness [N/m], a number or ``(n,)``; ``params``,
+    ``bounds``, ``k_nom`` and the map's ``options`` are those of ``Deadbeat``.
+
+    Without a C compiler the rows are solved one by one by ``Deadbeat.make_step`` (after the
+    compiler's warning), with the same statuses and much more slowly."""
+    if model == "exact":
+        raise ValueError("deadbeat_batch solves on the stance maps; the exact model is "
+                         "Deadbeat(mode, 'exact').make_step, one step at a time")
+    if mode == "free":
+        raise ValueError("deadbeat_batch covers LLC, LSC and TPSC: the free mode's minimum effort "
+                         "needs an NLP solver (Deadbeat('free', ...).make_step)")
+    ctrl = _controller(mode, model, params, bounds, k_nom, options)
+    a, t = _rows("apex", apex), _rows("target", target)
+    n = max(len(a), len(t))
+    if len(a) != len(t) and 1 not in (len(a), len(t)):
+        raise ValueError(f"apex has {len(a)} rows and target {len(t)}: give as many, or one")
+    a, t = (np.ascontiguousarray(np.broadcast_to(x, (n, APEX.size))) for x in (a, t))
+    if ctrl.mode.name == "LLC":
+        if k is None:
+            raise ValueError("mode LLC needs the leg stiffness k [N/m]")
+        kk = np.broadcast_to(np.asarray(k, dtype=float), (n,))
+        for v in kk[~(np.isfinite(kk) & (kk > 0))][:1]:
+            check_positive("k", float(v))
+    elif k is not None:
+        raise ValueError(f"k is LLC's fixed stiffness; mode {ctrl.mode.name} chooses its own")
+    else:
+        kk = np.zeros(n)
+    low = t[:, APEX.y] <= 0
+    if low.any():
+        i = int(np.argmax(low))
+        raise ValueError(f"target[{i}].y = {t[i, APEX.y]!r} is not above the ground (height 0)")
+    if not ctrl._gn.batch_compiled:
+        warnings.warn("slipopt: deadbeat_batch without compiled code solves row by row in Python",
+                      RuntimeWarning, stacklevel=2)
+        return _loop(ctrl, a, t, kk)
+    u, nxt, res, st, it = ctrl._gn.solve_deadbeat(a, t, kk, pack_setup(ctrl.params, ctrl.bounds,
+                                                                       ctrl.k_nom))
+    return DeadbeatBatch(np.array(STATUSES, dtype=object)[st].astype(str), u, nxt, res, it)
+
+
+def _loop(ctrl: Deadbeat, a, t, kk) -> DeadbeatBatch:
+    n = len(a)
+    status, u, nxt = np.empty(n, dtype="<U10"), np.full((n, CONTROL.size), np.nan), np.full((n, 3), np.nan)
+    res, it = np.full(n, np.nan), np.zeros(n, dtype=int)
+    for i in range(n):
+        ctrl._last = None  # every row from the grid, as in C
+        r = ctrl.make_step(Apex(*a[i]), Apex(*t[i]), k=float(kk[i]) if ctrl.mode.name == "LLC" else None)
+        status[i], res[i], it[i] = r.status, r.residual if math.isfinite(r.residual) else np.nan, r.iterations
+        if r.control is not None:
+            u[i] = r.control.as_list()
+        if r.predicted is not None:
+            nxt[i] = r.predicted.as_list()
+    return DeadbeatBatch(status, u, nxt, res, it)

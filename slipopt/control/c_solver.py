@@ -1,0 +1,137 @@
+"""The deadbeat solver as C: the generated Functions of one problem, the configuration header
+that names them for the shipped driver ``slipopt_deadbeat.c``, and the driver itself.
+
+The driver (projected Gauss-Newton from the best points of a grid, then the status from the
+solution) is written once in C and used three ways: by the Python controllers' compiled
+Gauss-Newton (``GaussNewton``), by ``deadbeat_batch`` over many problems, and by the standalone
+code of ``slipopt codegen``. Everything it needs to know about one mode on one map comes from
+``slipopt_db_config.h``, written here from the layouts and the Functions, so that no position or
+size is written by hand in C.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..layouts import APEX, CONTROL, Layout
+from ..model import Params
+from .bounds import Bounds
+from .modes import DB_PARAM, Mode
+
+__all__ = ["SolverConfig", "write_solver", "config_header", "pack_setup", "SETUP", "DRIVER",
+           "HEADER", "N_STARTS", "GRID_ANGLES", "GRID_SECOND"]
+
+_HERE = Path(__file__).resolve().parent
+#: the driver's C source and its public header
+DRIVER, HEADER = _HERE / "slipopt_deadbeat.c", _HERE / "slipopt_deadbeat.h"
+#: grid points each solve starts Gauss-Newton from (as ``Deadbeat._gauss_newton``)
+N_STARTS = 3
+#: the grid of starting points (``Deadbeat._grid``): touchdown angles inside the box, by values
+#: of the mode's second control (stiffnesses geometrically)
+GRID_ANGLES, GRID_SECOND = 9, 3
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """What the driver is compiled for: the mode, whether the map keeps the mode's energy
+    balance (``Deadbeat.consistent``), the solver's constants and the defaults
+    ``slipopt_db_default_setup`` gives (params, bounds, the free mode's ``k_nom``)."""
+
+    mode: Mode
+    consistent: bool
+    target_rows: int
+    tol: float
+    stationary: float
+    max_iter: int
+    step_tol: float
+    cost_tol: float
+    n_alphas: int
+    no_decrease: float
+    params: Params = Params()
+    bounds: Bounds | None = None
+    k_nom: float | None = None
+
+
+def _c(x: float) -> str:
+    return repr(float(x)) if x == x and abs(x) != float("inf") else ("INFINITY" if x > 0 else "-INFINITY")
+
+
+def config_header(cfg: SolverConfig, fns: dict) -> str:
+    """``slipopt_db_config.h`` for the Functions ``fns`` (``gn_parts``: ``box``, ``r``, ``rv``,
+    ``rj``, ``update``, ``eval``, ``cost``)."""
+    ev = fns["eval"]
+    sizes = {k: max(getattr(f, k)() for f in fns.values()) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
+    pr, b = cfg.params, cfg.bounds or Bounds.default(cfg.params)
+    k_nom = pr.m * 500.0 if cfg.k_nom is None else cfg.k_nom
+    lines = ["/* slipopt_db_config.h: written by slipopt.control.c_solver for mode "
+             f"{cfg.mode.name}; do not edit */", "#ifndef SLIPOPT_DB_CONFIG_H",
+             "#define SLIPOPT_DB_CONFIG_H", ""]
+    for key, f in fns.items():
+        lines.append(f"int {f.name()}(const double** arg, double** res, long long int* iw, "
+                     f"double* w, int mem);")
+        lines.append(f"#define DB_{key.upper()} {f.name()}")
+    lines += ["", f"#define DB_NZ {ev.size1_in(0)}", f"#define DB_NP {DB_PARAM.size}",
+              f"#define DB_NU {CONTROL.size}", f"#define DB_NR {fns['r'].size1_out(0)}",
+              f"#define DB_NT {cfg.target_rows}", f"#define DB_NG {ev.size1_out(ev.index_out('g'))}"]
+    lines += [f"#define DB_{k.upper()} {v}" for k, v in sizes.items()]
+    lines += [f"#define DB_EV_{n} {i}" for i, n in enumerate(ev.name_out())]
+    for prefix, layout in (("P", DB_PARAM), ("U", CONTROL), ("APEX", APEX)):
+        lines += [f"#define DB_{prefix}_{f} {i}" for i, f in enumerate(layout.fields)]
+    mode = cfg.mode
+    lines += ["", f"#define DB_FREE_MODE {int(mode.name == 'free')}",
+              f"#define DB_SECOND_IS_STIFFNESS {int(len(mode.free) > 1 and mode.free[1].startswith('k'))}",
+              f"#define DB_CONSISTENT {int(cfg.consistent)}", f"#define DB_TOL {_c(cfg.tol)}",
+              f"#define DB_STATIONARY {_c(cfg.stationary)}", f"#define DB_MAX_ITER {cfg.max_iter}",
+              f"#define DB_STEP_TOL {_c(cfg.step_tol)}", f"#define DB_COST_TOL {_c(cfg.cost_tol)}",
+              f"#define DB_N_ALPHAS {cfg.n_alphas}", f"#define DB_NO_DECREASE {_c(cfg.no_decrease)}", f"#define DB_N_STARTS {N_STARTS}",
+              f"#define DB_GRID_ANGLES {GRID_ANGLES}", f"#define DB_GRID_SECOND {GRID_SECOND}",
+              f"#define DB_DEFAULT_M {_c(pr.m)}", f"#define DB_DEFAULT_L0 {_c(pr.l0)}",
+              f"#define DB_DEFAULT_G {_c(pr.g)}", f"#define DB_DEFAULT_F_WIND {_c(pr.f_wind)}",
+              f"#define DB_DEFAULT_K_NOM {_c(k_nom)}",
+              "#define DB_DEFAULT_ULO {" + ", ".join(_c(v) for v in b.lo) + "}",
+              "#define DB_DEFAULT_UHI {" + ", ".join(_c(v) for v in b.hi) + "}",
+              "", "#endif", ""]
+    return "\n".join(lines)
+
+
+def write_solver(folder: Path, fns: dict, cfg: SolverConfig, file: str, c_options: dict,
+                 extra_c: str = "") -> list[str]:
+    """Write the Functions ``fns`` into ``folder / file`` (``c_options`` for the code
+    generator, ``extra_c`` appended), the configuration header, and a copy of the driver and its
+    header; returns the C sources to compile."""
+    folder = Path(folder)
+    cg = ca.CodeGenerator(file, dict(c_options))
+    for f in fns.values():
+        cg.add(f)
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        cg.generate(tmp + os.sep)
+        for src in Path(tmp).iterdir():
+            if src.name == file and extra_c:
+                with open(src, "a") as fh:
+                    fh.write(extra_c)
+            os.replace(src, folder / src.name)
+    (folder / "slipopt_db_config.h").write_text(config_header(cfg, fns))
+    for f in (DRIVER, HEADER):
+        shutil.copyfile(f, folder / f.name)
+    return [file, DRIVER.name]
+
+
+#: ``slipopt_db_setup`` as a vector (the struct's fields in order): the physical parameters,
+#: the free mode's nominal stiffness and the bounds ``U``
+SETUP = Layout("DB_SETUP", ("m", "l0", "g", "f_wind", "k_nom")
+               + tuple(f"lo_{f}" for f in CONTROL.fields) + tuple(f"hi_{f}" for f in CONTROL.fields))
+
+
+def pack_setup(params: Params, bounds: Bounds, k_nom: float) -> np.ndarray:
+    """The ``slipopt_db_setup`` of ``params``, ``bounds`` and ``k_nom`` (``SETUP``)."""
+    v = dict(m=params.m, l0=params.l0, g=params.g, f_wind=params.f_wind, k_nom=k_nom)
+    v.update({f"lo_{f}": bounds.lo[i] for i, f in enumerate(CONTROL.fields)})
+    v.update({f"hi_{f}": bounds.hi[i] for i, f in enumerate(CONTROL.fields)})
+    return SETUP.pack(v)

@@ -1,0 +1,361 @@
+/* slipopt's deadbeat solver in C (slipopt_deadbeat.h): the driver of the generated Functions of
+   one deadbeat problem. slipopt_db_config.h, written by slipopt for one mode and one map, names
+   those Functions, their sizes and output positions, the layouts' positions and the constants
+   (slipopt.control.c_solver); everything else is here, once, for the Python controllers, the
+   batch solver and the standalone program alike.
+
+   Projected Gauss-Newton (slipopt.control.gauss_newton): at z, clipped into its box, the
+   residual r and its Jacobian J, the step dz of the generated update, and the longest of the
+   steps 1, 1/2, ..., 1/256 that lowers |r|^2 / 2 after clipping (the same choice as the SX
+   iteration the virtual machine runs). A row stops when no control moved by more than STEP_TOL
+   of its range, or the cost is below COST_TOL. */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+
+#include "slipopt_db_config.h"
+#include "slipopt_deadbeat.h"
+
+#ifndef CASADI_SYMBOL_EXPORT
+#if defined(_WIN32)
+#define CASADI_SYMBOL_EXPORT __declspec(dllexport)
+#else
+#define CASADI_SYMBOL_EXPORT __attribute__((visibility("default")))
+#endif
+#endif
+
+/* the work memory of one call of any generated Function of the problem */
+typedef struct {
+  const double* arg[DB_SZ_ARG];
+  double* res[DB_SZ_RES];
+  long long iw[DB_SZ_IW > 0 ? DB_SZ_IW : 1];
+  double w[DB_SZ_W > 0 ? DB_SZ_W : 1];
+} db_work;
+
+static int db_box(db_work* m, const double* p, const double* ulo, const double* uhi, double* lb,
+                  double* ub) {
+  m->arg[0] = p; m->arg[1] = ulo; m->arg[2] = uhi;
+  m->res[0] = lb; m->res[1] = ub;
+  return DB_BOX(m->arg, m->res, m->iw, m->w, 0);
+}
+
+static double db_half_sumsqr(const double* r) {
+  double c = 0;
+  for (int i = 0; i < DB_NR; ++i) c += r[i] * r[i];
+  return 0.5 * c;
+}
+
+static void db_clip(double* z, const double* lb, const double* ub) {
+  for (int j = 0; j < DB_NZ; ++j) z[j] = fmin(fmax(z[j], lb[j]), ub[j]);
+}
+
+/* Gauss-Newton from z (overwritten with the solution); returns the flag of the generated code
+   (0 on success). The full step is tried with the Jacobian: taken (the usual case near a
+   solution), its residual and Jacobian start the next iteration. */
+static int db_gn(db_work* m, double* z, const double* p, const double* ulo, const double* uhi,
+                 long long max_iter, double step_tol, double cost_tol, long long* iters,
+                 double* cost) {
+  double lb[DB_NZ], ub[DB_NZ], span[DB_NZ], r[DB_NR], J[DB_NR * DB_NZ], dz[DB_NZ], zt[DB_NZ],
+      rt[DB_NR], Jt[DB_NR * DB_NZ], held[DB_NZ], pgrad = 0;
+  int flag = db_box(m, p, ulo, uhi, lb, ub);
+  if (flag) return flag;
+  for (int j = 0; j < DB_NZ; ++j) span[j] = fmax(ub[j] - lb[j], 1e-300);
+  db_clip(z, lb, ub);
+  *iters = 0;
+  *cost = NAN;
+  m->arg[0] = z; m->arg[1] = p;
+  m->res[0] = r; m->res[1] = J;
+  if ((flag = DB_RJ(m->arg, m->res, m->iw, m->w, 0))) return flag;
+  while (*iters < max_iter) {
+    double c0 = db_half_sumsqr(r), c_new = c0;
+    m->arg[0] = z; m->arg[1] = lb; m->arg[2] = ub; m->arg[3] = r; m->arg[4] = J;
+    m->res[0] = dz; m->res[1] = &pgrad; m->res[2] = held;
+    if ((flag = DB_UPDATE(m->arg, m->res, m->iw, m->w, 0))) return flag;
+    double a = 1.0, step = 0.0;
+    int taken = 0, have_j = 0;
+    /* the decrease the linearised residual promises: below the rounding of the cost, no step
+       can show one (a least-squares minimum to machine precision), and none is tried */
+    double pred = 0;
+    for (int i = 0; i < DB_NR; ++i) {
+      double jd = 0;
+      for (int j = 0; j < DB_NZ; ++j) jd += J[i + DB_NR * j] * dz[j];
+      pred -= r[i] * jd + 0.5 * jd * jd;
+    }
+    int worth = pred > DB_NO_DECREASE * c0;
+    for (int t = 0; worth && t < DB_N_ALPHAS && !taken; ++t, a *= 0.5) {
+      for (int j = 0; j < DB_NZ; ++j) zt[j] = z[j] + a * dz[j];
+      db_clip(zt, lb, ub);
+      m->arg[0] = zt; m->arg[1] = p;
+      m->res[0] = rt; m->res[1] = t == 0 ? Jt : NULL;
+      if ((flag = (t == 0 ? DB_RJ : DB_R)(m->arg, m->res, m->iw, m->w, 0))) return flag;
+      double ct = db_half_sumsqr(rt);
+      if (ct < c0) {  /* false for NaN: a step out of the map's domain is never taken */
+        for (int j = 0; j < DB_NZ; ++j) {
+          double d = fabs(zt[j] - z[j]) / span[j];
+          if (d > step) step = d;
+          z[j] = zt[j];
+        }
+        for (int i = 0; i < DB_NR; ++i) r[i] = rt[i];
+        have_j = t == 0;
+        if (have_j)
+          for (int i = 0; i < DB_NR * DB_NZ; ++i) J[i] = Jt[i];
+        c_new = ct;
+        taken = 1;
+      }
+    }
+    ++*iters;
+    *cost = c_new;
+    if (step <= step_tol || c_new <= cost_tol) break;
+    if (taken && !have_j) {  /* a shortened step: its Jacobian is still to come */
+      m->arg[0] = z; m->arg[1] = p;
+      m->res[0] = r; m->res[1] = J;
+      if ((flag = DB_RJ(m->arg, m->res, m->iw, m->w, 0))) return flag;
+    }
+  }
+  return 0;
+}
+
+/* Gauss-Newton on rows i0 <= i < i1 (the Python controllers' solver): z0, p, ulo, uhi row by
+   row; z_out and info = (iterations, cost) row by row. */
+CASADI_SYMBOL_EXPORT int slipopt_db_gn_rows(const double* z0, const double* p, const double* ulo,
+                                            const double* uhi, double* z_out, double* info,
+                                            long long max_iter, double step_tol, double cost_tol,
+                                            long long i0, long long i1) {
+  db_work* m = malloc(sizeof(db_work));
+  if (!m) return 2;
+  int flag = 0;
+  for (long long i = i0; i < i1 && !flag; ++i) {
+    double* z = z_out + i * DB_NZ;
+    long long it = 0;
+    double cost = 0;
+    for (int j = 0; j < DB_NZ; ++j) z[j] = z0[i * DB_NZ + j];
+    flag = db_gn(m, z, p + i * DB_NP, ulo + i * DB_NU, uhi + i * DB_NU, max_iter, step_tol,
+                 cost_tol, &it, &cost);
+    info[2 * i] = (double)it;
+    info[2 * i + 1] = cost;
+  }
+  free(m);
+  return flag;
+}
+
+/* --- one deadbeat solve ------------------------------------------------------------------ */
+
+typedef struct {
+  double z[DB_NZ];
+  double u[DB_NU];
+  double apex[3];
+  double residual;
+  int status;
+  int violates;  /* a constraint the box cannot hold (TPSC's k_d) is violated */
+} db_solution;
+
+static int db_tight(double v, double b) {
+  return isfinite(b) && fabs(v - b) <= 1e-9 * fmax(1.0, fabs(b));
+}
+
+/* The status of the solution z: slipopt.control.deadbeat.Deadbeat._judge on flat ground. */
+static int db_judge(db_work* m, const double* z, const double* p, const double* ulo,
+                    const double* uhi, int consistent, db_solution* s) {
+  double valid = 0, rnorm = NAN, pgrad = NAN, n_held = 0, n_at_bound = 0;
+  double g[DB_NG], g_lo[DB_NG], g_hi[DB_NG];
+  for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = NULL;
+  m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
+  m->res[DB_EV_u] = s->u;
+  m->res[DB_EV_apex_next] = s->apex;
+  m->res[DB_EV_valid] = &valid;
+  m->res[DB_EV_g] = g;
+  m->res[DB_EV_g_lo] = g_lo;
+  m->res[DB_EV_g_hi] = g_hi;
+  m->res[DB_EV_rnorm] = &rnorm;
+  m->res[DB_EV_target_rnorm] = &s->residual;
+  m->res[DB_EV_pgrad] = &pgrad;
+  m->res[DB_EV_n_held] = &n_held;
+  m->res[DB_EV_n_at_bound] = &n_at_bound;
+  int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
+  for (int j = 0; j < DB_NZ; ++j) s->z[j] = z[j];
+  s->violates = 0;
+  int finite = isfinite(rnorm) && isfinite(s->residual);
+  for (int j = 0; j < DB_NU; ++j) finite = finite && isfinite(s->u[j]);
+  for (int j = 0; j < 3; ++j) finite = finite && isfinite(s->apex[j]);
+  if (flag || !finite || valid < 0.5) return s->status = SLIPOPT_DB_FAILED;
+  int g_ok = 1, g_active = 0;
+  for (int j = 0; j < DB_NG; ++j) {
+    g_ok = g_ok && g[j] >= g_lo[j] - 1e-9 * fabs(g_lo[j]) - 1e-12 &&
+           g[j] <= g_hi[j] + 1e-9 * fabs(g_hi[j]) + 1e-12;
+    g_active = g_active || db_tight(g[j], g_lo[j]) || db_tight(g[j], g_hi[j]);
+  }
+  s->violates = !g_ok;
+  int held = n_held > 0 || !g_ok || g_active;
+  /* the mirror root: a predicted apex moving against the target's speed is never reached */
+  double vt = p[DB_P_vx_target];
+  int mirror = vt != 0 && s->apex[DB_APEX_vx] * vt <= 0;
+  if (rnorm <= DB_TOL && g_ok && !mirror) return s->status = SLIPOPT_DB_OK;
+  if (consistent || DB_FREE_MODE) {
+    if (held || n_at_bound > 0 || pgrad <= DB_STATIONARY) return s->status = SLIPOPT_DB_INFEASIBLE;
+    return s->status = SLIPOPT_DB_FAILED;
+  }
+  if (pgrad <= DB_STATIONARY && n_at_bound == 0 && !held && !mirror)
+    return s->status = SLIPOPT_DB_OK;
+  if (held || n_at_bound > 0) return s->status = SLIPOPT_DB_INFEASIBLE;
+  return s->status = SLIPOPT_DB_FAILED;
+}
+
+/* point b of numpy.geomspace(lo, hi, DB_GRID_SECOND) */
+static double db_geomspace(double lo, double hi, int b) {
+  if (b == 0) return lo;
+  if (b == DB_GRID_SECOND - 1) return hi;
+  double a = log10(lo);
+  return pow(10.0, b * ((log10(hi) - a) / (DB_GRID_SECOND - 1)) + a);
+}
+
+/* slipopt.control.deadbeat.Deadbeat._grid: DB_GRID_ANGLES touchdown angles inside the box by
+   DB_GRID_SECOND values of the second control (stiffness geometrically); the free mode: legs at
+   rest length, DB_GRID_SECOND stiffnesses. */
+static int db_grid(const double* lb, const double* ub, const double* p, double* pts) {
+  int n = 0;
+  /* the same numbers as numpy's linspace and geomspace in Deadbeat._grid */
+  double th_step = (ub[0] - lb[0]) / (DB_GRID_ANGLES + 1);
+  for (int a = 1; a <= DB_GRID_ANGLES; ++a) {
+    double th = a * th_step + lb[0];
+    for (int b = 0; b < DB_GRID_SECOND; ++b) {
+      double* z = pts + DB_NZ * n++;
+#if DB_FREE_MODE
+      double k_lo = fmax(lb[DB_U_k_c], lb[DB_U_k_d]), k_hi = fmin(ub[DB_U_k_c], ub[DB_U_k_d]);
+      double legs = fmin(fmax(p[DB_P_l0], fmax(lb[DB_U_r_td], lb[DB_U_r_lo])),
+                         fmin(ub[DB_U_r_td], ub[DB_U_r_lo]));
+      double k = db_geomspace(k_lo, k_hi, b);
+      z[DB_U_theta_td] = th; z[DB_U_r_td] = legs; z[DB_U_r_lo] = legs;
+      z[DB_U_k_c] = k; z[DB_U_k_d] = k;
+#else
+      (void)p;
+      z[0] = th;
+#if DB_SECOND_IS_STIFFNESS
+      z[1] = db_geomspace(fmax(lb[1], 1e-9), ub[1], b);
+#else
+      z[1] = (b + 1) * ((ub[1] - lb[1]) / (DB_GRID_SECOND + 1)) + lb[1];
+#endif
+#endif
+    }
+  }
+  return n;
+}
+
+/* a key better solutions sort first by (Deadbeat._Solution.key): allowed, status, residual */
+static int db_better(const db_solution* a, const db_solution* b) {
+  if (a->violates != b->violates) return a->violates < b->violates;
+  if (a->status != b->status) return a->status < b->status;
+  return a->residual < b->residual;  /* NaN never wins */
+}
+
+static int db_solve_p(db_work* m, const double* p, const double* ulo, const double* uhi,
+                      int consistent, slipopt_db_result* out) {
+#define DB_GRID (DB_GRID_ANGLES * DB_GRID_SECOND)
+  double lb[DB_NZ], ub[DB_NZ], pts[DB_GRID * DB_NZ], key[DB_GRID];
+  int invalid[DB_GRID], best[DB_N_STARTS];
+  int flag = db_box(m, p, ulo, uhi, lb, ub);
+  int n = flag ? 0 : db_grid(lb, ub, p, pts);
+  /* the grid's points by the residual of their targets, valid ones first (Deadbeat._best_start) */
+  for (int i = 0; i < n && !flag; ++i) {
+    double r[DB_NR], valid = 0, c = 0;
+    m->arg[0] = pts + DB_NZ * i; m->arg[1] = p;
+    m->res[0] = r; m->res[1] = &valid;
+    flag = DB_RV(m->arg, m->res, m->iw, m->w, 0);
+    for (int j = 0; j < DB_NT; ++j) c += r[j] * r[j];
+    invalid[i] = !(valid > 0.5);
+    key[i] = invalid[i] || !isfinite(c) ? INFINITY : sqrt(c);
+  }
+  int n_best = 0;
+  for (int t = 0; t < DB_N_STARTS && t < n; ++t) {
+    int pick = -1;
+    for (int i = 0; i < n; ++i) {
+      int used = 0;
+      for (int s = 0; s < n_best; ++s) used = used || best[s] == i;
+      if (used) continue;
+      if (pick < 0 || invalid[i] < invalid[pick] ||
+          (invalid[i] == invalid[pick] && key[i] < key[pick]))
+        pick = i;
+    }
+    best[n_best++] = pick;
+  }
+  /* Gauss-Newton from each start in turn: the first that reaches the target, else the best */
+  db_solution sol, top;
+  int have = 0;
+  out->iterations = 0;
+  for (int t = 0; t < n_best && !flag; ++t) {
+    double z[DB_NZ], cost;
+    long long it = 0;
+    for (int j = 0; j < DB_NZ; ++j) z[j] = pts[DB_NZ * best[t] + j];
+    flag = db_gn(m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost);
+    out->iterations += it;
+    if (flag) break;
+    db_judge(m, z, p, ulo, uhi, consistent, &sol);
+    if (!have || db_better(&sol, &top)) top = sol;
+    have = 1;
+    if (top.status == SLIPOPT_DB_OK && !top.violates) break;
+  }
+  if (!have) {
+    for (int j = 0; j < DB_NU; ++j) out->u[j] = NAN;
+    for (int j = 0; j < 3; ++j) out->apex[j] = NAN;
+    out->residual = NAN;
+    return out->status = SLIPOPT_DB_FAILED;
+  }
+  for (int j = 0; j < DB_NU; ++j) out->u[j] = top.u[j];
+  for (int j = 0; j < 3; ++j) out->apex[j] = top.apex[j];
+  out->residual = top.residual;
+  return out->status = top.status;
+}
+
+static void db_pack(const slipopt_db_setup* s, const double apex[3], const double target[3],
+                    double k, double* p) {
+  p[DB_P_x] = apex[DB_APEX_x]; p[DB_P_y] = apex[DB_APEX_y]; p[DB_P_vx] = apex[DB_APEX_vx];
+  p[DB_P_x_target] = target[DB_APEX_x]; p[DB_P_y_target] = target[DB_APEX_y];
+  p[DB_P_vx_target] = target[DB_APEX_vx];
+  p[DB_P_k] = k; p[DB_P_y_ground] = 0.0;
+  p[DB_P_m] = s->m; p[DB_P_l0] = s->l0; p[DB_P_g] = s->g; p[DB_P_f_wind] = s->f_wind;
+  p[DB_P_k_nom] = s->k_nom;
+}
+
+void slipopt_db_default_setup(slipopt_db_setup* s) {
+  static const double ulo[DB_NU] = DB_DEFAULT_ULO, uhi[DB_NU] = DB_DEFAULT_UHI;
+  s->m = DB_DEFAULT_M; s->l0 = DB_DEFAULT_L0; s->g = DB_DEFAULT_G;
+  s->f_wind = DB_DEFAULT_F_WIND; s->k_nom = DB_DEFAULT_K_NOM;
+  for (int j = 0; j < DB_NU; ++j) { s->ulo[j] = ulo[j]; s->uhi[j] = uhi[j]; }
+}
+
+CASADI_SYMBOL_EXPORT int slipopt_db_solve(const slipopt_db_setup* setup, const double apex[3],
+                                          const double target[3], double k,
+                                          slipopt_db_result* out) {
+  db_work m;
+  double p[DB_NP];
+  db_pack(setup, apex, target, k, p);
+  return db_solve_p(&m, p, setup->ulo, setup->uhi, DB_CONSISTENT && setup->f_wind == 0, out);
+}
+
+const char* slipopt_db_status_name(int status) {
+  return status == SLIPOPT_DB_OK ? "ok" : status == SLIPOPT_DB_INFEASIBLE ? "infeasible" : "failed";
+}
+
+/* Deadbeat solves on rows i0 <= i < i1 (slipopt.control.batch): apex, target (3 per row), k (one
+   per row), the setup shared; u (5 per row), apex_next (3 per row) and info = (residual, status,
+   iterations) per row. */
+CASADI_SYMBOL_EXPORT int slipopt_db_solve_rows(const slipopt_db_setup* setup, const double* apex,
+                                               const double* target, const double* k, double* u,
+                                               double* apex_next, double* info, long long i0,
+                                               long long i1) {
+  db_work* m = malloc(sizeof(db_work));
+  if (!m) return 2;
+  int consistent = DB_CONSISTENT && setup->f_wind == 0;
+  for (long long i = i0; i < i1; ++i) {
+    double p[DB_NP];
+    slipopt_db_result r;
+    db_pack(setup, apex + 3 * i, target + 3 * i, k[i], p);
+    db_solve_p(m, p, setup->ulo, setup->uhi, consistent, &r);
+    for (int j = 0; j < DB_NU; ++j) u[DB_NU * i + j] = r.u[j];
+    for (int j = 0; j < 3; ++j) apex_next[3 * i + j] = r.apex[j];
+    info[3 * i] = r.residual;
+    info[3 * i + 1] = (double)r.status;
+    info[3 * i + 2] = (double)r.iterations;
+  }
+  free(m);
+  return 0;
+}

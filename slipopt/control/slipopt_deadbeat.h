@@ -1,0 +1,57 @@
+/* slipopt's deadbeat solver in C: the control that takes the SLIP from one apex to a target apex
+   (position, height, speed) on flat ground, for one mode on one stance map.
+
+   It is the solver slipopt's Python controllers run (slipopt.control.gauss_newton) and the one
+   `slipopt codegen` writes for robots: projected Gauss-Newton with backtracking from the best
+   points of a grid of starting points, and a status decided from the solution itself (the
+   residual, the bounds held, the gradient), never from an iteration count. It needs libc and
+   libm only, allocates nothing, and is re-entrant (each call works in its own stack memory).
+
+   Vectors: apex and target (x, y, vx) [m, m, m/s]; the control u in slipopt's CONTROL layout
+   (theta_td [rad], r_td [m], r_lo [m], k_c [N/m], k_d [N/m]); the bounds ulo, uhi in the same
+   layout. */
+#ifndef SLIPOPT_DEADBEAT_H
+#define SLIPOPT_DEADBEAT_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* the statuses of slipopt.control.deadbeat */
+#define SLIPOPT_DB_OK 0          /* the target is reached (or, on a map that does not keep the
+                                    mode's energy balance, the least-squares minimum) */
+#define SLIPOPT_DB_INFEASIBLE 1  /* the bounds or the mode keep the target out of reach; the
+                                    control is the allowed one closest to the target */
+#define SLIPOPT_DB_FAILED 2      /* neither: the solver stopped short, or the map left its domain */
+
+typedef struct {
+  double m, l0, g;     /* mass [kg], leg rest length [m], gravity [m/s^2] */
+  double f_wind;       /* horizontal wind force [N] */
+  double k_nom;        /* the free mode's nominal stiffness [N/m] */
+  double ulo[5], uhi[5];  /* the bounds U of every control (CONTROL layout) */
+} slipopt_db_setup;
+
+typedef struct {
+  double u[5];         /* the control (CONTROL layout) */
+  double apex[3];      /* the next apex the map predicts for u (x, y, vx) */
+  double residual;     /* weighted distance of apex from the target: positions in l0, speed in
+                          sqrt(g l0) */
+  int status;          /* SLIPOPT_DB_OK, _INFEASIBLE or _FAILED */
+  long long iterations;  /* Gauss-Newton iterations, summed over the starting points */
+} slipopt_db_result;
+
+/* The setup the code was generated with (its params and bounds). */
+void slipopt_db_default_setup(slipopt_db_setup* setup);
+
+/* One deadbeat solve from `apex` to `target`; `k` is LLC's fixed stiffness [N/m] (ignored by
+   the other modes). Returns the status (also in out->status). */
+int slipopt_db_solve(const slipopt_db_setup* setup, const double apex[3], const double target[3],
+                     double k, slipopt_db_result* out);
+
+/* The name of the status code: "ok", "infeasible" or "failed". */
+const char* slipopt_db_status_name(int status);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
