@@ -266,7 +266,7 @@ def _parser() -> argparse.ArgumentParser:
                    interrupt="slipopt accuracy: interrupted; run again to resume from the cached chunks")
     p = sub.add_parser("codegen", help="write a map and its deadbeat solver as standalone C")
     p.add_argument("--model", required=True, help="a stance map (slipopt models)")
-    p.add_argument("--mode", default="LSC", help="LLC, LSC or TPSC (default LSC)")
+    p.add_argument("--mode", default="LSC", help="LLC, LSC, TPSC or free (default LSC)")
     p.add_argument("--out", required=True, help="folder to write into (created if needed)")
     p.add_argument("--params", help='physical parameters compiled in, JSON: {"m": 1, "l0": 1, ...}')
     p.add_argument("--bounds", help='bounds U compiled in, JSON: {"k": [100, 6000], ...}')

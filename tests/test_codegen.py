@@ -16,6 +16,8 @@ from slipopt import Apex, Params
 from slipopt.codegen import compiled_function, generate
 from slipopt.codegen.standalone import _jacobian, map_entries
 from slipopt.control import Deadbeat, deadbeat_batch
+from slipopt.control.deadbeat import _Candidate
+from slipopt.control.problem import effort
 from slipopt.layouts import APEX, CONTROL
 from slipopt.maps.functions import functions
 from tests.helpers import random_steps
@@ -259,7 +261,7 @@ def _cli(*args, **kw):
 
 
 @pytest.mark.parametrize("args,why", [
-    (["--model", "momentum_vs", "--mode", "free"], "free mode"),
+    (["--model", "momentum_vs", "--mode", "FREE"], "unknown mode"),
     (["--model", "exact"], "exact"),
     (["--model", "nope"], "nope"),
     (["--model", "geyer", "--mode", "TPSC"], "two-phase"),
@@ -315,3 +317,37 @@ def test_cli_codegen_writes_the_folder(tmp_path):
     assert "#define DB_DEFAULT_M 2.0" in cfg
     assert "#define DB_DEFAULT_ULO {-1.0, 0.8, 0.8, 200.0, 200.0}" in cfg
     assert "m = 2.0 kg" in (out / "README.md").read_text()
+
+
+def _effort(u):
+    """The free mode's cost of a control, by its one definition (slipopt.control.problem)."""
+    p = Deadbeat("free", "momentum_vs")._p(A, A, 0.0, 0.0)  # l0 and k_nom are what it reads
+    return float(effort(CONTROL.unpack(np.asarray(u, dtype=float)), p))
+
+
+@needs_cc
+def test_standalone_free_mode_is_the_least_effort(tmp_path):
+    """The free mode in C is generated sqpmethod started from Gauss-Newton's answer, judged by
+    slipopt (Gauss-Newton's answer stays when sqpmethod's is not ok): it must equal the Python
+    controller's sqpmethod path, reach the target, and cost no more effort than the first
+    control Gauss-Newton finds."""
+    generate("momentum_vs", "free", tmp_path)
+    subprocess.run(["make", "-s", "-C", str(tmp_path), "deadbeat"], check=True, capture_output=True)
+    apex, target, _ = _targets("momentum_vs", "TPSC", 5, seed=9)
+    lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target))
+    p = _run(tmp_path / "deadbeat", lines)
+    rows = [line.split() for line in p.stdout.splitlines()]
+    assert [r[-1] for r in rows] == ["ok"] * len(apex), p.stderr
+    by = []
+    for a, t, row in zip(apex, target, rows):
+        u = np.array([float(v) for v in row[:5]])
+        r = Deadbeat("free", "momentum_vs", solver="sqpmethod").make_step(Apex(*a), Apex(*t))
+        assert r.status == "ok"
+        by.append(r.solver)
+        assert np.max(np.abs(u - r.control.as_list()) / np.maximum(1, np.abs(u))) <= 1e-8
+        assert np.max(np.abs(np.array([float(v) for v in row[5:8]]) - t)) <= 1e-8
+        ctrl = Deadbeat("free", "momentum_vs")
+        gn = ctrl._gauss_newton(ctrl._p(Apex(*a), Apex(*t), 0.0, 0.0), [], _Candidate(0, 0.0))
+        assert gn.status == "ok"
+        assert _effort(u) <= _effort(gn.ev["u"][0]) + 1e-12
+    assert by.count("sqpmethod") >= 2  # the least effort, not only a control that reaches

@@ -18,9 +18,9 @@ What is written into the output folder:
 ====================  =========================================================================
 
 Which CasADi solvers generate self-contained C (docs/codegen.md): SX Functions and slipopt's
-Gauss-Newton driver (used here); ``nlpsol("sqpmethod")`` with ``qrqp`` generates libm-only C as
-well, but its own success flag is not a status; IPOPT's generated code calls libipopt and
-cannot run without it.
+Gauss-Newton driver (every mode); ``nlpsol("sqpmethod")`` with ``qrqp`` generates libm-only C as
+well, and gives the free mode its least effort, judged by the driver (its own success flag is
+not a status); IPOPT's generated code calls libipopt and cannot run without it.
 """
 
 from __future__ import annotations
@@ -43,8 +43,8 @@ from .export import OPTIONS, CEntry, write_c
 
 __all__ = ["generate", "map_entries", "FILES", "MODES"]
 
-#: the modes the standalone solver covers (the free mode's minimum effort needs an NLP solver)
-MODES = ("LLC", "LSC", "TPSC")
+#: the modes the standalone solver covers (the free mode by generated sqpmethod)
+MODES = ("LLC", "LSC", "TPSC", "free")
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: the files ``generate`` writes, apart from the generated C and headers
 FILES = ("main.c", "apex_map_main.c", "bench.c", "Makefile", "README.md")
@@ -97,8 +97,7 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
         raise ValueError("codegen writes the stance maps' controllers; the exact model's "
                          "controller starts from a map's solution and is not generated")
     if mode not in MODES:
-        raise ValueError(f"codegen covers the modes {', '.join(MODES)}, not {mode!r}: the free "
-                         "mode's minimum effort needs an NLP solver (docs/codegen.md)")
+        raise ValueError(f"unknown mode {mode!r}; codegen covers the modes {', '.join(MODES)}")
     bounds = bounds if isinstance(bounds, Bounds) else Bounds.from_dict(bounds, params)
     # the controller checks the mode against the map and the bounds against the mode
     ctrl = Deadbeat(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, **options)
@@ -112,7 +111,10 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     maps = map_entries(model, **options)
     written = write_c([CEntry(f, "slipopt_map") for f in maps], out)
     problem = ctrl._gn.problem
-    parts = gn_parts(problem, f"slipopt_db_{mode}_{model}")
+    prefix = f"slipopt_db_{mode}_{model}"
+    parts = gn_parts(problem, prefix)
+    if mode == "free":  # the least effort: sqpmethod with qrqp, generated (libm only)
+        parts["nlp"] = ctrl.nlp.solve_function("sqpmethod", f"{prefix}_nlp")
     cfg = solver_config(problem, params=params, bounds=bounds, k_nom=ctrl.k_nom)
     write_solver(out, parts, cfg, "slipopt_db.c", OPTIONS)
     written += [out / n for n in ("slipopt_db.c", "slipopt_db.h", "slipopt_db_config.h",
@@ -126,6 +128,11 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
                   m=params.m, l0=params.l0, g=params.g, f_wind=params.f_wind,
                   k_arg="500.0" if llc else "0.0", max_iter=cfg.max_iter, tol=cfg.tol,
                   grid=GRID_ANGLES * GRID_SECOND,
+                  free_step=("then the least effort by the generated sqpmethod from there,"
+                             if mode == "free" else ""),
+                  reentrant=("it is not re-entrant: the generated sqpmethod keeps its memory in a "
+                             "static pool, so one solve runs at a time" if mode == "free" else
+                             "it is re-entrant"),
                   stack_kb=max(1, round(8 * (sw + 64) / 1024)),
                   bounds_table="\n".join(f"| `{f}` | {bounds.lo[i]:g} | {bounds.hi[i]:g} |"
                                          for i, f in enumerate(CONTROL.fields)),

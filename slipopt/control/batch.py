@@ -5,10 +5,10 @@ Each row is solved by the C driver of ``slipopt.control.c_solver``, the same cod
 controller's Gauss-Newton runs and ``slipopt codegen`` ships: the three best points of the
 controller's grid, projected Gauss-Newton from each in turn until one reaches the target, and
 the status from the solution (``Deadbeat._judge`` on flat ground). The rows are spread over the
-machine's cores. What the batch does not do, the single solve can: terrains (the ground is flat at
-height 0), the exact model, the free mode's minimum effort, and IPOPT's rescue of a solve
-Gauss-Newton cannot finish (a row the controller's ``auto`` solver would hand to IPOPT is
-``failed`` here). Where both report ``ok`` their controls agree to 1e-8.
+machine's cores. What the batch does not do, the single solve can: terrains (the ground is flat
+at height 0), the exact model, the free mode's least effort (sqpmethod, one solve at a time),
+and IPOPT's rescue of a solve Gauss-Newton cannot finish (a row the controller's ``auto`` solver
+would hand to IPOPT is ``failed`` here). Where both report ``ok`` their controls agree to 1e-8.
 """
 
 from __future__ import annotations
@@ -106,8 +106,9 @@ def deadbeat_batch(mode: str, model: str, apex, target, k=None, params: Params =
         raise ValueError("deadbeat_batch solves on the stance maps; the exact model is "
                          "Deadbeat(mode, 'exact').make_step, one step at a time")
     if mode == "free":
-        raise ValueError("deadbeat_batch covers LLC, LSC and TPSC: the free mode's minimum effort "
-                         "needs an NLP solver (Deadbeat('free', ...).make_step)")
+        raise ValueError("deadbeat_batch covers LLC, LSC and TPSC: the free mode's least effort "
+                         "needs sqpmethod, whose generated code is not re-entrant (one at a time: "
+                         "Deadbeat('free', ...).make_step, or slipopt codegen --mode free)")
     ctrl = _controller(mode, model, params, bounds, k_nom, options)
     a, t = _rows("apex", apex), _rows("target", target)
     n = max(len(a), len(t))

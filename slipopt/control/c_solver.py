@@ -65,7 +65,8 @@ def _c(x: float) -> str:
 
 def config_header(cfg: SolverConfig, fns: dict) -> str:
     """``slipopt_db_config.h`` for the Functions ``fns`` (``gn_parts``: ``box``, ``r``, ``rv``,
-    ``rj``, ``update``, ``eval``, ``cost``)."""
+    ``rj``, ``update``, ``eval``, ``cost``; and ``nlp``, ``NLP.solve_function``, for the free
+    mode's minimum effort)."""
     ev = fns["eval"]
     sizes = {k: max(getattr(f, k)() for f in fns.values()) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
     pr, b = cfg.params, cfg.bounds or Bounds.default(cfg.params)
@@ -77,6 +78,10 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
         lines.append(f"int {f.name()}(const double** arg, double** res, long long int* iw, "
                      f"double* w, int mem);")
         lines.append(f"#define DB_{key.upper()} {f.name()}")
+    if "nlp" in fns:  # a solver Function keeps memory: checked out per call
+        name = fns["nlp"].name()
+        lines += [f"int {name}_checkout(void);", f"void {name}_release(int mem);",
+                  f"#define DB_NLP_CHECKOUT {name}_checkout", f"#define DB_NLP_RELEASE {name}_release"]
     lines += ["", f"#define DB_NZ {ev.size1_in(0)}", f"#define DB_NP {DB_PARAM.size}",
               f"#define DB_NU {CONTROL.size}", f"#define DB_NR {fns['r'].size1_out(0)}",
               f"#define DB_NT {cfg.target_rows}", f"#define DB_NG {ev.size1_out(ev.index_out('g'))}"]
@@ -86,6 +91,7 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
         lines += [f"#define DB_{prefix}_{f} {i}" for i, f in enumerate(layout.fields)]
     mode = cfg.mode
     lines += ["", f"#define DB_FREE_MODE {int(mode.name == 'free')}",
+              f"#define DB_HAS_NLP {int('nlp' in fns)}",
               f"#define DB_SECOND_IS_STIFFNESS {int(len(mode.free) > 1 and mode.free[1].startswith('k'))}",
               f"#define DB_CONSISTENT {int(cfg.consistent)}", f"#define DB_TOL {_c(cfg.tol)}",
               f"#define DB_STATIONARY {_c(cfg.stationary)}", f"#define DB_MAX_ITER {cfg.max_iter}",

@@ -90,6 +90,23 @@ class NLP:
                                             _options(kind, self.verbose))
         return self._solvers[kind]
 
+    def solve_function(self, kind: str = "sqpmethod", name: str | None = None) -> ca.Function:
+        """``(z0, p, ulo, uhi) -> z``: one solve on flat ground (no toe segment) from ``z0``,
+        bounds and all, as one MX Function: what ``slipopt codegen`` writes for the free mode
+        (``sqpmethod`` with ``qrqp`` generates libm-only C). Its solver's own flag is not
+        returned: the caller judges ``z``."""
+        pr = self.problem
+        z0 = ca.MX.sym("z0", pr.z.numel())
+        p, ulo, uhi = (ca.MX.sym(n, v.numel()) for n, v in (("p", pr.p), ("ulo", pr.ulo), ("uhi", pr.uhi)))
+        lbz, ubz, glo, ghi = self.bounds(p, ulo, uhi)
+        zeros = ca.MX.zeros
+        lbg = ca.vertcat(zeros(self.n_events), glo, -ca.inf, zeros(self.n_target))
+        ubg = ca.vertcat(zeros(self.n_events), ghi, ca.inf, zeros(self.n_target))
+        sol = self.solver(kind)(x0=ca.fmin(ca.fmax(z0, lbz), ubz), p=ca.vertcat(p, ulo, uhi),
+                                lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+        return ca.Function(name or f"{self.name}_{kind}_solve", [z0, p, ulo, uhi], [sol["x"]],
+                           ["z0", "p", "ulo", "uhi"], ["z"])
+
     def solve(self, kind: str, z0, p, ulo, uhi, toe=(-np.inf, np.inf), warm: dict | None = None):
         """Solve from ``z0``; returns ``(z, iterations, success flag, multipliers)``."""
         lbz, ubz, glo, ghi = (np.asarray(v).ravel() for v in self.bounds(p, ulo, uhi))

@@ -293,6 +293,23 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     have = 1;
     if (top.status == SLIPOPT_DB_OK && !top.violates) break;
   }
+#if DB_HAS_NLP
+  /* the free mode: the least effort by the generated sqpmethod, from the Gauss-Newton answer
+     (as Deadbeat._solve_free); its own flag is ignored and its answer judged, kept only if it
+     reaches the target with an allowed control */
+  if (have && !flag) {
+    double z[DB_NZ];
+    int mem = DB_NLP_CHECKOUT();
+    m->arg[0] = top.z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
+    m->res[0] = z;
+    int f2 = mem < 0 ? 1 : DB_NLP(m->arg, m->res, m->iw, m->w, mem);
+    if (mem >= 0) DB_NLP_RELEASE(mem);
+    if (!f2) {
+      db_judge(m, z, p, ulo, uhi, consistent, &sol);
+      if (sol.status == SLIPOPT_DB_OK && !sol.violates) top = sol;
+    }
+  }
+#endif
   if (!have) {
     for (int j = 0; j < DB_NU; ++j) out->u[j] = NAN;
     for (int j = 0; j < 3; ++j) out->apex[j] = NAN;
