@@ -77,6 +77,10 @@ _POSITIVE = {"apex_height", "k_c", "k_ratio"}
 RANDOM_CELLS = 8
 
 
+#: the default largest compression ``(l0 - r_b) / l0`` of a valid sample (Table 3.1's limit)
+MAX_COMPRESSION = 0.25
+
+
 @dataclass(frozen=True)
 class Study:
     """A parsed study (see module docstring).
@@ -90,7 +94,7 @@ class Study:
     neutral: str = "symmetric"
     params: Params = field(default_factory=Params)
     min_apex_height: float = 1.0
-    max_compression: float = 0.25
+    max_compression: float = MAX_COMPRESSION
     methods: tuple = ("geyer", "schwind", "gravity", "momentum")
     options: dict = field(default_factory=dict)
     bins: dict = field(default_factory=dict)
@@ -262,7 +266,7 @@ def _validity(path, data, params: Params):
     if not isinstance(val, dict) or sorted(set(val) - {"min_apex_height", "max_compression"}):
         _fail(path, "validity", "takes only min_apex_height and max_compression")
     min_h = val.get("min_apex_height", params.l0)
-    max_c = val.get("max_compression", 0.25)
+    max_c = val.get("max_compression", MAX_COMPRESSION)
     for key, v in (("min_apex_height", min_h), ("max_compression", max_c)):
         if not _is_number(v) or not np.isfinite(v) or v < 0:
             _fail(path, f"validity.{key}", f"must be a number >= 0, got {v!r}")
