@@ -351,3 +351,15 @@ def test_standalone_free_mode_is_the_least_effort(tmp_path):
         assert gn.status == "ok"
         assert _effort(u) <= _effort(gn.ev["u"][0]) + 1e-12
     assert by.count("sqpmethod") >= 2  # the least effort, not only a control that reaches
+
+
+@pytest.mark.parametrize("model", ["momentum_vs", "gravity_vs"])
+def test_the_mirror_root_is_never_ok(model):
+    """A target at 2.5 m/s backwards cannot end this forward hop: Python and C both answer
+    infeasible, with the closest allowed control, far from it. (A slow backward drift is
+    reachable and stays ok; the guard only refuses a prediction of the other sign.)"""
+    mirror = Apex(1.7, 1.3, -2.5)
+    r = Deadbeat("LSC", model, solver="gauss_newton").make_step(A, mirror)
+    b = deadbeat_batch("LSC", model, A.as_list(), mirror.as_list())
+    assert r.status == b.status[0] == "infeasible"
+    assert r.residual > 0.1 and b.residual[0] > 0.1  # far from it, as it must be

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..dynamics import flight
 from ..dynamics.footholds import find_foothold
-from ..layouts import BODY, CONTROL
+from ..layouts import APEX, BODY, CONTROL
 from ..maps.catalog import get_map
 from ..model import Apex, Control, Params, check_positive, excerpt
 from ..steps import Status
@@ -64,6 +64,7 @@ SOLVER_NAMES = ("auto", "gauss_newton", "ipopt", "sqpmethod")
 #: the map whose solution starts the exact-dynamics controller
 EXACT_GUIDE = "momentum_vs"
 _RANK = {"ok": 0, "infeasible": 1, "failed": 2}
+_MIRROR = "the target's speed points the other way: no step of this hop reaches it"
 
 
 @dataclass(frozen=True)
@@ -609,8 +610,11 @@ class Deadbeat:
             why = "the bounds of k_d keep the target out of reach"
         else:
             why = ""
+        # the mirror root: a predicted apex moving against the target's speed is never reached
+        vt = float(np.asarray(p).ravel()[DB_PARAM.vx_target])
+        mirror = vt != 0 and float(ev["apex_next"][0][APEX.vx]) * vt <= 0
         # the exact model's events count as part of the target: all must vanish
-        reached = scalars["rnorm"] <= TOL and g_ok and toe_ok
+        reached = scalars["rnorm"] <= TOL and g_ok and toe_ok and not mirror
         if reached:
             status = "ok"
         elif self.consistent or self.mode.name == "free":
@@ -619,6 +623,8 @@ class Deadbeat:
             if held or scalars["n_at_bound"] > 0:
                 status = "infeasible"
                 why = why or "the bounds keep the target out of reach"
+            elif mirror:
+                status, why = "infeasible", _MIRROR
             elif scalars["pgrad"] <= STATIONARY:
                 status = "infeasible"
                 why = ("the mode cannot reach the target: the closest control it has lies "
@@ -628,11 +634,13 @@ class Deadbeat:
                 why = "the solver stopped short of the target and of a least-squares minimum"
         else:
             stationary = scalars["pgrad"] <= STATIONARY
-            if stationary and scalars["n_at_bound"] == 0 and not held:
+            if stationary and scalars["n_at_bound"] == 0 and not held and not mirror:
                 status = "ok"
             elif held or scalars["n_at_bound"] > 0:
                 status = "infeasible"
                 why = why or "the least-squares minimum lies on the bounds"
+            elif mirror:
+                status, why = "infeasible", _MIRROR
             else:
                 status = "failed"
                 why = why or "the solver did not reach a least-squares minimum"

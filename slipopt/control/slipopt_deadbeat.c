@@ -191,12 +191,13 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   int mirror = vt != 0 && s->apex[DB_APEX_vx] * vt <= 0;
   if (rnorm <= DB_TOL && g_ok && !mirror) return s->status = SLIPOPT_DB_OK;
   if (consistent || DB_FREE_MODE) {
-    if (held || n_at_bound > 0 || pgrad <= DB_STATIONARY) return s->status = SLIPOPT_DB_INFEASIBLE;
+    if (held || n_at_bound > 0 || mirror || pgrad <= DB_STATIONARY)
+      return s->status = SLIPOPT_DB_INFEASIBLE;
     return s->status = SLIPOPT_DB_FAILED;
   }
   if (pgrad <= DB_STATIONARY && n_at_bound == 0 && !held && !mirror)
     return s->status = SLIPOPT_DB_OK;
-  if (held || n_at_bound > 0) return s->status = SLIPOPT_DB_INFEASIBLE;
+  if (held || n_at_bound > 0 || mirror) return s->status = SLIPOPT_DB_INFEASIBLE;
   return s->status = SLIPOPT_DB_FAILED;
 }
 
