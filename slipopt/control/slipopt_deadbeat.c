@@ -201,6 +201,7 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   return s->status = SLIPOPT_DB_FAILED;
 }
 
+#if DB_FREE_MODE || DB_SECOND_IS_STIFFNESS
 /* point b of numpy.geomspace(lo, hi, DB_GRID_SECOND) */
 static double db_geomspace(double lo, double hi, int b) {
   if (b == 0) return lo;
@@ -208,6 +209,7 @@ static double db_geomspace(double lo, double hi, int b) {
   double a = log10(lo);
   return pow(10.0, b * ((log10(hi) - a) / (DB_GRID_SECOND - 1)) + a);
 }
+#endif
 
 /* slipopt.control.deadbeat.Deadbeat._grid: DB_GRID_ANGLES touchdown angles inside the box by
    DB_GRID_SECOND values of the second control (stiffness geometrically); the free mode: legs at
@@ -279,7 +281,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     best[n_best++] = pick;
   }
   /* Gauss-Newton from each start in turn: the first that reaches the target, else the best */
-  db_solution sol, top;
+  db_solution sol, top = {{0}};
   int have = 0;
   out->iterations = 0;
   for (int t = 0; t < n_best && !flag; ++t) {
