@@ -129,7 +129,7 @@ def deadbeat_batch(mode: str, model: str, apex, target, k=None, params: Params =
     if low.any():
         i = int(np.argmax(low))
         raise ValueError(f"target[{i}].y = {t[i, APEX.y]!r} is not above the ground (height 0)")
-    if not ctrl._gn.batch_compiled:
+    if not ctrl._gn.compiled:
         warnings.warn("slipopt: deadbeat_batch without compiled code solves row by row in Python",
                       RuntimeWarning, stacklevel=2)
         return _loop(ctrl, a, t, kk)

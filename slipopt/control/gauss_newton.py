@@ -323,11 +323,6 @@ class GaussNewton:
             run_rows(lambda i0, i1: c_fn(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
         return dict(zip(names, outs))
 
-    @property
-    def batch_compiled(self) -> bool:
-        """Whether whole deadbeat solves run in C (``solve_deadbeat``)."""
-        return self.lib is not None
-
     def solve_deadbeat(self, apex, target, k, setup: np.ndarray):
         """``n`` deadbeat solves on flat ground by the C driver (``slipopt_db_solve``):
         ``apex``, ``target`` ``(n, 3)``, ``k`` ``(n,)``, ``setup`` the packed

@@ -23,7 +23,7 @@ import casadi as ca
 from ..dynamics import flight
 from ..dynamics.coordinates import polar_to_cartesian
 from ..dynamics.stance import stance_expressions
-from ..exact.tableau import A as RK_A, B as RK_B
+from ..exact.tableau import rk8_step
 from ..layouts import APEX, BODY, CONTROL, POLAR, Layout
 from ..maps.base import StanceMap
 from ..maps.functions import functions_of
@@ -114,15 +114,7 @@ def _rk8_step() -> ca.Function:
     """One RK8 step of the stance ODE: ``(q, k, h, m, l0, g, f_wind) -> q_next`` (SX)."""
     q = POLAR.sym("q")
     k, h, m, l0, g, fw = (ca.SX.sym(s) for s in ("k", "h", "m", "l0", "g", "f_wind"))
-    f = lambda y: stance_expressions(y, k, m, l0, g, fw)  # noqa: E731
-    ks = []
-    for a_row in RK_A:
-        yi = q
-        for a, kj in zip(a_row, ks):
-            if a != 0.0:
-                yi = yi + h * a * kj
-        ks.append(f(yi))
-    qn = q + h * sum(b * kj for b, kj in zip(RK_B, ks) if b != 0.0)
+    qn = rk8_step(lambda y: stance_expressions(y, k, m, l0, g, fw), q, h)
     return ca.Function("stance_rk8", [q, k, h, m, l0, g, fw], [qn], ["q", "k", "h", "m", "l0", "g", "f_wind"],
                        ["q_next"], {"cse": True})
 

@@ -23,23 +23,12 @@ from ..dynamics.events import MAX_PERIODS, event_surfaces
 from ..dynamics.stance import stance_expressions
 from ..layouts import POLAR, STANCE_PARAM, STANCE_STATE
 from ..symbolic import function, sym
-from .tableau import A, B
+from .tableau import rk8_step
 
 __all__ = ["stance_setup", "stance_chunk", "stance_event", "STEP_SIZE"]
 
 #: RK8 step in units of ``1 / omega_ref``, ``omega_ref = sqrt(k/m + 4 theta_dot^2 + g/l0)``.
 STEP_SIZE = 0.1
-
-
-def _rk8(f, y, h):
-    ks = []
-    for a_row in A:
-        yi = y
-        for a, kj in zip(a_row, ks):
-            if a != 0.0:
-                yi = yi + h * a * kj
-        ks.append(f(yi))
-    return y + h * sum(b * kj for b, kj in zip(B, ks) if b != 0.0)
 
 
 def _polar(s):
@@ -73,7 +62,7 @@ def stance_chunk(steps: int) -> ca.Function:
     for _ in range(steps):
         q = _polar(x)
         t, done, code = x[STANCE_STATE.t], x[STANCE_STATE.done], x[STANCE_STATE.code]
-        qn = _rk8(f, q, P["h"])
+        qn = rk8_step(f, q, P["h"])
         hit = 0
         new_code = 0
         best = 2.0
@@ -119,6 +108,6 @@ def stance_event() -> ca.Function:
         rate = ca.if_else(ca.fabs(rate) < 1e-300, 1e-300, rate)
         return ca.vertcat(fq, 1) / rate
 
-    z = _rk8(dz_dg, ca.vertcat(q, t), -(ca.dot(c, q) + d))
+    z = rk8_step(dz_dg, ca.vertcat(q, t), -(ca.dot(c, q) + d))
     return ca.Function("stance_event", [s, p], [z[:POLAR.size], z[POLAR.size]], ["s", "p"],
                        ["q", "t"], {"cse": True})

@@ -48,3 +48,16 @@ B = (
     0.20136540080403034,
     0.04471061572777259,
 )
+
+
+def rk8_step(f, y, h):
+    """One step of the 8th-order solution from ``y`` with step ``h`` for ``dy/dt = f(y)`` (SX or
+    MX; stages with a zero coefficient are left out of the graph)."""
+    ks = []
+    for a_row in A:
+        yi = y
+        for a, kj in zip(a_row, ks):
+            if a != 0.0:
+                yi = yi + h * a * kj
+        ks.append(f(yi))
+    return y + h * sum(b * kj for b, kj in zip(B, ks) if b != 0.0)
