@@ -1,5 +1,5 @@
 """Command line: ``slipopt step``, ``slipopt deadbeat``, ``slipopt models``, ``slipopt accuracy``,
-``slipopt codegen``, ``slipopt demo``.
+``slipopt codegen``, ``slipopt plan``, ``slipopt demo``.
 
 A thin layer over the library: every command calls the public API and formats its answer. What
 every command keeps:
@@ -229,6 +229,50 @@ def _cmd_codegen(args) -> int:
     return 0
 
 
+# --- plan ---------------------------------------------------------------------------------
+
+def _cmd_plan(args) -> int:
+    import json
+    from pathlib import Path
+
+    from .planning.figures import animate_run, run_figure
+    from .planning.planner import Planner, parse_state
+    from .terrain import Terrain
+
+    start = parse_state("--start", args.start)
+    goal = parse_state("--goal", args.goal)
+    if args.wind is not None and not abs(args.wind) < float("inf"):
+        raise CommandError(f"--wind must be a finite number, got {args.wind!r}")
+    if not (args.noise >= 0 and args.noise < float("inf")):
+        raise CommandError(f"--noise must be a finite number >= 0, got {args.noise!r}")
+    if args.animate and not args.animate.lower().endswith(".gif"):
+        raise CommandError(f"--animate writes a GIF: the file must end in .gif, got {args.animate!r}")
+    actual = Terrain.load(args.terrain)
+    sensed = Terrain.load(args.sensed) if args.sensed else actual
+    out = _out_folder(args.out)
+    planner = Planner(sensed)
+    order = planner.order(goal)
+    run = planner.run(order, start, actual, wind=args.wind or 0.0, open_loop=args.open_loop,
+                      noise=args.noise, seed=args.seed)
+    mode = "open-loop" if args.open_loop else "reactive"
+    try:
+        fig = run_figure(Path(out) / "plan.png", planner.policies, order, run, actual,
+                         title=f"{mode}: {run.status} ({run.reason}) after {run.steps} steps")
+        if args.animate:
+            animate_run(args.animate, planner.policies, run, actual)
+    except OSError as e:
+        raise _os_error(e, "write the figure") from None
+    if args.json:
+        obj = run.to_json()
+        obj["plan_time_s"] = planner.graph.build_time_s + order.plan_time_s
+        print(json.dumps(obj))
+    else:
+        print(f"{mode}: {run.status} ({run.reason}) after {run.steps} steps; "
+              f"{len(planner.policies.names)} policies, {planner.graph.size} edges, "
+              f"{len(order)} ordered; figure written to {fig}")
+    return 0
+
+
 # --- the command line ---------------------------------------------------------------------
 
 def _positive_int(text: str) -> int:
@@ -271,6 +315,22 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help='physical parameters compiled in, JSON: {"m": 1, "l0": 1, ...}')
     p.add_argument("--bounds", help='bounds U compiled in, JSON: {"k": [100, 6000], ...}')
     p.set_defaults(func=_cmd_codegen, interrupt="slipopt codegen: interrupted")
+    p = sub.add_parser("plan", help="plan footsteps over rough ground and run them (chapter 6)")
+    p.add_argument("--terrain", required=True,
+                   help="the actual ground: a shipped terrain's name or a terrain TOML file")
+    p.add_argument("--start", required=True, help="start apex X,Y,VX [m, m, m/s]")
+    p.add_argument("--goal", required=True, help="goal apex X,Y,VX [m, m, m/s]")
+    p.add_argument("--sensed", help="the ground as the planner sees it (default: the actual)")
+    p.add_argument("--wind", type=float, help="constant horizontal force on the body [N]")
+    p.add_argument("--open-loop", action="store_true",
+                   help="replay the controls planned for the ideal model instead of reacting")
+    p.add_argument("--noise", type=float, default=0.0,
+                   help="std of the apex measurement noise [m, m, m/s] (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    p.add_argument("--out", default="out/plan", help="folder of the figure (default out/plan)")
+    p.add_argument("--json", action="store_true", help="print the run as one JSON object")
+    p.add_argument("--animate", help="also write an animation of the run to FILE.gif")
+    p.set_defaults(func=_cmd_plan, interrupt="slipopt plan: interrupted")
     p = sub.add_parser("demo", help="hop over a terrain and write a figure")
     p.add_argument("--out", default="demo.png", help="figure file (default demo.png)")
     p.add_argument("--terrain", default="steps",

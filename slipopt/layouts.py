@@ -19,6 +19,7 @@ layout         fields                                                          t
 ``EVENT``      ``t``, then ``BODY``, then ``POLAR``: a step's event state
 ``STANCE_STATE``  the batch integrator's column: ``POLAR``, ``t, done, code``
 ``STANCE_PARAM``  its parameters: ``k, h, r_lo, phase, m, l0, g, f_wind``
+``BALL_CONTROL``  the ball hopper's stance control ``dx, theta, k`` [m, rad, -]     eq. 6.3
 =============  ==============================================================  ============
 """
 
@@ -28,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 __all__ = ["Layout", "APEX", "CONTROL", "POLAR", "BODY", "VELOCITY", "EVENT", "STANCE_STATE",
-           "STANCE_PARAM", "PARAMS"]
+           "STANCE_PARAM", "PARAMS", "BALL_CONTROL"]
 
 
 class Layout:
@@ -116,3 +117,5 @@ STANCE_STATE = Layout("STANCE_STATE", POLAR.fields + ("t", "done", "code"))
 STANCE_PARAM = Layout("STANCE_PARAM", ("k", "h", "r_lo", "phase", "m", "l0", "g", "f_wind"))
 #: the physical parameters, in the order the Functions take them (``Params``)
 PARAMS = Layout("PARAMS", ("m", "l0", "g", "f_wind"))
+#: the ball hopper's control (chapter 6, eq. 6.3): lift-off shift, bounce-surface tilt, gain
+BALL_CONTROL = Layout("BALL_CONTROL", ("dx", "theta", "k"))

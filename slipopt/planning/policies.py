@@ -1,26 +1,448 @@
-"""Single-step policies (section 6.1): a deadbeat controller for one ground segment, with its
-domain (eq. 6.1: the apex states it can take to its goal) and its goal set (eq. 6.2).
+"""Single-step policies (sections 6.1, 6.2.2): for every ground cell, one policy per kind
+(ff, bb, fb, bf, fs, bs) and energy level, with its domain (eq. 6.1), its feasible goal set
+(eq. 6.2) and its deadbeat controller.
 
-A policy answers three questions, each vectorised over apex states ``X (n, 3)`` (``APEX``):
-``in_domain(X) -> bool (n,)``, ``in_goal(X) -> bool (n,)`` and ``control(X, goal) -> controls``.
+``PolicySet`` is the interface the graph, the planner and the executor use; it is vectorised
+over apex states ``X (n, 3)`` in the ``APEX`` layout. ``BallPolicies`` implements it for the
+ball hopper: every inclusion test is analytic (the thesis's domain bounds, section 6.2.1,
+and the goal set's gain condition, ``ball.goal_gain``) plus an exact check of the flight
+against the ground (``geometry.Ground``), so a state claimed in a set truly is in it.
+
+The families (levels, kinds, control limits, the planner's cost) are data:
+``problems/planning/ball_hopper.toml``.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-__all__ = ["Policy"]
+from ..dynamics import flight
+from ..layouts import APEX, BALL_CONTROL
+from ..model import Params, check_fields, check_finite, check_positive, read_toml
+from ..symbolic import evaluate_batch
+from ..terrain import Terrain
+from . import ball
+from .geometry import Ground, raised
+
+__all__ = ["Level", "Kind", "Families", "Cell", "cells_of", "PolicySet", "BallPolicies",
+           "Membership"]
+
+#: how far past a bound an inclusion still counts [m, m/s]: floating-point rounding of an
+#: exact deadbeat step, far below any disturbance the executor is tested with
+TOL = 1e-9
 
 
-class Policy(Protocol):
-    """The interface every policy family implements (ball hopper, SLIP hopper)."""
+def _pair(what: str, v) -> tuple[float, float]:
+    if not isinstance(v, list) or len(v) != 2:
+        raise ValueError(f"{what} must be a pair [low, high], got {v!r}")
+    lo, hi = (check_finite(f"{what} bound", x) for x in v)
+    if not lo <= hi:
+        raise ValueError(f"{what} must have low <= high, got {v!r}")
+    return lo, hi
 
+
+@dataclass(frozen=True)
+class Level:
+    """An energy level: apex heights ``z`` [m] above the policy's virtual ground."""
+
+    name: str
+    z: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Kind:
+    """A kind of policy: apex velocity ranges of its domain (``v_in``, ``R_V``) and of its goal
+    set (``v_out``) [m/s], and its lift-off shift ``dx`` [m]."""
+
+    name: str
+    v_in: tuple[float, float]
+    v_out: tuple[float, float]
+    dx: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Families:
+    """The policy families of one hopper (``problems/planning/*.toml``); fields as there."""
+
+    cell_length: float
+    height_range: tuple[float, float]
+    h_min: float
+    k: tuple[float, float]
+    theta: tuple[float, float]
+    levels: tuple[Level, ...]
+    kinds: tuple[Kind, ...]
+    cost_step: float
+    cost_depth: float
+    min_depth: float
+    clearance: float
+    liftoff: int
+    heights: tuple[float, ...]
+    speeds: tuple[float, ...]
+    tolerance: tuple[float, float, float]
+    max_steps: int
+
+    @classmethod
+    def load(cls, spec="ball_hopper") -> "Families":
+        """From a file path or the name of a shipped file (``problems/planning/``)."""
+        from ..resources import resolve
+
+        path = resolve("planning", spec)
+        d = read_toml(path, "planning")
+        try:
+            return cls.from_dict(d)
+        except (ValueError, TypeError, KeyError) as e:
+            raise ValueError(f"planning file {str(path)!r}: {e}") from None
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Families":
+        check_fields("planning", d, ("cell_length", "height_range", "h_min", "k", "theta", "level",
+                                     "kind", "cost", "candidates", "run"),
+                     ("cell_length", "height_range", "h_min", "k", "theta", "level", "kind"))
+        levels = tuple(Level(str(v["name"]), _pair(f"level {v['name']} z", v["z"]))
+                       for v in d["level"])
+        kinds = tuple(Kind(str(v["name"]), _pair(f"kind {v['name']} v_in", v["v_in"]),
+                           _pair(f"kind {v['name']} v_out", v["v_out"]),
+                           _pair(f"kind {v['name']} dx", v["dx"])) for v in d["kind"])
+        k = _pair("k", d["k"])
+        if k[0] <= 0:
+            raise ValueError(f"k must be positive (the goal set's corner test needs it), got {k}")
+        cost = check_fields("cost", d.get("cost", {}), ("step", "depth", "min_depth", "clearance"))
+        cand = check_fields("candidates", d.get("candidates", {}), ("liftoff", "height", "speed"))
+        run = check_fields("run", d.get("run", {}), ("tolerance", "max_steps"))
+        tol = tuple(check_positive("run tolerance", t) for t in run.get("tolerance",
+                                                                         [0.05, 0.05, 0.05]))
+        if len(tol) != 3:
+            raise ValueError(f"run tolerance must be [x, y, vx], got {run['tolerance']!r}")
+        n_lift = int(cand.get("liftoff", 9))
+        if n_lift < 2:
+            raise ValueError(f"candidates liftoff must be at least 2, got {n_lift}")
+        return cls(
+            cell_length=check_positive("cell_length", d["cell_length"]),
+            height_range=_pair("height_range", d["height_range"]),
+            h_min=check_positive("h_min", d["h_min"]), k=k, theta=_pair("theta", d["theta"]),
+            levels=levels, kinds=kinds,
+            cost_step=check_positive("cost step", cost.get("step", 1.0)),
+            cost_depth=check_finite("cost depth", cost.get("depth", 2.0)),
+            min_depth=check_finite("cost min_depth", cost.get("min_depth", 0.0)),
+            clearance=check_positive("cost clearance", cost.get("clearance", 0.2)),
+            liftoff=n_lift,
+            heights=tuple(check_positive("candidate height", h)
+                          for h in cand.get("height", [0.5, 1.0, 1.5, 2.0, 2.5])),
+            speeds=tuple(check_finite("candidate speed", v)
+                         for v in cand.get("speed", [-1.5, -0.5, 0.0, 0.5, 1.5])),
+            tolerance=tol, max_steps=int(run.get("max_steps", 200)))
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A ground cell ``R_g``: ``[x0, x1)`` at ``height`` [m], inside terrain segment
+    ``segment``."""
+
+    index: int
+    x0: float
+    x1: float
+    height: float
     segment: int
 
-    def in_domain(self, X: np.ndarray) -> np.ndarray: ...
 
-    def in_goal(self, X: np.ndarray) -> np.ndarray: ...
+def cells_of(terrain: Terrain, length: float) -> tuple[Cell, ...]:
+    """The terrain's footholds cut into cells of about ``length`` [m] (section 6.2.2): each
+    foothold segment into ``round(len / length)`` equal cells (at least one)."""
+    out = []
+    for j, s in enumerate(terrain.segments):
+        if not s.foothold:
+            continue
+        if not (math.isfinite(s.x0) and math.isfinite(s.x1)):
+            raise ValueError(f"terrain segment {j} is endless ([{s.x0}, {s.x1})): the planner "
+                             f"needs a terrain with finite ends")
+        n = max(1, round((s.x1 - s.x0) / length))
+        edges = np.linspace(s.x0, s.x1, n + 1)
+        out += [Cell(len(out) + i, float(a), float(b), s.height, j)
+                for i, (a, b) in enumerate(zip(edges, edges[1:]))]
+    if not out:
+        raise ValueError("terrain has no foothold to plan on")
+    return tuple(out)
 
-    def control(self, X: np.ndarray, goal: np.ndarray) -> np.ndarray: ...
+
+@dataclass(frozen=True)
+class Membership:
+    """Which policies' domains hold which states: parallel arrays ``point`` (row of ``X``),
+    ``policy`` and ``depth`` (in [0, 1], how deep inside, see ``BallPolicies.depth``)."""
+
+    point: np.ndarray
+    policy: np.ndarray
+    depth: np.ndarray
+
+
+class PolicySet(Protocol):
+    """What the graph, the planner and the executor need of a hopper's policies."""
+
+    size: int
+    names: list[str]
+
+    def domain(self, X: np.ndarray) -> Membership: ...
+
+    def goal_candidates(self, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+    def in_goal(self, X: np.ndarray, policy: np.ndarray) -> np.ndarray: ...
+
+    def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> dict: ...
+
+
+class BallPolicies:
+    """The ball hopper's policies on one terrain (the planner's, i.e. the sensed one).
+
+    Policy ``p`` lands on cell ``cell[p]`` with kind ``kind[p]`` and level ``level[p]``;
+    ``p = (cell * n_kinds + kind) * n_levels + level``.
+    """
+
+    def __init__(self, terrain: Terrain, families: Families | None = None,
+                 params: Params | None = None):
+        self.terrain = Terrain.load(terrain)
+        self.families = fam = families or Families.load()
+        self.params = params or Params()
+        self.cells = cells_of(self.terrain, fam.cell_length)
+        self.ground = Ground(raised(self.terrain, self.params.l0))
+        nk, nl = len(fam.kinds), len(fam.levels)
+        self.per_cell = nk * nl
+        c, k, lv = np.meshgrid(np.arange(len(self.cells)), np.arange(nk), np.arange(nl),
+                               indexing="ij")
+        self.cell, self.kind, self.level = c.ravel(), k.ravel(), lv.ravel()
+        self.size = self.cell.size
+        self.names = [f"{fam.kinds[k].name}/{fam.levels[lv].name}@{c}"
+                      for c, k, lv in zip(self.cell, self.kind, self.level)]
+        self.cell_x0 = np.array([c.x0 for c in self.cells])
+        self.cell_x1 = np.array([c.x1 for c in self.cells])
+        self.cell_h = np.array([c.height for c in self.cells])
+        # per (kind, level) of a cell: domain ranges, and the touchdown-velocity box of eq. 6.2
+        z = np.array([lv.z for lv in fam.levels])
+        self.z_lo = np.maximum(z[:, 0], fam.h_min)[None, :].repeat(nk, 0).ravel()
+        self.z_hi = z[:, 1][None, :].repeat(nk, 0).ravel()
+        kinds = fam.kinds
+        rep = lambda a: np.repeat(np.array(a), nl, axis=0)  # noqa: E731
+        self.v_in = rep([kd.v_in for kd in kinds])
+        self.v_out = rep([kd.v_out for kd in kinds])
+        self.dx = rep([kd.dx for kd in kinds])
+        self._box = self._touchdown_box()
+        # cells by the terrain segment they cut
+        segs = self.terrain.segments
+        self._seg_first = np.full(len(segs), -1)
+        self._seg_count = np.zeros(len(segs), dtype=int)
+        for cl in reversed(self.cells):
+            self._seg_first[cl.segment] = cl.index
+            self._seg_count[cl.segment] += 1
+        self._seg_x0 = np.array([s.x0 for s in segs])
+        self._seg_len = np.array([s.x1 - s.x0 for s in segs])
+        self._seg_h = np.array([s.height for s in segs])
+        self._heights = np.unique(self.cell_h)
+
+    # -- the model's formulas, vectorised ----------------------------------------------------
+    def _pr(self):
+        p = self.params
+        return dict(m=p.m, g=p.g, f_wind=p.f_wind)
+
+    def _descent(self, X, h):
+        """``ball.descent`` of each state onto the virtual ground of height ``h``."""
+        c = APEX.columns(X)
+        return evaluate_batch(ball.descent(), len(X), x=c["x"], y=c["y"], vx=c["vx"],
+                              y_ground=h, l0=self.params.l0, **self._pr())
+
+    def _path(self, x, y, vx, vy):
+        out = evaluate_batch(flight.path_coefficients(), len(x), x0=x, y0=y, vx0=vx, vy0=vy,
+                             **self._pr())
+        return out["cx"].T, out["cy"].T
+
+    def _touchdown_box(self):
+        """For each (kind, level): the box of touchdown velocities ``[vx_min, vx_max] x
+        [vy_min, vy_max]`` spanned by its domain's apex speeds and heights (its corners'
+        touchdowns: with wind the true set is a parallelogram inside this box)."""
+        out = []
+        for v, zl, zh in zip(self.v_in, self.z_lo, self.z_hi):
+            X = APEX.stack(x=[0.0] * 4, y=[zl, zh, zl, zh], vx=[v[0], v[0], v[1], v[1]])
+            td = evaluate_batch(flight.apex_to_touchdown(), 4, x=APEX.columns(X)["x"],
+                                y=APEX.columns(X)["y"], vx=APEX.columns(X)["vx"], theta_td=0.0,
+                                r_td=0.0, y_ground=0.0, **self._pr())
+            out.append((td["vx_td"].min(), td["vx_td"].max(), td["vy_td"].min(),
+                        td["vy_td"].max()))
+        return np.array(out)
+
+    # -- eq. 6.1: domains --------------------------------------------------------------------
+    def domain(self, X: np.ndarray) -> Membership:
+        """Every (state, policy) with the state in the policy's domain (eq. 6.1 with the
+        minimum height of section 6.2.1): apex speed in ``v_in``, apex height ``z`` above the
+        policy's virtual ground in its level, the touchdown in the policy's cell (the
+        thesis's ``y_min, y_max``) and the descent clear of walls over the planner's ground.
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        n = len(X)
+        none = Membership(np.zeros(0, int), np.zeros(0, int), np.zeros(0))
+        c = APEX.columns(X)
+        above = np.flatnonzero(c["y"] - self.ground.height(c["x"]) >= -TOL)
+        if above.size == 0:
+            return none
+        # every state against every height a cell has, in one evaluation
+        nh = self._heights.size
+        pt = np.repeat(above, nh)
+        h = np.tile(self._heights, above.size)
+        td = self._descent(X[pt], h)
+        x_td, z = td["x_td"], td["drop"]
+        seg = self.ground.segment(x_td)
+        keep = (z > 0) & (seg >= 0)
+        cell = self._cell_at(x_td[keep], seg[keep], h[keep])
+        keep[keep] = cell >= 0
+        cell = cell[cell >= 0]
+        pt, x_td, z, t_fall = (a[keep] for a in (pt, x_td, z, td["t_fall"]))
+        if pt.size == 0:
+            return none
+        # the descent T_D: clear of walls over the planner's ground
+        clear = self.ground.edge_margin(td["cx"].T[keep], td["cy"].T[keep], t_fall)
+        keep = clear >= -TOL
+        pt, x_td, z, cell, clear = (a[keep] for a in (pt, x_td, z, cell, clear))
+        x0, x1 = self.cell_x0[cell], self.cell_x1[cell]
+        mx = np.minimum(x_td - x0, x1 - x_td) / ((x1 - x0) / 2)
+        mc = np.minimum(clear / self.families.clearance, 1.0)
+        # the cell's policies: their levels and speeds
+        zz, vv = z[:, None], c["vx"][pt][:, None]
+        zl, zh = self.z_lo[None, :], self.z_hi[None, :]
+        vl, vh = self.v_in[None, :, 0], self.v_in[None, :, 1]
+        inside = (zz >= zl - TOL) & (zz <= zh + TOL) & (vv >= vl - TOL) & (vv <= vh + TOL)
+        mz = np.minimum(zz - zl, zh - zz) / ((zh - zl) / 2)
+        mv = np.minimum(vv - vl, vh - vv) / np.maximum((vh - vl) / 2, 1e-12)
+        depth = np.minimum(np.minimum(mz, mv), np.minimum(mx, mc)[:, None])
+        r, q = np.nonzero(inside)
+        return Membership(pt[r], cell[r] * self.per_cell + q, np.clip(depth[r, q], 0.0, 1.0))
+
+    def _cell_at(self, x, seg, h):
+        """The cell holding each touchdown ``x`` on terrain segment ``seg`` when the ball
+        meets the virtual ground of height ``h`` there; -1 when that segment is no foothold
+        or has another height."""
+        first = self._seg_first[seg]
+        ok = (first >= 0) & (self._seg_h[seg] == h)
+        width = self._seg_len[seg] / np.maximum(self._seg_count[seg], 1)
+        i = np.floor((x - self._seg_x0[seg]) / width).astype(int)
+        i = np.clip(i, 0, np.maximum(self._seg_count[seg] - 1, 0))
+        return np.where(ok, first + i, -1)
+
+    def in_domain(self, X: np.ndarray) -> np.ndarray:
+        """``(n, size)`` boolean: state ``i`` in policy ``p``'s domain."""
+        X = np.atleast_2d(X)
+        m = self.domain(X)
+        out = np.zeros((len(X), self.size), dtype=bool)
+        out[m.point, m.policy] = True
+        return out
+
+    # -- eq. 6.2: feasible goal sets ---------------------------------------------------------
+    def in_goal(self, X: np.ndarray, policy: np.ndarray) -> np.ndarray:
+        """Whether each ``X[i]`` is in the feasible goal set of ``policy[i]`` (eq. 6.2): reached
+        from every state of the domain with a control in ``U``, the ascent clear.
+
+        Exact for the ball: the touchdown of a domain state can be anywhere on the cell and
+        its velocity anywhere in the box of ``_touchdown_box``, so the lift-off point must be
+        within ``dx`` of every point of the cell and the gain ``goal_gain`` must hold over the
+        whole box (a larger box than the domain's: an inner approximation).
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        p = np.broadcast_to(np.asarray(policy), (len(X),))
+        out = np.zeros(len(X), dtype=bool)
+        for cell in np.unique(p // self.per_cell):
+            sel = np.flatnonzero(p // self.per_cell == cell)
+            mask = self._goal_mask(X[sel], int(cell))
+            out[sel] = mask[np.arange(sel.size), p[sel] % self.per_cell]
+        return out
+
+    def _goal_mask(self, X: np.ndarray, cell: int, safety: bool = False):
+        """``(n, per_cell)``: each state in the goal set of each of ``cell``'s policies; with
+        ``safety``, also ``(n,)`` in [0, 1]: how safe the ascent to each state is.
+
+        Safety is the least of the ascent's height above the walls it passes and, when the
+        ball lifts off over another segment than the one it landed on, its height above that
+        segment's virtual ground, each over ``clearance`` (1 from ``clearance`` metres up): a
+        goal that lifts off level with a neighbour crashes if the neighbour is a little
+        higher than the map says.
+        """
+        n = len(X)
+        out = np.zeros((n, self.per_cell), dtype=bool)
+        safe = np.zeros(n)
+        if n == 0:
+            return (out, safe) if safety else out
+        fam, pr = self.families, self.params
+        h = self.cell_h[cell]
+        c = APEX.columns(X)
+        # per point: the lift-off that rises to it, and the ascent T_A clear of the ground
+        lo = evaluate_batch(ball.liftoff_for_goal(), n, x_g=c["x"], y_g=c["y"], vx_g=c["vx"],
+                            y_ground=h, l0=pr.l0, **self._pr())
+        z = c["y"] - h - pr.l0
+        x_lo, y_lo = lo["x_lo"], np.full(n, h + pr.l0)
+        ok = (lo["valid"] > 0) & (z >= fam.height_range[0] - TOL) & (z <= fam.height_range[1] + TOL)
+        lift = y_lo - self.ground.height(x_lo)
+        ok &= lift >= -TOL
+        if ok.any():
+            i = np.flatnonzero(ok)
+            cx, cy = self._path(x_lo[i], y_lo[i], lo["vx_lo"][i], lo["vy_lo"][i])
+            climb = self.ground.edge_margin(cx, cy, lo["t_rise"][i])
+            ok[i] = climb >= -TOL
+            other = self.ground.segment(x_lo[i]) != self.cells[cell].segment
+            worst = np.minimum(climb, np.where(other, lift[i], np.inf))
+            safe[i] = np.clip(worst / fam.clearance, 0.0, 1.0)
+        # per policy: its outgoing speeds, and a lift-off within dx of all of the cell
+        vx = c["vx"][:, None]
+        m = ok[:, None] & (vx >= self.v_out[None, :, 0] - TOL) & (vx <= self.v_out[None, :, 1] + TOL)
+        m &= x_lo[:, None] >= self.cell_x1[cell] + self.dx[None, :, 0] - TOL
+        m &= x_lo[:, None] <= self.cell_x0[cell] + self.dx[None, :, 1] + TOL
+        r, q = np.nonzero(m)
+        if r.size:
+            box = self._box[q]
+            gg = evaluate_batch(ball.goal_gain(), r.size, vx_lo=lo["vx_lo"][r],
+                                vy_lo=lo["vy_lo"][r], vx_min=box[:, 0], vx_max=box[:, 1],
+                                vy_min=box[:, 2], vy_max=box[:, 3], k_min=fam.k[0],
+                                k_max=fam.k[1])
+            out[r, q] = (gg["low"] >= 0) & (gg["high"] >= 0) & (gg["approach"] > 0)
+        return (out, safe) if safety else out
+
+    def goal_candidates(self, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Goal points to try for cell ``cell``'s policies: apexes rising from lift-off points
+        over the cell and half a cell either side, at the candidate heights and speeds
+        (``[candidates]``). Returns the points ``(n, 3)``, their ``(n, per_cell)`` goal-set
+        membership for the cell's policies and their ascent's safety ``(n,)`` in [0, 1]
+        (``_goal_mask``)."""
+        fam, pr = self.families, self.params
+        cl = self.cells[cell]
+        half = fam.cell_length / 2
+        edge = (cl.x1 - cl.x0 + 2 * half) / (2 * fam.liftoff)
+        xs = np.linspace(cl.x0 - half + edge, cl.x1 + half - edge, fam.liftoff)
+        zz, vv = np.meshgrid(fam.heights, fam.speeds, indexing="ij")
+        zz, vv = zz.ravel(), vv.ravel()
+        y = cl.height + pr.l0 + zz
+        # where an apex at x = 0 lifts off: the shift from lift-off to apex, from the flight
+        shift = evaluate_batch(ball.liftoff_for_goal(), zz.size, x_g=0.0, y_g=y, vx_g=vv,
+                               y_ground=cl.height, l0=pr.l0, **self._pr())["x_lo"]
+        X = APEX.stack(x=(xs[:, None] - shift[None, :]).ravel(), y=np.tile(y, xs.size),
+                       vx=np.tile(vv, xs.size))
+        return (X, *self._goal_mask(X, cell, safety=True))
+
+    # -- the deadbeat controller -------------------------------------------------------------
+    def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> dict:
+        """The deadbeat control ``u = F_a^-1(X, goal)`` of each policy (section 6.2.1):
+        ``u`` ``(n, 3)`` in ``BALL_CONTROL``, the planned touchdown ``x_td``, and ``ok``:
+        the control is within the policy's ``U`` (``dx`` of its kind, ``k`` and ``theta`` of
+        the families)."""
+        X, goal = np.atleast_2d(X), np.atleast_2d(goal)
+        n = len(X)
+        p = np.broadcast_to(np.asarray(policy), (n,))
+        h = self.cell_h[p // self.per_cell]
+        q = p % self.per_cell
+        c, gl = APEX.columns(X), APEX.columns(goal)
+        fam = self.families
+        r = evaluate_batch(ball.inverse(), n, x=c["x"], y=c["y"], vx=c["vx"], x_g=gl["x"],
+                           y_g=gl["y"], vx_g=gl["vx"], y_ground=h, l0=self.params.l0,
+                           **self._pr())
+        ok = (r["valid"] > 0) & (r["D"] > 0)
+        ok &= (r["k"] >= fam.k[0] - TOL) & (r["k"] <= fam.k[1] + TOL)
+        ok &= (r["theta"] >= fam.theta[0]) & (r["theta"] <= fam.theta[1])
+        ok &= (r["dx"] >= self.dx[q, 0] - TOL) & (r["dx"] <= self.dx[q, 1] + TOL)
+        u = BALL_CONTROL.stack(dx=r["dx"], theta=r["theta"], k=r["k"])
+        return dict(u=u, x_td=r["x_td"], ok=ok)
