@@ -224,10 +224,32 @@ def test_deadbeat_lines_keep_the_contract(mode, y, vx, xt, yt, vxt, k):
     assert len(out) == 1 and out[0]["status"] in ("ok", "infeasible", "failed", "error")
     if out[0]["status"] != "error":
         u = out[0]["control"]
+        if u is None:  # no control of U keeps the mode's energy relation: nothing to offer
+            assert out[0]["status"] == "infeasible" and "outside the bounds" in out[0]["message"]
+            return
         b = Bounds.default()
         assert all(b.lo[i] - 1e-9 <= u[f] <= b.hi[i] + 1e-9 for i, f in enumerate(CONTROL.fields))
     else:
         assert "internal error" not in out[0]["error"]
+
+
+@pytest.mark.parametrize("mode,k,vx", [("LLC", 500.0, 5.0), ("LSC", None, 12.0)])
+def test_an_energy_change_the_bounds_cannot_store_is_infeasible_without_a_control(mode, k, vx):
+    # dE = m vx^2 / 2 more in one step; the spring stores at most k (l0 - r_min)^2 / 2 with the
+    # shortest leg allowed, at LLC's k or LSC's stiffest k
+    db = Deadbeat(mode, "momentum_vs")
+    res = db.make_step(Apex(0.0, 1.0, 0.0), Apex(0.0, 1.0, vx), k=k)
+    b = Bounds.default()
+    stiff = b.hi[CONTROL.k_c] if k is None else k
+    assert vx**2 / 2 > stiff * (1 - b.lo[CONTROL.r_td]) ** 2 / 2  # the reason, independently
+    assert res.status == "infeasible" and res.control is None
+    assert f"energy change dE = {vx**2 / 2:g} J" in res.message
+    # the C driver says the same, with no control
+    from slipopt.control.batch import deadbeat_batch
+
+    out = deadbeat_batch(mode, "momentum_vs", [0.0, 1.0, 0.0], [[0.0, 1.0, vx], [0.0, 1.3, 2.0]], k=k)
+    assert out.status[0] == "infeasible" and np.isnan(out.control[0]).all()
+    assert np.isfinite(out.control[1]).all()  # the row beside it is solved as ever
 
 
 def test_params_scale_the_default_bounds():

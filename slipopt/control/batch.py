@@ -39,7 +39,8 @@ class DeadbeatBatch:
     status : numpy.ndarray of str, (n,)
         ``"ok"``, ``"infeasible"`` or ``"failed"`` per row (``slipopt.control.deadbeat``).
     control : numpy.ndarray, (n, 5)
-        The controls, ``CONTROL`` layout.
+        The controls, ``CONTROL`` layout; NaN in an ``infeasible`` row where no control of
+        ``U`` keeps the mode's energy relation (``Deadbeat`` answers None there).
     predicted : numpy.ndarray, (n, 3)
         The next apexes the map predicts for them, ``APEX`` layout.
     residual : numpy.ndarray, (n,)

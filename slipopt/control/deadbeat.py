@@ -53,7 +53,7 @@ from ..terrain import QuadraticPath, Terrain
 from .bounds import Bounds
 from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .gauss_newton import STATIONARY, TOL, GaussNewton
-from .modes import DB_PARAM, get_mode
+from .modes import DB_PARAM, energy_change, get_mode
 from .nlp import NLP
 from .problem import EXACT_STEPS, exact_problem, map_problem
 
@@ -300,6 +300,10 @@ class Deadbeat:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver,
                                   "no foothold segment is within reach of the leg")
+        empty = self._empty_box(apex, target, k or 0.0, cands[0])
+        if empty:
+            return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
+                                  time.perf_counter() - t0, self.solver, empty)
         if len(cands) > 1:
             cands = self._rank(apex, target, k or 0.0, cands)
         # Gauss-Newton on every candidate first; the NLP (with the toe's segment and k_d as
@@ -332,6 +336,20 @@ class Deadbeat:
         predicted = Apex.from_array(ev["apex_next"][0]) if np.isfinite(ev["apex_next"]).all() else None
         return DeadbeatResult(best.status, control, predicted, best.residual, best.extra["segment"],
                               iters, time.perf_counter() - t0, best.solver, best.message)
+
+    def _empty_box(self, apex: Apex, target: Apex, k: float, c: _Candidate) -> str:
+        """Why no control of ``U`` keeps the mode's energy relation ("" if some does): the
+        bounds its relation puts on the free controls (``Mode.box``) cross, e.g. LLC or LSC
+        asked for more energy than the leg lengths allowed can store."""
+        p = self._p(apex, target, k, c.height)
+        box = self._gn.evaluate(np.zeros(self._gn.nz), p, self.bounds.lo, self.bounds.hi)
+        lb, ub = box["lbz"][0], box["ubz"][0]
+        bad = [f for f, a, b in zip(self.mode.free, lb, ub) if not a <= b + 1e-12 * max(1, abs(b))]
+        if not bad:
+            return ""
+        de = float(energy_change(np.asarray(p, dtype=float).ravel()))
+        return (f"the bounds keep the target out of reach: the energy change dE = {de:.6g} J "
+                f"needs {', '.join(bad)} outside the bounds U of mode {self.mode.name}")
 
     # --- footholds -----------------------------------------------------------------------------
 

@@ -256,6 +256,17 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   double lb[DB_NZ], ub[DB_NZ], pts[DB_GRID * DB_NZ], key[DB_GRID];
   int invalid[DB_GRID], best[DB_N_STARTS];
   int flag = db_box(m, p, ulo, uhi, lb, ub);
+  /* crossed bounds: no control of U keeps the mode's energy relation (Deadbeat._empty_box);
+     infeasible with no control, as Python's None */
+  for (int j = 0; j < DB_NZ && !flag; ++j) {
+    if (!(lb[j] <= ub[j] + 1e-12 * fmax(1.0, fabs(ub[j])))) {
+      for (int i = 0; i < DB_NU; ++i) out->u[i] = NAN;
+      for (int i = 0; i < 3; ++i) out->apex[i] = NAN;
+      out->residual = NAN;
+      out->iterations = 0;
+      return out->status = SLIPOPT_DB_INFEASIBLE;
+    }
+  }
   int n = flag ? 0 : db_grid(lb, ub, p, pts);
   /* the grid's points by the residual of their targets, valid ones first (Deadbeat._best_start) */
   for (int i = 0; i < n && !flag; ++i) {
