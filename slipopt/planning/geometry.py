@@ -72,11 +72,14 @@ class Ground:
         i = self.segment(x)
         return (i >= 0) & self._foothold[np.maximum(i, 0)]
 
-    def edge_margin(self, cx: np.ndarray, cy: np.ndarray, t_end: np.ndarray) -> np.ndarray:
+    def edge_margin(self, cx: np.ndarray, cy: np.ndarray, t_end: np.ndarray,
+                    sideways: bool = False):
         """Least height [m] of each path above the higher side of every edge it crosses in
         ``0 < t < t_end`` (``+inf`` when it crosses none); negative: it hits a wall.
 
-        ``cx, cy``: ``(n, 3)`` coefficients ``c0, c1, c2``; ``t_end``: ``(n,)`` [s].
+        ``cx, cy``: ``(n, 3)`` coefficients ``c0, c1, c2``; ``t_end``: ``(n,)`` [s]. With
+        ``sideways``, also the least horizontal distance [m] the path could shift before it
+        meets a corner it passes (the height margin over the path's slope there).
         """
         cx, cy = np.atleast_2d(cx), np.atleast_2d(cy)
         t_end = np.broadcast_to(np.asarray(t_end, dtype=float), cx.shape[:1])
@@ -100,6 +103,7 @@ class Ground:
         c1 = np.broadcast_to(cx[:, 1:2], e.shape)
         c2 = np.broadcast_to(cx[:, 2:3], e.shape)
         margin = np.full(n, np.inf)
+        side = np.full(n, np.inf)
         with np.errstate(divide="ignore", invalid="ignore"):
             lin = np.abs(c2) < 1e-300
             disc = c1 * c1 - 4 * c2 * c0
@@ -111,7 +115,14 @@ class Ground:
             y = cy[:, :1] + t * (cy[:, 1:2] + t * cy[:, 2:3])
             m = np.where(hit, y - self.top[idx], np.inf)
             margin = np.minimum(margin, m.min(axis=1))
+            if sideways:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    slope = np.abs((cy[:, 1:2] + 2 * cy[:, 2:3] * t)
+                                   / (cx[:, 1:2] + 2 * cx[:, 2:3] * t))
+                    h = np.where(hit, m / slope, np.inf)
+                side = np.minimum(side, np.where(np.isnan(h), np.inf, h).min(axis=1))
         # a path longer than the window is refused rather than half checked
         far = ok[:, -1] & (self.edges[idx[:, -1]] < np.maximum(np.maximum(x_start, x_stop),
                                                                 x_turn))
-        return np.where(far, -np.inf, margin)
+        margin = np.where(far, -np.inf, margin)
+        return (margin, np.where(far, -np.inf, side)) if sideways else margin

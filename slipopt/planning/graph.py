@@ -7,12 +7,15 @@ the cost of instantiating ``j`` with it.
 
 The cost (Table 6.2's ``CostFunction``), documented in ``docs/planning.md``::
 
-    C(j -> i) = cost.step + cost.depth * (1 - depth_i(witness)),  depth >= cost.min_depth
+    C(j -> i) = cost.step + cost.depth * (1 - depth) + cost.liftoff * risk,
+    depth >= cost.min_depth
 
 charges one step for every policy run and penalises goal points near the edge of the next
-domain or reached by a risky ascent; ``depth`` in [0, 1] is the least of the witness's
-normalised margins inside the domain of ``i`` (``BallPolicies.domain``) and its ascent's safety
-(``BallPolicies.goal_candidates``). Goal-independent, so it is computed with the graph.
+domain or reached by a risky ascent. ``depth`` in [0, 1] is the least of the witness's
+normalised margins inside the domain of ``i`` (``BallPolicies.domain``) and its ascent's
+clearance over walls (``climb``); ``risk`` in [0, 1] is how level the lift-off is with a
+neighbouring segment it lifts off over (``BallPolicies.goal_candidates``). Each edge keeps
+the candidate of least cost. Goal-independent, so it is computed with the graph.
 
 ``plan(graph, goal)`` is Table 6.2: the policies whose goal sets hold the global goal get
 priority 0 and that goal; backchaining over the edges gives each other policy the priority
@@ -55,36 +58,38 @@ class PreparesGraph:
         t0 = time.perf_counter()
         fam = policies.families
         per = policies.per_cell
-        src, tgt, wit, dep = [], [], [], []
+        src, tgt, wit, dep, cst = [], [], [], [], []
         for cell in range(len(policies.cells)):
-            X, goal, safety = policies.goal_candidates(cell)
+            X, goal, climb, risk = policies.goal_candidates(cell)
             useful = np.flatnonzero(goal.any(axis=1))
             if useful.size == 0:
                 continue
-            X, goal, safety = X[useful], goal[useful], safety[useful]
+            X, goal, climb, risk = X[useful], goal[useful], climb[useful], risk[useful]
             m = policies.domain(X)
             # every (candidate, source policy of this cell, target policy) it links
             pair, q = np.nonzero(goal[m.point])
             s = cell * per + q
             t = m.policy[pair]
-            d = np.minimum(m.depth[pair], safety[m.point[pair]])
+            d = np.minimum(m.depth[pair], climb[m.point[pair]])
             # a goal this close to an edge is not safe enough to be planned for
             keep = d >= fam.min_depth
             pair, s, t, d = pair[keep], s[keep], t[keep], d[keep]
+            c = fam.cost_step + fam.cost_depth * (1.0 - d) + fam.cost_liftoff * risk[m.point[pair]]
             key = s.astype(np.int64) * policies.size + t
-            order = np.lexsort((-d, key))
+            order = np.lexsort((c, key))
             first = order[np.r_[True, key[order][1:] != key[order][:-1]]]
             src.append(s[first])
             tgt.append(t[first])
             wit.append(X[m.point[pair[first]]])
             dep.append(d[first])
+            cst.append(c[first])
         if src:
             source, target = np.concatenate(src), np.concatenate(tgt)
             witness, depth = np.concatenate(wit), np.concatenate(dep)
+            cost = np.concatenate(cst)
         else:
             source = target = np.zeros(0, int)
-            witness, depth = np.zeros((0, APEX.size)), np.zeros(0)
-        cost = fam.cost_step + fam.cost_depth * (1.0 - depth)
+            witness, depth, cost = np.zeros((0, APEX.size)), np.zeros(0), np.zeros(0)
         return cls(policies, source, target, witness, depth, cost, time.perf_counter() - t0)
 
     @property

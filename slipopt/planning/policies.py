@@ -78,7 +78,8 @@ class Families:
     cost_step: float
     cost_depth: float
     min_depth: float
-    clearance: float
+    cost_liftoff: float
+    depth_scale: tuple[float, float, float, float]
     liftoff: int
     heights: tuple[float, ...]
     speeds: tuple[float, ...]
@@ -100,7 +101,7 @@ class Families:
     @classmethod
     def from_dict(cls, d: dict) -> "Families":
         check_fields("planning", d, ("cell_length", "height_range", "h_min", "k", "theta", "level",
-                                     "kind", "cost", "candidates", "run"),
+                                     "kind", "cost", "depth", "candidates", "run"),
                      ("cell_length", "height_range", "h_min", "k", "theta", "level", "kind"))
         levels = tuple(Level(str(v["name"]), _pair(f"level {v['name']} z", v["z"]))
                        for v in d["level"])
@@ -110,7 +111,8 @@ class Families:
         k = _pair("k", d["k"])
         if k[0] <= 0:
             raise ValueError(f"k must be positive (the goal set's corner test needs it), got {k}")
-        cost = check_fields("cost", d.get("cost", {}), ("step", "depth", "min_depth", "clearance"))
+        cost = check_fields("cost", d.get("cost", {}), ("step", "depth", "min_depth", "liftoff"))
+        scale = check_fields("depth", d.get("depth", {}), ("x", "height", "speed", "clearance"))
         cand = check_fields("candidates", d.get("candidates", {}), ("liftoff", "height", "speed"))
         run = check_fields("run", d.get("run", {}), ("tolerance", "max_steps"))
         tol = tuple(check_positive("run tolerance", t) for t in run.get("tolerance",
@@ -128,7 +130,10 @@ class Families:
             cost_step=check_positive("cost step", cost.get("step", 1.0)),
             cost_depth=check_finite("cost depth", cost.get("depth", 2.0)),
             min_depth=check_finite("cost min_depth", cost.get("min_depth", 0.0)),
-            clearance=check_positive("cost clearance", cost.get("clearance", 0.2)),
+            cost_liftoff=check_finite("cost liftoff", cost.get("liftoff", 0.0)),
+            depth_scale=tuple(check_positive(f"depth {k}", scale.get(k, v)) for k, v in
+                              (("x", 0.05), ("height", 0.1), ("speed", 0.25),
+                               ("clearance", 0.1))),
             liftoff=n_lift,
             heights=tuple(check_positive("candidate height", h)
                           for h in cand.get("height", [0.5, 1.0, 1.5, 2.0, 2.5])),
@@ -186,7 +191,7 @@ class PolicySet(Protocol):
 
     def domain(self, X: np.ndarray) -> Membership: ...
 
-    def goal_candidates(self, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def goal_candidates(self, cell: int) -> tuple[np.ndarray, ...]: ...
 
     def in_goal(self, X: np.ndarray, policy: np.ndarray) -> np.ndarray: ...
 
@@ -299,19 +304,21 @@ class BallPolicies:
         if pt.size == 0:
             return none
         # the descent T_D: clear of walls over the planner's ground
-        clear = self.ground.edge_margin(td["cx"].T[keep], td["cy"].T[keep], t_fall)
+        clear, side = self.ground.edge_margin(td["cx"].T[keep], td["cy"].T[keep], t_fall,
+                                              sideways=True)
         keep = clear >= -TOL
-        pt, x_td, z, cell, clear = (a[keep] for a in (pt, x_td, z, cell, clear))
+        pt, x_td, z, cell, clear, side = (a[keep] for a in (pt, x_td, z, cell, clear, side))
+        sx, sz, sv, sc = self.families.depth_scale
         x0, x1 = self.cell_x0[cell], self.cell_x1[cell]
-        mx = np.minimum(x_td - x0, x1 - x_td) / ((x1 - x0) / 2)
-        mc = np.minimum(clear / self.families.clearance, 1.0)
+        mx = np.minimum(x_td - x0, x1 - x_td) / sx
+        mc = np.minimum(clear / sc, side / sx)
         # the cell's policies: their levels and speeds
         zz, vv = z[:, None], c["vx"][pt][:, None]
         zl, zh = self.z_lo[None, :], self.z_hi[None, :]
         vl, vh = self.v_in[None, :, 0], self.v_in[None, :, 1]
         inside = (zz >= zl - TOL) & (zz <= zh + TOL) & (vv >= vl - TOL) & (vv <= vh + TOL)
-        mz = np.minimum(zz - zl, zh - zz) / ((zh - zl) / 2)
-        mv = np.minimum(vv - vl, vh - vv) / np.maximum((vh - vl) / 2, 1e-12)
+        mz = np.minimum(zz - zl, zh - zz) / sz
+        mv = np.minimum(vv - vl, vh - vv) / sv
         depth = np.minimum(np.minimum(mz, mv), np.minimum(mx, mc)[:, None])
         r, q = np.nonzero(inside)
         return Membership(pt[r], cell[r] * self.per_cell + q, np.clip(depth[r, q], 0.0, 1.0))
@@ -356,19 +363,20 @@ class BallPolicies:
 
     def _goal_mask(self, X: np.ndarray, cell: int, safety: bool = False):
         """``(n, per_cell)``: each state in the goal set of each of ``cell``'s policies; with
-        ``safety``, also ``(n,)`` in [0, 1]: how safe the ascent to each state is.
+        ``safety``, also two ``(n,)`` arrays in [0, 1] about the ascent to each state:
 
-        Safety is the least of the ascent's height above the walls it passes and, when the
-        ball lifts off over another segment than the one it landed on, its height above that
-        segment's virtual ground, each over ``clearance`` (1 from ``clearance`` metres up): a
-        goal that lifts off level with a neighbour crashes if the neighbour is a little
-        higher than the map says.
+        * ``climb``: its least height above the walls it passes, over the depth scale
+          ``clearance`` (1 from that many metres up);
+        * ``risk``: when the ball lifts off over another segment than the one it landed on,
+          ``1 - (its height above that segment's virtual ground) / clearance`` (0 from
+          that high up, and 0 over its own segment): a lift-off level with a
+          neighbour crashes if the neighbour is a little higher than the map says.
         """
         n = len(X)
         out = np.zeros((n, self.per_cell), dtype=bool)
-        safe = np.zeros(n)
+        climb, risk = np.zeros(n), np.ones(n)
         if n == 0:
-            return (out, safe) if safety else out
+            return (out, climb, risk) if safety else out
         fam, pr = self.families, self.params
         h = self.cell_h[cell]
         c = APEX.columns(X)
@@ -383,11 +391,12 @@ class BallPolicies:
         if ok.any():
             i = np.flatnonzero(ok)
             cx, cy = self._path(x_lo[i], y_lo[i], lo["vx_lo"][i], lo["vy_lo"][i])
-            climb = self.ground.edge_margin(cx, cy, lo["t_rise"][i])
-            ok[i] = climb >= -TOL
+            margin, side = self.ground.edge_margin(cx, cy, lo["t_rise"][i], sideways=True)
+            ok[i] = margin >= -TOL
+            climb[i] = np.clip(np.minimum(margin / fam.depth_scale[3], side / fam.depth_scale[0]),
+                               0.0, 1.0)
             other = self.ground.segment(x_lo[i]) != self.cells[cell].segment
-            worst = np.minimum(climb, np.where(other, lift[i], np.inf))
-            safe[i] = np.clip(worst / fam.clearance, 0.0, 1.0)
+            risk[i] = np.where(other, 1.0 - np.clip(lift[i] / fam.depth_scale[3], 0.0, 1.0), 0.0)
         # per policy: its outgoing speeds, and a lift-off within dx of all of the cell
         vx = c["vx"][:, None]
         m = ok[:, None] & (vx >= self.v_out[None, :, 0] - TOL) & (vx <= self.v_out[None, :, 1] + TOL)
@@ -401,14 +410,14 @@ class BallPolicies:
                                 vy_min=box[:, 2], vy_max=box[:, 3], k_min=fam.k[0],
                                 k_max=fam.k[1])
             out[r, q] = (gg["low"] >= 0) & (gg["high"] >= 0) & (gg["approach"] > 0)
-        return (out, safe) if safety else out
+        return (out, climb, risk) if safety else out
 
-    def goal_candidates(self, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def goal_candidates(self, cell: int) -> tuple[np.ndarray, ...]:
         """Goal points to try for cell ``cell``'s policies: apexes rising from lift-off points
         over the cell and half a cell either side, at the candidate heights and speeds
         (``[candidates]``). Returns the points ``(n, 3)``, their ``(n, per_cell)`` goal-set
-        membership for the cell's policies and their ascent's safety ``(n,)`` in [0, 1]
-        (``_goal_mask``)."""
+        membership for the cell's policies, and their ascent's ``climb`` and lift-off
+        ``risk`` (``(n,)`` each, ``_goal_mask``)."""
         fam, pr = self.families, self.params
         cl = self.cells[cell]
         half = fam.cell_length / 2
