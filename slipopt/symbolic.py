@@ -58,8 +58,9 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     for k, v in kwargs.items():
         a = np.asarray(v, dtype=float)
         if a.ndim == 0:
-            a = np.full((1, n), float(a))
-        elif a.ndim == 1:
+            args[k] = float(a)  # a mapped Function repeats a scalar input itself
+            continue
+        if a.ndim == 1:
             a = a.reshape(1, -1)
         args[k] = a
     out = fm.call(args)

@@ -248,8 +248,9 @@ def test_an_energy_change_the_bounds_cannot_store_is_infeasible_without_a_contro
     from slipopt.control.batch import deadbeat_batch
 
     out = deadbeat_batch(mode, "momentum_vs", [0.0, 1.0, 0.0], [[0.0, 1.0, vx], [0.0, 1.3, 2.0]], k=k)
-    assert out.status[0] == "infeasible" and np.isnan(out.control[0]).all()
-    assert np.isfinite(out.control[1]).all()  # the row beside it is solved as ever
+    row, other = out.control
+    assert out.status[0] == "infeasible" and np.isnan(row).all()
+    assert np.isfinite(other).all()  # the row beside it is solved as ever
 
 
 def test_params_scale_the_default_bounds():

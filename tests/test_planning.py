@@ -289,7 +289,8 @@ def _on_footholds(run, terrain):
 def test_reactive_run_reaches_the_goal_on_rough_ground(rough, rough_order):
     run = rough.run(rough_order, START, "rough")
     assert (run.status, run.reason) == ("reached", "goal")
-    assert np.abs(run.apexes[-1] - np.array(GOAL)).max() < 1e-9
+    *_, last = run.apexes
+    assert np.abs(last - np.array(GOAL)).max() < 1e-9
     assert _on_footholds(run, Terrain.load("rough"))
     # the ideal model replays exactly: the open loop reaches it as well
     again = rough.run(rough_order, START, "rough", open_loop=True)
@@ -300,7 +301,8 @@ def test_wind_defeats_the_open_loop_not_the_reactive_controller(rough, rough_ord
     reactive = rough.run(rough_order, START, "rough", wind=0.02)
     blind = rough.run(rough_order, START, "rough", wind=0.02, open_loop=True)
     assert reactive.status == "reached"
-    assert np.abs(reactive.apexes[-1] - np.array(GOAL)).max() <= 0.05
+    *_, last = reactive.apexes
+    assert np.abs(last - np.array(GOAL)).max() <= 0.05
     assert blind.status != "reached"
     assert _on_footholds(reactive, Terrain.load("rough"))
 

@@ -212,7 +212,7 @@ def run_open_loop(order: Order, policies: PolicySet, world: BallWorld, start,
                   max_steps: int | None = None) -> Run:
     """Replays in ``world`` the controls the reactive controller chooses in the planner's own
     model (its ground, no wind, no noise) from ``start``: a plan made once, run blind."""
-    ideal = BallWorld(policies.terrain, policies.params)
+    ideal = type(world)(policies.terrain, policies.params)
     planned = run_reactive(order, policies, ideal, start, max_steps=max_steps)
     apex = _check_start(world, start)
     apexes, feet, path = [apex], [], [np.zeros((0, 2))]

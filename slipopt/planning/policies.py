@@ -184,10 +184,21 @@ class Membership:
 
 
 class PolicySet(Protocol):
-    """What the graph, the planner and the executor need of a hopper's policies."""
+    """What the graph, the planner and the executors need of a hopper's policies; the ball
+    hopper's ``BallPolicies`` is one, a SLIP hopper's policies will be another.
+
+    ``families`` carries the cost weights and the run's tolerance; policy ``p`` belongs to
+    cell ``p // per_cell`` of ``cells``; ``names[p]`` is its label; ``terrain`` and ``params``
+    are the planner's model (the open loop plans in it).
+    """
 
     size: int
     names: list[str]
+    per_cell: int
+    cells: tuple
+    families: Families
+    terrain: Terrain
+    params: Params
 
     def domain(self, X: np.ndarray) -> Membership: ...
 
