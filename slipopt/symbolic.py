@@ -12,6 +12,30 @@ import numpy as np
 __all__ = ["sym", "function", "evaluate", "evaluate_batch", "mapped"]
 
 _MAPS: dict = {}
+_PACKED: dict = {}
+
+
+def _packed(f: ca.Function):
+    """``f`` with its outputs stacked into one column (one conversion to numpy instead of one
+    per output) and the rows of each; None for a Function that is not SX or has an output
+    that is not a column."""
+    hit = _PACKED.get(id(f))
+    if hit is None or hit[0] is not f:
+        rows = [f.size1_out(i) for i in range(f.n_out())]
+        if (any(f.size2_out(i) != 1 for i in range(f.n_out())) or f.n_out() < 2
+                or not f.is_a("SXFunction")):
+            hit = (f, None, None)
+        else:
+            # SX calling SX inlines: the packed Function is the same expressions
+            ins = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+            outs = f.call(ins)
+            g = ca.Function(f.name() + "_packed", ins, [ca.vertcat(*[ca.densify(o) for o in outs])],
+                            f.name_in(), ["out"], {"cse": True})
+            hit = (f, g, rows)
+        if len(_PACKED) > 512:
+            _PACKED.clear()
+        _PACKED[id(f)] = hit
+    return hit[1], hit[2]
 
 
 def mapped(f: ca.Function, n: int) -> ca.Function:
@@ -53,7 +77,8 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     length ``n`` (one column per point). Outputs have shape ``(n,)`` for scalars and
     ``(rows, n)`` otherwise.
     """
-    fm = mapped(f, n)
+    g, rows = _packed(f)
+    fm = mapped(f if g is None else g, n)
     args = {}
     for k, v in kwargs.items():
         a = np.asarray(v, dtype=float)
@@ -65,6 +90,12 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
         args[k] = a
     out = fm.call(args)
     res = {}
+    if g is not None:
+        a, i = out["out"].full(), 0
+        for k, r in zip(f.name_out(), rows):
+            res[k] = a[i] if r == 1 else a[i:i + r]
+            i += r
+        return res
     for k, v in out.items():
         a = v.full()
         res[k] = a.ravel() if a.shape[0] == 1 else a

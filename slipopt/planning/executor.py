@@ -186,7 +186,7 @@ def run_reactive(order: Order, policies: PolicySet, world: BallWorld, start,
             return done("stuck", "step_limit")
         t0 = time.perf_counter()
         seen = apex + (rng.normal(0.0, disturbance.noise, APEX.size) if disturbance.noise else 0.0)
-        members = policies.domain(seen[None, :]).policy
+        members = policies.domain(seen[None, :], depth=False).policy
         r = order.choose(members)
         if r < 0:
             times.append(time.perf_counter() - t0)

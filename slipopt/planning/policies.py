@@ -200,7 +200,7 @@ class PolicySet(Protocol):
     terrain: Terrain
     params: Params
 
-    def domain(self, X: np.ndarray) -> Membership: ...
+    def domain(self, X: np.ndarray, depth: bool = True) -> Membership: ...
 
     def goal_candidates(self, cell: int) -> tuple[np.ndarray, ...]: ...
 
@@ -287,11 +287,12 @@ class BallPolicies:
         return np.array(out)
 
     # -- eq. 6.1: domains --------------------------------------------------------------------
-    def domain(self, X: np.ndarray) -> Membership:
+    def domain(self, X: np.ndarray, depth: bool = True) -> Membership:
         """Every (state, policy) with the state in the policy's domain (eq. 6.1 with the
         minimum height of section 6.2.1): apex speed in ``v_in``, apex height ``z`` above the
         policy's virtual ground in its level, the touchdown in the policy's cell (the
         thesis's ``y_min, y_max``) and the descent clear of walls over the planner's ground.
+        Without ``depth`` (the executor's inclusion test) the depths are left at 0.
         """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         n = len(X)
@@ -315,24 +316,28 @@ class BallPolicies:
         if pt.size == 0:
             return none
         # the descent T_D: clear of walls over the planner's ground
-        clear, side = self.ground.edge_margin(td["cx"].T[keep], td["cy"].T[keep], t_fall,
-                                              sideways=True)
+        clear = self.ground.edge_margin(td["cx"].T[keep], td["cy"].T[keep], t_fall,
+                                        sideways=depth)
+        clear, side = clear if depth else (clear, None)
         keep = clear >= -TOL
-        pt, x_td, z, cell, clear, side = (a[keep] for a in (pt, x_td, z, cell, clear, side))
-        sx, sz, sv, sc = self.families.depth_scale
-        x0, x1 = self.cell_x0[cell], self.cell_x1[cell]
-        mx = np.minimum(x_td - x0, x1 - x_td) / sx
-        mc = np.minimum(clear / sc, side / sx)
-        # the cell's policies: their levels and speeds
+        pt, x_td, z, cell = (a[keep] for a in (pt, x_td, z, cell))
         zz, vv = z[:, None], c["vx"][pt][:, None]
         zl, zh = self.z_lo[None, :], self.z_hi[None, :]
         vl, vh = self.v_in[None, :, 0], self.v_in[None, :, 1]
         inside = (zz >= zl - TOL) & (zz <= zh + TOL) & (vv >= vl - TOL) & (vv <= vh + TOL)
+        r, q = np.nonzero(inside)
+        if not depth:
+            return Membership(pt[r], cell[r] * self.per_cell + q, np.zeros(r.size))
+        clear, side = clear[keep], side[keep]
+        sx, sz, sv, sc = self.families.depth_scale
+        x0, x1 = self.cell_x0[cell], self.cell_x1[cell]
+        mx = np.minimum(x_td - x0, x1 - x_td) / sx
+        mc = np.minimum(clear / sc, side / sx)
+        # the margins of the cell's policies: their levels and speeds
         mz = np.minimum(zz - zl, zh - zz) / sz
         mv = np.minimum(vv - vl, vh - vv) / sv
-        depth = np.minimum(np.minimum(mz, mv), np.minimum(mx, mc)[:, None])
-        r, q = np.nonzero(inside)
-        return Membership(pt[r], cell[r] * self.per_cell + q, np.clip(depth[r, q], 0.0, 1.0))
+        d = np.minimum(np.minimum(mz, mv), np.minimum(mx, mc)[:, None])
+        return Membership(pt[r], cell[r] * self.per_cell + q, np.clip(d[r, q], 0.0, 1.0))
 
     def _cell_at(self, x, seg, h):
         """The cell holding each touchdown ``x`` on terrain segment ``seg`` when the ball
