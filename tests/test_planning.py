@@ -105,7 +105,8 @@ def test_goal_gain_agrees_with_a_scan_of_the_box(bx, by, x0, wx, w0, ww):
 
 # -- the ground, cells and domains ---------------------------------------------------------
 
-def test_edge_margin_agrees_with_the_first_entry_into_the_ground():
+@pytest.mark.parametrize("wind", [0.0, 3.0])  # 3 N: x quadratic in t, some paths turn back
+def test_edge_margin_agrees_with_the_first_entry_into_the_ground(wind):
     terr = raised(Terrain.load("rough"), 1.0)
     g = Ground(terr)
     rng = np.random.default_rng(5)
@@ -114,7 +115,8 @@ def test_edge_margin_agrees_with_the_first_entry_into_the_ground():
     vx, vy = rng.uniform(-2.5, 2.5, n), rng.uniform(-1, 5, n)
     from slipopt.dynamics import flight
 
-    pc = evaluate_batch(flight.path_coefficients(), n, x0=x, y0=y, vx0=vx, vy0=vy, **PR)
+    pc = evaluate_batch(flight.path_coefficients(), n, x0=x, y0=y, vx0=vx, vy0=vy,
+                        **dict(PR, f_wind=wind))
     cx, cy = pc["cx"].T, pc["cy"].T
     t_end = np.full(n, 0.6)
     m = g.edge_margin(cx, cy, t_end)
@@ -123,12 +125,12 @@ def test_edge_margin_agrees_with_the_first_entry_into_the_ground():
         if terr.is_solid(x[i], y[i]):
             continue
         hit = terr.first_entry(QuadraticPath(tuple(cx[i]), tuple(cy[i])), 0.6)
-        walled = hit is not None and hit.face == "wall"
-        if abs(m[i]) > 1e-6 and (hit is None or hit.face == "wall" or hit.t > 1e-6):
-            if hit is not None and hit.face == "top":
-                continue  # landed before: the margin is about the edges only
-            assert walled == (m[i] < 0), (i, m[i], hit)
-            agree += 1
+        if hit is not None and hit.face == "top":
+            continue  # the path lands first: the margin speaks of the edges only
+        if abs(m[i]) < 1e-6:
+            continue  # grazing a corner: either answer is rounding
+        assert (hit is not None) == (m[i] < 0), (i, m[i], hit)
+        agree += 1
     assert agree > 150
 
 

@@ -105,11 +105,14 @@ class Ground:
         margin = np.full(n, np.inf)
         side = np.full(n, np.inf)
         with np.errstate(divide="ignore", invalid="ignore"):
-            lin = np.abs(c2) < 1e-300
-            disc = c1 * c1 - 4 * c2 * c0
-            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
-            roots = [np.where(lin, -c0 / c1, (-c1 - sq) / (2 * c2)),
-                     np.where(lin, np.nan, (-c1 + sq) / (2 * c2))]
+            if not cx[:, 2].any():  # no wind: x is linear in t, one crossing per edge
+                roots = [-c0 / c1]
+            else:
+                lin = np.abs(c2) < 1e-300
+                disc = c1 * c1 - 4 * c2 * c0
+                sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+                roots = [np.where(lin, -c0 / c1, (-c1 - sq) / (2 * c2)),
+                         np.where(lin, np.nan, (-c1 + sq) / (2 * c2))]
         for t in roots:
             hit = ok & (t > 0) & (t < t_end[:, None]) & np.isfinite(t)
             y = cy[:, :1] + t * (cy[:, 1:2] + t * cy[:, 2:3])

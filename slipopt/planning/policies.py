@@ -254,6 +254,11 @@ class BallPolicies:
         self._seg_x0 = np.array([s.x0 for s in segs])
         self._seg_len = np.array([s.x1 - s.x0 for s in segs])
         self._seg_h = np.array([s.height for s in segs])
+        # per terrain segment, for _cell_at: first cell, height, start, cell width, cell count
+        with np.errstate(invalid="ignore"):
+            self._seg_table = np.column_stack([
+                self._seg_first, self._seg_h, self._seg_x0,
+                self._seg_len / np.maximum(self._seg_count, 1), np.maximum(self._seg_count, 1)])
         self._heights = np.unique(self.cell_h)
 
     # -- the model's formulas, vectorised ----------------------------------------------------
@@ -343,12 +348,9 @@ class BallPolicies:
         """The cell holding each touchdown ``x`` on terrain segment ``seg`` when the ball
         meets the virtual ground of height ``h`` there; -1 when that segment is no foothold
         or has another height."""
-        first = self._seg_first[seg]
-        ok = (first >= 0) & (self._seg_h[seg] == h)
-        width = self._seg_len[seg] / np.maximum(self._seg_count[seg], 1)
-        i = np.floor((x - self._seg_x0[seg]) / width).astype(int)
-        i = np.clip(i, 0, np.maximum(self._seg_count[seg] - 1, 0))
-        return np.where(ok, first + i, -1)
+        first, h_seg, x0, width, count = self._seg_table[seg].T
+        i = np.clip(np.floor((x - x0) / width), 0, count - 1)
+        return np.where((first >= 0) & (h_seg == h), first + i, -1).astype(int)
 
     def in_domain(self, X: np.ndarray) -> np.ndarray:
         """``(n, size)`` boolean: state ``i`` in policy ``p``'s domain."""
