@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from slipopt.layouts import APEX, BALL_CONTROL
 from slipopt.model import Params
@@ -84,6 +84,12 @@ def test_the_inverse_reaches_its_goal_exactly():
 @settings(max_examples=40, deadline=None)
 @given(st.floats(-2.5, 2.5), st.floats(0.5, 7.5), st.floats(0, 2.5), st.floats(0.1, 2.0),
        st.floats(2.0, 6.0), st.floats(0.5, 3.0))
+# each corner of the box the least once (found by a seeded scan): a fast lift-off over a slow
+# box puts it at (vx_max, vy_max), which random boxes seldom do
+@example(-0.48, 1.89, 0.23, 1.2, 3.19, 2.18)
+@example(-1.17, 7.09, 0.28, 1.56, 2.08, 1.09)
+@example(0.53, 5.61, 1.36, 1.88, 5.26, 0.51)
+@example(2.0, 7.5, 2.5, 0.5, 2.0, 0.5)
 def test_goal_gain_agrees_with_a_scan_of_the_box(bx, by, x0, wx, w0, ww):
     """``goal_gain``'s corner-and-clamp minima against the gain on a fine grid of the box."""
     k_min, k_max = 0.5, 2.0
@@ -341,9 +347,10 @@ def test_failures_are_classified():
     assert world.stride((2.0, 3.0, 0.0), BALL_CONTROL.pack(dx=0, theta=0, k=1)).reason == "hole"
     assert world.stride((4.6, 1.9, 1.0), BALL_CONTROL.pack(dx=0, theta=0, k=1)).reason == "wall"
     assert world.stride((10.9, 2.0, 2.0), BALL_CONTROL.pack(dx=0, theta=0, k=1)).reason == "hole"
-    # a bounce that sends the ball into the ground
-    assert world.stride((0.5, 2.0, 0.0), BALL_CONTROL.pack(dx=0, theta=0, k=-0.5)).reason == \
-        "no_liftoff"
+    # a bounce that stops the ball dead, or sends it into the ground
+    for k in (0.0, -0.1, -0.5):
+        f = world.stride((0.5, 2.0, 0.0), BALL_CONTROL.pack(dx=0, theta=0, k=k))
+        assert (f.status, f.reason) == ("crashed", "no_liftoff"), k
 
 
 def test_the_step_limit_stops_a_run(rough, rough_order):
