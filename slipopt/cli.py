@@ -249,9 +249,9 @@ def _cmd_plan(args) -> int:
         raise CommandError(f"--animate writes a GIF: the file must end in .gif, got {args.animate!r}")
     actual = Terrain.load(args.terrain)
     sensed = Terrain.load(args.sensed) if args.sensed else actual
-    out = _out_folder(args.out)
     planner = Planner(sensed)
     order = planner.order(goal)
+    out = _out_folder(args.out)  # made once the input is known to be good
     run = planner.run(order, start, actual, wind=args.wind or 0.0, open_loop=args.open_loop,
                       noise=args.noise, seed=args.seed)
     mode = "open-loop" if args.open_loop else "reactive"

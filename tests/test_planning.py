@@ -420,6 +420,8 @@ def test_plan_command_stuck_start_and_animation(tmp_path):
     (("--terrain", "rough", "--start", "0.2,2.2,0", "--goal", "a,b,c"), "--goal"),
     (("--terrain", "rough", "--start", "0.2,2.2,0", "--goal", "10.6,1.7,0", "--animate",
       "x.mp4"), "gif"),
+    (("--terrain", "rough", "--start", "0.2,2.2,0", "--goal", "10.6,5.5,0"), "no policy"),
+    (("--terrain", "flat", "--start", "0.2,2.2,0", "--goal", "10.6,1.7,0"), "endless"),
 ])
 def test_plan_command_refuses_bad_input(tmp_path, args, msg):
     r = _plan(*args, cwd=tmp_path)
