@@ -224,8 +224,10 @@ def test_deadbeat_lines_keep_the_contract(mode, y, vx, xt, yt, vxt, k):
     assert len(out) == 1 and out[0]["status"] in ("ok", "infeasible", "failed", "error")
     if out[0]["status"] != "error":
         u = out[0]["control"]
-        if u is None:  # no control of U keeps the mode's energy relation: nothing to offer
-            assert out[0]["status"] == "infeasible" and "outside the bounds" in out[0]["message"]
+        if u is None:  # no allowed control found, or none keeps the mode's energy relation
+            assert out[0]["status"] in ("infeasible", "failed")
+            assert ("outside the bounds" in out[0]["message"]
+                    or out[0]["message"].startswith("no allowed control found"))
             return
         b = Bounds.default()
         assert all(b.lo[i] - 1e-9 <= u[f] <= b.hi[i] + 1e-9 for i, f in enumerate(CONTROL.fields))
@@ -251,6 +253,28 @@ def test_an_energy_change_the_bounds_cannot_store_is_infeasible_without_a_contro
     row, other = out.control
     assert out.status[0] == "infeasible" and np.isnan(row).all()
     assert np.isfinite(other).all()  # the row beside it is solved as ever
+
+
+@pytest.mark.parametrize("vx", [1.0, 2.0])
+def test_a_failed_solve_offers_only_an_allowed_control(vx):
+    # TPSC stopping dead within a metre: the map leaves its domain, and at 2 m/s every solution
+    # found breaks k_d's bounds (a constraint, not a box); none is offered then, in Python
+    # and in C alike (found by the contract property test)
+    from slipopt.control.batch import deadbeat_batch
+
+    b = Bounds.default()
+    res = Deadbeat("TPSC", "momentum_vs", solver="gauss_newton").make_step(
+        Apex(0.0, 1.0, vx), Apex(1.0, 1.0, 0.0))
+    out = deadbeat_batch("TPSC", "momentum_vs", [0.0, 1.0, vx], [1.0, 1.0, 0.0])
+    assert res.status == out.status[0] == "failed"
+    (row,) = out.control
+    if res.control is None:
+        assert res.message.startswith("no allowed control found") and np.isnan(row).all()
+    else:
+        u = CONTROL.pack(res.control.as_dict())
+        assert all(b.lo[i] - 1e-9 <= u[i] <= b.hi[i] + 1e-9 for i in range(CONTROL.size))
+        assert np.allclose(row, u, rtol=1e-9)
+    assert vx == 1.0 or res.control is None  # both branches are exercised
 
 
 def test_params_scale_the_default_bounds():

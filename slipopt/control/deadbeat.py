@@ -332,6 +332,12 @@ class Deadbeat:
                 break
         self._last = best.z.copy()
         ev = best.ev
+        if best.violates:
+            # the best the solvers found breaks a bound U cannot hold as a box (TPSC's k_d, the
+            # toe's segment): not a control to offer
+            return DeadbeatResult(best.status, None, None, best.residual, best.extra["segment"],
+                                  iters, time.perf_counter() - t0, best.solver,
+                                  f"no allowed control found; {best.message}")
         control = Control.from_array(ev["u"][0])
         predicted = Apex.from_array(ev["apex_next"][0]) if np.isfinite(ev["apex_next"]).all() else None
         return DeadbeatResult(best.status, control, predicted, best.residual, best.extra["segment"],
@@ -603,12 +609,15 @@ class Deadbeat:
         scalars = {k: float(v[0, 0]) for k, v in ev.items() if v.shape[1] == 1}
         finite = np.isfinite(ev["u"]).all() and np.isfinite(ev["apex_next"]).all() and np.isfinite(
             scalars["rnorm"])
-        if not finite or scalars["valid"] < 0.5:
-            return _Solution("failed", np.asarray(z, dtype=float), ev, iterations, solver,
-                             "the model leaves its domain at the solution")
         g, glo, ghi = ev["g"][0], ev["g_lo"][0], ev["g_hi"][0]
         g_ok = bool(np.all(g >= glo - 1e-9 * np.abs(glo) - 1e-12)
                     and np.all(g <= ghi + 1e-9 * np.abs(ghi) + 1e-12))
+        if not finite or scalars["valid"] < 0.5:
+            # a violated constraint still marks the control as not allowed
+            why = "the model leaves its domain at the solution"
+            broken = np.isfinite(g).all() and not g_ok
+            return _Solution("failed", np.asarray(z, dtype=float), ev, iterations, solver,
+                             f"constraint: k_d outside its bounds, and {why}" if broken else why)
         toe = scalars["x_toe"]
         toe_ok = c.toe[0] - 1e-12 <= toe <= c.toe[1] + 1e-12
         # a constraint on its bound holds the solution there as a held box bound does

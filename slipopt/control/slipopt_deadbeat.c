@@ -173,18 +173,20 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   m->res[DB_EV_n_at_bound] = &n_at_bound;
   int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
   for (int j = 0; j < DB_NZ; ++j) s->z[j] = z[j];
-  s->violates = 0;
   int finite = isfinite(rnorm) && isfinite(s->residual);
   for (int j = 0; j < DB_NU; ++j) finite = finite && isfinite(s->u[j]);
   for (int j = 0; j < 3; ++j) finite = finite && isfinite(s->apex[j]);
-  if (flag || !finite || valid < 0.5) return s->status = SLIPOPT_DB_FAILED;
-  int g_ok = 1, g_active = 0;
-  for (int j = 0; j < DB_NG; ++j) {
+  int g_ok = 1, g_active = 0, g_finite = !flag;
+  for (int j = 0; j < DB_NG && !flag; ++j) {
     g_ok = g_ok && g[j] >= g_lo[j] - 1e-9 * fabs(g_lo[j]) - 1e-12 &&
            g[j] <= g_hi[j] + 1e-9 * fabs(g_hi[j]) + 1e-12;
     g_active = g_active || db_tight(g[j], g_lo[j]) || db_tight(g[j], g_hi[j]);
+    g_finite = g_finite && isfinite(g[j]);
   }
-  s->violates = !g_ok;
+  /* a violated constraint marks the control as not allowed, whatever the status (as
+     Deadbeat._judge) */
+  s->violates = g_finite && !g_ok;
+  if (flag || !finite || valid < 0.5) return s->status = SLIPOPT_DB_FAILED;
   int held = n_held > 0 || !g_ok || g_active;
   /* the mirror root: a predicted apex moving against the target's speed is never reached */
   double vt = p[DB_P_vx_target];
@@ -330,8 +332,10 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     out->residual = NAN;
     return out->status = SLIPOPT_DB_FAILED;
   }
-  for (int j = 0; j < DB_NU; ++j) out->u[j] = top.u[j];
-  for (int j = 0; j < 3; ++j) out->apex[j] = top.apex[j];
+  /* the best found breaks a bound the box cannot hold (TPSC's k_d): no control to offer, as
+     Python's None */
+  for (int j = 0; j < DB_NU; ++j) out->u[j] = top.violates ? NAN : top.u[j];
+  for (int j = 0; j < 3; ++j) out->apex[j] = top.violates ? NAN : top.apex[j];
   out->residual = top.residual;
   return out->status = top.status;
 }
