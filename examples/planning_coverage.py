@@ -16,7 +16,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from slipopt.layouts import APEX  # noqa: E402
 from slipopt.planning.figures import coverage_figure  # noqa: E402

@@ -13,14 +13,13 @@ from hypothesis import example, given, settings, strategies as st
 from slipopt.layouts import APEX, BALL_CONTROL
 from slipopt.model import Params
 from slipopt.planning import ball
-from slipopt.planning.executor import BallWorld, Disturbance, run_open_loop, run_reactive
+from slipopt.planning.executor import BallWorld, run_reactive
 from slipopt.planning.geometry import Ground, raised
-from slipopt.planning.graph import plan
 from slipopt.planning.montecarlo import sample_starts, wilson
 from slipopt.planning.planner import Planner, parse_state
 from slipopt.planning.policies import BallPolicies, Families, cells_of
 from slipopt.symbolic import evaluate, evaluate_batch
-from slipopt.terrain import QuadraticPath, Segment, Terrain
+from slipopt.terrain import QuadraticPath, Terrain
 
 GOAL = (10.6, 1.7, 0.0)
 START = (0.2, 2.2, 0.0)
@@ -447,10 +446,12 @@ def test_ball_policies_on_other_grounds():
         assert _on_footholds(r, Terrain.load(name))
 
 
-def test_ball_policies_use_the_params(rough):
-    pol = BallPolicies("flat_run", params=Params(l0=0.8))
-    X = APEX.stack(x=[1.0], y=[0.8 + 1.0], vx=[0.0])
-    m = pol.domain(X)
-    z = np.array([pol.z_lo[p % pol.per_cell] for p in m.policy])
-    assert m.policy.size > 0 and (z <= 1.0 + 1e-12).all()
-    del rough
+def test_the_virtual_ground_is_l0_above_the_cell():
+    # an apex 1.25 m above flat ground is 0.45 m above the virtual ground of a 0.8 m leg (very
+    # low and low levels, [0.2, 0.5] and [0.4, 1.0]) but 0.25 m above that of a 1 m leg
+    X = APEX.stack(x=[1.0], y=[1.25], vx=[0.0])
+    for l0, levels in ((0.8, {"very_low", "low"}), (1.0, {"very_low"})):
+        pol = BallPolicies("flat_run", params=Params(l0=l0))
+        m = pol.domain(X)
+        got = {pol.families.levels[int(pol.level[p])].name for p in m.policy}
+        assert got == levels, l0

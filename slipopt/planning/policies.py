@@ -300,7 +300,6 @@ class BallPolicies:
         Without ``depth`` (the executor's inclusion test) the depths are left at 0.
         """
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        n = len(X)
         none = Membership(np.zeros(0, int), np.zeros(0, int), np.zeros(0))
         c = APEX.columns(X)
         above = np.flatnonzero(c["y"] - self.ground.height(c["x"]) >= -TOL)
