@@ -334,6 +334,8 @@ def test_disturbed_runs_are_reproducible_from_their_seeds(rough, rough_order):
 def test_a_start_outside_every_domain_is_stuck_at_once(rough, rough_order):
     run = rough.run(rough_order, (2.0, 2.5, 0.0), "rough")  # over the hole, no forward speed
     assert (run.status, run.reason, run.steps) == ("stuck", "out_of_every_domain", 0)
+    blind = rough.run(rough_order, (2.0, 2.5, 0.0), "rough", open_loop=True)
+    assert (blind.status, blind.reason, blind.steps) == ("stuck", "plan_out_of_every_domain", 0)
     with pytest.raises(ValueError, match="three finite"):
         rough.run(rough_order, (1.0, np.inf, 0.0), "rough")
     with pytest.raises(ValueError, match="l0 above"):

@@ -7,7 +7,8 @@ A run ends ``reached`` at an apex within the families' ``tolerance`` of the goal
 into a ``wall`` (a vertical face, or a lift-off point inside the ground), into a ``hole`` (a
 non-foothold, or past the ends of the ground) or with ``no_liftoff``; ``stuck`` when the
 apex is ``out_of_every_domain``, at the ``step_limit``, or (open loop) at the
-``end_of_plan``. Failures are results, never exceptions.
+``end_of_plan`` (``plan_<reason>`` when the plan itself fell short). Failures are results,
+never exceptions.
 """
 
 from __future__ import annotations
@@ -232,6 +233,6 @@ def run_open_loop(order: Order, policies: PolicySet, world: BallWorld, start,
         apexes.append(apex)
     if _near(apex, order.global_goal, policies.families.tolerance):
         return done("reached", "goal", len(planned.controls))
-    reason = "end_of_plan" if planned.status == "reached" else planned.reason
-    return done("stuck" if planned.status != "crashed" else "crashed", reason,
-                len(planned.controls))
+    # the controls ran out short of the goal; a plan that did not reach it says why
+    reason = "end_of_plan" if planned.status == "reached" else f"plan_{planned.reason}"
+    return done("stuck", reason, len(planned.controls))
