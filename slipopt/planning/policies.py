@@ -244,21 +244,19 @@ class BallPolicies:
         self.v_out = rep([kd.v_out for kd in kinds])
         self.dx = rep([kd.dx for kd in kinds])
         self._box = self._touchdown_box()
-        # cells by the terrain segment they cut
+        # per terrain segment, for _cell_at: its first cell, height, start, cell width and
+        # number of cells (-1 and 1 where it has none)
         segs = self.terrain.segments
-        self._seg_first = np.full(len(segs), -1)
-        self._seg_count = np.zeros(len(segs), dtype=int)
+        first = np.full(len(segs), -1)
+        count = np.zeros(len(segs), dtype=int)
         for cl in reversed(self.cells):
-            self._seg_first[cl.segment] = cl.index
-            self._seg_count[cl.segment] += 1
-        self._seg_x0 = np.array([s.x0 for s in segs])
-        self._seg_len = np.array([s.x1 - s.x0 for s in segs])
-        self._seg_h = np.array([s.height for s in segs])
-        # per terrain segment, for _cell_at: first cell, height, start, cell width, cell count
+            first[cl.segment] = cl.index
+            count[cl.segment] += 1
+        count = np.maximum(count, 1)
         with np.errstate(invalid="ignore"):
             self._seg_table = np.column_stack([
-                self._seg_first, self._seg_h, self._seg_x0,
-                self._seg_len / np.maximum(self._seg_count, 1), np.maximum(self._seg_count, 1)])
+                first, [sg.height for sg in segs], [sg.x0 for sg in segs],
+                np.array([sg.x1 - sg.x0 for sg in segs]) / count, count])
         self._heights = np.unique(self.cell_h)
 
     # -- the model's formulas, vectorised ----------------------------------------------------
@@ -281,15 +279,14 @@ class BallPolicies:
         """For each (kind, level): the box of touchdown velocities ``[vx_min, vx_max] x
         [vy_min, vy_max]`` spanned by its domain's apex speeds and heights (its corners'
         touchdowns: with wind the true set is a parallelogram inside this box)."""
-        out = []
-        for v, zl, zh in zip(self.v_in, self.z_lo, self.z_hi):
-            X = APEX.stack(x=[0.0] * 4, y=[zl, zh, zl, zh], vx=[v[0], v[0], v[1], v[1]])
-            td = evaluate_batch(flight.apex_to_touchdown(), 4, x=APEX.columns(X)["x"],
-                                y=APEX.columns(X)["y"], vx=APEX.columns(X)["vx"], theta_td=0.0,
-                                r_td=0.0, y_ground=0.0, **self._pr())
-            out.append((td["vx_td"].min(), td["vx_td"].max(), td["vy_td"].min(),
-                        td["vy_td"].max()))
-        return np.array(out)
+        # the corners (z_lo, v_lo), (z_hi, v_lo), (z_lo, v_hi), (z_hi, v_hi) of every box
+        y = np.stack([self.z_lo, self.z_hi, self.z_lo, self.z_hi], axis=1).ravel()
+        vx = np.stack([self.v_in[:, 0], self.v_in[:, 0], self.v_in[:, 1], self.v_in[:, 1]],
+                      axis=1).ravel()
+        td = evaluate_batch(flight.apex_to_touchdown(), y.size, x=0.0, y=y, vx=vx, theta_td=0.0,
+                            r_td=0.0, y_ground=0.0, **self._pr())
+        a, b = td["vx_td"].reshape(-1, 4), td["vy_td"].reshape(-1, 4)
+        return np.column_stack([a.min(axis=1), a.max(axis=1), b.min(axis=1), b.max(axis=1)])
 
     # -- eq. 6.1: domains --------------------------------------------------------------------
     def domain(self, X: np.ndarray, depth: bool = True) -> Membership:
