@@ -48,8 +48,8 @@ from ..layouts import APEX, BODY, CONTROL
 from ..maps.catalog import get_map
 from ..model import Apex, Control, Params, check_positive, excerpt
 from ..steps import Status
-from ..symbolic import evaluate, evaluate_batch
-from ..terrain import QuadraticPath, Terrain
+from ..symbolic import evaluate_batch
+from ..terrain import Terrain
 from .bounds import Bounds
 from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .gauss_newton import STATIONARY, TOL, GaussNewton
@@ -438,9 +438,8 @@ class Deadbeat:
         pr = self.params
         if not all(math.isfinite(v) for v in lo.values()) or lo["vy"] <= 0:
             return ""
-        pc = evaluate(flight.path_coefficients(), x0=lo["x"], y0=lo["y"], vx0=lo["vx"], vy0=lo["vy"],
-                      m=pr.m, g=pr.g, f_wind=pr.f_wind)
-        hit = terrain.first_entry(QuadraticPath(tuple(pc["cx"]), tuple(pc["cy"])), lo["vy"] / pr.g)
+        path = flight.flight_path(lo["x"], lo["y"], lo["vx"], lo["vy"], pr.m, pr.g, pr.f_wind)
+        hit = terrain.first_entry(path, lo["vy"] / pr.g)
         return f"the body would hit the terrain at x = {hit.x:.6g} in ascent" if hit else ""
 
     # --- solving -----------------------------------------------------------------------------

@@ -12,10 +12,11 @@ from functools import lru_cache
 import casadi as ca
 
 from ..layouts import POLAR
-from ..symbolic import function, sym
+from ..symbolic import evaluate, function, sym
+from ..terrain import QuadraticPath
 from .coordinates import cartesian_to_polar, leg_vector
 
-__all__ = ["energy", "ballistic", "path_coefficients", "descent", "apex_to_touchdown",
+__all__ = ["energy", "ballistic", "path_coefficients", "flight_path", "descent", "apex_to_touchdown",
            "touchdown_polar", "liftoff_to_apex"]
 
 
@@ -65,6 +66,14 @@ def path_coefficients() -> ca.Function:
     cy = ca.vertcat(*_coefficients(out["y"], t))
     return function("path_coefficients", dict(x0=x, y0=y, vx0=vx, vy0=vy, m=m, g=g, f_wind=fw),
                     dict(cx=cx, cy=cy))
+
+
+def flight_path(x0: float, y0: float, vx0: float, vy0: float, m: float, g: float,
+                f_wind: float) -> QuadraticPath:
+    """The body's flight from ``x0, y0, vx0, vy0`` as a ``QuadraticPath`` (the coefficients of
+    ``path_coefficients``), for intersecting with terrain."""
+    pc = evaluate(path_coefficients(), x0=x0, y0=y0, vx0=vx0, vy0=vy0, m=m, g=g, f_wind=f_wind)
+    return QuadraticPath(tuple(pc["cx"]), tuple(pc["cy"]))
 
 
 @lru_cache(maxsize=None)

@@ -27,7 +27,7 @@ from ..layouts import BODY, POLAR
 from ..model import Apex, Control, Params, clearance_of
 from ..steps import NO_ASCENT, Status, StepResult, Trajectory
 from ..symbolic import evaluate, evaluate_batch
-from ..terrain import QuadraticPath, Terrain
+from ..terrain import Terrain
 
 __all__ = ["step"]
 
@@ -157,9 +157,8 @@ def _ascent(lo, p: Params, terr: Terrain, yg, clearance, rec: _Record, base: dic
         return rec.result(Status.LOW_APEX, NO_ASCENT, **base)
     body = {f: getattr(lo, f) for f in BODY.fields}
     ap = evaluate(flight.liftoff_to_apex(), **body, m=p.m, g=p.g, f_wind=p.f_wind)
-    pc = evaluate(flight.path_coefficients(), **{f + "0": v for f, v in body.items()}, m=p.m,
-                  g=p.g, f_wind=p.f_wind)
-    body_hit = terr.first_entry(QuadraticPath(tuple(pc["cx"]), tuple(pc["cy"])), ap["t_rise"])
+    path = flight.flight_path(*(body[f] for f in BODY.fields), p.m, p.g, p.f_wind)
+    body_hit = terr.first_entry(path, ap["t_rise"])
     rec.flight(body, lo.t, body_hit.t if body_hit else ap["t_rise"], _ASCENT)
     if body_hit is not None:
         return rec.result(Status.BODY_COLLISION,

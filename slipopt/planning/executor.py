@@ -107,8 +107,7 @@ class BallWorld:
         return dict(m=p.m, g=p.g, f_wind=self.wind)
 
     def _path(self, x, y, vx, vy) -> QuadraticPath:
-        pc = evaluate(flight.path_coefficients(), x0=x, y0=y, vx0=vx, vy0=vy, **self._pr())
-        return QuadraticPath(tuple(pc["cx"]), tuple(pc["cy"]))
+        return flight.flight_path(x, y, vx, vy, self.params.m, self.params.g, self.wind)
 
     @staticmethod
     def _trace(path: QuadraticPath, t_end: float, n: int = 24) -> np.ndarray:
