@@ -16,10 +16,9 @@ median reactive decision (inclusion test and deadbeat control) over every apex o
 """
 
 import argparse
-import statistics
-import time
 
 import numpy as np
+from bench_exact import median_time  # this folder's timing helper (a warm-up, then the median)
 
 from slipopt.planning.executor import BallWorld, Disturbance
 from slipopt.planning.graph import PreparesGraph, plan
@@ -28,15 +27,6 @@ from slipopt.planning.planner import Planner
 
 GOAL = (10.6, 1.7, 0.0)
 GOALS = {"ideal": 1.0, "wind": 0.95, "sensed": 0.95}
-
-
-def _median_time(f, repeat):
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t)
-    return statistics.median(ts)
 
 
 def main():
@@ -73,8 +63,8 @@ def main():
                      f">= {GOALS[name]:.0%} {ok} | {fails(r)} | {fails(o)} |")
         print(lines[-1], flush=True)
     pol = ideal.policies
-    build = _median_time(lambda: PreparesGraph.build(pol), 3)
-    order_t = _median_time(lambda: plan(ideal.graph, GOAL), 5)
+    build = median_time(lambda: PreparesGraph.build(pol), 3)
+    order_t = median_time(lambda: plan(ideal.graph, GOAL), 5)
     dec = float(np.median(decisions))
     lines += ["", "| time (2-core machine) | median | goal |", "|---|---|---|",
               f"| prepares graph, {pol.size} policies, {ideal.graph.size} edges | "
