@@ -1,41 +1,83 @@
-"""The README's demonstration (``slipopt demo``): exact SLIP hops over a terrain, and one step's
-apex return map. Also a script: ``python examples/demo.py [--out demo.png] [--terrain FILE]``.
+"""The README's demonstration (``slipopt demo``): the hopper crosses a terrain under deadbeat
+control computed on a stance map, and the exact simulator flies every control.
 
-Left: the hopper starts on flat ground and, at every apex, places its leg at the numerically
-found neutral angle for its height above the ground ahead; the terrain's steps, hole and wall end
-the run with a classified failure. Right: the next apex height and speed against the touchdown
-angle for the first apex, from 400 exact steps in one batch.
+At each apex the controller (``Deadbeat("LSC", "momentum_vs")``, chapter 5) is asked for the
+next apex target: one stride ahead at the same speed, a fixed height above the highest ground
+within a stride (so the hopper climbs before a step, not into it). Its control is applied to the
+exact hybrid SLIP (``slipopt.step``), whose achieved apex starts the next step. The figure shows
+the exact trajectories, the targets and the achieved apexes (left), and how far each achieved
+apex is from its target (right): the map's prediction error where the controller says ``ok``,
+the distance the bounds ``U`` leave where it says ``infeasible`` (it then flies the closest
+allowed control). Also a script: ``python examples/demo.py [--out demo.png] [--terrain NAME]``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
 import numpy as np
 
-from slipopt import Apex, Control, Params, Terrain, neutral_angle, step, step_batch
-from slipopt.layouts import APEX, CONTROL
-from slipopt.steps import STATUSES, Status
+from slipopt import Apex, Deadbeat, DeadbeatResult, Params, StepResult, Terrain, step
 
-__all__ = ["run_demo"]
+__all__ = ["DemoStep", "cross", "run_demo"]
+
+#: the demonstration's hop: stride [m], speed [m/s], apex height above the ground ahead [m]
+STRIDE, SPEED, HEIGHT = 1.6, 2.5, 1.25
+#: at most this many steps
+MAX_STEPS = 10
 
 
-def hop_sequence(apex: Apex, k: float, terrain: Terrain, params: Params, max_steps: int = 12):
-    """Hop at the neutral angle until a step fails; returns the list of ``StepResult``."""
-    results = []
-    for _ in range(max_steps):
-        ground = terrain.height_at(apex.x + params.l0 * 0.3)
-        ground = 0.0 if not math.isfinite(ground) else ground
-        rel = Apex(0.0, apex.y - ground, apex.vx)
-        try:
-            theta = neutral_angle(rel, k, params=params)
-        except ValueError:
-            theta = 0.2
-        res = step(apex, Control.passive(theta, k, params.l0), params, terrain, dense=True)
-        results.append(res)
-        if not res.ok:
+@dataclass(frozen=True)
+class DemoStep:
+    """One step of the demonstration: the target asked for, the controller's answer and what
+    the exact simulator made of its control."""
+
+    target: Apex
+    deadbeat: DeadbeatResult
+    exact: StepResult
+
+    @property
+    def miss(self) -> float:
+        """Largest difference of the achieved apex from the target [m or m/s]; inf without
+        an apex."""
+        if self.exact.apex is None:
+            return math.inf
+        return max(abs(a - b) for a, b in zip(self.exact.apex.as_list(), self.target.as_list()))
+
+
+def _ground_ahead(terrain: Terrain, x0: float, x1: float) -> float:
+    """The highest foothold ground over ``[x0, x1]`` (0 where there is none) [m]."""
+    h = [seg.height for seg in terrain.segments if seg.foothold and seg.x0 < x1 and seg.x1 > x0]
+    return max(h, default=0.0)
+
+
+def _last_foothold_end(terrain: Terrain) -> float:
+    return max(s.x1 for s in terrain.segments if s.foothold)
+
+
+def cross(terrain: Terrain, params: Params = Params(), start: Apex = Apex(0.0, HEIGHT, SPEED),
+          mode: str = "LSC", model: str = "momentum_vs") -> list[DemoStep]:
+    """Hop across ``terrain`` under deadbeat control (module doc) until the next target would
+    lie beyond the last foothold, a step fails on the exact simulator, or ``MAX_STEPS``."""
+    ctrl = Deadbeat(mode, model, params)
+    end = min(_last_foothold_end(terrain), start.x + 50.0)
+    steps: list[DemoStep] = []
+    apex = start
+    for _ in range(MAX_STEPS):
+        x = apex.x + STRIDE
+        if x + STRIDE / 2 > end:
             break
-        apex = res.apex
-    return results
+        target = Apex(x, _ground_ahead(terrain, x - STRIDE / 2, x + STRIDE) + HEIGHT, SPEED)
+        db = ctrl.make_step(apex, target, terrain=terrain)
+        if db.control is None:
+            break
+        exact = step(apex, db.control, params, terrain, dense=True)
+        steps.append(DemoStep(target, db, exact))
+        if not exact.ok:
+            break
+        apex = exact.apex
+    return steps
 
 
 def run_demo(out="demo.png", terrain="steps") -> dict:
@@ -46,53 +88,56 @@ def run_demo(out="demo.png", terrain="steps") -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    params = Params()
+    from slipopt.atomic_write import atomic_path
+
     terrain = Terrain.load(terrain)
-    apex0 = Apex(0.0, 1.25, 2.5)
-    k = 400.0
-    hops = hop_sequence(apex0, k, terrain, params)
+    steps = cross(terrain)
+    if not steps:
+        raise ValueError("the terrain leaves no room for a single stride of the demonstration "
+                         f"({STRIDE} m from x = 0)")
 
-    thetas = np.linspace(-0.2, 0.7, 400)
-    n = thetas.size
-    ctrl = CONTROL.stack(theta_td=thetas, r_td=np.ones(n), r_lo=np.ones(n), k_c=np.full(n, k),
-                         k_d=np.full(n, k))
-    br = step_batch(np.tile(apex0.as_list(), (n, 1)), ctrl, params, clearance=0.0)
-    theta_n = neutral_angle(apex0, k, params=params)
-
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [2, 1]})
-    xs = [s.x0 for s in terrain.segments if math.isfinite(s.x0)]
-    x_lo = min(xs + [-1.0])
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [2.2, 1]})
+    x_end = max(s.exact.trajectory.x.max() for s in steps) + 0.8
     for s in terrain.segments:
-        a, b = max(s.x0, x_lo), min(s.x1, 12.0)
-        ax.fill_between([a, b], [s.height - 2] * 2, [s.height] * 2,
-                        color="0.75" if s.foothold else "white", hatch=None if s.foothold else "//",
-                        edgecolor="0.5", lw=0.5)
-    for i, r in enumerate(hops):
-        tr = r.trajectory
-        ax.plot(tr.x, tr.y, color="C0" if r.ok else "C3", lw=1.5)
+        a, b = max(s.x0, -0.5), min(s.x1, x_end)
+        if a < b:
+            ax.fill_between([a, b], [s.height - 2] * 2, [s.height] * 2,
+                            color="0.75" if s.foothold else "white",
+                            hatch=None if s.foothold else "//", edgecolor="0.5", lw=0.5)
+    for i, s in enumerate(steps):
+        r = s.exact
+        ax.plot(r.trajectory.x, r.trajectory.y, color="C0" if s.deadbeat.ok else "C1", lw=1.4)
         if r.touchdown is not None:
             ax.plot([r.x_toe, r.touchdown.x], [r.y_ground, r.touchdown.y], color="k", lw=0.8)
-    last = hops[-1]
-    ax.set_title(f"{len(hops)} exact steps at the neutral angle; last: {last.status.value}")
+        ax.plot(s.target.x, s.target.y, "x", color="C3", ms=7, label="target" if i == 0 else None)
+        if r.apex is not None:
+            ax.plot(r.apex.x, r.apex.y, "o", mfc="none", color="k", ms=6,
+                    label="achieved (exact)" if i == 0 else None)
+    ax.set_title(f"{len(steps)} steps, LSC deadbeat on momentum_vs, flown by the exact SLIP")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
-    ax.set_ylim(-0.5, 2.0)
-    ax.set_xlim(x_lo if x_lo > -1 else -0.5, max(r.trajectory.x.max() for r in hops) + 0.5)
+    ax.set_ylim(-0.5, max(s.target.y for s in steps) + 0.5)
+    ax.set_xlim(-0.5, x_end)
+    ax.legend(fontsize=8, loc="upper left")
 
-    ok = br.ok | np.array([STATUSES[s] is Status.LOW_APEX for s in br.status])
-    bx.plot(thetas[ok], br.apex[ok, APEX.y], ".", ms=2, label="next apex height y [m]")
-    bx.plot(thetas[ok], br.apex[ok, APEX.vx], ".", ms=2, label="next apex speed vx [m/s]")
-    bx.axvline(theta_n, color="k", lw=0.8, ls="--", label=f"neutral angle {theta_n:.4f} rad")
-    bx.axhline(apex0.y, color="C0", lw=0.5)
-    bx.axhline(apex0.vx, color="C1", lw=0.5)
-    bx.set_xlabel("touchdown angle theta_td [rad]")
-    bx.set_title(f"apex return map from y={apex0.y}, vx={apex0.vx}, k={k:g}")
-    bx.legend(fontsize=8)
+    idx = np.arange(1, len(steps) + 1)
+    miss = np.array([s.miss for s in steps])
+    colors = ["C0" if s.deadbeat.ok else "C1" for s in steps]
+    bx.bar(idx, np.where(np.isfinite(miss), miss, np.nan), color=colors)
+    bx.set_yscale("log")
+    bx.set_xticks(idx, [f"{i}\n{s.deadbeat.status}" for i, s in zip(idx, steps)], fontsize=8)
+    bx.set_ylabel("|achieved - target| [m, m/s], largest of x, y, vx")
+    bx.set_title("ok: the map's error; infeasible: out of U's reach", fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    with atomic_path(out, suffix=str(out)[str(out).rfind("."):]) as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
-    return {"steps": len(hops), "last_status": last.status.value, "neutral_angle": theta_n,
+    ok = [s for s in steps if s.deadbeat.ok]
+    return {"steps": len(steps), "ok": len(ok),
+            "statuses": [s.deadbeat.status for s in steps],
+            "worst_ok_miss": max((s.miss for s in ok), default=math.nan),
+            "last_exact_status": steps[-1].exact.status.value,
             "figure": str(out)}
 
 

@@ -1,75 +1,55 @@
 """slipopt: model-based control and planning of running robots on the SLIP model, with CasADi.
 
-The exact simulator (``step``, ``step_batch``), neutral angles, the model types and the terrain
-are exported here (loaded on first use, so that ``import slipopt`` stays cheap). The layers,
-bottom up (docs/architecture.md): ``layouts``, ``model``, ``steps``, ``terrain``; ``dynamics``;
-``exact`` and ``maps`` side by side, picked by name through ``models``; ``control``; ``codegen``;
-``planning``; the interfaces ``jsonl`` and ``cli``.
+The front door (each name is loaded on first use, so that ``import slipopt`` stays cheap)::
+
+    import slipopt
+    r = slipopt.step(slipopt.Apex(0.0, 1.2, 3.0), slipopt.Control(0.3, 1.0, 1.0, 500, 500))
+    slipopt.models.get("momentum_vs").step(apex, control)          # a stance map, same result type
+    slipopt.Deadbeat("LSC", "momentum_vs").make_step(apex, target)  # one deadbeat step
+    slipopt.Planner("rough").order((10.6, 1.7, 0.0))                # chapter 6
+
+The layers, bottom up (docs/architecture.md): the vocabulary (``layouts``, ``model``, ``steps``,
+``terrain``, ``atomic_write``...); ``dynamics``; ``exact`` and ``maps`` side by side, picked by
+name through ``models``; ``accuracy`` and ``control``; ``codegen``; ``planning``; the interfaces
+``jsonl`` and ``cli``.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.abc
-import importlib.util
-import sys
-
+#: the package version; ``pyproject.toml`` reads it from here (one source of truth)
 __version__ = "0.1.0"
 
+# public name -> the module (relative to this package) that defines it; ``None``: the module
+# of that name itself
 _EXPORTS = {
+    # the exact simulator and the step vocabulary
     "Apex": "model", "Control": "model", "Params": "model",
     "Segment": "terrain", "Terrain": "terrain",
     "EventState": "steps", "Status": "steps", "StepResult": "steps", "Trajectory": "steps",
     "step": "exact.reference", "step_batch": "exact.batch", "BatchResult": "exact.batch",
     "neutral_angle": "exact.neutral", "neutral_angle_batch": "exact.neutral",
+    # every model by name (exact or a stance map), and the maps in bulk
+    "models": None, "apex_map_batch": "maps.batch",
+    # deadbeat control (chapter 5)
+    "Deadbeat": "control.deadbeat", "DeadbeatResult": "control.deadbeat",
+    "Bounds": "control.bounds", "deadbeat_batch": "control.batch",
+    # footstep planning (chapter 6)
+    "Planner": "planning.planner",
 }
-__all__ = list(_EXPORTS)
-
-#: modules that moved, by their earlier names: both names import the same module
-MOVED = {
-    "slipopt.flight": "slipopt.dynamics.flight",
-    "slipopt.coordinates": "slipopt.dynamics.coordinates",
-    "slipopt.stance": "slipopt.maps",
-    "slipopt.stance.dynamics": "slipopt.dynamics.stance",
-    "slipopt.stance.base": "slipopt.maps.base",
-    "slipopt.stance.common": "slipopt.maps.common",
-    "slipopt.stance.geyer": "slipopt.maps.geyer",
-    "slipopt.stance.gravity": "slipopt.maps.gravity",
-    "slipopt.stance.momentum": "slipopt.maps.momentum",
-    "slipopt.stance.schwind": "slipopt.maps.schwind",
-    "slipopt.registry": "slipopt.models",
-    "slipopt.exact.results": "slipopt.steps",
-    "slipopt.demo": "slipopt.examples.demo",
-}
+__all__ = ["__version__", *_EXPORTS]
 
 
-class _MovedFinder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Imports a module under its earlier name as the very same module object."""
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'slipopt' has no attribute {name!r}")
+    from importlib import import_module
 
-    def find_spec(self, name, path=None, target=None):
-        if name in MOVED:
-            return importlib.util.spec_from_loader(name, self)
-        return None
-
-    def create_module(self, spec):
-        return importlib.import_module(MOVED[spec.name])
-
-    def exec_module(self, module):
-        pass
+    where = _EXPORTS[name]
+    module = import_module(f".{where or name}", __name__)
+    value = module if where is None else getattr(module, name)
+    globals()[name] = value
+    return value
 
 
-if not any(isinstance(f, _MovedFinder) for f in sys.meta_path):
-    # first, so that an old name never loads a second copy of a moved file
-    sys.meta_path.insert(0, _MovedFinder())
-
-
-def __getattr__(name):
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'slipopt' has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(list(globals()) + __all__)
+def __dir__() -> list[str]:
+    return sorted(__all__)

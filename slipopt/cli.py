@@ -121,8 +121,11 @@ def _cmd_demo(args) -> int:
         summary = run_demo(out, terrain)
     except OSError as e:
         raise _os_error(e, "write the figure") from None
-    print(f"{summary['steps']} exact steps, last status {summary['last_status']}; "
-          f"neutral angle {summary['neutral_angle']:.6f} rad; figure written to {summary['figure']}")
+    st = summary["statuses"]
+    counts = ", ".join(f"{st.count(s)} {s}" for s in dict.fromkeys(st))
+    print(f"{summary['steps']} deadbeat steps on momentum_vs flown by the exact SLIP ({counts}); "
+          f"worst miss of an ok step {summary['worst_ok_miss']:.1e} (the map's error); "
+          f"figure written to {summary['figure']}")
     return 0
 
 
@@ -144,7 +147,7 @@ def _out_folder(out):
     """The results folder, made and checked to be writable before any work starts."""
     from pathlib import Path
 
-    from .accuracy.atomic import atomic_path, remove_stale
+    from .atomic_write import atomic_path, remove_stale
 
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -286,7 +289,10 @@ def _positive_int(text: str) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = argparse.ArgumentParser(prog="slipopt", description="SLIP models, maps and control.")
+    parser.add_argument("--version", action="version", version=f"slipopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("step", help="answer JSON-lines step requests (stdin or --input)")
     p.add_argument("--input", help="file of JSON lines (default: standard input)")
@@ -331,7 +337,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
     p.add_argument("--animate", help="also write an animation of the run to FILE.gif")
     p.set_defaults(func=_cmd_plan, interrupt="slipopt plan: interrupted")
-    p = sub.add_parser("demo", help="hop over a terrain and write a figure")
+    p = sub.add_parser("demo", help="hop across a terrain under deadbeat control, write a figure")
     p.add_argument("--out", default="demo.png", help="figure file (default demo.png)")
     p.add_argument("--terrain", default="steps",
                    help="a shipped terrain's name or a terrain TOML file (default steps)")
@@ -349,9 +355,9 @@ def main(argv=None) -> int:
         print(f"slipopt {args.command}: {e}", file=sys.stderr)
         return 2
     except BrokenPipeError:
-        from .jsonl import _quiet_exit
+        from .jsonl.transport import quiet_exit
 
-        _quiet_exit(141)
+        quiet_exit(141)
     finally:
         # done: a Ctrl-C from now on must not kill the interpreter while it shuts down
         signal.signal(signal.SIGINT, signal.SIG_IGN)

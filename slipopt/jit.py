@@ -35,13 +35,16 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["cache_dir", "source_key", "Library", "compiled", "RowKernel", "BlockFunction",
-           "library", "threads", "CFLAGS", "C_OPTIONS"]
+__all__ = ["cache_dir", "source_key", "Library", "compiled", "RowKernel", "rows_driver",
+           "write_function", "run_rows", "threads", "CFLAGS", "C_OPTIONS"]
 
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-fno-trapping-math",
           "-fno-semantic-interposition")
-#: the code generator's options for every compiled kernel
-C_OPTIONS = {"casadi_real": "double", "casadi_int": "long long int", "with_header": False}
+#: the code generator's options for all C slipopt writes: the runtime kernels here, the deadbeat
+#: driver's Functions (``control.c_solver``) and the standalone export (``codegen.export``), so
+#: that generated names and types are the same whatever writes them (the header is written
+#: beside the source; the source is the same with or without it)
+C_OPTIONS = {"casadi_real": "double", "casadi_int": "long long int", "with_header": True}
 # below this many rows a call runs in the calling thread
 _THREAD_MIN_ROWS = 256
 _P = ctypes.POINTER(ctypes.c_double)
@@ -170,6 +173,11 @@ CASADI_SYMBOL_EXPORT int {f}_rows(const casadi_real** in, const long long* in_st
 """
 
 
+def rows_driver(f) -> str:
+    """The C of ``{name}_rows``, which evaluates the generated Function ``f`` over rows."""
+    return _ROWS_DRIVER.format(f=f.name(), n_in=f.n_in(), n_out=f.n_out())
+
+
 def write_function(f, folder: Path, file: str, extra_c: str = "") -> None:
     """Generate ``f`` (and its dependencies) into ``folder / file`` with ``C_OPTIONS``,
     followed by ``extra_c``."""
@@ -228,8 +236,7 @@ class RowKernel:
         def write(folder: Path) -> dict:
             f = self.function
             meta = _signature(f)
-            drv = _ROWS_DRIVER.format(f=f.name(), n_in=f.n_in(), n_out=f.n_out())
-            write_function(f, folder, f"{name}.c", drv)
+            write_function(f, folder, f"{name}.c", rows_driver(f))
             return dict(meta, sources=[f"{name}.c"])
 
         self.lib = compiled(name, options, write)
@@ -296,27 +303,3 @@ class RowKernel:
         for o, r in zip(outs, res):
             o[:] = np.asarray(r.full()).T
         return outs
-
-
-class BlockFunction(RowKernel):
-    """The row kernel of an already built Function ``f`` (the interface of earlier versions:
-    ``block`` and ``threads`` are accepted and no longer needed). Its cache key hashes ``f``'s
-    serialisation."""
-
-    def __init__(self, f, name: str, block: int = 2048, shared: tuple = (), threads: int | None = None):
-        key = hashlib.sha256(f.serialize().encode()).hexdigest()[:16]
-        super().__init__(name, (key,), lambda: f, shared)
-        self._f = f
-
-
-def library(functions: list, name: str) -> Path | None:
-    """Compile ``functions`` into one cached shared library (the interface of earlier
-    versions); returns its path, or ``None`` without a compiler."""
-    key = hashlib.sha256("".join(f.serialize() for f in functions).encode()).hexdigest()[:16]
-
-    def write(folder: Path) -> dict:
-        write_function(list(functions), folder, f"{name}.c")
-        return {"sources": [f"{name}.c"]}
-
-    lib = compiled(name, (key,), write)
-    return None if lib is None else lib.path

@@ -22,7 +22,7 @@ from .model import Apex, Control, Params
 from .steps import StepResult
 from .terrain import Terrain
 
-__all__ = ["Model", "ModelEntry", "MODELS", "register", "get", "names"]
+__all__ = ["Model", "MODELS", "register", "get", "names"]
 
 
 @dataclass(frozen=True)
@@ -51,8 +51,6 @@ class Model:
         return self.step(apex, control, params, terrain, **options).as_dict()
 
 
-#: the name ``ModelEntry`` of earlier versions
-ModelEntry = Model
 #: every model, by name, in the order ``slipopt models`` lists them
 MODELS: dict[str, Model] = {}
 

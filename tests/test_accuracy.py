@@ -13,6 +13,8 @@ from slipopt import Apex, Control, neutral_angle, step
 from slipopt.accuracy.run import run_study
 from slipopt.accuracy.study import load_study
 from slipopt.accuracy.summary import summarize
+from slipopt.accuracy.metrics import pe_ap, pe_lov
+from slipopt.accuracy.run import check_size
 
 ROOT = Path(__file__).resolve().parents[1]
 Q1 = ROOT / "problems/studies/table3_1_quick.toml"
@@ -242,3 +244,56 @@ def test_models_table_and_its_older_name_are_the_same(tmp_path):
     a, b = load_study(tmp_path / "a.toml"), load_study(tmp_path / "b.toml")
     assert a.methods == b.methods == ("schwind", "sq") and a.options == b.options
     assert a.method_of("sq") == "schwind" and a.method_options("sq") == {"bottom": "quartic"}
+
+
+# --- the error measures on worked examples -----------------------------------------------------
+
+def test_pe_ap_on_a_worked_example():
+    # toe at x = 1: exact apex (2, 1) is (1, 1) in the toe's frame, |.| = sqrt(2); the prediction
+    # misses by 0.1 in height: 100 * 0.1 / sqrt(2) = 7.0711 % (about the origin it would be 4.47 %)
+    assert pe_ap([[2.0, 1.0, 3.0]], [[2.0, 1.1, 3.0]], x_toe=1.0)[0] == pytest.approx(
+        100 * 0.1 / np.sqrt(2), rel=1e-12)
+    # the ground's height is the frame's origin too
+    assert pe_ap([[2.0, 1.5, 3.0]], [[2.0, 1.6, 3.0]], x_toe=1.0, y_ground=0.5)[0] == pytest.approx(
+        100 * 0.1 / np.sqrt(2), rel=1e-12)
+
+
+def test_pe_lov_on_a_worked_example():
+    # exact (3, 4), |.| = 5; predicted (3, 5): 100 * 1 / 5 = 20 % (by the prediction's norm: 17.1 %)
+    assert pe_lov([[3.0, 4.0]], [[3.0, 5.0]])[0] == pytest.approx(20.0, rel=1e-12)
+
+
+# --- the study loader at its boundaries --------------------------------------------------------
+
+def _study(tmp_path, grid, extra=""):
+    f = tmp_path / "s.toml"
+    f.write_text('name = "s"\n[grid]\n' + grid + extra)
+    return f
+
+
+GRID = ('apex_height = {start = 1.1, stop = 1.5, count = 2}\nspeed = {start = 1, stop = 5, count = 2}\n'
+        'k_c = {start = 300, stop = 900, count = 2}\nrel_angle = {values = [0.0]}\n')
+
+
+def test_a_study_without_validity_takes_table_3_1s_limits(tmp_path):
+    s = load_study(_study(tmp_path, GRID))
+    assert (s.min_apex_height, s.max_compression) == (1.0, 0.25)
+
+
+def test_a_grid_axis_needs_at_least_one_point(tmp_path):
+    with pytest.raises(ValueError, match="positive integer"):
+        load_study(_study(tmp_path, GRID.replace("count = 2}\nk_c", "count = 0}\nk_c")))
+
+
+def test_the_size_limit_is_five_million_samples(tmp_path):
+    def grid(speeds, ks):
+        return GRID.replace("speed = {start = 1, stop = 5, count = 2}",
+                            f"speed = {{start = 1, stop = 5, count = {speeds}}}").replace(
+            "k_c = {start = 300, stop = 900, count = 2}", f"k_c = {{start = 300, stop = 900, count = {ks}}}")
+    at = load_study(_study(tmp_path, grid(1000, 2500)))
+    assert at.size == 2 * 1000 * 2500 == 5_000_000
+    check_size(at)  # at the limit: accepted
+    over = load_study(_study(tmp_path, grid(1001, 2500)))
+    assert over.size == 5_005_000
+    with pytest.raises(ValueError, match="more than the limit of 5,000,000"):
+        check_size(over)

@@ -67,9 +67,9 @@ def test_models_lists_exact():
 
 
 def test_every_map_is_reachable_by_name_with_the_exact_fields():
-    from slipopt.maps import METHODS
+    from slipopt.maps import MAPS
     exact = _run([json.dumps(REQ)])[0]
-    for name in METHODS:
+    for name in MAPS:
         req = dict(REQ, model=name)
         if name in ("schwind", "iterative_vs"):
             req["iterations"] = 4
@@ -92,10 +92,10 @@ def test_map_options_and_single_stiffness_errors():
 
 
 def test_models_lists_every_map():
-    from slipopt.maps import METHODS
+    from slipopt.maps import MAPS
     p = subprocess.run([sys.executable, "-m", "slipopt", "models"], capture_output=True, text=True)
     lines = p.stdout.splitlines()
-    assert [ln.split()[0] for ln in lines] == ["exact", *METHODS]
+    assert [ln.split()[0] for ln in lines] == ["exact", *MAPS]
     assert all(len(ln.split(maxsplit=1)) == 2 for ln in lines)
 
 

@@ -287,7 +287,7 @@ def test_c_gauss_newton_equals_the_virtual_machine_iteration(mode, model):
     machine runs are one algorithm: the same iterates. The exact problem's Jacobian has a
     structural zero, which once shifted the C driver's entries."""
     ctrl = Deadbeat(mode, model, solver="gauss_newton")
-    gn = ctrl._gn
+    gn = ctrl.gauss_newton
     if not gn.compiled:
         pytest.skip("no compiled library: the virtual machine is all there is")
     target = Apex(1.7, 1.3, 2.5)

@@ -294,3 +294,16 @@ def test_solvers_are_silent_unless_asked(solver, capfd):
     Deadbeat("LSC", "momentum_vs", solver=solver, verbose=True).make_step(A, target)
     out, _ = capfd.readouterr()
     assert ("Ipopt" if solver == "ipopt" else "iter") in out
+
+
+@pytest.mark.parametrize("mode", ["LLC", "LSC", "TPSC"])
+def test_nested_and_nlp_pose_the_same_problem_for_a_heavier_body(mode):
+    """At m = 2 kg every stiffness scales with the mass (the bounds, LLC's k, the nominal
+    stiffness): the nested baseline and the NLP reach the same control to 1e-6 relative."""
+    params = Params(m=2.0)
+    k = 2 * K["LLC"] if mode == "LLC" else None
+    nested = nested_deadbeat(mode, "momentum_vs", A, Apex(1.7, 1.3, 2.5), k=k, params=params)
+    nlp = Deadbeat(mode, "momentum_vs", params).make_step(A, Apex(1.7, 1.3, 2.5), k=k)
+    assert nested.status == nlp.status == "ok"
+    np.testing.assert_allclose(nested.control.as_list(), nlp.control.as_list(), rtol=1e-6)
+    assert Deadbeat(mode, "momentum_vs", params).k_nom == 2 * Deadbeat(mode, "momentum_vs").k_nom

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from slipopt import Apex, Control, Params, Segment, Status, Terrain, neutral_angle, step
 from slipopt.layouts import POLAR
 from helpers import apex_energy
+from slipopt.dynamics.events import Event, event_surfaces
 
 P = Params()
 
@@ -261,3 +262,39 @@ def test_any_valid_input_ends_in_a_status_never_nan(y, vx, theta, k, ratio):
         dE = apex_energy(r.apex, P) - apex_energy(Apex(0.0, y, vx), P)
         # eq. 3.14 holds for every completed two-phase step, passive ones included
         assert abs(dE - 0.5 * (k * ratio - k) * (1 - r.bottom.r) ** 2) <= 1e-8 * apex_energy(Apex(0, y, vx), P)
+
+
+# --- the stance events where the thesis puts them ----------------------------------------------
+
+def _g(surface, **state):
+    code, c, d, _ = surface
+    q = np.zeros(POLAR.size)
+    for f, v in state.items():
+        q[getattr(POLAR, f)] = v
+    return float(np.dot(c, q) + d)
+
+
+def test_event_surfaces_are_where_the_thesis_puts_them():
+    s = {row[0]: row for row in event_surfaces(0.97, 1, 1.0)}
+    # the leg passes the horizontal at theta = +-pi/2, crossing when g turns >= 0
+    assert _g(s[Event.FALL_FWD], theta=math.pi / 2) == pytest.approx(0, abs=1e-15)
+    assert _g(s[Event.FALL_FWD], theta=1.5) < 0 < _g(s[Event.FALL_FWD], theta=1.6)
+    assert _g(s[Event.FALL_BWD], theta=-1.5) < 0 < _g(s[Event.FALL_BWD], theta=-1.6)
+    # liftoff at r = r_lo rising; the bottom where r_dot turns positive (eq. 2.3)
+    assert _g(s[Event.LIFTOFF], r=0.96) < 0 < _g(s[Event.LIFTOFF], r=0.98)
+    assert _g(s[Event.BOTTOM], r_dot=-0.1) < 0 < _g(s[Event.BOTTOM], r_dot=0.1)
+    assert _g(s[Event.REFOLD], r_dot=0.1) < 0 < _g(s[Event.REFOLD], r_dot=-0.1)
+    # the body meets the ground at the toe below 1 % of the rest length
+    assert _g(s[Event.COLLAPSE], r=0.011) < 0 < _g(s[Event.COLLAPSE], r=0.009)
+
+
+@pytest.mark.parametrize("apex,u", [(Apex(0, 1.2, 3.0), Control(0.3, 1, 1, 500, 500)),
+                                    (Apex(0, 1.4, 1.5), Control(0.1, 1, 1, 900, 900)),
+                                    (Apex(0, 1.1, 5.0), Control(0.4, 1, 1, 2000, 2000))])
+def test_the_reference_conserves_energy_to_its_documented_tolerance(apex, u):
+    """A passive step (rest-length legs, one stiffness, no wind) keeps its energy: with the
+    documented DOP853 tolerances (rtol = atol = 1e-12) the drift is about 2e-11 J of 16 J; at
+    1e-6 it would be 4e-6 J."""
+    r = step(apex, u)
+    assert r.ok
+    assert apex_energy(r.apex, Params()) == pytest.approx(apex_energy(apex, Params()), abs=1e-9)

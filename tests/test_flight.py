@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from slipopt.dynamics import flight
 from slipopt.dynamics.coordinates import cartesian_to_polar, polar_to_cartesian
 from slipopt.symbolic import evaluate
+import pytest
 
 angles = st.floats(-1.5, 1.5)
 rates = st.floats(-20, 20)
@@ -61,3 +62,12 @@ def test_touchdown_map_derivative_matches_finite_differences():
         lo = dict(args, **{name: args[name] - h})
         fd = (evaluate(f, **hi)["x_toe"] - evaluate(f, **lo)["x_toe"]) / (2 * h)
         assert math.isclose(float(J[key]), fd, rel_tol=1e-7)
+
+
+def test_wind_accelerates_by_force_over_mass():
+    # x(t) = x0 + vx t + (f / m) t^2 / 2 by hand: 0.5 + 0.5 * 0.25 / 2 = 0.5625
+    b = evaluate(flight.ballistic(), x0=0.0, y0=2.0, vx0=1.0, vy0=0.0, t=0.5, m=2.0, g=9.81,
+                 f_wind=1.0)
+    assert b["x"] == pytest.approx(0.5625, rel=1e-14)
+    assert b["vx"] == pytest.approx(1.25, rel=1e-14)
+    assert b["y"] == pytest.approx(2.0 - 9.81 * 0.125, rel=1e-14)

@@ -21,6 +21,7 @@ from slipopt import Apex, Control, Params, Terrain, step, step_batch
 from slipopt.jsonl import MAX_DEPTH, MAX_LINE_BYTES, run_lines
 from slipopt.layouts import APEX, CONTROL, EVENT
 from slipopt.maps import map_step
+from slipopt.jsonl import decode_line
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = {"apex": {"x": 0.0, "y": 1.2, "vx": 3.0}, "control": {"theta_td": 0.3, "k_c": 500}}
@@ -395,3 +396,43 @@ def test_deadbeat_closed_output_pipe_ends_quietly(tmp_path):
     p = subprocess.run(f"{sys.executable} -m slipopt deadbeat --input {f} | head -1", shell=True,
                        cwd=ROOT, capture_output=True, timeout=120)
     assert len(p.stdout.splitlines()) == 1 and p.stderr == b""
+
+
+# --- defaults and limits of the JSON lines -----------------------------------------------------
+
+def test_control_defaults_are_the_rest_length_and_one_stiffness():
+    u = Control.from_dict({"theta_td": 0.3, "k_c": 700.0, "r_td": 0.95})
+    assert (u.r_td, u.r_lo, u.k_c, u.k_d) == (0.95, 1.0, 700.0, 700.0)
+    assert Control.from_dict({"theta_td": 0.3, "k_c": 700.0, "r_td": 1.1}, l0=1.2).r_lo == 1.2
+
+
+def test_a_json_step_without_r_lo_lifts_off_at_rest_length():
+    line = json.dumps({"model": "exact", "apex": {"x": 0, "y": 1.2, "vx": 3},
+                       "control": {"theta_td": 0.3, "k_c": 500, "r_td": 0.95}})
+    out = io.StringIO()
+    run_lines([line], out)
+    ans = json.loads(out.getvalue())
+    assert ans["status"] == "ok"
+    assert ans["liftoff"]["r"] == pytest.approx(1.0, abs=1e-9)  # the liftoff event r = r_lo = l0
+    assert ans["touchdown"]["r"] == pytest.approx(0.95, abs=1e-12)
+
+
+def test_json_depth_limit_is_exactly_32_levels():
+    nested = []
+    for _ in range(31):
+        nested = [nested]
+    assert decode_line("[" * 32 + "]" * 32) == nested
+    with pytest.raises(ValueError, match="deeper than 32 levels"):
+        decode_line("[" * 33 + "]" * 33)
+    # brackets inside strings do not count
+    assert decode_line(json.dumps({"a": "[" * 40})) == {"a": "[" * 40}
+
+
+@pytest.mark.parametrize("kind", [bytes, str])
+def test_json_line_limit_is_exactly_one_mebibyte(kind):
+    body = '{"a": "' + "x" * ((1 << 20) - 9) + '"}'
+    assert len(body) == 1 << 20
+    assert decode_line(kind(body, "ascii") if kind is bytes else body) == {"a": "x" * ((1 << 20) - 9)}
+    longer = body[:-2] + 'x"}'
+    with pytest.raises(ValueError, match="longer than 1048576 bytes"):
+        decode_line(kind(longer, "ascii") if kind is bytes else longer)

@@ -1,7 +1,9 @@
-"""The package's layout: layers import only from below, vector positions are named in one place,
-moved modules still import under their earlier names, and the packaging lists every package."""
+"""The package's layout: every import follows the tree of docs/architecture.md, vector
+positions are named in one place, the packaging lists every package, and the repository holds
+no binaries outside docs/."""
 
 import ast
+import importlib.util
 import re
 import subprocess
 import sys
@@ -17,32 +19,52 @@ from slipopt.layouts import APEX, CONTROL, EVENT, POLAR, Layout
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "slipopt"
 
-# The layers of docs/architecture.md, bottom up; a module may import from its own layer and
-# from the layers below it, never from above. ``exact`` and ``maps`` share a layer but do not
-# import each other.
-LAYERS = [
-    {"layouts", "model", "steps", "terrain", "symbolic", "jit", "resources"},
-    {"dynamics"},
-    {"exact", "maps"},
-    {"models", "accuracy"},
-    {"control"},
-    {"codegen"},
-    {"planning"},
-    {"jsonl", "cli", "__main__", "examples"},
-]
+# The tree of docs/architecture.md: each part of the package and the parts it may import from
+# directly (its own modules always; what those parts may import, too). ``exact`` and ``maps``
+# sit side by side and never import each other; ``accuracy`` and ``control`` likewise.
+VOCABULARY = {"layouts", "model", "steps", "terrain", "symbolic", "jit", "resources", "atomic_write"}
+MAY_IMPORT = {
+    **{name: VOCABULARY for name in VOCABULARY},
+    "dynamics": VOCABULARY,
+    "exact": {"dynamics"},
+    "maps": {"dynamics"},
+    "models": {"exact", "maps"},
+    "accuracy": {"models"},
+    "control": {"models"},
+    "codegen": {"control"},
+    "planning": {"control", "codegen"},
+    "jsonl": {"planning", "accuracy"},
+    "cli": {"jsonl", "examples"},
+    "__main__": {"cli"},
+    "examples": {"planning", "accuracy"},
+}
 
 
-def _layer(top: str) -> int:
-    for i, names in enumerate(LAYERS):
-        if top in names:
-            return i
-    raise AssertionError(f"slipopt.{top} is in no layer of docs/architecture.md")
+def _reachable(part: str) -> set[str]:
+    """Every part ``part`` may import: its own, its direct ones and theirs, down the tree."""
+    seen, todo = {part}, [part]
+    while todo:
+        for other in MAY_IMPORT[todo.pop()]:
+            if other not in seen:
+                seen.add(other)
+                todo.append(other)
+    return seen
+
+
+def _defined_in(name: str) -> str:
+    if name in MAY_IMPORT:
+        return f"slipopt.{name}"
+    if name == "__version__":
+        return "slipopt"  # the front door's own
+    value = getattr(slipopt, name)
+    return getattr(value, "__module__", None) or value.__name__
 
 
 def _imports(path: Path):
     """``slipopt.X...`` modules imported by ``path``, at module level and inside functions."""
     tree = ast.parse(path.read_text())
-    package = ["slipopt", *path.relative_to(PKG).parts[:-1]]
+    inside = ("examples",) if path.parent == ROOT / "examples" else path.relative_to(PKG).parts[:-1]
+    package = ["slipopt", *inside]
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
             if node.level:
@@ -50,8 +72,8 @@ def _imports(path: Path):
                 mod = ".".join(base + ([node.module] if node.module else []))
             else:
                 mod = node.module or ""
-            if mod == "slipopt":
-                yield from (f"slipopt.{a.name}" for a in node.names)
+            if mod == "slipopt":  # the front door: where each name is defined
+                yield from (_defined_in(a.name) for a in node.names)
             elif mod.startswith("slipopt."):
                 yield mod
         elif isinstance(node, ast.Import):
@@ -63,19 +85,38 @@ def _top(module: str) -> str:
     return parts[1] if len(parts) > 1 else ""
 
 
-SOURCES = sorted(p for p in PKG.rglob("*.py") if p.name != "__init__.py" or p.parent != PKG)
+# the package's modules (but its front door, which imports nothing at import time) and the
+# examples, which install as slipopt.examples
+SOURCES = sorted([p for p in PKG.rglob("*.py") if p.name != "__init__.py" or p.parent != PKG]
+                 + list((ROOT / "examples").glob("*.py")))
+
+
+def _part(path: Path) -> str:
+    if path.parent == ROOT / "examples":
+        return "examples"
+    return path.relative_to(PKG).parts[0].removesuffix(".py")
+
+
+def test_every_part_of_the_package_is_in_the_tree():
+    assert {_part(p) for p in SOURCES} == set(MAY_IMPORT)
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
-def test_every_import_points_down_the_layers(path):
-    me = path.relative_to(PKG).parts[0].removesuffix(".py")
+def test_every_import_follows_the_tree(path):
+    me = _part(path)
+    allowed = _reachable(me)
     for mod in _imports(path):
-        other = _top(slipopt.MOVED.get(mod, mod))
+        assert importlib.util.find_spec(mod) is not None, f"{path.relative_to(ROOT)} imports {mod}: no such module"
+        other = _top(mod)
         if other in ("", me):
             continue
-        assert _layer(other) <= _layer(me), f"{path.name} (layer {me}) imports {mod}"
-        if {me, other} == {"exact", "maps"}:
-            raise AssertionError(f"{path.name}: exact and maps must not import each other ({mod})")
+        assert other in allowed, f"{path.relative_to(ROOT)} ({me}) imports {mod}, not below it"
+
+
+def test_the_tree_keeps_siblings_apart():
+    # a tree, not a stack: these pairs sit side by side (docs/architecture.md)
+    for a, b in (("exact", "maps"), ("accuracy", "control"), ("accuracy", "planning")):
+        assert a not in _reachable(b) and b not in _reachable(a)
 
 
 def _loaded_after(*modules):
@@ -134,23 +175,6 @@ def test_vector_positions_are_written_only_in_the_layouts(folder):
     assert not hits, "\n".join(hits)
 
 
-@pytest.mark.parametrize("old,new", sorted(slipopt.MOVED.items()))
-def test_moved_modules_import_under_their_earlier_names(old, new):
-    import importlib
-    assert importlib.import_module(old) is importlib.import_module(new)
-
-
-def test_earlier_import_forms_still_work():
-    from slipopt import flight
-    from slipopt.codegen import BlockFunction
-    from slipopt.exact.results import StepResult
-    from slipopt.registry import get
-    from slipopt.stance.geyer import Geyer
-    from slipopt.maps import METHODS
-    assert flight.energy().name() == "energy" and BlockFunction and StepResult
-    assert get("geyer").name == "geyer" and METHODS["geyer"] is Geyer
-
-
 def test_pyproject_lists_every_package():
     conf = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     listed = set(conf["packages"])
@@ -159,3 +183,37 @@ def test_pyproject_lists_every_package():
     assert listed == found
     for name, folder in conf["package-dir"].items():
         assert (ROOT / folder / "__init__.py").exists(), name
+
+
+def _tracked_files() -> list[str]:
+    if not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    out = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-z"], capture_output=True)
+    if out.returncode != 0:
+        pytest.skip("git cannot list the files")
+    return [f for f in out.stdout.decode().split("\0") if f]
+
+
+def test_no_binary_is_tracked_outside_docs():
+    # the figures of docs/ are the only binaries: a wheel, a build output or a cache is not
+    binary = []
+    for f in _tracked_files():
+        if f.startswith("docs/") or not (ROOT / f).is_file():
+            continue
+        with open(ROOT / f, "rb") as fh:
+            if b"\0" in fh.read(8192):
+                binary.append(f)
+    assert not binary, binary
+
+
+def test_every_mutant_still_finds_its_text_once():
+    """tools/mutation.py plants each mutant by replacing its text: a refactor that moves or
+    changes the text must update the mutant, not silently lose it."""
+    with open(ROOT / "tools" / "mutants.toml", "rb") as fh:
+        mutants = tomllib.load(fh)["mutant"]
+    assert len({m["id"] for m in mutants}) == len(mutants)
+    for m in mutants:
+        path = ROOT / m["file"]
+        assert path.is_file(), f"mutant {m['id']}: no file {m['file']}"
+        n = path.read_text().count(m["find"])
+        assert n == 1, f"mutant {m['id']}: {m['find']!r} occurs {n} times in {m['file']}"

@@ -11,12 +11,15 @@ from hypothesis import strategies as st
 from slipopt import Apex, Control, Params, neutral_angle, neutral_angle_batch, step, step_batch
 from slipopt.accuracy.metrics import pe_ap, pe_lov
 from slipopt.layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
-from slipopt.maps import METHODS, apex_map_batch, functions, map_step
+from slipopt.maps import MAPS, apex_map_batch, functions, map_step
 from slipopt.steps import Status
 from slipopt.symbolic import evaluate
 from helpers import apex_energy
+from slipopt.maps.catalog import get_map
+from slipopt.maps.common import Guard, _linearised
+from helpers import random_steps
 
-ALL = [(n, {"iterations": 10} if n in ("schwind", "iterative_vs") else {}) for n in METHODS]
+ALL = [(n, {"iterations": 10} if n in ("schwind", "iterative_vs") else {}) for n in MAPS]
 P = dict(m=1.0, l0=1.0, g=9.81)
 
 
@@ -37,11 +40,11 @@ def test_derivatives_match_finite_differences(name, opts):
     F = functions(name, **opts).apex_map
     apex = np.array([0.0, 1.3, 2.5])
     u = CONTROL.pack(theta_td=0.25, r_td=0.97, r_lo=0.99, k_c=600.0,
-                     k_d=750.0 if METHODS[name].two_phase else 600.0)
+                     k_d=750.0 if MAPS[name].two_phase else 600.0)
     args = dict(apex=apex, u=u, y_ground=0.05, f_wind=0.0, **P)
     J = F.factory("J", F.name_in(), ["jac:apex_next:u", "jac:apex_next:apex"])
     jac = J.call({k: ca.DM(v) for k, v in args.items()})
-    free_u = ["theta_td", "k_c"] + (["k_d"] if METHODS[name].two_phase else [])
+    free_u = ["theta_td", "k_c"] + (["k_d"] if MAPS[name].two_phase else [])
     for key, var, idx in (("jac_apex_next_u", "u", CONTROL.index(*free_u)),
                           ("jac_apex_next_apex", "apex", APEX.index("y", "vx"))):
         Jn = np.asarray(jac[key])
@@ -108,7 +111,7 @@ def test_compiled_equals_symbolic(name, opts):
     rng = np.random.default_rng(1)
     n = 50
     k = rng.uniform(200, 1000, n)
-    kd = k * rng.uniform(0.6, 1.6, n) if METHODS[name].two_phase else k
+    kd = k * rng.uniform(0.6, 1.6, n) if MAPS[name].two_phase else k
     apex = np.column_stack([np.zeros(n), rng.uniform(1.1, 1.5, n), rng.uniform(0.5, 5, n)])
     ctrl = np.column_stack([rng.uniform(0.0, 0.4, n), np.ones(n), np.ones(n), k, kd])
     a = apex_map_batch(name, apex, ctrl, **opts)
@@ -155,7 +158,7 @@ def test_momentum_meets_its_accuracy_goal_on_a_sample():
        st.floats(0.8, 1.0), st.floats(50, 2000), st.floats(0.3, 3.0),
        st.sampled_from([n for n, _ in ALL]))
 def test_outputs_are_finite_or_flagged(y, vx, th, r_td, r_lo, k, ratio, name):
-    kd = k * ratio if METHODS[name].two_phase else k
+    kd = k * ratio if MAPS[name].two_phase else k
     if y < r_td * math.cos(th):
         return
     opts = {"iterations": 4} if name in ("schwind", "iterative_vs") else {}
@@ -187,3 +190,68 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_numbers(tmp_path)
     u = np.array([[0.25, 1, 1, 600, 600], [0.3, 1, 1, 400, 400]])
     assert np.allclose(json.loads(vm_map), apex_map_batch("momentum", a, u).apex, rtol=1e-12, atol=1e-12)
     assert np.allclose(json.loads(vm_exact), step_batch(a, u).apex, rtol=1e-12, atol=1e-12)
+
+
+# --- the domain guard -------------------------------------------------------------------------
+
+def test_the_guard_marks_a_negative_root_invalid():
+    x = ca.SX.sym("x")
+    g = Guard()
+    root = g.sqrt(x)
+    f = ca.Function("f", [x], [root, g.valid])
+    assert [float(f(v)[1]) for v in (-0.5, -1e-12, 0.0, 0.5)] == [0.0, 0.0, 1.0, 1.0]
+    assert float(f(-0.5)[0]) == 0.0  # clipped, finite: the flag says it is meaningless
+    h = Guard()
+    fa = ca.Function("fa", [x], [h.asin(x), h.valid])
+    assert [float(fa(v)[1]) for v in (-1.0001, -1.0, 1.0, 1.0001)] == [0.0, 1.0, 1.0, 0.0]
+
+
+# --- Geyer's linearisation (eq. 2.16) ---------------------------------------------------------
+
+def test_geyer_linearisation_by_hand_and_as_the_limit_of_the_general_one():
+    """Eq. 2.16: w_hat^2 = k/m + 3 omega^2 and a = (omega^2 - g/l0) / w_hat^2. By hand for
+    k/m = 400, omega = 2, g = 9.81, l0 = 1: w_hat = sqrt(412), a = -5.81 / 412. And the
+    linearisation about any leg length r_lin is Geyer's at r_lin = l0."""
+    w, a = (float(v) for v in _linearised(2.0, 400.0, 1.0, 1.0, 9.81))
+    assert w == pytest.approx(math.sqrt(412.0), rel=1e-15)
+    assert a == pytest.approx(-5.81 / 412.0, rel=1e-14)
+    for omega, k, m, l0 in ((2.0, 400.0, 1.0, 1.0), (0.7, 9000.0, 80.0, 1.1)):
+        w0, a0 = (float(v) for v in _linearised(omega, k, m, l0, 9.81))
+        w1, a1 = (float(v) for v in _linearised(omega, k, m, l0, 9.81, r_lin=l0))
+        assert w0 == pytest.approx(w1, rel=1e-14) and a0 == pytest.approx(a1, rel=1e-12, abs=1e-15)
+
+
+def test_schwind_iterates_ten_times_by_default_as_the_thesis():
+    # section 3.2.1 compares with Schwind's 10th iterate: the default map is that iterate
+    a, u = Apex(0.0, 1.3, 3.0), Control(0.35, 1.0, 1.0, 400.0, 400.0)
+    want = map_step(get_map("schwind", iterations=10).name, a, u, iterations=10).apex
+    assert map_step("schwind", a, u).apex == want
+    assert map_step("schwind", a, u, iterations=9).apex != want
+
+
+# --- accuracy claims, against the exact simulator ---------------------------------------------
+
+def _mean_pe_ap(names, apex, ctrl):
+    ex = step_batch(apex, ctrl)
+    preds = {n: apex_map_batch(n, apex, ctrl) for n in names}
+    ok = ex.ok & np.logical_and.reduce([p.valid.astype(bool) for p in preds.values()])
+    assert ok.sum() >= 0.6 * len(apex)
+    return {n: pe_ap(ex.apex[ok], p.apex[ok], ex.x_toe[ok], ex.y_ground[ok]) for n, p in preds.items()}, ok
+
+
+def test_the_claims_on_the_maps_accuracy_hold_on_a_seeded_sample():
+    """Over 300 seeded steps (rest-length legs, k_d = k_c, 1 to 5 m/s, the exact simulator as
+    the truth): the thesis's claims (section 3.2.2, checked at full size in docs/accuracy.md)
+    that the gravity correction beats Geyer's map on average and that both maps' errors fall
+    with the stiffness (shorter stances leave gravity less time to act), and slipopt's that
+    ``momentum`` is about 30 times more accurate than the gravity correction (29x on Table
+    3.1's grid, 34x on Table 3.2's; 38x here, 28x with two quadrature nodes instead of three)."""
+    apex, ctrl = random_steps(300, seed=5, k_ratio=(1.0, 1.0), speed=(1.0, 5.0))
+    pe, ok = _mean_pe_ap(("geyer", "gravity", "momentum"), apex, ctrl)
+    mean = {n: float(np.mean(e)) for n, e in pe.items()}
+    assert mean["gravity"] < 0.5 * mean["geyer"]
+    k = ctrl[ok, CONTROL.k_c]
+    soft, stiff = k < 400, k > 700
+    for n in ("geyer", "gravity"):
+        assert np.mean(pe[n][stiff]) < np.mean(pe[n][soft])
+    assert mean["momentum"] * 30 <= mean["gravity"]

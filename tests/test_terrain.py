@@ -86,3 +86,31 @@ def test_crossing_times_are_roots():
 def test_covered_hole_rim():
     terr = Terrain([Segment(0, 1, 0.3), Segment(1, 2, -2.0, False), Segment(2, 3, 0.1)])
     assert terr.covered().segments[1].height == 0.1
+
+
+# --- lookup at the boundaries ----------------------------------------------------------------
+
+TWO = Terrain([Segment(0.0, 1.0, 0.0), Segment(1.0, 2.0, 0.5)])
+
+
+def test_a_boundary_belongs_to_the_segment_it_starts():
+    assert TWO.segment_index(0.0) == 0 and TWO.height_at(0.0) == 0.0
+    assert TWO.segment_index(1.0) == 1 and TWO.height_at(1.0) == 0.5
+    assert TWO.segment_index(math.nextafter(1.0, 0.0)) == 0
+    assert TWO.segment_index(2.0) is None and TWO.height_at(2.0) == -math.inf
+    assert TWO.height_at(-1e-9) == -math.inf
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-1.0, 3.0, allow_nan=False))
+def test_lookup_agrees_with_a_scan_of_the_segments(x):
+    # the definition, segment by segment: x0 <= x < x1
+    want = next((i for i, s in enumerate(TWO.segments) if s.x0 <= x < s.x1), None)
+    assert TWO.segment_index(x) == want
+    assert TWO.height_at(x) == (-math.inf if want is None else TWO.segments[want].height)
+
+
+def test_segments_must_meet_to_a_picometre():
+    Terrain([Segment(0.0, 1.0, 0.0), Segment(1.0 + 1e-13, 2.0, 0.5)])  # rounding: accepted
+    with pytest.raises(ValueError, match="not contiguous"):
+        Terrain([Segment(0.0, 1.0, 0.0), Segment(1.0005, 2.0, 0.5)])  # a 0.5 mm gap

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
+from ..atomic_write import atomic_path
 from .run import StudyResult
 
 __all__ = ["write_figures", "cell_means"]

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..layouts import APEX, VELOCITY
-from .atomic import atomic_path
+from ..atomic_write import atomic_path
 from .run import StudyResult
 from .study import AXES, RANDOM_CELLS
 

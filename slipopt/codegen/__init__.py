@@ -3,14 +3,11 @@
 (``external``: ``casadi.external`` on the system compiler's output).
 
 The runtime compile cache that makes the batch simulator and the maps fast inside Python is a
-different thing and lives in ``slipopt.jit``; its names are re-exported here for code written
-against earlier versions (``from slipopt.codegen import BlockFunction``).
+different thing and lives in ``slipopt.jit``.
 """
 
-from ..jit import BlockFunction, cache_dir, library
 from .export import CEntry, write_c
 from .external import compiled_function, compiled_map
 from .standalone import generate
 
-__all__ = ["CEntry", "write_c", "generate", "compiled_function", "compiled_map", "BlockFunction",
-           "cache_dir", "library"]
+__all__ = ["CEntry", "write_c", "generate", "compiled_function", "compiled_map"]

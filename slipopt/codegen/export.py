@@ -1,8 +1,8 @@
 """Standalone C export: an explicit list of what C slipopt ships, written through one function.
 
 Each ``CEntry`` names a ``casadi.Function`` and the file it goes to; ``write_c`` writes the
-entries' C sources and headers with fixed code-generator options (``casadi_real`` double,
-``casadi_int`` long long, common subexpressions eliminated, a header per file), so that the
+entries' C sources and headers with the code-generator options all of slipopt's C uses (``jit.C_OPTIONS``:
+``casadi_real`` double, ``casadi_int`` long long, a header per file), so that the
 generated names and types are the same whatever builds them.
 """
 
@@ -15,10 +15,9 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["CEntry", "write_c", "OPTIONS"]
+from ..jit import C_OPTIONS
 
-#: the code generator's options for every exported file
-OPTIONS = {"casadi_real": "double", "casadi_int": "long long int", "with_header": True}
+__all__ = ["CEntry", "write_c"]
 
 
 @dataclass(frozen=True)
@@ -39,7 +38,7 @@ def write_c(entries: list[CEntry], folder) -> list[Path]:
         by_file.setdefault(e.file, []).append(e.function)
     written = []
     for file, fs in by_file.items():
-        cg = ca.CodeGenerator(f"{file}.c", dict(OPTIONS))
+        cg = ca.CodeGenerator(f"{file}.c", dict(C_OPTIONS))
         for f in fs:
             cg.add(f)
         with tempfile.TemporaryDirectory(dir=folder) as tmp:

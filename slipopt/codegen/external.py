@@ -9,11 +9,13 @@ warning: the numbers are the same, only slower.
 
 from __future__ import annotations
 
+import hashlib
 import warnings
+from pathlib import Path
 
 import casadi as ca
 
-from ..jit import library
+from ..jit import compiled, write_function
 from ..maps.functions import MapFunctions, functions
 
 __all__ = ["compiled_function", "compiled_map"]
@@ -25,12 +27,25 @@ def compiled_function(f: ca.Function, jacobian: bool = True) -> ca.Function:
     if not isinstance(f, ca.Function):
         raise ValueError(f"compiled_function takes a casadi.Function, got {type(f).__name__}")
     fns = [f, f.jacobian()] if jacobian else [f]
-    path = library(fns, f"ext_{f.name()}")
+    path = _library(fns, f"ext_{f.name()}")
     if path is None:
         warnings.warn(f"slipopt: no C compiler: {f.name()} stays a symbolic Function (same "
                       "numbers, slower)", RuntimeWarning, stacklevel=2)
         return f
     return ca.external(f.name(), str(path))
+
+
+def _library(functions: list, name: str) -> Path | None:
+    """``functions`` compiled into one cached shared library, keyed by their serialisation;
+    its path, or ``None`` without a compiler."""
+    key = hashlib.sha256("".join(f.serialize() for f in functions).encode()).hexdigest()[:16]
+
+    def write(folder: Path) -> dict:
+        write_function(list(functions), folder, f"{name}.c")
+        return {"sources": [f"{name}.c"]}
+
+    lib = compiled(name, (key,), write)
+    return None if lib is None else lib.path
 
 
 def compiled_map(model: str, **options) -> MapFunctions:

@@ -35,16 +35,18 @@ from ..control.bounds import Bounds
 from ..control.c_solver import GRID_ANGLES, GRID_SECOND, write_solver
 from ..control.deadbeat import Deadbeat
 from ..control.gauss_newton import gn_parts, solver_config
+from ..control.modes import DB_PARAM
+from ..control.modes import MODES as _MODES
 from ..dynamics import flight
 from ..layouts import CONTROL
 from ..maps.functions import functions
 from ..model import Params
-from .export import OPTIONS, CEntry, write_c
+from .export import CEntry, write_c
 
 __all__ = ["generate", "map_entries", "FILES", "MODES"]
 
 #: the modes the standalone solver covers (the free mode by generated sqpmethod)
-MODES = ("LLC", "LSC", "TPSC", "free")
+MODES = tuple(_MODES)
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: the files ``generate`` writes, apart from the generated C and headers
 FILES = ("main.c", "apex_map_main.c", "bench.c", "Makefile", "README.md")
@@ -110,19 +112,20 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
         raise ValueError(f"--out {str(out)!r} is not a folder")
     maps = map_entries(model, **options)
     written = write_c([CEntry(f, "slipopt_map") for f in maps], out)
-    problem = ctrl._gn.problem
+    problem = ctrl.gauss_newton.problem
     prefix = f"slipopt_db_{mode}_{model}"
     parts = gn_parts(problem, prefix)
     if mode == "free":  # the least effort: sqpmethod with qrqp, generated (libm only)
         parts["nlp"] = ctrl.nlp.solve_function("sqpmethod", f"{prefix}_nlp")
     cfg = solver_config(problem, params=params, bounds=bounds, k_nom=ctrl.k_nom)
-    write_solver(out, parts, cfg, "slipopt_db.c", OPTIONS)
+    write_solver(out, parts, cfg, "slipopt_db.c")
     written += [out / n for n in ("slipopt_db.c", "slipopt_db.h", "slipopt_db_config.h",
                                   "slipopt_deadbeat.c", "slipopt_deadbeat.h")]
     llc = mode == "LLC"
-    fields = "x y vx x_target y_target vx_target" + (" k" if llc else "")
+    # a line of the program: the apex and the target (and LLC's stiffness), as DB_PARAM begins
+    fields = DB_PARAM.fields[:DB_PARAM.k + (1 if llc else 0)]
     sw = max(f.sz_w() for f in parts.values())
-    values = dict(model=model, mode=mode, n_in=7 if llc else 6, in_fields=fields,
+    values = dict(model=model, mode=mode, n_in=len(fields), in_fields=" ".join(fields),
                   apex_map=maps[0].name(), version=_version(), casadi=ca.__version__,
                   example="0 1.2 3 1.7 1.3 2.5" + (" 500" if llc else ""),
                   m=params.m, l0=params.l0, g=params.g, f_wind=params.f_wind,

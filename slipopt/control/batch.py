@@ -130,18 +130,18 @@ def deadbeat_batch(mode: str, model: str, apex, target, k=None, params: Params =
     if low.any():
         i = int(np.argmax(low))
         raise ValueError(f"target[{i}].y = {t[i, APEX.y]!r} is not above the ground (height 0)")
-    if not ctrl._gn.compiled:
+    if not ctrl.gauss_newton.compiled:
         warnings.warn("slipopt: deadbeat_batch without compiled code solves row by row in Python",
                       RuntimeWarning, stacklevel=2)
         return _loop(ctrl, a, t, kk)
-    u, nxt, res, st, it = ctrl._gn.solve_deadbeat(a, t, kk, pack_setup(ctrl.params, ctrl.bounds,
+    u, nxt, res, st, it = ctrl.gauss_newton.solve_deadbeat(a, t, kk, pack_setup(ctrl.params, ctrl.bounds,
                                                                        ctrl.k_nom))
     return DeadbeatBatch(np.array(STATUSES, dtype=object)[st].astype(str), u, nxt, res, it)
 
 
 def _loop(ctrl: Deadbeat, a, t, kk) -> DeadbeatBatch:
     n = len(a)
-    status, u, nxt = np.empty(n, dtype="<U10"), np.full((n, CONTROL.size), np.nan), np.full((n, 3), np.nan)
+    status, u, nxt = np.empty(n, dtype="<U10"), np.full((n, CONTROL.size), np.nan), np.full((n, APEX.size), np.nan)
     res, it = np.full(n, np.nan), np.zeros(n, dtype=int)
     for i in range(n):
         ctrl._last = None  # every row from the grid, as in C

@@ -2,7 +2,8 @@
 
 Default (documented in docs/deadbeat.md): ``theta_td`` in [-1, 1] rad, leg lengths in
 [0.8 l0, l0], stiffnesses in [100, 3000] N/m per kg of body mass (so [100, 3000] N/m for the
-thesis's m = 1 kg).
+thesis's m = 1 kg). The nominal stiffness the free mode's effort is measured from, and that the
+nested baseline is given, is 500 N/m per kg (``nominal_stiffness``).
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import numpy as np
 from ..layouts import CONTROL
 from ..model import Params, check_finite, check_fields, excerpt
 
-__all__ = ["Bounds", "DEFAULT_THETA", "DEFAULT_LEG", "DEFAULT_STIFFNESS"]
+__all__ = ["Bounds", "DEFAULT_THETA", "DEFAULT_LEG", "DEFAULT_STIFFNESS", "NOMINAL_STIFFNESS",
+           "nominal_stiffness"]
 
 #: touchdown angle [rad]
 DEFAULT_THETA = (-1.0, 1.0)
@@ -23,6 +25,13 @@ DEFAULT_THETA = (-1.0, 1.0)
 DEFAULT_LEG = (0.8, 1.0)
 #: stiffness per kg of body mass [N/m/kg]
 DEFAULT_STIFFNESS = (100.0, 3000.0)
+#: the nominal stiffness per kg of body mass [N/m/kg]
+NOMINAL_STIFFNESS = 500.0
+
+
+def nominal_stiffness(params: Params) -> float:
+    """The nominal stiffness ``k_nom`` [N/m] of a body of mass ``params.m``."""
+    return params.m * NOMINAL_STIFFNESS
 
 
 @dataclass(frozen=True)

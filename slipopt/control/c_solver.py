@@ -20,13 +20,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..jit import C_OPTIONS
 from ..layouts import APEX, CONTROL, Layout
 from ..model import Params
-from .bounds import Bounds
+from .bounds import Bounds, nominal_stiffness
 from .modes import DB_PARAM, Mode
 
 __all__ = ["SolverConfig", "write_solver", "config_header", "pack_setup", "SETUP", "DRIVER",
-           "HEADER", "N_STARTS", "GRID_ANGLES", "GRID_SECOND"]
+           "HEADER", "N_STARTS", "GRID_ANGLES", "GRID_SECOND", "GN_INFO", "SOLVE_INFO"]
 
 _HERE = Path(__file__).resolve().parent
 #: the driver's C source and its public header
@@ -36,6 +37,10 @@ N_STARTS = 3
 #: the grid of starting points (``Deadbeat._grid``): touchdown angles inside the box, by values
 #: of the mode's second control (stiffnesses geometrically)
 GRID_ANGLES, GRID_SECOND = 9, 3
+#: what ``slipopt_db_gn_rows`` reports per row beside ``z``
+GN_INFO = Layout("GN_INFO", ("iterations", "cost"))
+#: what ``slipopt_db_solve_rows`` reports per row beside the control and the next apex
+SOLVE_INFO = Layout("SOLVE_INFO", ("residual", "status", "iterations"))
 
 
 @dataclass(frozen=True)
@@ -70,7 +75,7 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
     ev = fns["eval"]
     sizes = {k: max(getattr(f, k)() for f in fns.values()) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
     pr, b = cfg.params, cfg.bounds or Bounds.default(cfg.params)
-    k_nom = pr.m * 500.0 if cfg.k_nom is None else cfg.k_nom
+    k_nom = nominal_stiffness(pr) if cfg.k_nom is None else cfg.k_nom
     lines = ["/* slipopt_db_config.h: written by slipopt.control.c_solver for mode "
              f"{cfg.mode.name}; do not edit */", "#ifndef SLIPOPT_DB_CONFIG_H",
              "#define SLIPOPT_DB_CONFIG_H", ""]
@@ -83,11 +88,14 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
         lines += [f"int {name}_checkout(void);", f"void {name}_release(int mem);",
                   f"#define DB_NLP_CHECKOUT {name}_checkout", f"#define DB_NLP_RELEASE {name}_release"]
     lines += ["", f"#define DB_NZ {ev.size1_in(0)}", f"#define DB_NP {DB_PARAM.size}",
-              f"#define DB_NU {CONTROL.size}", f"#define DB_NR {fns['r'].size1_out(0)}",
+              f"#define DB_NU {CONTROL.size}", f"#define DB_NA {APEX.size}",
+              f"#define DB_NGI {GN_INFO.size}", f"#define DB_NSI {SOLVE_INFO.size}",
+              f"#define DB_NR {fns['r'].size1_out(0)}",
               f"#define DB_NT {cfg.target_rows}", f"#define DB_NG {ev.size1_out(ev.index_out('g'))}"]
     lines += [f"#define DB_{k.upper()} {v}" for k, v in sizes.items()]
     lines += [f"#define DB_EV_{n} {i}" for i, n in enumerate(ev.name_out())]
-    for prefix, layout in (("P", DB_PARAM), ("U", CONTROL), ("APEX", APEX)):
+    for prefix, layout in (("P", DB_PARAM), ("U", CONTROL), ("APEX", APEX), ("GNI", GN_INFO),
+                           ("SI", SOLVE_INFO)):
         lines += [f"#define DB_{prefix}_{f} {i}" for i, f in enumerate(layout.fields)]
     mode = cfg.mode
     lines += ["", f"#define DB_FREE_MODE {int(mode.name == 'free')}",
@@ -107,13 +115,13 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
     return "\n".join(lines)
 
 
-def write_solver(folder: Path, fns: dict, cfg: SolverConfig, file: str, c_options: dict,
+def write_solver(folder: Path, fns: dict, cfg: SolverConfig, file: str,
                  extra_c: str = "") -> list[str]:
-    """Write the Functions ``fns`` into ``folder / file`` (``c_options`` for the code
+    """Write the Functions ``fns`` into ``folder / file`` (``jit.C_OPTIONS`` for the code
     generator, ``extra_c`` appended), the configuration header, and a copy of the driver and its
     header; returns the C sources to compile."""
     folder = Path(folder)
-    cg = ca.CodeGenerator(file, dict(c_options))
+    cg = ca.CodeGenerator(file, dict(C_OPTIONS))
     for f in fns.values():
         cg.add(f)
     with tempfile.TemporaryDirectory(dir=folder) as tmp:

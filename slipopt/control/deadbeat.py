@@ -50,7 +50,7 @@ from ..model import Apex, Control, Params, check_positive, excerpt
 from ..steps import Status
 from ..symbolic import evaluate_batch
 from ..terrain import Terrain
-from .bounds import Bounds
+from .bounds import Bounds, nominal_stiffness
 from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .gauss_newton import STATIONARY, TOL, GaussNewton
 from .modes import DB_PARAM, energy_change, get_mode
@@ -187,7 +187,7 @@ class Deadbeat:
     max_candidates : int
         Foothold segments tried per step, nearest first.
     k_nom : float, optional
-        The free mode's nominal stiffness [N/m], default 500 N/m per kg.
+        The free mode's nominal stiffness [N/m], default ``bounds.nominal_stiffness`` (500 N/m per kg).
     verbose : bool
         Let IPOPT and sqpmethod print their iterations (silent by default).
     **options
@@ -211,7 +211,7 @@ class Deadbeat:
         if not isinstance(max_candidates, int) or isinstance(max_candidates, bool) or max_candidates < 1:
             raise ValueError(f"max_candidates must be a positive integer, got {excerpt(max_candidates)}")
         self.max_candidates = max_candidates
-        self.k_nom = params.m * 500.0 if k_nom is None else check_positive("k_nom", k_nom)
+        self.k_nom = nominal_stiffness(params) if k_nom is None else check_positive("k_nom", k_nom)
         self._check_fixed_legs()
         if model == "exact":
             if options:
@@ -232,7 +232,7 @@ class Deadbeat:
         self.consistent = self.consistent and params.f_wind == 0
         name = "slipopt_db_" + "_".join(str(k) for k in key)
         self._build, self._name = build, name
-        self._gn = GaussNewton(name, key, build)
+        self.gauss_newton = GaussNewton(name, key, build)
         self._nlp: NLP | None = None
         self._last: np.ndarray | None = None
         self._warm: dict | None = None
@@ -348,7 +348,7 @@ class Deadbeat:
         bounds its relation puts on the free controls (``Mode.box``) cross, e.g. LLC or LSC
         asked for more energy than the leg lengths allowed can store."""
         p = self._p(apex, target, k, c.height)
-        box = self._gn.evaluate(np.zeros(self._gn.nz), p, self.bounds.lo, self.bounds.hi)
+        box = self.gauss_newton.evaluate(np.zeros(self.gauss_newton.nz), p, self.bounds.lo, self.bounds.hi)
         lb, ub = box["lbz"][0], box["ubz"][0]
         bad = [f for f, a, b in zip(self.mode.free, lb, ub) if not a <= b + 1e-12 * max(1, abs(b))]
         if not bad:
@@ -396,7 +396,7 @@ class Deadbeat:
         ctrl = self._guide or self
         ps = [ctrl._p(apex, target, k, c.height) for c in cands]
         grids = [ctrl._grid(p) for p in ps]
-        cost = ctrl._gn.cost(np.vstack(grids), np.vstack([np.broadcast_to(p, (len(g), p.size))
+        cost = ctrl.gauss_newton.cost(np.vstack(grids), np.vstack([np.broadcast_to(p, (len(g), p.size))
                                                           for p, g in zip(ps, grids)]),
                              self.bounds.lo, self.bounds.hi)
         score, i0 = [], 0
@@ -496,7 +496,7 @@ class Deadbeat:
         """Starting points over the box: ``GRID_ANGLES`` touchdown angles by ``GRID_SECOND`` values
         of the mode's other control (stiffness geometrically); in the free mode rest-length legs
         and one stiffness. ``slipopt_deadbeat.c`` makes the same grid."""
-        box = self._gn.evaluate(np.zeros(self._gn.nz), p, self.bounds.lo, self.bounds.hi)
+        box = self.gauss_newton.evaluate(np.zeros(self.gauss_newton.nz), p, self.bounds.lo, self.bounds.hi)
         lb, ub = box["lbz"][0], box["ubz"][0]
         th = np.linspace(lb[0], ub[0], GRID_ANGLES + 2)[1:-1]
         if self.mode.name == "free":
@@ -519,8 +519,8 @@ class Deadbeat:
         brings its grid's best points instead of the whole grid."""
         pts = self._grid(p) if c is None or c.starts is None else c.starts
         if starts:
-            pts = np.vstack([np.atleast_2d(s) for s in starts if np.size(s) == self._gn.nz] + [pts])
-        cost = self._gn.cost(pts, p, self.bounds.lo, self.bounds.hi)
+            pts = np.vstack([np.atleast_2d(s) for s in starts if np.size(s) == self.gauss_newton.nz] + [pts])
+        cost = self.gauss_newton.cost(pts, p, self.bounds.lo, self.bounds.hi)
         return pts[_start_order(cost, c)[:count]]
 
     def _gauss_newton(self, p, starts, c: _Candidate) -> _Solution:
@@ -528,8 +528,8 @@ class Deadbeat:
         iters = 0
         if starts:
             z0 = np.atleast_2d(np.asarray(starts[0], dtype=float))
-            if z0.shape[1] == self._gn.nz and np.isfinite(z0).all():
-                z, it, _ = self._gn.solve(z0, p, ulo, uhi)
+            if z0.shape[1] == self.gauss_newton.nz and np.isfinite(z0).all():
+                z, it, _ = self.gauss_newton.solve(z0, p, ulo, uhi)
                 sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
                 if sol.status == "ok":
                     return sol
@@ -538,7 +538,7 @@ class Deadbeat:
         # the best (as the C driver's slipopt_db_solve)
         best = None
         for z0 in self._best_start(p, starts, N_STARTS, c):
-            z, it, _ = self._gn.solve(z0, p, ulo, uhi)
+            z, it, _ = self.gauss_newton.solve(z0, p, ulo, uhi)
             sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
             iters += sol.iterations
             if best is None or sol.key < best.key:
@@ -561,7 +561,7 @@ class Deadbeat:
         """Minimum effort: sqpmethod, then IPOPT; if neither reaches the target, the closest
         allowed control by Gauss-Newton on the residual alone."""
         z0 = starts[0] if starts else None
-        if z0 is None or np.size(z0) != self._gn.nz:
+        if z0 is None or np.size(z0) != self.gauss_newton.nz:
             z0 = self._gauss_newton(p, [], c).z
         iters = 0
         kinds = ("sqpmethod", "ipopt") if self.solver in ("auto", "gauss_newton") else (self.solver,)
@@ -577,10 +577,10 @@ class Deadbeat:
     def _solve_exact(self, apex, target, k, c: _Candidate, p, guess) -> _Solution:
         """Warm-started from the guide map's control and its stance durations."""
         ulo, uhi = self.bounds.lo, self.bounds.hi
-        starts = [s for s in (guess, self._last) if s is not None and np.size(s) == self._gn.nz]
+        starts = [s for s in (guess, self._last) if s is not None and np.size(s) == self.gauss_newton.nz]
         iters = 0
         for z0 in starts:
-            z, it, _ = self._gn.solve(np.atleast_2d(z0), p, ulo, uhi)
+            z, it, _ = self.gauss_newton.solve(np.atleast_2d(z0), p, ulo, uhi)
             sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
             iters += sol.iterations
             if sol.status == "ok":
@@ -597,14 +597,14 @@ class Deadbeat:
                 if sol.status == "ok":
                     return sol
             return sol
-        z, it, _ = self._gn.solve(z0, p, ulo, uhi)
+        z, it, _ = self.gauss_newton.solve(z0, p, ulo, uhi)
         sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
         sol.iterations += iters + g.iterations
         return sol
 
     def _judge(self, z, p, c: _Candidate, iterations: int, solver: str) -> _Solution:
         """The status of a solution ``z`` (module docstring)."""
-        ev = self._gn.evaluate(z, p, self.bounds.lo, self.bounds.hi)
+        ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi)
         scalars = {k: float(v[0, 0]) for k, v in ev.items() if v.shape[1] == 1}
         finite = np.isfinite(ev["u"]).all() and np.isfinite(ev["apex_next"]).all() and np.isfinite(
             scalars["rnorm"])

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..accuracy.atomic import atomic_path
+from ..atomic_write import atomic_path
 from .tracking import Scenario, TrackingRun
 
 __all__ = ["write_tracking", "tracking_table", "overview_table", "scenario_figure", "errors_figure"]

@@ -25,8 +25,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..jit import C_OPTIONS, _ROWS_DRIVER, compiled, run_rows
-from .c_solver import SolverConfig, write_solver
+from ..jit import compiled, rows_driver, run_rows
+from ..layouts import APEX, CONTROL
+from .c_solver import GN_INFO, SOLVE_INFO, SolverConfig, write_solver
 from .problem import Problem
 
 __all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "TOL",
@@ -208,10 +209,8 @@ class GaussNewton:
         def write(folder: Path) -> dict:
             parts = self.parts
             ev, co = parts["eval"], parts["cost"]
-            drv = "".join(_ROWS_DRIVER.format(f=f.name(), n_in=f.n_in(), n_out=f.n_out())
-                          for f in (ev, co))
             sources = write_solver(folder, parts, solver_config(self.problem), f"{name}.c",
-                                   C_OPTIONS, drv)
+                                   rows_driver(ev) + rows_driver(co))
             return {"sources": sources, "ev": ev.name(), "co": co.name(), "nz": ev.size1_in(0),
                     "name_out": list(ev.name_out()),
                     "rows_out": [ev.size1_out(i) for i in range(ev.n_out())]}
@@ -272,13 +271,13 @@ class GaussNewton:
         ins = [np.atleast_2d(np.asarray(a, dtype=float)) for a in (z0, p, ulo, uhi)]
         n = max(a.shape[0] for a in ins)
         z0, p, ulo, uhi = (_n_rows(a, n) for a in ins)
-        z, info = np.empty((n, self.nz)), np.empty((n, 2))
+        z, info = np.empty((n, self.nz)), np.empty((n, GN_INFO.size))
         if self.lib is None:
             return self._solve_vm(z0, p, ulo, uhi, max_iter)
         ptrs = [a.ctypes.data for a in (z0, p, ulo, uhi, z, info)]
         run_rows(lambda i0, i1: self._solve_c(*ptrs, max_iter, STEP_TOL, COST_TOL, i0, i1), n,
                  self.name)
-        return z, info[:, 0].astype(int), info[:, 1]
+        return z, info[:, GN_INFO.iterations].astype(int), info[:, GN_INFO.cost]
 
     def _solve_vm(self, z0, p, ulo, uhi, max_iter):
         it = self.functions[0]
@@ -328,11 +327,14 @@ class GaussNewton:
         ``apex``, ``target`` ``(n, 3)``, ``k`` ``(n,)``, ``setup`` the packed
         ``slipopt_db_setup`` (``SETUP`` layout). Returns ``(u (n, 5), apex_next (n, 3),
         residual (n,), status (n,) int, iterations (n,) int)``."""
-        apex, target = (np.ascontiguousarray(a, dtype=float).reshape(-1, 3) for a in (apex, target))
+        apex, target = (np.ascontiguousarray(a, dtype=float).reshape(-1, APEX.size)
+                        for a in (apex, target))
         n = apex.shape[0]
         k = np.ascontiguousarray(np.broadcast_to(np.asarray(k, dtype=float), (n,)))
         setup = np.ascontiguousarray(setup, dtype=float)
-        u, nxt, info = np.empty((n, 5)), np.empty((n, 3)), np.empty((n, 3))
+        u, nxt = np.empty((n, CONTROL.size)), np.empty((n, APEX.size))
+        info = np.empty((n, SOLVE_INFO.size))
         ptrs = [a.ctypes.data for a in (setup, apex, target, k, u, nxt, info)]
         run_rows(lambda i0, i1: self._deadbeat_c(*ptrs, i0, i1), n, self.name)
-        return u, nxt, info[:, 0], info[:, 1].astype(int), info[:, 2].astype(int)
+        si = SOLVE_INFO.columns(info)
+        return u, nxt, si["residual"], si["status"].astype(int), si["iterations"].astype(int)

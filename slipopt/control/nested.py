@@ -29,7 +29,7 @@ from ..layouts import APEX, BODY, CONTROL
 from ..maps.catalog import get_map
 from ..maps.functions import functions_of
 from ..model import Apex, Control, Params
-from .bounds import Bounds
+from .bounds import Bounds, nominal_stiffness
 from .deadbeat import TOL, DeadbeatResult
 from .modes import DB_PARAM, get_mode
 
@@ -71,7 +71,7 @@ def nested_deadbeat(mode: str, model: str, apex: Apex, target: Apex, k: float | 
     rel, box = _relations(md.name)
     p = DB_PARAM.pack(x=apex.x, y=apex.y, vx=apex.vx, x_target=target.x, y_target=target.y,
                       vx_target=target.vx, k=k or 0.0, y_ground=y_ground, m=params.m, l0=params.l0,
-                      g=params.g, f_wind=params.f_wind, k_nom=500.0)
+                      g=params.g, f_wind=params.f_wind, k_nom=nominal_stiffness(params))
     lb, ub = (np.asarray(v).ravel() for v in box(p, bounds.lo, bounds.hi))
     calls = [0]
     w1, w2, w3 = WEIGHTS

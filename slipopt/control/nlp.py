@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..layouts import CONTROL
 from .problem import Problem, effort
 
 __all__ = ["NLP", "SOLVERS"]
@@ -65,7 +66,7 @@ class NLP:
         events = [r[i] for i in range(rows, r.numel())]
         cons = [c for c, _, _ in pr.constraints]
         self.free_mode = pr.mode.name == "free"
-        u = dict(zip(("theta_td", "r_td", "r_lo", "k_c", "k_d"), ca.vertsplit(pr.u)))
+        u = CONTROL.unpack(pr.u)
         if self.free_mode:
             # free controls do not fix the energy change: height and speed are two conditions
             target = [r[i] for i in range(rows)]

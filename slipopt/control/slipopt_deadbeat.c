@@ -131,8 +131,8 @@ CASADI_SYMBOL_EXPORT int slipopt_db_gn_rows(const double* z0, const double* p, c
     for (int j = 0; j < DB_NZ; ++j) z[j] = z0[i * DB_NZ + j];
     flag = db_gn(m, z, p + i * DB_NP, ulo + i * DB_NU, uhi + i * DB_NU, max_iter, step_tol,
                  cost_tol, &it, &cost);
-    info[2 * i] = (double)it;
-    info[2 * i + 1] = cost;
+    info[DB_NGI * i + DB_GNI_iterations] = (double)it;
+    info[DB_NGI * i + DB_GNI_cost] = cost;
   }
   free(m);
   return flag;
@@ -143,7 +143,7 @@ CASADI_SYMBOL_EXPORT int slipopt_db_gn_rows(const double* z0, const double* p, c
 typedef struct {
   double z[DB_NZ];
   double u[DB_NU];
-  double apex[3];
+  double apex[DB_NA];
   double residual;
   int status;
   int violates;  /* a constraint the box cannot hold (TPSC's k_d) is violated */
@@ -175,7 +175,7 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   for (int j = 0; j < DB_NZ; ++j) s->z[j] = z[j];
   int finite = isfinite(rnorm) && isfinite(s->residual);
   for (int j = 0; j < DB_NU; ++j) finite = finite && isfinite(s->u[j]);
-  for (int j = 0; j < 3; ++j) finite = finite && isfinite(s->apex[j]);
+  for (int j = 0; j < DB_NA; ++j) finite = finite && isfinite(s->apex[j]);
   int g_ok = 1, g_active = 0, g_finite = !flag;
   for (int j = 0; j < DB_NG && !flag; ++j) {
     g_ok = g_ok && g[j] >= g_lo[j] - 1e-9 * fabs(g_lo[j]) - 1e-12 &&
@@ -263,7 +263,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   for (int j = 0; j < DB_NZ && !flag; ++j) {
     if (!(lb[j] <= ub[j] + 1e-12 * fmax(1.0, fabs(ub[j])))) {
       for (int i = 0; i < DB_NU; ++i) out->u[i] = NAN;
-      for (int i = 0; i < 3; ++i) out->apex[i] = NAN;
+      for (int i = 0; i < DB_NA; ++i) out->apex[i] = NAN;
       out->residual = NAN;
       out->iterations = 0;
       return out->status = SLIPOPT_DB_INFEASIBLE;
@@ -328,14 +328,14 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
 #endif
   if (!have) {
     for (int j = 0; j < DB_NU; ++j) out->u[j] = NAN;
-    for (int j = 0; j < 3; ++j) out->apex[j] = NAN;
+    for (int j = 0; j < DB_NA; ++j) out->apex[j] = NAN;
     out->residual = NAN;
     return out->status = SLIPOPT_DB_FAILED;
   }
   /* the best found breaks a bound the box cannot hold (TPSC's k_d): no control to offer, as
      Python's None */
   for (int j = 0; j < DB_NU; ++j) out->u[j] = top.violates ? NAN : top.u[j];
-  for (int j = 0; j < 3; ++j) out->apex[j] = top.violates ? NAN : top.apex[j];
+  for (int j = 0; j < DB_NA; ++j) out->apex[j] = top.violates ? NAN : top.apex[j];
   out->residual = top.residual;
   return out->status = top.status;
 }
@@ -383,13 +383,13 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve_rows(const slipopt_db_setup* setup, co
   for (long long i = i0; i < i1; ++i) {
     double p[DB_NP];
     slipopt_db_result r;
-    db_pack(setup, apex + 3 * i, target + 3 * i, k[i], p);
+    db_pack(setup, apex + DB_NA * i, target + DB_NA * i, k[i], p);
     db_solve_p(m, p, setup->ulo, setup->uhi, consistent, &r);
     for (int j = 0; j < DB_NU; ++j) u[DB_NU * i + j] = r.u[j];
-    for (int j = 0; j < 3; ++j) apex_next[3 * i + j] = r.apex[j];
-    info[3 * i] = r.residual;
-    info[3 * i + 1] = (double)r.status;
-    info[3 * i + 2] = (double)r.iterations;
+    for (int j = 0; j < DB_NA; ++j) apex_next[DB_NA * i + j] = r.apex[j];
+    info[DB_NSI * i + DB_SI_residual] = r.residual;
+    info[DB_NSI * i + DB_SI_status] = (double)r.status;
+    info[DB_NSI * i + DB_SI_iterations] = (double)r.iterations;
   }
   free(m);
   return 0;

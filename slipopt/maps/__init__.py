@@ -9,9 +9,9 @@ through compiled C, and ``map_step`` predicts one step as a ``StepResult``. A ma
 
 from .base import StanceMap
 from .batch import MapBatch, apex_map_batch
-from .catalog import ITERATIVE, MAPS, METHODS, get_map
+from .catalog import ITERATIVE, MAPS, get_map
 from .functions import MapFunctions, functions, functions_of
 from .step import map_step
 
-__all__ = ["StanceMap", "MAPS", "METHODS", "ITERATIVE", "get_map", "functions", "functions_of",
+__all__ = ["StanceMap", "MAPS", "ITERATIVE", "get_map", "functions", "functions_of",
            "MapFunctions", "apex_map_batch", "MapBatch", "map_step"]

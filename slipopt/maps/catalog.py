@@ -8,13 +8,11 @@ from .gravity import Gravity, GravityVS
 from .momentum import Momentum, MomentumVS
 from .schwind import IterativeVS, Schwind
 
-__all__ = ["MAPS", "METHODS", "ITERATIVE", "get_map"]
+__all__ = ["MAPS", "ITERATIVE", "get_map"]
 
 #: every stance map by model name, in the order ``slipopt models`` lists them
 MAPS: dict[str, type[StanceMap]] = {cls.name: cls for cls in (
     Geyer, Schwind, Gravity, SimpleVS, IterativeVS, GravityVS, Momentum, MomentumVS)}
-#: the same dict under its earlier name
-METHODS = MAPS
 #: maps that take options (``iterations``, ``bottom``, ``xi_touchdown``, ``zeroth``)
 ITERATIVE = ("schwind", "iterative_vs")
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..accuracy.atomic import atomic_path
+from ..atomic_write import atomic_path
 from ..layouts import APEX
 from ..terrain import Terrain
 from .executor import Run

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from ..terrain import Terrain
 from . import ball
 from .geometry import Ground, raised
 
-__all__ = ["Level", "Kind", "Families", "Cell", "cells_of", "PolicySet", "BallPolicies",
+__all__ = ["Level", "Kind", "DepthScale", "Families", "Cell", "cells_of", "PolicySet", "BallPolicies",
            "Membership"]
 
 #: how far past a bound an inclusion still counts [m, m/s]: floating-point rounding of an
@@ -64,6 +64,16 @@ class Kind:
     dx: tuple[float, float]
 
 
+class DepthScale(NamedTuple):
+    """The distances [m, m, m/s, m] that count as one unit of depth (``[depth]`` of a
+    planning file): along the ground, in apex height, in apex speed, and of clearance."""
+
+    x: float
+    height: float
+    speed: float
+    clearance: float
+
+
 @dataclass(frozen=True)
 class Families:
     """The policy families of one hopper (``problems/planning/*.toml``); fields as there."""
@@ -79,7 +89,7 @@ class Families:
     cost_depth: float
     min_depth: float
     cost_liftoff: float
-    depth_scale: tuple[float, float, float, float]
+    depth_scale: DepthScale
     liftoff: int
     heights: tuple[float, ...]
     speeds: tuple[float, ...]
@@ -131,9 +141,9 @@ class Families:
             cost_depth=check_finite("cost depth", cost.get("depth", 2.0)),
             min_depth=check_finite("cost min_depth", cost.get("min_depth", 0.0)),
             cost_liftoff=check_finite("cost liftoff", cost.get("liftoff", 0.0)),
-            depth_scale=tuple(check_positive(f"depth {k}", scale.get(k, v)) for k, v in
-                              (("x", 0.05), ("height", 0.1), ("speed", 0.25),
-                               ("clearance", 0.1))),
+            depth_scale=DepthScale(*(check_positive(f"depth {k}", scale.get(k, v)) for k, v in
+                                     (("x", 0.05), ("height", 0.1), ("speed", 0.25),
+                                      ("clearance", 0.1)))),
             liftoff=n_lift,
             heights=tuple(check_positive("candidate height", h)
                           for h in cand.get("height", [0.5, 1.0, 1.5, 2.0, 2.5])),
@@ -407,10 +417,10 @@ class BallPolicies:
             cx, cy = self._path(x_lo[i], y_lo[i], lo["vx_lo"][i], lo["vy_lo"][i])
             margin, side = self.ground.edge_margin(cx, cy, lo["t_rise"][i], sideways=True)
             ok[i] = margin >= -TOL
-            climb[i] = np.clip(np.minimum(margin / fam.depth_scale[3], side / fam.depth_scale[0]),
-                               0.0, 1.0)
+            ds = fam.depth_scale
+            climb[i] = np.clip(np.minimum(margin / ds.clearance, side / ds.x), 0.0, 1.0)
             other = self.ground.segment(x_lo[i]) != self.cells[cell].segment
-            risk[i] = np.where(other, 1.0 - np.clip(lift[i] / fam.depth_scale[3], 0.0, 1.0), 0.0)
+            risk[i] = np.where(other, 1.0 - np.clip(lift[i] / ds.clearance, 0.0, 1.0), 0.0)
         # per policy: its outgoing speeds, and a lift-off within dx of all of the cell
         vx = c["vx"][:, None]
         m = ok[:, None] & (vx >= self.v_out[None, :, 0] - TOL) & (vx <= self.v_out[None, :, 1] + TOL)

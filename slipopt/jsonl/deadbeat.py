@@ -1,0 +1,111 @@
+"""``slipopt deadbeat``: one deadbeat request per line, answered by a controller built once per
+setting (mode, model, params, bounds, solver, margin) and kept for the later lines."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+from .. import models
+from ..model import Apex, Params, excerpt
+from ..terrain import Terrain
+from .transport import Service, error_line, safely
+
+__all__ = ["DeadbeatRequest", "parse_deadbeat", "answer_deadbeats", "DEADBEAT"]
+
+_DB_KEYS = {"mode", "model", "params", "apex", "target", "k", "terrain", "bounds", "solver",
+            "margin"}
+
+
+@dataclass(frozen=True)
+class DeadbeatRequest:
+    """One validated deadbeat request; ``key`` names the controller that answers it."""
+
+    key: tuple
+    apex: Apex
+    target: Apex
+    k: float | None
+    terrain: Terrain
+
+
+def _canonical(v):
+    return json.dumps(v, sort_keys=True)
+
+
+def parse_deadbeat(request) -> DeadbeatRequest:
+    """Validate one decoded deadbeat request (``slipopt deadbeat``); ``ValueError`` on bad
+    input. Fields: ``mode`` (required), ``model`` (default ``"momentum_vs"``; ``"exact"`` for
+    the exact-dynamics controller), ``params``, ``apex``, ``target``, ``k`` (LLC only),
+    ``terrain``, ``bounds``, ``solver``, ``margin``."""
+    from ..control.bounds import Bounds
+    from ..control.deadbeat import SOLVER_NAMES
+    from ..control.modes import get_mode
+    from ..model import check_finite, check_positive
+
+    if not isinstance(request, dict):
+        raise ValueError(f"a request must be a JSON object, got {type(request).__name__}")
+    unknown = sorted(set(request) - _DB_KEYS)
+    if unknown:
+        raise ValueError(f"unknown field(s) {excerpt(unknown)}; fields: {sorted(_DB_KEYS)}")
+    for key in ("mode", "apex", "target"):
+        if key not in request:
+            raise ValueError(f"missing field {key!r}")
+    mode = get_mode(request["mode"]).name
+    model = request.get("model", "momentum_vs")
+    if model != "exact":
+        models.get(model)
+    params = Params.from_dict(request.get("params"))
+    bounds = Bounds.from_dict(request.get("bounds"), params)
+    solver = request.get("solver", "auto")
+    if not isinstance(solver, str) or solver not in SOLVER_NAMES:
+        raise ValueError(f"unknown solver {excerpt(solver)}; solvers: {', '.join(SOLVER_NAMES)}")
+    margin = check_finite("margin", request.get("margin", 0.02))
+    k = request.get("k")
+    if mode == "LLC":
+        if k is None:
+            raise ValueError("mode LLC needs the leg stiffness k [N/m]")
+        k = check_positive("k", k)
+    elif k is not None:
+        raise ValueError(f"k is LLC's fixed stiffness; mode {mode} chooses its own")
+    apex = Apex.from_dict(request["apex"])
+    target = Apex.from_dict(request["target"], "target")
+    terrain = Terrain.load(request.get("terrain"))
+    key = (mode, model, params, _canonical(bounds.as_dict()), solver, margin)
+    return DeadbeatRequest(key, apex, target, k, terrain)
+
+
+class _Controllers:
+    """The deadbeat controllers the requests have asked for, built once each; a controller
+    warm-starts each solve from its previous one."""
+
+    def __init__(self):
+        self.built: dict = {}
+
+    def get(self, key):
+        if key not in self.built:
+            from ..control.bounds import Bounds
+            from ..control.deadbeat import Deadbeat
+
+            mode, model, params, bounds, solver, margin = key
+            self.built[key] = Deadbeat(mode, model, params, Bounds.from_dict(json.loads(bounds), params),
+                                       solver=solver, margin=margin)
+        return self.built[key]
+
+
+_CONTROLLERS = _Controllers()
+
+
+def _answer_deadbeat(req: DeadbeatRequest) -> dict:
+    res = _CONTROLLERS.get(req.key).make_step(req.apex, req.target, k=req.k, terrain=req.terrain)
+    return res.as_dict()
+
+
+def answer_deadbeats(reqs: list) -> list:
+    """Answers of parsed deadbeat requests, in order (a ``ValueError`` for a line that did not
+    parse)."""
+    return [safely(_answer_deadbeat, r) if isinstance(r, DeadbeatRequest) else error_line(r)
+            for r in reqs]
+
+
+#: ``slipopt deadbeat``
+DEADBEAT = Service("deadbeat", parse_deadbeat, answer_deadbeats)
