@@ -5,7 +5,8 @@ run the fast tests against it, and report which mutants the tests kill.
 
 A mutant is killed when the tests fail (or time out) with it planted; it survives when they all
 pass, and the table gives its ``why`` from the list (a mutant no test can or should catch says
-so there; one without is a gap in the tests). First the unmutated copy must pass the same tests, else nothing is reported. Every copy
+so there; one without is a gap in the tests). First the unmutated copy must pass the same tests,
+else nothing is reported. Every copy
 runs with no C compiler (``CC`` pointing nowhere): the formulas run in CasADi's virtual
 machine, so a mutated formula is what the tests see (a compiled kernel cached from the
 unmutated source would hide it), and no mutant pays for compiling. The fast tests are the
@@ -33,8 +34,10 @@ FAST = ["tests/test_planning.py", "tests/test_flight.py",
         "tests/test_exact.py", "tests/test_batch.py",
         "tests/test_accuracy.py", "tests/test_interfaces.py", "tests/test_cli.py",
         "tests/test_layout.py", "tests/test_front_door.py"]
-#: tests left out of mutation runs: they build a virtual environment or need a compiler
-DESELECT = ["tests/test_interfaces.py::test_installed_package_works_from_an_empty_folder"]
+#: tests left out of mutation runs: one builds a virtual environment; the other checks each
+#: mutant's text against the unmutated sources, which a copy with a mutant planted is not
+DESELECT = ["tests/test_interfaces.py::test_installed_package_works_from_an_empty_folder",
+            "tests/test_layout.py::test_every_mutant_still_finds_its_text_once"]
 
 
 def load(path: Path) -> list[dict]:
