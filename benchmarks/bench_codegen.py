@@ -48,7 +48,7 @@ def per_call(f, args, n: int) -> float:
 def standalone(model: str, folder: Path, apex, target, repeat: int) -> dict:
     generate(model, "LSC", folder)
     subprocess.run(["make", "-s", "-j2", "-C", str(folder), "bench"], check=True, capture_output=True)
-    text = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target))
+    text = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target, strict=True))
     out = subprocess.run([str(folder / "bench"), str(repeat)], input=text, capture_output=True,
                          text=True, check=True).stdout
     return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
@@ -87,7 +87,7 @@ def main():
             rows["map_sym_n"].append(per_call(Fm, bargs, 3) / n_map)
             rows["map_ext_n"].append(per_call(Cm, bargs, 3) / n_map)
             t_nlp, t_py = [], []
-            for a, t in zip(apex[:40], target[:40]):
+            for a, t in zip(apex[:40], target[:40], strict=True):
                 for ctrl, times in ((nlp, t_nlp), (gn, t_py)):
                     ctrl._last = None  # every solve from the grid, as the C solver
                     t0 = time.perf_counter()

@@ -84,10 +84,10 @@ def compare(mode: str, model: str, probs, repeats: int, n_nested: int):
         ns[r.status] = ns.get(r.status, 0) + 1
         g = gn.make_step(apex, target, k=kk)
         agree.append(max(abs(a - b) / max(1.0, abs(b)) for a, b in
-                         zip(r.control.as_list(), g.control.as_list())))
+                         zip(r.control.as_list(), g.control.as_list(), strict=True)))
         resid.append((r.residual, g.residual))
         evals.append(r.iterations)
-    rn, rg = (max(v) for v in zip(*resid))
+    rn, rg = (max(v) for v in zip(*resid, strict=True))
     med["nested"] = row("nested line searches", nt, ns,
                         f"\n{'':38s}{int(np.median(evals))} map evaluations per solve; largest control "
                         f"difference from the NLP {max(agree):.1e} (relative); largest residual: "

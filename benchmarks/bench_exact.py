@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from slipopt import Apex, Control, Params, step, step_batch
-from slipopt import jit
+from slipopt import Apex, Control, Params, jit, step, step_batch
 from slipopt.exact import batch as B
-from slipopt.exact.tableau import A as TA, B as TB
+from slipopt.exact.tableau import A as TA
+from slipopt.exact.tableau import B as TB
 from slipopt.layouts import APEX, CONTROL
 
 HERE = Path(__file__).resolve().parent
@@ -87,12 +87,12 @@ def per_call(fns, n=2000, repeats=7):
         f()
     ts = [[] for _ in fns]
     for _ in range(repeats):
-        for t, f in zip(ts, fns):
+        for t, f in zip(ts, fns, strict=True):
             t0 = time.perf_counter()
             for _ in range(n):
                 f()
             t.append((time.perf_counter() - t0) / n)
-    return [statistics.median(t) for t in ts], statistics.median([a / b for a, b in zip(*ts)])
+    return [statistics.median(t) for t in ts], statistics.median([a / b for a, b in zip(*ts, strict=True)])
 
 
 def main():
@@ -136,8 +136,8 @@ def main():
             f()
             times[k].append(time.perf_counter() - t0)
     rate = {k: args.n / statistics.median(v) for k, v in times.items()}
-    vs_c = statistics.median([c / o for o, c in zip(times["one"], times["c"])])
-    speedup = statistics.median([o / a for o, a in zip(times["one"], times["all"])])
+    vs_c = statistics.median([c / o for o, c in zip(times["one"], times["c"], strict=True)])
+    speedup = statistics.median([o / a for o, a in zip(times["one"], times["all"], strict=True)])
     br = step_batch(apex, ctrl, clearance=0.0)
     same = (status == 0) & br.ok
     print(f"step_batch, 1 thread    : {rate['one']:>10,.0f} steps/s")
@@ -157,6 +157,7 @@ def main():
     print(f"step_batch, 1 point: {t_batch * 1e6:.1f} us; the step kernel once: {t_kernel * 1e6:.1f} us; "
           f"ratio {ratio:.2f} (goal <= 3)")
     import casadi as ca
+
     from slipopt.maps import apex_map_batch, get_map
     from slipopt.maps.batch import _compiled_apex_map
     mk = _compiled_apex_map(get_map("gravity_vs"))
@@ -172,7 +173,7 @@ def main():
     for _ in range(max(1, args.repeats // 2)):
         t0 = time.perf_counter()
         refs = [step(Apex.from_array(a), Control.from_array(c), clearance=0.0)
-                for a, c in zip(apex[:args.loop], ctrl[:args.loop])]
+                for a, c in zip(apex[:args.loop], ctrl[:args.loop], strict=True)]
         loop_t.append(time.perf_counter() - t0)
     for i, r in enumerate(refs):
         if r.apex is not None:

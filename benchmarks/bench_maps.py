@@ -49,7 +49,8 @@ def main():
     print(f"{'exact (step_batch)':24s} {exact:>12,.0f} steps/s")
     for name in METHODS:
         opts = {"iterations": 10} if name in ITERATIVE else {}
-        rate = median_rate(lambda: apex_map_batch(name, apex, ctrl, **opts), args.n, args.repeats)
+        rate = median_rate(lambda name=name, opts=opts: apex_map_batch(name, apex, ctrl, **opts), args.n,
+                           args.repeats)
         label = name + (" (n=10)" if opts else "")
         print(f"{label:24s} {rate:>12,.0f} evals/s   {rate / exact:8.0f}x exact")
 

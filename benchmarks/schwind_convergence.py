@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from slipopt.accuracy.metrics import pe_ap, pe_lov
-from slipopt.layouts import APEX, BODY, CONTROL, VELOCITY
 from slipopt.accuracy.run import run_study
 from slipopt.accuracy.study import load_study
+from slipopt.layouts import APEX, BODY, CONTROL, VELOCITY
 from slipopt.maps import apex_map_batch
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,11 +11,11 @@ import argparse
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from slipopt import neutral_angle_batch, step_batch  # noqa: E402
-from slipopt.layouts import APEX, CONTROL  # noqa: E402
+from slipopt import neutral_angle_batch, step_batch
+from slipopt.layouts import APEX, CONTROL
 
 
 def main():

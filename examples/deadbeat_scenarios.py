@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import argparse
 import math
+from itertools import pairwise
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
-
-import casadi as ca
 
 from slipopt import Apex, Control, Params, Terrain, step
 from slipopt.control.modes import DB_PARAM, get_mode
@@ -73,7 +73,7 @@ def planned_control(start: Apex, y: float, vx: float, terrain: Terrain,
         return res.apex.vx - vx if res.ok else math.nan
 
     errs = [speed_error(t) for t in THETA_SCAN]
-    for a, b, fa, fb in zip(THETA_SCAN, THETA_SCAN[1:], errs, errs[1:]):
+    for (a, b), (fa, fb) in zip(pairwise(THETA_SCAN), pairwise(errs), strict=True):
         if fa > 0 >= fb:  # the apex speed falls as the leg lands further ahead
             return control(brentq(speed_error, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps))
     raise RuntimeError(f"no touchdown angle in [{THETA_SCAN[0]}, {THETA_SCAN[-1]}] reaches "

@@ -43,7 +43,7 @@ class DemoStep:
         an apex."""
         if self.exact.apex is None:
             return math.inf
-        return max(abs(a - b) for a, b in zip(self.exact.apex.as_list(), self.target.as_list()))
+        return max(abs(a - b) for a, b in zip(self.exact.apex.as_list(), self.target.as_list(), strict=True))
 
 
 def _ground_ahead(terrain: Terrain, x0: float, x1: float) -> float:
@@ -126,7 +126,7 @@ def run_demo(out="demo.png", terrain="steps") -> dict:
     colors = ["C0" if s.deadbeat.ok else "C1" for s in steps]
     bx.bar(idx, np.where(np.isfinite(miss), miss, np.nan), color=colors)
     bx.set_yscale("log")
-    bx.set_xticks(idx, [f"{i}\n{s.deadbeat.status}" for i, s in zip(idx, steps)], fontsize=8)
+    bx.set_xticks(idx, [f"{i}\n{s.deadbeat.status}" for i, s in zip(idx, steps, strict=True)], fontsize=8)
     bx.set_ylabel("|achieved - target| [m, m/s], largest of x, y, vx")
     bx.set_title("ok: the map's error; infeasible: out of U's reach", fontsize=10)
     fig.tight_layout()

@@ -15,12 +15,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from slipopt.layouts import APEX  # noqa: E402
-from slipopt.planning.figures import coverage_figure  # noqa: E402
-from slipopt.planning.montecarlo import sample_starts  # noqa: E402
-from slipopt.planning.planner import Planner  # noqa: E402
+from slipopt.layouts import APEX
+from slipopt.planning.figures import coverage_figure
+from slipopt.planning.montecarlo import sample_starts
+from slipopt.planning.planner import Planner
 
 GOAL = (10.6, 1.7, 0.0)
 

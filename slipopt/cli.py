@@ -31,7 +31,7 @@ def _interrupted(message: str):
     def handler(signum, frame):
         try:
             sys.stdout.flush()
-        except Exception:  # noqa: BLE001 - ending anyway
+        except Exception:  # ending anyway: nothing may stop the exit
             pass
         import multiprocessing
 
@@ -112,8 +112,12 @@ def _figure_path(out: str):
 
 
 def _cmd_demo(args) -> int:
-    from .examples.demo import run_demo
+    import importlib
+
     from .terrain import Terrain
+
+    # examples/ installs as slipopt.examples (a package-dir mapping the type checker cannot see)
+    run_demo = importlib.import_module("slipopt.examples.demo").run_demo
 
     out = _figure_path(args.out)
     terrain = Terrain.load(args.terrain)
@@ -190,8 +194,8 @@ def _cmd_accuracy(args) -> int:
     def pct(x, digits):  # a method valid on no sample has no statistics
         return "-" if x is None else f"{x:.{digits}f}"
 
-    for m, e in summary["methods"].items():
-        a, lo = e["pe_ap"], e["pe_lov"]
+    for m, errors in summary["methods"].items():
+        a, lo = errors["pe_ap"], errors["pe_lov"]
         lines.append(f"  {m:<{width}}  PE_ap mean {pct(a['mean'], 3)} %  max {pct(a['max'], 2)} %"
                      f"   PE_lov mean {pct(lo['mean'], 3)} %  max {pct(lo['max'], 2)} %")
     lines.append(f"  {len(figs)} figures, summary.json, samples.csv.gz")

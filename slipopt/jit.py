@@ -27,11 +27,11 @@ import subprocess
 import tempfile
 import threading
 import warnings
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -44,7 +44,8 @@ CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-fno-trapping-math",
 #: driver's Functions (``control.c_solver``) and the standalone export (``codegen.export``), so
 #: that generated names and types are the same whatever writes them (the header is written
 #: beside the source; the source is the same with or without it)
-C_OPTIONS = {"casadi_real": "double", "casadi_int": "long long int", "with_header": True}
+C_OPTIONS: dict[str, str | bool] = {"casadi_real": "double", "casadi_int": "long long int",
+                                    "with_header": True}
 # below this many rows a call runs in the calling thread
 _THREAD_MIN_ROWS = 256
 _P = ctypes.POINTER(ctypes.c_double)
@@ -74,7 +75,7 @@ def source_key() -> str:
         if p.suffix in (".py", ".c") and "__pycache__" not in p.parts:
             h.update(str(p.relative_to(root)).encode())
             h.update(p.read_bytes())
-    h.update(" ".join([*CFLAGS, ca.__version__, platform.machine(), str(_compiler())]).encode())
+    h.update(" ".join([*CFLAGS, ca.CasadiMeta.version(), platform.machine(), str(_compiler())]).encode())
     return h.hexdigest()[:16]
 
 
@@ -289,8 +290,8 @@ class RowKernel:
             return self._vm(ins, outs, n)
         in_p = (_VP * len(ins))(*[a.ctypes.data for a in ins])
         out_p = (_VP * len(outs))(*[a.ctypes.data for a in outs])
-        in_s, out_s = self._in_s, self._out_s
-        run_rows(lambda i0, i1: self._c(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
+        in_s, out_s, c_fn = self._in_s, self._out_s, self._c
+        run_rows(lambda i0, i1: c_fn(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
         return outs
 
     def _vm(self, ins, outs, n):
@@ -300,6 +301,6 @@ class RowKernel:
         args = [a if i in self.shared else a.T for i, a in enumerate(ins)]
         res = fm(*args)
         res = res if isinstance(res, (list, tuple)) else [res]
-        for o, r in zip(outs, res):
+        for o, r in zip(outs, res, strict=True):
             o[:] = np.asarray(r.full()).T
         return outs

@@ -25,8 +25,13 @@ layout         fields                                                          t
 
 from __future__ import annotations
 
+import builtins
+from collections.abc import Mapping
+from typing import Any
+
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["Layout", "APEX", "CONTROL", "POLAR", "BODY", "VELOCITY", "EVENT", "STANCE_STATE",
            "STANCE_PARAM", "PARAMS", "BALL_CONTROL"]
@@ -35,7 +40,7 @@ __all__ = ["Layout", "APEX", "CONTROL", "POLAR", "BODY", "VELOCITY", "EVENT", "S
 class Layout:
     """Field names of a vector, in order; ``layout.FIELD`` is that field's index."""
 
-    def __init__(self, name: str, fields: tuple[str, ...]):
+    def __init__(self, name: str, fields: tuple[str, ...]) -> None:
         if len(set(fields)) != len(fields):
             raise ValueError(f"layout {name}: repeated field in {fields}")
         self.name = name
@@ -44,7 +49,8 @@ class Layout:
 
     def __getattr__(self, field: str) -> int:
         try:
-            return self.__dict__["_index"][field]
+            index: dict[str, int] = self.__dict__["_index"]
+            return index[field]
         except KeyError:
             raise AttributeError(f"layout {self.__dict__.get('name')} has no field {field!r}") from None
 
@@ -66,22 +72,22 @@ class Layout:
             raise ValueError(f"layout {self.name}: {last!r} comes before {first!r}")
         return slice(i, j + 1)
 
-    def offset(self, sub: "Layout", start: str) -> slice:
+    def offset(self, sub: Layout, start: str) -> builtins.slice:
         """Where ``sub``'s fields sit inside this layout, beginning at field ``start``."""
         i = self._index[start]
         if self.fields[i:i + sub.size] != sub.fields:
             raise ValueError(f"layout {self.name} does not hold {sub.name} at {start!r}")
         return slice(i, i + sub.size)
 
-    def unpack(self, v) -> dict:
+    def unpack(self, v: Any) -> dict[str, Any]:
         """``{field: v[i]}`` for a vector (SX, DM, numpy, list)."""
         return {f: v[i] for i, f in enumerate(self.fields)}
 
-    def columns(self, a) -> dict:
+    def columns(self, a: np.ndarray) -> dict[str, np.ndarray]:
         """``{field: a[:, i]}`` for an ``(n, size)`` array."""
         return {f: a[:, i] for i, f in enumerate(self.fields)}
 
-    def pack(self, values=None, **kwargs):
+    def pack(self, values: Mapping[str, Any] | None = None, /, **kwargs: Any) -> Any:
         """The vector of ``values`` (a mapping, or keywords) in this layout's order: an SX
         column when any value is symbolic, else a float numpy array."""
         values = dict(values or {}, **kwargs)
@@ -94,7 +100,7 @@ class Layout:
             return ca.vertcat(*items)
         return np.array(items, dtype=float)
 
-    def stack(self, values=None, **kwargs) -> np.ndarray:
+    def stack(self, values: Mapping[str, ArrayLike] | None = None, /, **kwargs: ArrayLike) -> np.ndarray:
         """``(n, size)`` array from one length-``n`` column per field."""
         values = dict(values or {}, **kwargs)
         return np.column_stack([np.asarray(values[f], dtype=float) for f in self.fields])
@@ -103,7 +109,7 @@ class Layout:
         """A symbolic column of this layout's size."""
         return ca.SX.sym(name or self.name.lower(), self.size)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"Layout({self.name}: {', '.join(self.fields)})"
 
 

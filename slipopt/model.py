@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+from collections.abc import Iterable
 from dataclasses import MISSING, asdict, dataclass, fields
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .layouts import APEX, CONTROL
 
@@ -26,14 +30,14 @@ POSITION_LIMIT = 1e9
 EXCERPT = 60
 
 
-def excerpt(value, limit: int = EXCERPT) -> str:
+def excerpt(value: object, limit: int = EXCERPT) -> str:
     """``repr(value)``, cut to about ``limit`` characters: error messages name what they were
     given without echoing a megabyte of it."""
     r = repr(value)
     return r if len(r) <= limit else f"{r[:limit - 12]}...({len(r)} chars)"
 
 
-def check_number(name: str, value) -> float:
+def check_number(name: str, value: object) -> float:
     """``value`` as a float if it is a real number (not a string, not a boolean), else
     ``ValueError`` naming it; infinities and NaN pass (``check_finite`` refuses them)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
@@ -44,7 +48,7 @@ def check_number(name: str, value) -> float:
         raise ValueError(f"{name} must be finite, got an integer of {len(str(value))} digits") from None
 
 
-def check_finite(name: str, value) -> float:
+def check_finite(name: str, value: object) -> float:
     """Return ``value`` as a float, or raise ``ValueError`` naming it if it is not a finite number."""
     v = check_number(name, value)
     if not math.isfinite(v):
@@ -52,7 +56,7 @@ def check_finite(name: str, value) -> float:
     return v
 
 
-def check_positive(name: str, value) -> float:
+def check_positive(name: str, value: object) -> float:
     """Return ``value`` as a float, or raise ``ValueError`` if it is not finite and > 0."""
     v = check_finite(name, value)
     if v <= 0.0:
@@ -60,7 +64,7 @@ def check_positive(name: str, value) -> float:
     return v
 
 
-def read_toml(path, what: str) -> dict:
+def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
     """Parse the TOML file ``path``; ``ValueError`` saying which ``what`` file is missing,
     unreadable or not TOML."""
     import tomllib
@@ -81,12 +85,12 @@ def read_toml(path, what: str) -> dict:
         raise ValueError(f"{what} file {str(path)!r} is not valid TOML: {e}") from None
 
 
-def clearance_of(value, params) -> float:
+def clearance_of(value: object, params: Params) -> float:
     """The clearance of a step [m]: ``value``, or the leg length ``params.l0`` when None."""
     return params.l0 if value is None else check_finite("clearance", value)
 
 
-def column(name: str, v, n: int) -> np.ndarray:
+def column(name: str, v: ArrayLike, n: int) -> np.ndarray:
     """``v`` as a float array of ``n`` entries (a scalar is broadcast); ``ValueError`` naming the
     first non-finite entry or a wrong shape."""
     a = np.asarray(v, dtype=float)
@@ -117,9 +121,10 @@ class _Interval:
     high_closed: bool
     why: str
 
-    def holds(self, a):
-        """Elementwise test (numbers or arrays)."""
-        return (a > self.low) & ((a <= self.high) if self.high_closed else (a < self.high))
+    def holds(self, a: ArrayLike) -> np.ndarray:
+        """Elementwise test (numbers or arrays; a number gives a 0-d array)."""
+        v = np.asarray(a)
+        return (v > self.low) & ((v <= self.high) if self.high_closed else (v < self.high))
 
 
 def _control_rules(l0: float | None) -> dict[str, _Interval]:
@@ -132,7 +137,7 @@ def _control_rules(l0: float | None) -> dict[str, _Interval]:
             "r_td": leg, "r_lo": leg, "k_c": stiff, "k_d": stiff}
 
 
-def check_batch(apex, control, l0: float):
+def check_batch(apex: ArrayLike, control: ArrayLike, l0: float) -> tuple[np.ndarray, np.ndarray]:
     """Validate batch inputs: ``apex (n, 3)`` in the ``APEX`` layout and ``control (n, 5)`` in
     the ``CONTROL`` layout (``slipopt.layouts``); returns them as float arrays. ``ValueError``
     names the first bad entry."""
@@ -188,17 +193,17 @@ class Params:
     g: float = 9.81
     f_wind: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("m", "l0", "g"):
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
         object.__setattr__(self, "f_wind", check_finite("f_wind", self.f_wind))
 
     @classmethod
-    def from_dict(cls, d: dict | None) -> "Params":
+    def from_dict(cls, d: dict[str, Any] | None) -> Params:
         """Build from a mapping with keys among ``m, l0, g, f_wind``; unknown keys are an error."""
         return cls(**_known_keys(cls, d or {}, "params"))
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
 
@@ -223,7 +228,7 @@ class Control:
     k_c: float
     k_d: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name, rule in _control_rules(None).items():
             v = check_finite(name, getattr(self, name))
             if not rule.holds(v):
@@ -231,12 +236,12 @@ class Control:
             object.__setattr__(self, name, v)
 
     @classmethod
-    def passive(cls, theta_td: float, k: float, l0: float = 1.0) -> "Control":
+    def passive(cls, theta_td: float, k: float, l0: float = 1.0) -> Control:
         """A passive step: rest-length touchdown and liftoff, one stiffness ``k``."""
         return cls(theta_td, l0, l0, k, k)
 
     @classmethod
-    def from_dict(cls, d: dict, l0: float = 1.0) -> "Control":
+    def from_dict(cls, d: dict[str, Any], l0: float = 1.0) -> Control:
         """Build from a mapping; ``r_td``, ``r_lo`` default to ``l0`` and ``k_d`` to ``k_c``."""
         if not isinstance(d, dict):
             raise ValueError(f"control must be an object with fields, got {excerpt(d)}")
@@ -258,7 +263,7 @@ class Control:
                 )
 
     @classmethod
-    def from_array(cls, u) -> "Control":
+    def from_array(cls, u: ArrayLike) -> Control:
         """From a vector in the ``CONTROL`` layout."""
         return cls(**{f: float(v) for f, v in CONTROL.unpack(u).items()})
 
@@ -266,7 +271,7 @@ class Control:
         """The control in the ``CONTROL`` layout."""
         return [getattr(self, f) for f in CONTROL.fields]
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
 
@@ -278,7 +283,7 @@ class Apex:
     y: float
     vx: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("x", "y", "vx"):
             object.__setattr__(self, name, check_finite(f"apex.{name}", getattr(self, name)))
         for name in ("x", "y"):
@@ -288,7 +293,7 @@ class Apex:
                                  f"|{name}| <= {POSITION_LIMIT:g} m")
 
     @classmethod
-    def from_dict(cls, d: dict, what: str = "apex") -> "Apex":
+    def from_dict(cls, d: dict[str, Any], what: str = "apex") -> Apex:
         """From a mapping ``x, y, vx``; messages name the fields ``WHAT.x`` and so on."""
         try:
             return cls(**_known_keys(cls, d, what))
@@ -298,7 +303,7 @@ class Apex:
             raise ValueError(str(e).replace("apex.", f"{what}.", 1)) from None
 
     @classmethod
-    def from_array(cls, a) -> "Apex":
+    def from_array(cls, a: ArrayLike) -> Apex:
         """From a vector in the ``APEX`` layout."""
         return cls(**{f: float(v) for f, v in APEX.unpack(a).items()})
 
@@ -306,11 +311,12 @@ class Apex:
         """The apex in the ``APEX`` layout."""
         return [getattr(self, f) for f in APEX.fields]
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
 
-def check_fields(what: str, d, allowed, required=()) -> dict:
+def check_fields(what: str, d: object, allowed: Iterable[str],
+                 required: Iterable[str] = ()) -> dict[str, Any]:
     """``d`` if it is a mapping whose keys are among ``allowed`` and include ``required``;
     else ``ValueError`` saying which fields of ``what`` are unknown or missing."""
     if not isinstance(d, dict):
@@ -325,6 +331,6 @@ def check_fields(what: str, d, allowed, required=()) -> dict:
     return d
 
 
-def _known_keys(cls, d, what: str) -> dict:
+def _known_keys(cls: type, d: object, what: str) -> dict[str, Any]:
     return check_fields(what, d, [f.name for f in fields(cls)],
                         [f.name for f in fields(cls) if f.default is MISSING])

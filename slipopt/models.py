@@ -14,8 +14,9 @@ terrain is exact in all of them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any
 
 from .maps.catalog import ITERATIVE, MAPS
 from .model import Apex, Control, Params
@@ -46,7 +47,7 @@ class Model:
     options: tuple[str, ...] = ()
 
     def run(self, apex: Apex, control: Control, params: Params, terrain: Terrain,
-            options: dict) -> dict:
+            options: dict[str, Any]) -> dict[str, Any]:
         """One step as the JSON-ready dict of ``StepResult.as_dict``."""
         return self.step(apex, control, params, terrain, **options).as_dict()
 
@@ -59,7 +60,7 @@ def register(model: Model) -> None:
     MODELS[model.name] = model
 
 
-def get(name) -> Model:
+def get(name: object) -> Model:
     """The model ``name``; ``ValueError`` listing the known ones otherwise."""
     if not isinstance(name, str) or name not in MODELS:
         raise ValueError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
@@ -70,14 +71,16 @@ def names() -> list[str]:
     return list(MODELS)
 
 
-def _exact_step(apex, control, params=Params(), terrain=None, clearance=None):
+def _exact_step(apex: Apex, control: Control, params: Params = Params(), terrain: Terrain | None = None,
+                clearance: float | None = None) -> StepResult:
     from .exact.reference import step
 
     return step(apex, control, params, terrain, clearance=clearance)
 
 
-def _map_stepper(name):
-    def step(apex, control, params=Params(), terrain=None, clearance=None, **options):
+def _map_stepper(name: str) -> Callable[..., StepResult]:
+    def step(apex: Apex, control: Control, params: Params = Params(), terrain: Terrain | None = None,
+             clearance: float | None = None, **options: Any) -> StepResult:
         from .maps.step import map_step
 
         return map_step(name, apex, control, params, terrain, clearance=clearance, **options)

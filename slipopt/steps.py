@@ -9,9 +9,11 @@ the whole step; batch results store statuses as codes, indices into ``STATUSES``
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
-from enum import Enum
+from enum import StrEnum
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .layouts import EVENT
 from .model import Apex
@@ -20,7 +22,7 @@ __all__ = ["Status", "STATUSES", "STATUS_CODE", "NO_ASCENT", "EventState", "Traj
            "StepResult"]
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """How a step ended. Every value but ``OK`` is a physical failure, reported, not raised."""
 
     OK = "ok"
@@ -66,11 +68,11 @@ class EventState:
     r: float
     r_dot: float
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
     @classmethod
-    def from_row(cls, row) -> "EventState":
+    def from_row(cls, row: ArrayLike) -> EventState:
         """From a vector in the ``EVENT`` layout (a row of a batch result)."""
         return cls(**{f: float(v) for f, v in EVENT.unpack(row).items()})
 
@@ -78,7 +80,7 @@ class EventState:
         """The state in the ``EVENT`` layout."""
         return [getattr(self, f) for f in EVENT.fields]
 
-    def translated(self, dx: float) -> "EventState":
+    def translated(self, dx: float) -> EventState:
         """The same state ``dx`` further along x."""
         return replace(self, x=self.x + dx)
 
@@ -136,7 +138,7 @@ class StepResult:
     def ok(self) -> bool:
         return self.status is Status.OK
 
-    def translated(self, dx: float) -> "StepResult":
+    def translated(self, dx: float) -> StepResult:
         """The same step ``dx`` further along x: every step is computed in the frame of its
         starting apex and moved back, so its physics does not depend on where it happens."""
         if dx == 0:
@@ -151,9 +153,9 @@ class StepResult:
             moved["trajectory"] = replace(self.trajectory, x=self.trajectory.x + dx)
         return replace(self, **moved)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict (no trajectory): the output line of ``slipopt step``."""
-        d: dict = {"status": self.status.value}
+        d: dict[str, Any] = {"status": self.status.value}
         if self.message:
             d["message"] = self.message
         if self.apex is not None:

@@ -6,6 +6,8 @@ that Function (scalar or through ``Function.map``) rather than re-writing the fo
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
@@ -60,10 +62,11 @@ def function(name: str, inputs: dict, outputs: dict) -> ca.Function:
                        list(inputs.keys()), list(outputs.keys()), {"cse": True})
 
 
-def evaluate(f: ca.Function, **kwargs) -> dict[str, np.ndarray | float]:
-    """Evaluate ``f`` numerically by input name; scalars come back as floats, the rest as arrays."""
+def evaluate(f: ca.Function, **kwargs: Any) -> dict[str, Any]:
+    """Evaluate ``f`` numerically by input name; scalars come back as floats, the rest as arrays
+    (the value type follows each output's shape, which only ``f`` knows: hence ``Any``)."""
     out = f.call({k: ca.DM(v) for k, v in kwargs.items()})
-    res = {}
+    res: dict[str, Any] = {}
     for k, v in out.items():
         a = np.asarray(v.full()).ravel()
         res[k] = float(a[0]) if a.size == 1 else a
@@ -79,7 +82,7 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     """
     g, rows = _packed(f)
     fm = mapped(f if g is None else g, n)
-    args = {}
+    args: dict[str, float | np.ndarray] = {}
     for k, v in kwargs.items():
         a = np.asarray(v, dtype=float)
         if a.ndim == 0:
@@ -92,7 +95,7 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     res = {}
     if g is not None:
         a, i = out["out"].full(), 0
-        for k, r in zip(f.name_out(), rows):
+        for k, r in zip(f.name_out(), rows, strict=True):
             res[k] = a[i] if r == 1 else a[i:i + r]
             i += r
         return res

@@ -17,8 +17,12 @@ Terrains load from TOML (``problems/terrains/*.toml``)::
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Iterable
 from dataclasses import dataclass
+from itertools import pairwise
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +43,7 @@ class Segment:
     height: float
     foothold: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         x0 = check_number("segment x0", self.x0)
         x1 = check_number("segment x1", self.x1)
         if math.isnan(x0) or math.isnan(x1) or not x0 < x1:
@@ -77,11 +81,11 @@ class Entry:
 class Terrain:
     """Contiguous piecewise-flat ground (see module docstring)."""
 
-    def __init__(self, segments):
+    def __init__(self, segments: Iterable[Segment]) -> None:
         segs = [s if isinstance(s, Segment) else _segment(s, i) for i, s in enumerate(segments)]
         if not segs:
             raise ValueError("terrain needs at least one segment")
-        for i, (a, b) in enumerate(zip(segs, segs[1:])):
+        for i, (a, b) in enumerate(pairwise(segs)):
             if abs(a.x1 - b.x0) > 1e-12:
                 raise ValueError(
                     f"segments {i} and {i + 1} are not contiguous: x1={a.x1!r} but next x0={b.x0!r}"
@@ -91,12 +95,12 @@ class Terrain:
 
     # construction ---------------------------------------------------------------------------
     @classmethod
-    def flat(cls, height: float = 0.0) -> "Terrain":
+    def flat(cls, height: float = 0.0) -> Terrain:
         """Endless flat ground at ``height``."""
         return cls([Segment(-math.inf, math.inf, height, True)])
 
     @classmethod
-    def from_toml(cls, path) -> "Terrain":
+    def from_toml(cls, path: str | os.PathLike[str]) -> Terrain:
         """Load ``[[segment]]`` tables from a TOML file."""
         data = read_toml(path, "terrain")
         if "segment" not in data:
@@ -107,7 +111,7 @@ class Terrain:
             raise ValueError(f"terrain file {str(path)!r}: {e}") from None
 
     @classmethod
-    def load(cls, spec) -> "Terrain":
+    def load(cls, spec: Terrain | str | os.PathLike[str] | list[Any] | None) -> Terrain:
         """A terrain from ``None`` (flat at 0), a file path, the name of a shipped terrain
         (``"steps"``: ``problems/terrains/steps.toml``), a list of segment dicts, or a Terrain.
         A path that exists wins over a name."""
@@ -124,7 +128,7 @@ class Terrain:
         raise ValueError(f"terrain must be a file path, a terrain name or a list of segments, "
                          f"got {excerpt(spec)}")
 
-    def shifted(self, dx: float) -> "Terrain":
+    def shifted(self, dx: float) -> Terrain:
         """The same ground in a frame whose origin is at ``x = dx``."""
         if dx == 0:
             return self
@@ -141,7 +145,7 @@ class Terrain:
         i = self.segment_index(x)
         return -math.inf if i is None else self.segments[i].height
 
-    def covered(self) -> "Terrain":
+    def covered(self) -> Terrain:
         """The same ground with every hole filled up to its rim (the lower neighbour's height).
 
         A toe that reaches the cover of a hole has gone into the hole: this is how the
@@ -162,7 +166,7 @@ class Terrain:
         """Whether the point ``(x, y)`` lies strictly inside the ground."""
         return y < self.height_at(x) - tol
 
-    def first_entry(self, path: "QuadraticPath", t_max: float) -> Entry | None:
+    def first_entry(self, path: QuadraticPath, t_max: float) -> Entry | None:
         """First time in ``[0, t_max]`` a point moving on ``path`` enters the ground.
 
         Candidate times are the exact roots of the path crossing every segment height and
@@ -179,7 +183,7 @@ class Terrain:
         if self.is_solid(*path.at(0.0)):
             x, y = path.at(0.0)
             return Entry(0.0, x, y, self.segment_index(x), "wall")
-        for t0, t1 in zip(ts, ts[1:]):
+        for t0, t1 in pairwise(ts):
             if t1 - t0 <= 0:
                 continue
             xm, ym = path.at((t0 + t1) / 2)
@@ -190,7 +194,7 @@ class Terrain:
                 return Entry(t0, x, y, i, face)
         return None
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"Terrain({len(self.segments)} segments)"
 
 
@@ -206,7 +210,8 @@ class QuadraticPath:
 
     def at(self, t: float) -> tuple[float, float]:
         """Position at time ``t`` [s]."""
-        return tuple(float(c0 + t * (c1 + t * c2)) for c0, c1, c2 in (self.x, self.y))
+        (a0, a1, a2), (b0, b1, b2) = self.x, self.y
+        return float(a0 + t * (a1 + t * a2)), float(b0 + t * (b1 + t * b2))
 
     def crossings(self, axis: int, level: float, t_max: float) -> list[float]:
         """Times in ``[0, t_max]`` where coordinate ``axis`` (0: x, 1: y) equals ``level``."""
@@ -225,11 +230,11 @@ class QuadraticPath:
         return [t for t in out if 0.0 <= t <= t_max]
 
 
-def _segment(s, i: int) -> Segment:
+def _segment(s: object, i: int) -> Segment:
     """Segment ``i`` of a terrain file or a JSON list, checked field by field."""
     try:
-        check_fields(f"segment {i}", s, ("x0", "x1", "height", "foothold"), ("x0", "x1", "height"))
-        return Segment(**s)
+        d = check_fields(f"segment {i}", s, ("x0", "x1", "height", "foothold"), ("x0", "x1", "height"))
+        return Segment(**d)
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(f"segment {i}") else f"segment {i}: {msg}") from None

@@ -10,11 +10,10 @@ import numpy as np
 import pytest
 
 from slipopt import Apex, Control, neutral_angle, step
-from slipopt.accuracy.run import run_study
+from slipopt.accuracy.metrics import pe_ap, pe_lov
+from slipopt.accuracy.run import check_size, run_study
 from slipopt.accuracy.study import load_study
 from slipopt.accuracy.summary import summarize
-from slipopt.accuracy.metrics import pe_ap, pe_lov
-from slipopt.accuracy.run import check_size
 
 ROOT = Path(__file__).resolve().parents[1]
 Q1 = ROOT / "problems/studies/table3_1_quick.toml"

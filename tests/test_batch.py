@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
+from helpers import apex_energy, random_steps
 from slipopt import Apex, Control, Params, Status, step, step_batch
 from slipopt.dynamics.events import Event
 from slipopt.layouts import APEX, CONTROL, EVENT, POLAR
 from slipopt.steps import STATUSES
-from helpers import apex_energy, random_steps
 
 
 def _samples(n, seed, k_ratio=(0.5, 2.0), legs=False):

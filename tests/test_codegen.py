@@ -67,7 +67,7 @@ def _run(program, text):
 @needs_cc
 def test_standalone_map_equals_python(lsc):
     apex, ctrl = random_steps(40, seed=11, legs=True, k_ratio=(0.7, 1.4))
-    lines = "\n".join(" ".join(f"{v:.17g}" for v in np.r_[a, u]) for a, u in zip(apex, ctrl))
+    lines = "\n".join(" ".join(f"{v:.17g}" for v in np.r_[a, u]) for a, u in zip(apex, ctrl, strict=True))
     p = _run(lsc / "apex_map", lines + "\n")
     assert p.returncode == 0, p.stderr
     got = np.array([[float(v) for v in line.split()] for line in p.stdout.splitlines()])
@@ -84,12 +84,12 @@ def test_standalone_map_equals_python(lsc):
 @needs_cc
 def test_standalone_deadbeat_equals_python(lsc):
     apex, target, _ = _targets("momentum_vs", "LSC", 12, seed=3)
-    lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target))
+    lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target, strict=True))
     p = _run(lsc / "deadbeat", lines)
     assert p.returncode == 0 and p.stderr == ""
     rows = [line.split() for line in p.stdout.splitlines()]
     assert len(rows) == len(apex)
-    for a, t, row in zip(apex, target, rows):
+    for a, t, row in zip(apex, target, rows, strict=True):
         r = _python("LSC", "momentum_vs", a, t)
         assert row[-1] == r.status == "ok"
         u = np.array([float(v) for v in row[:5]])
@@ -131,12 +131,12 @@ def test_standalone_llc_reads_the_stiffness(tmp_path):
                    capture_output=True)
     apex, target, k = _targets("momentum_vs", "LLC", 6, seed=5)
     lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t, kk]) + "\n"
-                    for a, t, kk in zip(apex, target, k))
+                    for a, t, kk in zip(apex, target, k, strict=True))
     p = _run(tmp_path / "deadbeat", lines + "0 1.2 3 1.7 1.3 2.5\n0 1.2 3 1.7 1.3 2.5 -5\n")
     rows = [line.split() for line in p.stdout.splitlines()]
     assert [r[-1] for r in rows[-2:]] == ["error", "error"]
     assert "positive" in p.stderr.splitlines()[-1]
-    for a, t, kk, row in zip(apex, target, k, rows):
+    for a, t, kk, row in zip(apex, target, k, rows[:-2], strict=True):
         r = _python("LLC", "momentum_vs", a, t, k=float(kk))
         assert row[-1] == r.status
         if r.status == "ok":
@@ -206,7 +206,7 @@ def test_generated_jacobians_match_finite_differences():
             parts.append(v[i:i + s])
             i += s
         res = F(*parts)
-        return np.concatenate([np.ravel(np.asarray(r)) for r, n in zip(res, F.name_out()) if n != "valid"])
+        return np.concatenate([np.ravel(np.asarray(r)) for r, n in zip(res, F.name_out(), strict=True) if n != "valid"])
 
     assert jac.shape == (outputs(flat).size, flat.size)
     for j in range(flat.size):
@@ -234,7 +234,7 @@ def test_compiled_function_equals_symbolic_and_differentiates():
     args = (apex.T, ctrl.T, 0.0, P.m, P.l0, P.g, P.f_wind)
     assert np.max(np.abs(np.asarray(a(*args)[0]) - np.asarray(b(*args)[0]))) <= 1e-13
     s = ca.MX.sym("u", 5)
-    a0, u0 = next(zip(apex, ctrl))  # the first step
+    a0, u0 = next(zip(apex, ctrl, strict=True))  # the first step
     jf = ca.Function("j", [s], [ca.jacobian(F(a0, s, 0, 1, 1, P.g, 0)[0], s)])
     jc = ca.Function("j", [s], [ca.jacobian(C(a0, s, 0, 1, 1, P.g, 0)[0], s)])
     assert np.max(np.abs(np.asarray(jf(u0)) - np.asarray(jc(u0)))) <= 1e-10
@@ -334,12 +334,12 @@ def test_standalone_free_mode_is_the_least_effort(tmp_path):
     generate("momentum_vs", "free", tmp_path)
     subprocess.run(["make", "-s", "-C", str(tmp_path), "deadbeat"], check=True, capture_output=True)
     apex, target, _ = _targets("momentum_vs", "TPSC", 5, seed=9)
-    lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target))
+    lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target, strict=True))
     p = _run(tmp_path / "deadbeat", lines)
     rows = [line.split() for line in p.stdout.splitlines()]
     assert [r[-1] for r in rows] == ["ok"] * len(apex), p.stderr
     by = []
-    for a, t, row in zip(apex, target, rows):
+    for a, t, row in zip(apex, target, rows, strict=True):
         u = np.array([float(v) for v in row[:5]])
         r = Deadbeat("free", "momentum_vs", solver="sqpmethod").make_step(Apex(*a), Apex(*t))
         assert r.status == "ok"

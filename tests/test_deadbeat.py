@@ -29,7 +29,7 @@ K = {"LLC": 500.0}
 
 
 def _gap(a: Apex, b: Apex) -> float:
-    return max(abs(x - y) for x, y in zip(a.as_list(), b.as_list()))
+    return max(abs(x - y) for x, y in zip(a.as_list(), b.as_list(), strict=True))
 
 
 def _within(u: Control, b: Bounds) -> bool:
@@ -92,7 +92,7 @@ def test_a_map_that_breaks_the_energy_balance_gets_its_least_squares_minimum(mod
 def test_energy_of_the_modes_relations():
     # LLC and LSC put exactly dE = E(target) - E(apex) into the springs (eq. 5.3, Table 5.1)
     target = Apex(1.7, 1.33, 2.6)
-    E = lambda a: evaluate(flight.energy(), y=a.y, vx=a.vx, vy=0, m=1.0, g=9.81)["E"]  # noqa: E731
+    E = lambda a: evaluate(flight.energy(), y=a.y, vx=a.vx, vy=0, m=1.0, g=9.81)["E"]  # noqa: E731 - a one-line local formula, named for its use
     dE = E(target) - E(A)
     for mode in ("LLC", "LSC"):
         u = Deadbeat(mode, "momentum_vs").make_step(A, target, k=K.get(mode)).control

@@ -8,10 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from slipopt import Apex, Control, Params, Segment, Status, Terrain, neutral_angle, step
-from slipopt.layouts import POLAR
 from helpers import apex_energy
+from slipopt import Apex, Control, Params, Segment, Status, Terrain, neutral_angle, step
 from slipopt.dynamics.events import Event, event_surfaces
+from slipopt.layouts import POLAR
 
 P = Params()
 
@@ -120,6 +120,7 @@ def test_bottom_and_liftoff_events_are_on_their_surfaces():
     # the time. An independent integration (another method, from the touchdown state) must
     # find r_dot = 0 at the bottom time and r = r_lo at the liftoff time.
     from scipy.integrate import solve_ivp
+
     from slipopt.dynamics.stance import stance_rhs
     u = Control(0.25, 1.0, 0.97, 600.0, 900.0)
     r = step(Apex(0.0, 1.3, 2.5), u, P, clearance=0.0)
@@ -127,7 +128,7 @@ def test_bottom_and_liftoff_events_are_on_their_surfaces():
     rhs = stance_rhs()
 
     def run(q0, k, duration):
-        f = lambda _t, q: rhs(q, k, P.m, P.l0, P.g, 0.0).full().ravel()  # noqa: E731
+        f = lambda _t, q: rhs(q, k, P.m, P.l0, P.g, 0.0).full().ravel()  # noqa: E731 - a one-line local formula, named for its use
         return solve_ivp(f, (0, duration), q0, method="Radau", rtol=1e-12, atol=1e-13).y[:, -1]
 
     td, b = r.touchdown, r.bottom

@@ -4,13 +4,13 @@ import math
 
 import casadi as ca
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slipopt.dynamics import flight
 from slipopt.dynamics.coordinates import cartesian_to_polar, polar_to_cartesian
 from slipopt.symbolic import evaluate
-import pytest
 
 angles = st.floats(-1.5, 1.5)
 rates = st.floats(-20, 20)
@@ -37,7 +37,7 @@ def test_fall_then_rise_returns_to_apex(y, vx, th, r_td):
                   vy=-td["vy_td"], m=1.0, g=9.81, f_wind=0.0)
     assert math.isclose(ap["y_apex"], y, rel_tol=1e-12)
     assert math.isclose(ap["x_apex"], 0.0, abs_tol=1e-12)
-    E = lambda yy, u, v: evaluate(flight.energy(), y=yy, vx=u, vy=v, m=1, g=9.81)["E"]  # noqa
+    E = lambda yy, u, v: evaluate(flight.energy(), y=yy, vx=u, vy=v, m=1, g=9.81)["E"]  # noqa: E731 - a one-line local formula, named for its use
     assert math.isclose(E(y, vx, 0), E(td["y_td"], td["vx_td"], td["vy_td"]), rel_tol=1e-13)
 
 

@@ -30,7 +30,7 @@ def test_dir_lists_only_public_names():
     assert not [n for n in names if n.startswith("_") and n != "__version__"]
     assert not {"sys", "importlib", "annotations"} & set(names)
     with pytest.raises(AttributeError, match="no attribute 'MOVED'"):
-        slipopt.MOVED  # noqa: B018 - the compatibility layer is gone
+        _ = slipopt.MOVED  # the compatibility layer is gone
 
 
 def test_the_front_door_objects_are_the_library_s_own():
@@ -79,12 +79,12 @@ def test_the_readme_tour_runs_as_printed(tmp_path):
     want = [line[2:] for line in code.splitlines() if line.startswith("# ")]
     got = out.stdout.splitlines()
     assert len(got) == len(want)
-    for w, g in zip(want, got):
+    for w, g in zip(want, got, strict=True):
         assert re.sub(_NUMBER, "#", g) == re.sub(_NUMBER, "#", w)
         np.testing.assert_allclose([float(v) for v in re.findall(_NUMBER, g)],
                                    [float(v) for v in re.findall(_NUMBER, w)], rtol=1e-9, atol=1e-9)
     ns: dict = {}
-    exec(compile(code, "README tour", "exec"), ns)  # noqa: S102 - the README's own code
+    exec(compile(code, "README tour", "exec"), ns)  # the README's own code
     # the map predicts the exact step to a millimetre; the deadbeat control flown by the exact
     # simulator lands within the map's error of its target; the plan reaches its goal
     assert ns["r"].ok and np.allclose(ns["m"].apex.as_list(), ns["r"].apex.as_list(), atol=1e-3)

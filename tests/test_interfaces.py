@@ -18,10 +18,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from slipopt import Apex, Control, Params, Terrain, step, step_batch
-from slipopt.jsonl import MAX_DEPTH, MAX_LINE_BYTES, run_lines
+from slipopt.jsonl import MAX_DEPTH, MAX_LINE_BYTES, decode_line, run_lines
 from slipopt.layouts import APEX, CONTROL, EVENT
 from slipopt.maps import map_step
-from slipopt.jsonl import decode_line
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = {"apex": {"x": 0.0, "y": 1.2, "vx": 3.0}, "control": {"theta_td": 0.3, "k_c": 500}}
@@ -162,7 +161,7 @@ def test_batched_lines_equal_the_reference_line_by_line():
     batched = _answers(lines)  # one group: exact steps on one segment go through step_batch
     one_by_one = [_answers([line])[0] for line in lines]
     assert sum(a["status"] == "ok" for a in batched) >= 30
-    for a, b in zip(batched, one_by_one):
+    for a, b in zip(batched, one_by_one, strict=True):
         assert a["status"] == b["status"] and a.get("message") == b.get("message")
         if "apex" in a:
             _close(b, a, 0.0)
@@ -317,9 +316,11 @@ _json = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow
                      max_leaves=12)
 _requestish = st.fixed_dictionaries({}, optional={
     "model": st.sampled_from(["exact", "geyer", "momentum_vs", "nope"]) | _json,
-    "apex": st.fixed_dictionaries({"x": st.floats(-3, 3), "y": st.floats(0.5, 2.5), "vx": st.floats(-5, 5)}) | _json,
+    "apex": st.fixed_dictionaries({"x": st.floats(-3, 3), "y": st.floats(0.5, 2.5),
+                                   "vx": st.floats(-5, 5)}) | _json,
     "control": st.fixed_dictionaries({"theta_td": st.floats(-1, 1), "k_c": st.floats(50, 3000)},
-                                     optional={"r_td": st.floats(0.5, 1.1), "k_d": st.floats(50, 3000) | _json}) | _json,
+                                     optional={"r_td": st.floats(0.5, 1.1),
+                                               "k_d": st.floats(50, 3000) | _json}) | _json,
     "terrain": st.sampled_from(["steps", "flat", "nope"]) | _json, "params": _json, "clearance": _json})
 
 

@@ -152,7 +152,7 @@ def test_layout_pack_and_unpack_round_trip():
     with pytest.raises(ValueError, match="missing"):
         CONTROL.pack(theta_td=0.2)
     with pytest.raises(AttributeError):
-        CONTROL.k
+        _ = CONTROL.k
     with pytest.raises(ValueError, match="repeated"):
         Layout("X", ("a", "a"))
 

@@ -1,6 +1,7 @@
 """Analytic stance maps against the exact simulator, finite differences and their own algebra."""
 
 import math
+from itertools import pairwise
 
 import casadi as ca
 import numpy as np
@@ -8,16 +9,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from helpers import apex_energy, random_steps
 from slipopt import Apex, Control, Params, neutral_angle, neutral_angle_batch, step, step_batch
 from slipopt.accuracy.metrics import pe_ap, pe_lov
 from slipopt.layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
 from slipopt.maps import MAPS, apex_map_batch, functions, map_step
-from slipopt.steps import Status
-from slipopt.symbolic import evaluate
-from helpers import apex_energy
 from slipopt.maps.catalog import get_map
 from slipopt.maps.common import Guard, _linearised
-from helpers import random_steps
+from slipopt.steps import Status
+from slipopt.symbolic import evaluate
 
 ALL = [(n, {"iterations": 10} if n in ("schwind", "iterative_vs") else {}) for n in MAPS]
 P = dict(m=1.0, l0=1.0, g=9.81)
@@ -89,7 +89,7 @@ def test_schwind_iterates_converge():
     u = [0.3, 1.0, 1.0, 500.0, 500.0]
     out = [evaluate(functions("schwind", iterations=n).td_to_lo, q_td=q, u=u, **P)["q_lo"]
            for n in range(0, 13)]
-    steps = [np.abs(b - a).max() for a, b in zip(out, out[1:])]
+    steps = [np.abs(b - a).max() for a, b in pairwise(out)]
     assert steps[-1] <= 1e-9 and steps[-1] < steps[2] * 1e-4
 
 
@@ -175,7 +175,8 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_numbers(tmp_path)
     code = ("import json, numpy as np, warnings\n"
             "from slipopt.maps import apex_map_batch\n"
             "from slipopt import step_batch\n"
-            "a = np.array([[0, 1.3, 2.5], [0, 1.2, 4.0]]); u = np.array([[0.25, 1, 1, 600, 600], [0.3, 1, 1, 400, 400]])\n"
+            "a = np.array([[0, 1.3, 2.5], [0, 1.2, 4.0]])\n"
+            "u = np.array([[0.25, 1, 1, 600, 600], [0.3, 1, 1, 400, 400]])\n"
             "with warnings.catch_warnings(record=True) as w:\n"
             "    warnings.simplefilter('always')\n"
             "    r = apex_map_batch('momentum', a, u); e = step_batch(a, u)\n"

@@ -9,7 +9,7 @@ from slipopt import Apex, Control, neutral_angle, neutral_angle_batch, step
 def test_batch_neutral_angle_equals_scalar():
     y, vx, k = np.array([1.2, 1.4, 1.1]), np.array([3.0, 1.0, 5.0]), np.array([500., 900., 300.])
     batch = neutral_angle_batch(y, vx, k)
-    scalar = [neutral_angle(Apex(0, a, b), c) for a, b, c in zip(y, vx, k)]
+    scalar = [neutral_angle(Apex(0, a, b), c) for a, b, c in zip(y, vx, k, strict=True)]
     assert np.abs(batch - scalar).max() <= 1e-10
 
 

@@ -5,10 +5,12 @@ ground) with a tolerance that rounding alone can explain."""
 import json
 import subprocess
 import sys
+from itertools import pairwise
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings, strategies as st
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from slipopt.layouts import APEX, BALL_CONTROL
 from slipopt.model import Params
@@ -124,7 +126,7 @@ def test_edge_margin_agrees_with_the_first_entry_into_the_ground(wind):
                         **dict(PR, f_wind=wind))
     cx, cy = pc["cx"].T, pc["cy"].T
     t_end = np.full(n, 0.6)
-    m = g.edge_margin(cx, cy, t_end)
+    m = g.edge_margin(cx, cy, t_end).height
     agree = 0
     for i in range(n):
         if terr.is_solid(x[i], y[i]):
@@ -153,9 +155,9 @@ def test_rough_ground_has_what_the_thesis_names():
     s = Terrain.load("rough_sensed")
     assert sum(seg.foothold for seg in t.segments) == 40
     assert sum(not seg.foothold for seg in t.segments) == 4
-    walls = [b.height - a.height for a, b in zip(t.segments, t.segments[1:])]
+    walls = [b.height - a.height for a, b in pairwise(t.segments)]
     assert max(walls) >= 0.6
-    diff = [abs(a.height - b.height) for a, b in zip(t.segments, s.segments) if a.foothold]
+    diff = [abs(a.height - b.height) for a, b in zip(t.segments, s.segments, strict=True) if a.foothold]
     assert max(diff) == pytest.approx(0.1) and max(diff) <= 0.1 + 1e-12
     assert [a.foothold for a in t.segments] == [b.foothold for b in s.segments]
 
@@ -171,7 +173,7 @@ def test_domains_hold_exactly_the_states_that_land_on_their_cell(rough):
     X = APEX.stack(x=rng.uniform(0, 11, n), y=rng.uniform(1.3, 5, n), vx=rng.uniform(-2.5, 2.5, n))
     m = pol.domain(X)
     claimed = {}
-    for i, p in zip(m.point, m.policy):
+    for i, p in zip(m.point, m.policy, strict=True):
         claimed.setdefault(int(i), set()).add(int(p))
     checked = 0
     for i in range(n):
@@ -224,7 +226,7 @@ def test_goal_sets_are_inner_approximations(rough):
             X1 = goals[rng.choice(len(goals), k)]
             ctl = pol.control(X0, X1, np.full(k, p))
             assert ctl["ok"].all(), pol.names[p]
-            for x0, x1, u in zip(X0, X1, ctl["u"]):
+            for x0, x1, u in zip(X0, X1, ctl["u"], strict=True):
                 f = world.stride(x0, u)
                 assert f.status == "ok", (pol.names[p], x0, x1, f.reason)
                 assert np.abs(f.apex - x1).max() < 1e-9
@@ -254,7 +256,7 @@ def test_every_edge_has_a_witness(rough):
     assert g.size > 1000
     assert pol.in_goal(g.witness, g.source).all()
     m = pol.domain(g.witness)
-    hits = set(zip(m.point.tolist(), m.policy.tolist()))
+    hits = set(zip(m.point.tolist(), m.policy.tolist(), strict=True))
     assert all((e, int(t)) in hits for e, t in enumerate(g.target))
     fam = pol.families
     assert (g.depth >= fam.min_depth - 1e-12).all()
@@ -272,7 +274,7 @@ def test_the_order_is_a_valid_backchain(rough, rough_order):
     assert pol.in_goal(o.goal, o.policy).all()
     succ = o.successor[~top]
     m = pol.domain(o.goal[~top])
-    hits = set(zip(m.point.tolist(), m.policy.tolist()))
+    hits = set(zip(m.point.tolist(), m.policy.tolist(), strict=True))
     assert all((i, int(s)) in hits for i, s in enumerate(succ))
     # each instance prepares one strictly earlier in the order, down to a goal policy
     assert (o.rank[succ] < o.rank[o.policy[~top]]).all()
@@ -365,7 +367,7 @@ def test_monte_carlo_starts_come_from_the_global_domain(rough, rough_order):
     assert np.array_equal(a, b)
     m = rough.policies.domain(a)
     ordered = set(rough_order.policy.tolist())
-    assert {int(i) for i, p in zip(m.point, m.policy) if int(p) in ordered} == set(range(50))
+    assert {int(i) for i, p in zip(m.point, m.policy, strict=True) if int(p) in ordered} == set(range(50))
     # a few runs from them, reactive, in the ideal model: all reach the goal
     for s in a[:10]:
         assert run_reactive(rough_order, rough.policies, rough.world(), s).status == "reached"

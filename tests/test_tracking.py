@@ -26,7 +26,7 @@ def test_each_target_is_the_exact_step_of_its_recorded_control(name):
     # 1e-12: its steps repeat to ~1e-12)
     sc = Scenario.load(name)
     prev = sc.start
-    for target, u in zip(sc.targets, sc.controls):
+    for target, u in zip(sc.targets, sc.controls, strict=True):
         reached = step(prev, u, sc.params, sc.terrain)
         assert reached.ok, reached.message
         assert np.allclose(reached.apex.as_list(), target.as_list(), atol=1e-9, rtol=0)
@@ -40,7 +40,7 @@ def test_the_exact_llc_controller_recovers_the_recorded_controls(name):
     sc = Scenario.load(name)
     ctrl = Deadbeat("LLC", "exact", sc.params)
     prev = sc.start
-    for target, u in list(zip(sc.targets, sc.controls))[:4]:
+    for target, u in list(zip(sc.targets, sc.controls, strict=True))[:4]:
         res = ctrl.make_step(prev, target, k=sc.k, terrain=sc.terrain)
         assert res.status == "ok", res.message
         assert np.allclose(res.control.as_list(), u.as_list(), atol=1e-8, rtol=1e-9)
@@ -78,7 +78,7 @@ def test_written_results_match_the_runs(tmp_path):
     assert {p.name for p in paths} == {"symmetric.png", "errors.png", "tracking.md", "overview.md",
                                        "tracking.json"}
     data = json.loads((tmp_path / "tracking.json").read_text())
-    for run, d in zip(runs, data):
+    for run, d in zip(runs, data, strict=True):
         errs = [abs(s["achieved"]["x"] - s["target"]["x"]) for s in d["steps"]]
         assert d["max_err_x"] == pytest.approx(max(errs), rel=1e-12, abs=1e-18)
         assert d["max_err_x"] == pytest.approx(run.max_error("x"), rel=1e-12, abs=1e-18)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -71,7 +72,7 @@ def _thesis_best(methods):
 class _Sheet:
     """What every figure of one study shares."""
 
-    plt: object
+    plt: ModuleType    # matplotlib.pyplot, imported on first use
     result: StudyResult
     out: Path
     metrics: tuple      # (key, label, errors by method) for PE_ap and PE_lov
@@ -107,7 +108,7 @@ def _errors_bar(sh: _Sheet) -> Path:
     methods = list(result.study.methods)
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     v = result.valid
-    for ax, (_, label, e) in zip(axs, sh.metrics):
+    for ax, (_, label, e) in zip(axs, sh.metrics, strict=True):
         for i, m in enumerate(methods):
             x = e[m][v]
             x = x[np.isfinite(x)]
@@ -147,11 +148,11 @@ def _best_method(sh: _Sheet) -> Path:
     fig, axs = plt.subplots(2, len(sets), figsize=(5.5 * len(sets), 8), squeeze=False)
     for r, (_, label, e) in enumerate(sh.metrics):
         for c, (title, ms) in enumerate(sets):
-            means = []
+            per_method = []
             for m in ms:
                 (gx, gy), mean, _ = cell_means(result, e[m], ("rel_angle", "k_c"))
-                means.append(mean)
-            means = np.array(means)
+                per_method.append(mean)
+            means = np.array(per_method)
             best = np.argmin(np.where(np.isnan(means), np.inf, means), axis=0).astype(float)
             best[np.isnan(means).all(axis=0)] = np.nan
             ax = axs[r, c]
@@ -188,7 +189,7 @@ def _map2d(sh: _Sheet, xa: str, ya: str) -> Path:
 def _against(plt, result, metrics, colors, gm, axis, words, path):
     """Mean error of every method against one grid axis; std bars for method ``gm``."""
     fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-    for ax, (_, label, e) in zip(axs, metrics):
+    for ax, (_, label, e) in zip(axs, metrics, strict=True):
         for m in result.study.methods:
             (g,), mean, std = cell_means(result, e[m], (axis,))
             ax.plot(g, mean, "-o", ms=3, color=colors[m], label=m)

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic_write import atomic_path, remove_stale
 from ..exact.batch import step_batch
 from ..exact.neutral import neutral_angle_batch
 from ..layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
 from ..maps.batch import apex_map_batch
 from ..model import Params
 from ..steps import STATUS_CODE, Status
-from ..atomic_write import atomic_path, remove_stale
 from .metrics import pe_ap, pe_lov
 from .runner import Runner, progress_bar
 from .study import STATE_AXES, Study

@@ -58,6 +58,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -81,6 +82,10 @@ RANDOM_CELLS = 8
 MAX_COMPRESSION = 0.25
 
 
+#: the models a study compares when its file names none (the thesis's and slipopt's)
+DEFAULT_MODELS = ("geyer", "schwind", "gravity", "momentum")
+
+
 @dataclass(frozen=True)
 class Study:
     """A parsed study (see module docstring).
@@ -95,7 +100,7 @@ class Study:
     params: Params = field(default_factory=Params)
     min_apex_height: float = 1.0
     max_compression: float = MAX_COMPRESSION
-    methods: tuple = ("geyer", "schwind", "gravity", "momentum")
+    methods: tuple = DEFAULT_MODELS
     options: dict = field(default_factory=dict)
     bins: dict = field(default_factory=dict)
     chunk: int = 5000
@@ -112,6 +117,7 @@ class Study:
     @property
     def size(self) -> int:
         if self.random:
+            assert self.count is not None  # the loader requires a count for a random study
             return int(self.count)
         return int(np.prod([len(v) for v in self.axes.values()]))
 
@@ -169,7 +175,7 @@ class Study:
         return self.options.get(name, {}).get("method", name)
 
 
-def _fail(path, where, why):
+def _fail(path, where: str, why: str) -> NoReturn:
     raise ValueError(f"study {str(path)!r}: {where}: {why}")
 
 
@@ -282,7 +288,7 @@ def _models(path, data, two_phase_grid: bool):
     meth = data.get(key, {})
     if not isinstance(meth, dict) or sorted(set(meth) - {"names", "options"}):
         _fail(path, key, f"takes names = [...] and [{key}.options.NAME] tables")
-    names = meth.get("names", list(Study.__dataclass_fields__["methods"].default))
+    names = meth.get("names", list(DEFAULT_MODELS))
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         _fail(path, f"{key}.names", f"must be a non-empty list of names, got {names!r}")
     if len(set(names)) != len(names):

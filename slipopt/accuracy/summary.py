@@ -5,11 +5,12 @@ from __future__ import annotations
 import gzip
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..layouts import APEX, VELOCITY
 from ..atomic_write import atomic_path
+from ..layouts import APEX, VELOCITY
 from .run import StudyResult
 from .study import AXES, RANDOM_CELLS
 
@@ -33,7 +34,7 @@ def bins_of(result: StudyResult, axis: str) -> list[tuple[float, float]]:
     lo, hi = st.box(axis)
     if axis in st.bins or (st.random and lo != hi):
         e = st.bins[axis] if axis in st.bins else np.linspace(lo, hi, RANDOM_CELLS + 1)
-        return [(float(a), float(b)) for a, b in zip(e[:-1], e[1:])]
+        return [(float(a), float(b)) for a, b in zip(e[:-1], e[1:], strict=True)]
     vals = np.unique(st.axes[axis])
     return [(float(v), float(v)) for v in vals]
 
@@ -48,7 +49,7 @@ def summarize(result: StudyResult) -> dict:
     """The study's ``summary.json`` content (see docs/accuracy.md)."""
     st = result.study
     v = result.valid
-    out = {"study": st.name, "description": st.description, "samples": int(st.size),
+    out: dict[str, Any] = {"study": st.name, "description": st.description, "samples": int(st.size),
            "valid": int(v.sum()), "neutral": st.neutral, "params": st.params.as_dict(),
            "validity": {"min_apex_height": st.min_apex_height,
                         "max_compression": st.max_compression},

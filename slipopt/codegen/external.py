@@ -51,6 +51,5 @@ def _library(functions: list, name: str) -> Path | None:
 def compiled_map(model: str, **options) -> MapFunctions:
     """The Functions of a stance map (``slipopt.maps.functions``), each compiled."""
     F = functions(model, **options)
-    return MapFunctions(*(compiled_function(getattr(F, k)) for k in
-                          ("td_to_bottom", "bottom_to_lo", "td_to_lo", "apex_map", "apex_detail")),
-                        F.method)
+    names = ("td_to_bottom", "bottom_to_lo", "td_to_lo", "apex_map", "apex_detail")
+    return MapFunctions(**{k: compiled_function(getattr(F, k)) for k in names}, method=F.method)

@@ -64,7 +64,7 @@ def _jacobian(f: ca.Function) -> ca.Function:
     (stacked in order) with respect to all its inputs (stacked in order)."""
     ins = f.sx_in()
     outs = f.call(ins)
-    y = ca.vertcat(*[o for o, n in zip(outs, f.name_out()) if n != "valid"])
+    y = ca.vertcat(*[o for o, n in zip(outs, f.name_out(), strict=True) if n != "valid"])
     x = ca.vertcat(*ins)
     return ca.Function(f"{f.name()}_jac", ins, [ca.densify(ca.jacobian(y, x))], f.name_in(),
                        ["jac"], {"cse": True})
@@ -86,7 +86,7 @@ def _table(fns: list[ca.Function]) -> str:
         names = f.name_in() if which == "in" else f.name_out()
         sizes = [f.size_in(i) if which == "in" else f.size_out(i) for i in range(len(names))]
         return ", ".join(n if s == (1, 1) else f"{n}[{s[0]}{'' if s[1] == 1 else f'x{s[1]}'}]"
-                         for n, s in zip(names, sizes))
+                         for n, s in zip(names, sizes, strict=True))
     return "\n".join(f"| `{f.name()}` | {io(f, 'in')} | {io(f, 'out')} |" for f in fns)
 
 

@@ -16,11 +16,14 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..layouts import APEX, CONTROL
 from ..model import Apex, Params, check_positive
+from .bounds import Bounds
 from .c_solver import pack_setup
 from .deadbeat import Deadbeat
 
@@ -61,14 +64,15 @@ class DeadbeatBatch:
     @property
     def ok(self) -> np.ndarray:
         """Which rows reached their targets."""
-        return self.status == "ok"
+        ok: np.ndarray = self.status == "ok"
+        return ok
 
-    def counts(self) -> dict:
+    def counts(self) -> dict[str, int]:
         """How many rows have each status."""
         return {s: int(np.sum(self.status == s)) for s in STATUSES}
 
 
-def _rows(name: str, a) -> np.ndarray:
+def _rows(name: str, a: ArrayLike) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     if a.ndim == 1 and a.size == APEX.size:
         a = a[None, :]
@@ -81,10 +85,11 @@ def _rows(name: str, a) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-_CONTROLLERS: dict = {}
+_CONTROLLERS: dict[tuple[object, ...], Deadbeat] = {}
 
 
-def _controller(mode, model, params, bounds, k_nom, options) -> Deadbeat:
+def _controller(mode: str, model: str, params: Params, bounds: Bounds | dict[str, Any] | None,
+                k_nom: float | None, options: dict[str, Any]) -> Deadbeat:
     key = (mode, model, params, None if bounds is None else repr(bounds), k_nom, tuple(sorted(options.items())))
     ctrl = _CONTROLLERS.get(key)
     if ctrl is None:
@@ -94,8 +99,9 @@ def _controller(mode, model, params, bounds, k_nom, options) -> Deadbeat:
     return ctrl
 
 
-def deadbeat_batch(mode: str, model: str, apex, target, k=None, params: Params = Params(),
-                   bounds=None, k_nom: float | None = None, **options) -> DeadbeatBatch:
+def deadbeat_batch(mode: str, model: str, apex: ArrayLike, target: ArrayLike, k: ArrayLike | None = None,
+                   params: Params = Params(), bounds: Bounds | dict[str, Any] | None = None,
+                   k_nom: float | None = None, **options: Any) -> DeadbeatBatch:
     """Solve ``n`` deadbeat problems of ``mode`` on the stance map ``model`` on flat ground:
     from ``apex[i]`` to ``target[i]`` (``(n, 3)`` arrays, ``APEX`` layout; one row is broadcast
     against the other). ``k`` is LLC's fixed stiffness [N/m], a number or ``(n,)``; ``params``,
@@ -139,12 +145,12 @@ def deadbeat_batch(mode: str, model: str, apex, target, k=None, params: Params =
     return DeadbeatBatch(np.array(STATUSES, dtype=object)[st].astype(str), u, nxt, res, it)
 
 
-def _loop(ctrl: Deadbeat, a, t, kk) -> DeadbeatBatch:
+def _loop(ctrl: Deadbeat, a: np.ndarray, t: np.ndarray, kk: np.ndarray) -> DeadbeatBatch:
     n = len(a)
     status, u, nxt = np.empty(n, dtype="<U10"), np.full((n, CONTROL.size), np.nan), np.full((n, APEX.size), np.nan)
     res, it = np.full(n, np.nan), np.zeros(n, dtype=int)
     for i in range(n):
-        ctrl._last = None  # every row from the grid, as in C
+        ctrl.forget()  # every row from the grid, as in C
         r = ctrl.make_step(Apex(*a[i]), Apex(*t[i]), k=float(kk[i]) if ctrl.mode.name == "LLC" else None)
         status[i], res[i], it[i] = r.status, r.residual if math.isfinite(r.residual) else np.nan, r.iterations
         if r.control is not None:

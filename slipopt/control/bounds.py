@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layouts import CONTROL
-from ..model import Params, check_finite, check_fields, excerpt
+from ..model import Params, check_fields, check_finite, excerpt
 
 __all__ = ["Bounds", "DEFAULT_THETA", "DEFAULT_LEG", "DEFAULT_STIFFNESS", "NOMINAL_STIFFNESS",
            "nominal_stiffness"]
@@ -41,7 +41,7 @@ class Bounds:
     lo: np.ndarray
     hi: np.ndarray
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         lo = np.asarray(self.lo, dtype=float).reshape(CONTROL.size)
         hi = np.asarray(self.hi, dtype=float).reshape(CONTROL.size)
         for i, f in enumerate(CONTROL.fields):
@@ -59,7 +59,7 @@ class Bounds:
         object.__setattr__(self, "hi", hi)
 
     @classmethod
-    def default(cls, params: Params = Params()) -> "Bounds":
+    def default(cls, params: Params = Params()) -> Bounds:
         """The default ``U`` for ``params`` (module docstring)."""
         l0, m = params.l0, params.m
         iv = {"theta_td": DEFAULT_THETA, "r_td": tuple(l0 * v for v in DEFAULT_LEG),
@@ -68,16 +68,16 @@ class Bounds:
         return cls(np.array([iv[f][0] for f in CONTROL.fields]), np.array([iv[f][1] for f in CONTROL.fields]))
 
     @classmethod
-    def from_dict(cls, d, params: Params = Params()) -> "Bounds":
+    def from_dict(cls, d: object, params: Params = Params()) -> Bounds:
         """The default bounds with the intervals ``d`` gives replaced: ``{"theta_td": [lo, hi],
         "k_c": [lo, hi], ...}``; ``"r"`` sets both leg lengths and ``"k"`` both stiffnesses."""
         b = cls.default(params)
         if d is None:
             return b
-        check_fields("bounds", d, CONTROL.fields + ("r", "k"))
+        given = check_fields("bounds", d, CONTROL.fields + ("r", "k"))
         lo, hi = b.lo.copy(), b.hi.copy()
         alias = {"r": ("r_td", "r_lo"), "k": ("k_c", "k_d")}
-        for key, v in d.items():
+        for key, v in given.items():
             if not isinstance(v, list) or len(v) != 2:
                 raise ValueError(f"bounds.{key} must be [low, high], got {excerpt(v)}")
             a, z = (check_finite(f"bounds.{key}", x) for x in v)
@@ -85,5 +85,5 @@ class Bounds:
                 lo[getattr(CONTROL, f)], hi[getattr(CONTROL, f)] = a, z
         return cls(lo, hi)
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, list[float]]:
         return {f: [float(self.lo[i]), float(self.hi[i])] for i, f in enumerate(CONTROL.fields)}

@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,7 @@ class DeadbeatResult:
     def ok(self) -> bool:
         return self.status == "ok"
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """The JSON-ready answer of ``slipopt deadbeat``."""
         d = {"status": self.status,
              "control": None if self.control is None else self.control.as_dict(),
@@ -151,17 +152,17 @@ class _Solution:
         return self.message.startswith("constraint")
 
     @property
-    def key(self) -> tuple:
+    def key(self) -> tuple[bool, int, float]:
         """Better solutions sort first: allowed (no violated constraint, a flight that can
         follow the plan), then by status, then by residual."""
         return (self.violates or self.blocked, _RANK[self.status], self.residual)
 
 
-def _toe_inside(x_toe, c: _Candidate | None):
+def _toe_inside(x_toe: float, c: _Candidate | None) -> bool:
     return c is None or c.toe[0] <= x_toe <= c.toe[1]
 
 
-def _start_order(cost: dict, c: _Candidate | None) -> np.ndarray:
+def _start_order(cost: dict[str, np.ndarray], c: _Candidate | None) -> np.ndarray:
     """Indices of the points of ``cost`` (``GaussNewton.cost``) best first: valid points with
     the toe inside ``c``'s segment, then the other valid ones, each by target residual."""
     valid = cost["valid"][:, 0] > 0.5
@@ -195,9 +196,9 @@ class Deadbeat:
     """
 
     def __init__(self, mode: str = "LSC", model: str = "momentum_vs", params: Params = Params(),
-                 bounds=None, solver: str = "auto", margin: float = 0.02, max_candidates: int = 4,
-                 k_nom: float | None = None, exact_steps: int = EXACT_STEPS, verbose: bool = False,
-                 **options):
+                 bounds: Bounds | dict[str, Any] | None = None, solver: str = "auto", margin: float = 0.02,
+                 max_candidates: int = 4, k_nom: float | None = None, exact_steps: int = EXACT_STEPS,
+                 verbose: bool = False, **options: Any) -> None:
         self.mode = get_mode(mode)
         if not isinstance(model, str):
             raise ValueError(f"model must be a name, got {excerpt(model)}")
@@ -216,11 +217,12 @@ class Deadbeat:
         if model == "exact":
             if options:
                 raise ValueError(f"the exact model takes no options, got {sorted(options)}")
-            self._guide = Deadbeat(mode, EXACT_GUIDE, params, self.bounds, "auto", margin,
-                                   max_candidates, k_nom)
+            # the map whose solution starts the exact controller (None for a map's own)
+            self._guide: Deadbeat | None = Deadbeat(mode, EXACT_GUIDE, params, self.bounds, "auto",
+                                                    margin, max_candidates, k_nom)
             self.consistent = True
             key = ("exact", self.mode.name, exact_steps)
-            build = lambda: exact_problem(self.mode, exact_steps)  # noqa: E731
+            build = lambda: exact_problem(self.mode, exact_steps)  # noqa: E731 - a one-line local formula, named for its use
         else:
             method = get_map(model, **options)
             if self.mode.two_phase and not method.two_phase:
@@ -228,7 +230,7 @@ class Deadbeat:
                                  f"model (a *_vs map or exact), not {model!r}")
             self._guide, self.consistent = None, method.energy_consistent
             key = ("map", self.mode.name) + method.key()
-            build = lambda: map_problem(self.mode, method)  # noqa: E731
+            build = lambda: map_problem(self.mode, method)  # noqa: E731 - a one-line local formula, named for its use
         self.consistent = self.consistent and params.f_wind == 0
         name = "slipopt_db_" + "_".join(str(k) for k in key)
         self._build, self._name = build, name
@@ -239,7 +241,7 @@ class Deadbeat:
 
     # --- set-up ------------------------------------------------------------------------------
 
-    def _check_fixed_legs(self):
+    def _check_fixed_legs(self) -> None:
         """TPSC keeps both legs at l0 and LSC one of them: l0 must be allowed."""
         l0, b = self.params.l0, self.bounds
         legs = {"TPSC": ("r_td", "r_lo"), "LSC": ("r_td", "r_lo")}.get(self.mode.name, ())
@@ -256,7 +258,12 @@ class Deadbeat:
             self._nlp = NLP(self._build(), self.consistent, self._name, bool(self.verbose))
         return self._nlp
 
-    def prepare(self) -> "Deadbeat":
+    def forget(self) -> None:
+        """Drop the previous solve's answer, so that the next solve starts cold (from the
+        grid), as every row of the C driver does."""
+        self._last = None
+
+    def prepare(self) -> Deadbeat:
         """Build now what the first solves would build (the NLP and its solvers, the guide of
         the exact controller), so that no step pays for it: the compiled Gauss-Newton is
         ready from construction. Returns the controller."""
@@ -268,14 +275,16 @@ class Deadbeat:
 
     def _p(self, apex: Apex, target: Apex, k: float, height: float) -> np.ndarray:
         pr = self.params
-        return DB_PARAM.pack(x=apex.x, y=apex.y, vx=apex.vx, x_target=target.x, y_target=target.y,
-                             vx_target=target.vx, k=k, y_ground=height, m=pr.m, l0=pr.l0, g=pr.g,
-                             f_wind=pr.f_wind, k_nom=self.k_nom)
+        p: np.ndarray = DB_PARAM.pack(x=apex.x, y=apex.y, vx=apex.vx, x_target=target.x,
+                                      y_target=target.y, vx_target=target.vx, k=k, y_ground=height,
+                                      m=pr.m, l0=pr.l0, g=pr.g, f_wind=pr.f_wind, k_nom=self.k_nom)
+        return p
 
     # --- one step ------------------------------------------------------------------------------
 
-    def make_step(self, apex: Apex, target: Apex, k: float | None = None, terrain=None,
-                  guess=None) -> DeadbeatResult:
+    def make_step(self, apex: Apex, target: Apex, k: float | None = None,
+                  terrain: Terrain | str | list[Any] | None = None,
+                  guess: np.ndarray | None = None) -> DeadbeatResult:
         """The control from ``apex`` to ``target`` (module docstring). ``k`` is LLC's fixed
         stiffness [N/m]; ``terrain`` a ``Terrain``, a name, a path or None (flat at 0);
         ``guess`` a starting point for the free controls (``Mode.layout``)."""
@@ -308,14 +317,17 @@ class Deadbeat:
             cands = self._rank(apex, target, k or 0.0, cands)
         # Gauss-Newton on every candidate first; the NLP (with the toe's segment and k_d as
         # constraints) only when no candidate is reached that way
-        best, iters, tried = None, 0, []
+        best: _Solution | None = None
+        iters = 0
+        tried: list[tuple[_Candidate, _Solution]] = []
         for final in (False, True):
             for c, sol in (((c, None) for c in cands) if not final else tried):
                 if sol is None:
                     sol = self._solve_at(apex, target, k or 0.0, c, guess, fallback=False)
                     tried.append((c, sol))
                     iters += sol.iterations
-                elif self._needs_nlp(sol) and (best.status != "ok" or sol.status == "failed"):
+                elif best is not None and self._needs_nlp(sol) and (best.status != "ok"
+                                                                     or sol.status == "failed"):
                     # a constraint's NLP answer is at best infeasible: it cannot beat an ok
                     before = sol.iterations
                     sol = self._finish(sol, c)
@@ -327,9 +339,11 @@ class Deadbeat:
                     best = sol
                 if best.status == "ok" and (self.consistent or best.residual <= TOL):
                     break  # a reached target: the most promising foothold that reaches it
+            assert best is not None  # the first pass solves every candidate (there is one)
             if best.status == "ok" and (self.consistent or best.residual <= TOL or not any(
                     s.status == "failed" and self._needs_nlp(s) for _, s in tried)):
                 break
+        assert best is not None
         self._last = best.z.copy()
         ev = best.ev
         if best.violates:
@@ -350,7 +364,10 @@ class Deadbeat:
         p = self._p(apex, target, k, c.height)
         box = self.gauss_newton.evaluate(np.zeros(self.gauss_newton.nz), p, self.bounds.lo, self.bounds.hi)
         lb, ub = box["lbz"][0], box["ubz"][0]
-        bad = [f for f, a, b in zip(self.mode.free, lb, ub) if not a <= b + 1e-12 * max(1, abs(b))]
+        # the mode's free controls lead z (the exact problem's stance durations follow)
+        n = len(self.mode.free)
+        bad = [f for f, a, b in zip(self.mode.free, lb[:n], ub[:n], strict=True)
+               if not a <= b + 1e-12 * max(1, abs(b))]
         if not bad:
             return ""
         de = float(energy_change(np.asarray(p, dtype=float).ravel()))
@@ -397,10 +414,10 @@ class Deadbeat:
         ps = [ctrl._p(apex, target, k, c.height) for c in cands]
         grids = [ctrl._grid(p) for p in ps]
         cost = ctrl.gauss_newton.cost(np.vstack(grids), np.vstack([np.broadcast_to(p, (len(g), p.size))
-                                                          for p, g in zip(ps, grids)]),
+                                                          for p, g in zip(ps, grids, strict=True)]),
                              self.bounds.lo, self.bounds.hi)
         score, i0 = [], 0
-        for c, g in zip(cands, grids):
+        for c, g in zip(cands, grids, strict=True):
             sl = slice(i0, i0 + len(g))
             i0 += len(g)
             order = _start_order({k: v[sl] for k, v in cost.items()}, c)
@@ -408,8 +425,8 @@ class Deadbeat:
             first = order[0]
             inside = _toe_inside(cost["x_toe"][sl][first, 0], c) and cost["valid"][sl][first, 0] > 0.5
             score.append(float(cost["target_rnorm"][sl][first, 0]) if inside else np.inf)
-        order = sorted(range(len(cands)), key=lambda i: (score[i], i))
-        return [cands[i] for i in order]
+        ranked = sorted(range(len(cands)), key=lambda i: (score[i], i))
+        return [cands[i] for i in ranked]
 
     def _checked(self, apex: Apex, sol: _Solution, terrain: Terrain, c: _Candidate) -> _Solution:
         """``sol`` with its segment, demoted to ``infeasible`` when the flight is blocked."""
@@ -444,7 +461,8 @@ class Deadbeat:
 
     # --- solving -----------------------------------------------------------------------------
 
-    def _solve_at(self, apex, target, k, c: _Candidate, guess, fallback: bool = True) -> _Solution:
+    def _solve_at(self, apex: Apex, target: Apex, k: float, c: _Candidate, guess: np.ndarray | None,
+                  fallback: bool = True) -> _Solution:
         """One candidate's solve; with ``fallback`` False the auto solver's IPOPT finish
         (``_finish``) is left to the caller."""
         p = self._p(apex, target, k, c.height)
@@ -479,9 +497,10 @@ class Deadbeat:
         return alt if alt.key <= sol.key else (
             _Solution(sol.status, sol.z, sol.ev, alt.iterations, sol.solver, sol.message, alt.extra))
 
-    def _solve_nlp(self, kind, p, starts, c: _Candidate) -> _Solution:
+    def _solve_nlp(self, kind: str, p: np.ndarray, starts: list[np.ndarray], c: _Candidate) -> _Solution:
         # an explicit nlpsol back-end: from the warm start, then the three best of the grid
-        best, iters = None, 0
+        best: _Solution | None = None
+        iters = 0
         for z0 in list(starts[:1]) + list(self._best_start(p, starts, 3, c)):
             sol = self._with_nlp(kind, p, [z0], c, iters)
             iters = sol.iterations
@@ -489,10 +508,11 @@ class Deadbeat:
                 best = sol
             if best.status == "ok":
                 break
+        assert best is not None  # the grid gives at least one start
         best.iterations = iters
         return best
 
-    def _grid(self, p) -> np.ndarray:
+    def _grid(self, p: np.ndarray) -> np.ndarray:
         """Starting points over the box: ``GRID_ANGLES`` touchdown angles by ``GRID_SECOND`` values
         of the mode's other control (stiffness geometrically); in the free mode rest-length legs
         and one stiffness. ``slipopt_deadbeat.c`` makes the same grid."""
@@ -513,17 +533,19 @@ class Deadbeat:
             second = np.linspace(lb[1], ub[1], GRID_SECOND + 2)[1:-1]
         return np.array([[a, b] for a in th for b in second])
 
-    def _best_start(self, p, starts, count: int = 1, c: _Candidate | None = None) -> np.ndarray:
+    def _best_start(self, p: np.ndarray, starts: list[np.ndarray], count: int = 1,
+                    c: _Candidate | None = None) -> np.ndarray:
         """The ``count`` best of the grid and ``starts``: valid, the toe inside the candidate
         ``c``'s segment, then the smallest target residual; a candidate ranked by ``_rank``
         brings its grid's best points instead of the whole grid."""
-        pts = self._grid(p) if c is None or c.starts is None else c.starts
+        pts: np.ndarray = self._grid(p) if c is None or c.starts is None else c.starts
         if starts:
             pts = np.vstack([np.atleast_2d(s) for s in starts if np.size(s) == self.gauss_newton.nz] + [pts])
         cost = self.gauss_newton.cost(pts, p, self.bounds.lo, self.bounds.hi)
-        return pts[_start_order(cost, c)[:count]]
+        best: np.ndarray = pts[_start_order(cost, c)[:count]]
+        return best
 
-    def _gauss_newton(self, p, starts, c: _Candidate) -> _Solution:
+    def _gauss_newton(self, p: np.ndarray, starts: list[np.ndarray], c: _Candidate) -> _Solution:
         ulo, uhi = self.bounds.lo, self.bounds.hi
         iters = 0
         if starts:
@@ -536,7 +558,7 @@ class Deadbeat:
                 iters = sol.iterations
         # from each of the three best starts in turn: the first that reaches the target, else
         # the best (as the C driver's slipopt_db_solve)
-        best = None
+        best: _Solution | None = None
         for z0 in self._best_start(p, starts, N_STARTS, c):
             z, it, _ = self.gauss_newton.solve(z0, p, ulo, uhi)
             sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
@@ -545,10 +567,12 @@ class Deadbeat:
                 best = sol
             if best.status == "ok" and not best.violates:
                 break
+        assert best is not None  # the grid gives at least one start
         best.iterations = iters
         return best
 
-    def _with_nlp(self, kind, p, starts, c: _Candidate, iters_before: int = 0) -> _Solution:
+    def _with_nlp(self, kind: str, p: np.ndarray, starts: list[np.ndarray], c: _Candidate,
+                  iters_before: int = 0) -> _Solution:
         z, it, _, lam = self.nlp.solve(kind, starts[0], p, self.bounds.lo, self.bounds.hi, c.toe,
                                        self._warm if kind == "ipopt" else None)
         if kind == "ipopt":
@@ -557,7 +581,7 @@ class Deadbeat:
         sol.iterations += iters_before
         return sol
 
-    def _solve_free(self, p, starts, c: _Candidate) -> _Solution:
+    def _solve_free(self, p: np.ndarray, starts: list[np.ndarray], c: _Candidate) -> _Solution:
         """Minimum effort: sqpmethod, then IPOPT; if neither reaches the target, the closest
         allowed control by Gauss-Newton on the residual alone."""
         z0 = starts[0] if starts else None
@@ -574,7 +598,8 @@ class Deadbeat:
         sol.iterations += iters
         return sol
 
-    def _solve_exact(self, apex, target, k, c: _Candidate, p, guess) -> _Solution:
+    def _solve_exact(self, apex: Apex, target: Apex, k: float, c: _Candidate, p: np.ndarray,
+                     guess: np.ndarray | None) -> _Solution:
         """Warm-started from the guide map's control and its stance durations."""
         ulo, uhi = self.bounds.lo, self.bounds.hi
         starts = [s for s in (guess, self._last) if s is not None and np.size(s) == self.gauss_newton.nz]
@@ -585,24 +610,24 @@ class Deadbeat:
             iters += sol.iterations
             if sol.status == "ok":
                 return sol
+        assert self._guide is not None  # the exact controller always has its guide map
         g = self._guide._solve_at(apex, target, k, c, None, fallback=False)
         t_b = float(g.ev["t_b"][0, 0])
         t_d = float(g.ev["stance_time"][0, 0]) - t_b
         z0 = np.r_[g.z, t_b, t_d]
         if self.mode.name == "free" or self.solver in ("ipopt", "sqpmethod"):
             kinds = ((self.solver,) if self.solver in ("ipopt", "sqpmethod") else ("sqpmethod", "ipopt"))
-            sol = None
             for kind in kinds:
                 sol = self._with_nlp(kind, p, [z0], c, iters + g.iterations)
                 if sol.status == "ok":
-                    return sol
+                    break
             return sol
         z, it, _ = self.gauss_newton.solve(z0, p, ulo, uhi)
         sol = self._judge(z[0], p, c, int(it[0]), "gauss_newton")
         sol.iterations += iters + g.iterations
         return sol
 
-    def _judge(self, z, p, c: _Candidate, iterations: int, solver: str) -> _Solution:
+    def _judge(self, z: np.ndarray, p: np.ndarray, c: _Candidate, iterations: int, solver: str) -> _Solution:
         """The status of a solution ``z`` (module docstring)."""
         ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi)
         scalars = {k: float(v[0, 0]) for k, v in ev.items() if v.shape[1] == 1}

@@ -109,7 +109,8 @@ def gn_parts(problem: Problem, name: str) -> dict:
     g_hi = ca.vertcat(*[hi for _, _, hi in cons]) if cons else ca.inf + zero
     said = dict(u=problem.u, apex_next=problem.apex_next, x_toe=problem.x_toe, valid=problem.valid,
                 g=g, g_lo=g_lo, g_hi=g_hi, **problem.extra)
-    O = ca.Function(f"{name}_model", ins, list(said.values()), ["z", "p", "ulo", "uhi"], list(said))
+    model_fn = ca.Function(f"{name}_model", ins, list(said.values()), ["z", "p", "ulo", "uhi"],
+                           list(said))
     U = _update(n, res.numel(), f"{name}_update")
 
     z, p = ca.MX.sym("z", n), ca.MX.sym("p", problem.p.numel())
@@ -121,8 +122,8 @@ def gn_parts(problem: Problem, name: str) -> dict:
     _, pgrad, held = U(zc, lb, ub, r0, J0)
     # the status of a solution, at the clipped point as the solver's iterates are
     at_bound = ca.logic_or(zc <= lb + 1e-9 * span, zc >= ub - 1e-9 * span)
-    model = O(zc, p, ulo, uhi)
-    outs = dict(zip(said, model), rnorm=ca.norm_2(r0), target_rnorm=ca.norm_2(r0[:problem.target_rows]),
+    model = model_fn(zc, p, ulo, uhi)
+    outs = dict(zip(said, model, strict=True), rnorm=ca.norm_2(r0), target_rnorm=ca.norm_2(r0[:problem.target_rows]),
                 pgrad=pgrad, n_held=ca.sum1(held), n_at_bound=ca.sum1(at_bound), lbz=lb, ubz=ub)
     evaluate = ca.Function(f"{name}_eval", [z, p, ulo, uhi], [D(v) for v in outs.values()],
                            ["z", "p", "ulo", "uhi"], list(outs))
@@ -204,7 +205,9 @@ class GaussNewton:
 
     def __init__(self, name: str, options: tuple, build):
         self.name, self._build = name, build
-        self._funcs = self._parts = self._problem = None
+        self._funcs: tuple | None = None
+        self._parts: dict | None = None
+        self._problem: Problem | None = None
 
         def write(folder: Path) -> dict:
             parts = self.parts
@@ -312,7 +315,7 @@ class GaussNewton:
             for i in range(n):
                 res = f(*[a[i] for a in ins])
                 res = res if isinstance(res, (list, tuple)) else [res]
-                for o, v in zip(outs, res):
+                for o, v in zip(outs, res, strict=True):
                     o[i] = np.asarray(v).ravel()
         else:
             in_p = (_VP * 4)(*[a.ctypes.data for a in ins])
@@ -320,7 +323,7 @@ class GaussNewton:
             in_s = (ctypes.c_longlong * 4)(*[a.shape[1] for a in ins])
             out_s = (ctypes.c_longlong * len(outs))(*rows)
             run_rows(lambda i0, i1: c_fn(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
-        return dict(zip(names, outs))
+        return dict(zip(names, outs, strict=True))
 
     def solve_deadbeat(self, apex, target, k, setup: np.ndarray):
         """``n`` deadbeat solves on flat ground by the C driver (``slipopt_db_solve``):

@@ -115,8 +115,8 @@ class Mode:
             c = 2 * dE / P["k"]
             a_lo, a_hi = ca.fmax(l0 - hi["r_td"], 0), ca.fmax(l0 - lo["r_td"], 0)
             b_lo, b_hi = ca.fmax(l0 - hi["r_lo"], 0), ca.fmax(l0 - lo["r_lo"], 0)
-            s_a = lambda a: a + ca.sqrt(ca.fmax(a**2 - c, 0))  # noqa: E731
-            s_b = lambda b: b + ca.sqrt(ca.fmax(b**2 + c, 0))  # noqa: E731
+            s_a = lambda a: a + ca.sqrt(ca.fmax(a**2 - c, 0))  # noqa: E731 - a one-line local formula, named for its use
+            s_b = lambda b: b + ca.sqrt(ca.fmax(b**2 + c, 0))  # noqa: E731 - a one-line local formula, named for its use
             s_lo = ca.fmax(ca.sqrt(ca.fabs(c)), ca.fmax(s_a(a_lo), s_b(b_lo)))
             s_hi = ca.fmin(s_a(a_hi), s_b(b_hi))
             return (ca.vertcat(lo["theta_td"], s_lo), ca.vertcat(hi["theta_td"], s_hi))

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 import numpy as np
@@ -41,7 +41,7 @@ WEIGHTS = (1.0, 1.0, 1.0)
 INVALID = 1e10
 
 
-@lru_cache(maxsize=None)
+@cache
 def _relations(mode_name: str):
     """The mode's relation and box as numeric Functions: ``u(z, p, r_b)``, ``box(p, ulo, uhi)``."""
     mode = get_mode(mode_name)

@@ -17,6 +17,7 @@ two unknowns and the least-squares minimum is the answer.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypeAlias
 
 import casadi as ca
 
@@ -35,25 +36,30 @@ __all__ = ["Problem", "map_problem", "exact_problem", "EXACT_STEPS", "effort"]
 EXACT_STEPS = 16
 
 
+#: a symbolic expression: SX for the maps, MX for the exact problem (multiple shooting)
+Sym: TypeAlias = "ca.SX | ca.MX"
+
+
 @dataclass
 class Problem:
-    """One deadbeat problem (module doc). Every field but ``mode`` and ``consistent`` is SX."""
+    """One deadbeat problem (module doc). Every field but ``mode`` and ``consistent`` is SX
+    (MX for the exact problem)."""
 
     mode: Mode
     consistent: bool         # a reachable target gives r = 0 (energy-consistent, no wind)
-    z: ca.SX
-    p: ca.SX
-    ulo: ca.SX
-    uhi: ca.SX
+    z: Sym
+    p: Sym
+    ulo: Sym
+    uhi: Sym
     zlayout: Layout
-    u: ca.SX                 # the full control, CONTROL layout
-    apex_next: ca.SX         # the predicted next apex, APEX layout
-    x_toe: ca.SX
-    valid: ca.SX             # 1 where the model stays in its domain
-    residual: ca.SX          # weighted; zero at a reached target
+    u: Sym                 # the full control, CONTROL layout
+    apex_next: Sym         # the predicted next apex, APEX layout
+    x_toe: Sym
+    valid: Sym | float     # 1 where the model stays in its domain
+    residual: Sym          # weighted; zero at a reached target
     target_rows: int         # how many leading rows of ``residual`` are the target's
-    lbz: ca.SX
-    ubz: ca.SX
+    lbz: Sym
+    ubz: Sym
     constraints: list = field(default_factory=list)  # (expression, low, high)
     extra: dict = field(default_factory=dict)         # model-specific outputs (durations)
 

@@ -61,7 +61,7 @@ class Scenario:
     params: Params = Params()
 
     @classmethod
-    def load(cls, spec) -> "Scenario":
+    def load(cls, spec) -> Scenario:
         """A scenario from a path or the name of a shipped one (``"stairs"``)."""
         path = resolve("deadbeat", spec)
         d = read_toml(path, "scenario")
@@ -184,7 +184,7 @@ def track(scenario: Scenario, mode: str, model: str, controller: Deadbeat | None
         ex = step(apex, res.control, scenario.params, scenario.terrain, dense=dense)
         steps.append(TrackedStep(target, res, ex.apex if ex.ok else None, ex.status.value,
                                  ex.trajectory, ex.x_toe, ex.y_ground))
-        if not ex.ok:
+        if not ex.ok or ex.apex is None:
             break
         apex = ex.apex
     return TrackingRun(scenario.name, mode, model, scenario.start, tuple(steps),

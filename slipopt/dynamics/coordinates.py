@@ -7,7 +7,7 @@ may sit anywhere, at any ground height.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -24,7 +24,7 @@ def leg_vector(theta, r):
     return -r * ca.sin(theta), r * ca.cos(theta)
 
 
-@lru_cache(maxsize=None)
+@cache
 def cartesian_to_polar() -> ca.Function:
     """``t_{c->p}`` (eq. 2.6): body ``x, y, vx, vy`` and toe ``x_toe, y_ground`` to ``q``."""
     x, y, vx, vy, xt, yg = sym("x", "y", "vx", "vy", "x_toe", "y_ground")
@@ -36,7 +36,7 @@ def cartesian_to_polar() -> ca.Function:
                     dict(q=q))
 
 
-@lru_cache(maxsize=None)
+@cache
 def polar_to_cartesian() -> ca.Function:
     """``t_{p->c}`` (eq. 2.7): ``q`` and toe ``x_toe, y_ground`` to body ``x, y, vx, vy``."""
     q = POLAR.sym("q")

@@ -7,7 +7,7 @@ erratum 2): the apex is ``vy^2 / (2 g)`` above the liftoff point, not above the 
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -25,7 +25,7 @@ def _ballistic(x, y, vx, vy, t, a, g):
     return x + vx * t + a * t**2 / 2, y + vy * t - g * t**2 / 2, vx + a * t, vy - g * t
 
 
-@lru_cache(maxsize=None)
+@cache
 def energy() -> ca.Function:
     """Mechanical energy of the body in flight, ``E = m (vx^2 + vy^2) / 2 + m g y`` [J].
 
@@ -36,7 +36,7 @@ def energy() -> ca.Function:
                     dict(E=m * (vx**2 + vy**2) / 2 + m * g * y))
 
 
-@lru_cache(maxsize=None)
+@cache
 def ballistic() -> ca.Function:
     """Body state ``x, y, vx, vy`` after ``t`` [s] of flight from ``x0, y0, vx0, vy0``."""
     x, y, vx, vy, t, m, g, fw = sym("x0", "y0", "vx0", "vy0", "t", "m", "g", "f_wind")
@@ -53,7 +53,7 @@ def _coefficients(pos, t):
     return [ca.substitute(e, t, 0) for e in (pos, d1, d2 / 2)]
 
 
-@lru_cache(maxsize=None)
+@cache
 def path_coefficients() -> ca.Function:
     """The flight path of ``ballistic`` as polynomials in ``t``: ``x(t) = cx[0] + cx[1] t +
     cx[2] t^2`` and likewise ``cy``, for root finding against terrain (``QuadraticPath``).
@@ -76,7 +76,7 @@ def flight_path(x0: float, y0: float, vx0: float, vy0: float, m: float, g: float
     return QuadraticPath(tuple(pc["cx"]), tuple(pc["cy"]))
 
 
-@lru_cache(maxsize=None)
+@cache
 def descent() -> ca.Function:
     """Body and toe paths of the descent from apex ``x, y, vx`` with the leg held at
     ``theta_td``, ``r_td`` (eq. 2.5 before touchdown): polynomial coefficients ``body_cx``,
@@ -92,7 +92,7 @@ def descent() -> ca.Function:
                          toe_cy=toe["cy"]))
 
 
-@lru_cache(maxsize=None)
+@cache
 def apex_to_touchdown() -> ca.Function:
     """Apex to touchdown map ``f_{a->td}`` (eq. 2.5), onto flat ground at height ``y_ground``.
 
@@ -115,7 +115,7 @@ def apex_to_touchdown() -> ca.Function:
     )
 
 
-@lru_cache(maxsize=None)
+@cache
 def touchdown_polar() -> ca.Function:
     """The touchdown of ``apex_to_touchdown`` in polar coordinates about the toe (eq. 2.6):
     the same inputs and outputs, plus ``q_td`` (``POLAR`` layout). Its angle and length are
@@ -137,7 +137,7 @@ def touchdown_polar() -> ca.Function:
                        list(outs))
 
 
-@lru_cache(maxsize=None)
+@cache
 def liftoff_to_apex() -> ca.Function:
     """Liftoff to apex map ``f_{lo->a}`` (eq. 2.8, corrected by spec-notes erratum 2).
 

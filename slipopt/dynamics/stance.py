@@ -12,7 +12,7 @@ force on the body; its radial and tangential parts follow from ``e_r = (-sin, co
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -32,7 +32,7 @@ def stance_expressions(q, k, m, l0, g, f_wind):
     return POLAR.pack(theta=thd, theta_dot=thdd, r=rd, r_dot=rdd)
 
 
-@lru_cache(maxsize=None)
+@cache
 def stance_rhs() -> ca.Function:
     """``dq/dt`` of the stance phase [rad/s, rad/s^2, m/s, m/s^2]."""
     q = POLAR.sym("q")
@@ -41,7 +41,7 @@ def stance_rhs() -> ca.Function:
                     dict(qdot=stance_expressions(q, k, m, l0, g, fw)))
 
 
-@lru_cache(maxsize=None)
+@cache
 def stance_energy() -> ca.Function:
     """Total energy in stance [J]: kinetic + spring ``k (l0 - r)^2 / 2`` + gravity ``m g y``.
 

@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..dynamics import flight
 from ..dynamics.coordinates import polar_to_cartesian
@@ -75,7 +76,8 @@ class BatchResult:
     @property
     def ok(self) -> np.ndarray:
         """Boolean mask of the steps that completed."""
-        return self.status == _OK
+        ok: np.ndarray = self.status == _OK
+        return ok
 
     def statuses(self) -> list[Status]:
         return [STATUSES[i] for i in self.status]
@@ -96,8 +98,8 @@ class BatchResult:
                           t_apex=float(self.t_apex[i]) if np.isfinite(self.t_apex[i]) else None)
 
 
-def step_batch(apex, control, params: Params = Params(), y_ground=0.0,
-               clearance: float | None = None) -> BatchResult:
+def step_batch(apex: ArrayLike, control: ArrayLike, params: Params = Params(), y_ground: ArrayLike = 0.0,
+               clearance: float | np.ndarray | None = None) -> BatchResult:
     """Simulate ``n`` exact SLIP steps at once on flat ground.
 
     Parameters
@@ -206,7 +208,8 @@ class _StepKernel:
     _WIDTH = {"touchdown": EVENT.size, "bottom": EVENT.size, "liftoff": EVENT.size,
               "apex": APEX.size, "x_toe": 1, "stance_time": 1, "t_apex": 1, "status": 1}
 
-    def __call__(self, apex, control, yg, params: Params) -> dict:
+    def __call__(self, apex: np.ndarray, control: np.ndarray, yg: np.ndarray,
+                 params: Params) -> dict[str, np.ndarray]:
         n = apex.shape[0]
         apex, control = np.ascontiguousarray(apex), np.ascontiguousarray(control)
         yg = np.ascontiguousarray(yg, dtype=float)
@@ -215,7 +218,7 @@ class _StepKernel:
         widths = [self._WIDTH[k] for k in self._OUT]
         block = np.full(n * sum(widths), np.nan)
         out, ptrs, at = {}, [a.ctypes.data for a in (apex, control, yg, par)], 0
-        for k, w in zip(self._OUT, widths):
+        for k, w in zip(self._OUT, widths, strict=True):
             part = block[at:at + n * w]
             out[k] = part.reshape(n, w) if w > 1 else part
             ptrs.append(part.ctypes.data)
@@ -225,7 +228,7 @@ class _StepKernel:
         return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def _step_kernel() -> _StepKernel | None:
     lib = compiled("slipopt_step", ("step", _CHUNK), _write_step_library)
     return None if lib is None else _StepKernel(lib)
@@ -233,7 +236,8 @@ def _step_kernel() -> _StepKernel | None:
 
 # --- without a compiler: the same Functions in the virtual machine, over all rows at once ----
 
-def _vm_steps(apex, control, yg, params: Params) -> dict:
+def _vm_steps(apex: np.ndarray, control: np.ndarray, yg: np.ndarray,
+              params: Params) -> dict[str, np.ndarray]:
     """The compiled kernel's outputs, computed with CasADi's virtual machine."""
     n = apex.shape[0]
     u = CONTROL.columns(control)
@@ -282,14 +286,15 @@ def _fail(status, run, ev):
     status[run & (ev == int(Event.NONE))] = STATUS_CODE[Status.NO_LIFTOFF]
 
 
-def _event_rows(t, q, x_toe, yg):
+def _event_rows(t: np.ndarray, q: np.ndarray, x_toe: np.ndarray, yg: np.ndarray) -> np.ndarray:
     """``(n, 9)`` rows in the ``EVENT`` layout from times ``t`` and polar columns ``q``."""
     n = q.shape[1]
     b = evaluate_batch(polar_to_cartesian(), n, q=q, x_toe=x_toe, y_ground=yg)
     return EVENT.stack(t=t, **{f: b[f] for f in BODY.fields}, **POLAR.unpack(q))
 
 
-def _stance(q0, t0, k, r_lo, phase, params: Params, run):
+def _stance(q0: np.ndarray, t0: np.ndarray, k: np.ndarray, r_lo: np.ndarray, phase: int, params: Params,
+            run: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Integrate one stance subphase for the columns in ``run``; returns ``(code, t, q)``."""
     n = q0.shape[1]
     m, l0, g = params.m, params.l0, params.g

@@ -13,11 +13,10 @@ parameter column in the ``STANCE_PARAM`` layout (``k, h, r_lo, phase, m, l0, g, 
 
 from __future__ import annotations
 
-from functools import lru_cache
+import math
+from functools import cache
 
 import casadi as ca
-
-import math
 
 from ..dynamics.events import MAX_PERIODS, event_surfaces
 from ..dynamics.stance import stance_expressions
@@ -36,7 +35,7 @@ def _polar(s):
     return s[STANCE_STATE.offset(POLAR, "theta")]
 
 
-@lru_cache(maxsize=None)
+@cache
 def stance_setup() -> ca.Function:
     """The fixed RK8 step ``h`` [s] and the time limit ``t_end`` [s] of a stance subphase that
     starts at ``q0`` at time ``t0`` with stiffness ``k``: ``h = STEP_SIZE / omega_ref`` with
@@ -50,13 +49,13 @@ def stance_setup() -> ca.Function:
                          t_end=t0 + MAX_PERIODS * 2 * math.pi / ca.sqrt(k / m)))
 
 
-@lru_cache(maxsize=None)
+@cache
 def stance_chunk(steps: int) -> ca.Function:
     """``steps`` fixed RK8 steps with event detection: ``s, p -> s``."""
     s = STANCE_STATE.sym("s")
     p = STANCE_PARAM.sym("p")
     P = STANCE_PARAM.unpack(p)
-    f = lambda q: stance_expressions(q, P["k"], P["m"], P["l0"], P["g"], P["f_wind"])  # noqa: E731
+    f = lambda q: stance_expressions(q, P["k"], P["m"], P["l0"], P["g"], P["f_wind"])  # noqa: E731 - a one-line local formula, named for its use
     surf = event_surfaces(P["r_lo"], P["phase"], P["l0"])
     x = s
     for _ in range(steps):
@@ -82,7 +81,7 @@ def stance_chunk(steps: int) -> ca.Function:
     return ca.Function(f"stance_chunk{steps}", [s, p], [x], ["s", "p"], ["s_next"], {"cse": True})
 
 
-@lru_cache(maxsize=None)
+@cache
 def stance_event() -> ca.Function:
     """Exact event state from the last state before the crossing: ``s, p -> q, t``.
 
@@ -94,12 +93,12 @@ def stance_event() -> ca.Function:
     P = STANCE_PARAM.unpack(p)
     q, t, code = _polar(s), s[STANCE_STATE.t], s[STANCE_STATE.code]
     c = ca.SX.zeros(POLAR.size)
-    d = 0
+    d = ca.SX(0)
     for ev, cj, dj, _ in event_surfaces(P["r_lo"], P["phase"], P["l0"]):
         sel = code == int(ev)
         c = ca.if_else(sel, ca.DM(cj), c)
         d = ca.if_else(sel, dj, d)
-    f = lambda q_: stance_expressions(q_, P["k"], P["m"], P["l0"], P["g"], P["f_wind"])  # noqa: E731
+    f = lambda q_: stance_expressions(q_, P["k"], P["m"], P["l0"], P["g"], P["f_wind"])  # noqa: E731 - a one-line local formula, named for its use
 
     # z = (q, t): the polar state followed by the time
     def dz_dg(z):

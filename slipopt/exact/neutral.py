@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..layouts import APEX, CONTROL, EVENT
 from ..model import Apex, Control, Params
@@ -66,7 +67,8 @@ def neutral_angle(apex: Apex, k_c: float, k_d: float | None = None, params: Para
     return brentq(residual, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
 
 
-def neutral_angle_batch(y, vx, k_c, k_d=None, params: Params = Params(),
+def neutral_angle_batch(y: ArrayLike, vx: ArrayLike, k_c: ArrayLike, k_d: ArrayLike | None = None,
+                        params: Params = Params(),
                         definition: str = "symmetric", xtol: float = 2e-16) -> np.ndarray:
     """Neutral angles [rad] of many apex states at once: a vectorised bracketing root search
     (Chandrupatla's method, ``scipy.optimize.elementwise.find_root``: inverse quadratic

@@ -14,6 +14,7 @@ events reached and, on request, the dense trajectory.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -25,7 +26,7 @@ from ..dynamics.footholds import face_word, find_foothold, low_apex_message
 from ..dynamics.stance import stance_rhs
 from ..layouts import BODY, POLAR
 from ..model import Apex, Control, Params, clearance_of
-from ..steps import NO_ASCENT, Status, StepResult, Trajectory
+from ..steps import NO_ASCENT, EventState, Status, StepResult, Trajectory
 from ..symbolic import evaluate, evaluate_batch
 from ..terrain import Terrain
 
@@ -39,7 +40,8 @@ _EVENT_WORDS = {Event.FALL_FWD: "the leg angle passes +pi/2",
                 Event.REFOLD: "the leg stops extending before reaching r_lo"}
 
 
-def step(apex: Apex, control: Control, params: Params = Params(), terrain=None, *,
+def step(apex: Apex, control: Control, params: Params = Params(),
+         terrain: Terrain | str | list[Any] | None = None, *,
          dense: bool = False, clearance: float | None = None,
          rtol: float = 1e-12, atol: float = 1e-12) -> StepResult:
     """Simulate one step of the exact SLIP from ``apex`` with control ``u`` (eq. 5.1).
@@ -79,19 +81,19 @@ def step(apex: Apex, control: Control, params: Params = Params(), terrain=None, 
 class _Record:
     """What one step has reached so far: its events and, when ``dense``, trajectory pieces."""
 
-    def __init__(self, dense: bool, params: Params):
+    def __init__(self, dense: bool, params: Params) -> None:
         self.dense, self.p = dense, params
-        self.events: dict = {}
-        self.pieces: list = []  # (t, x, y, phase) arrays
+        self.events: dict[str, Any] = {}
+        self.pieces: list[tuple[np.ndarray, ...]] = []  # (t, x, y, phase) arrays
 
-    def result(self, status, message="", **kw) -> StepResult:
+    def result(self, status: Status, message: str = "", **kw: Any) -> StepResult:
         traj = None
         if self.dense and self.pieces:
-            t, x, y, ph = (np.concatenate(z) for z in zip(*self.pieces))
+            t, x, y, ph = (np.concatenate(z) for z in zip(*self.pieces, strict=True))
             traj = Trajectory(t, x, y, ph.astype(int))
         return StepResult(status, message, trajectory=traj, **self.events, **kw)
 
-    def flight(self, body: dict, t0, duration, phase):
+    def flight(self, body: dict[str, float], t0: float, duration: float, phase: int) -> None:
         """A flight piece from the ``BODY`` state ``body`` at time ``t0``."""
         if not self.dense or duration <= 0:
             return
@@ -101,7 +103,7 @@ class _Record:
                            t=t, m=p.m, g=p.g, f_wind=p.f_wind)
         self.pieces.append((t0 + t, b["x"], b["y"], np.full(t.size, phase)))
 
-    def stance(self, sol, t0, t1, phase, x_toe, yg):
+    def stance(self, sol: Any, t0: float, t1: float, phase: int, x_toe: float, yg: float) -> None:
         """A stance piece of the dense solution ``sol`` over ``[0, t1]`` after ``t0``."""
         if not self.dense or t1 <= 0:
             return
@@ -110,13 +112,15 @@ class _Record:
         self.pieces.append((t0 + ts, b["x"], b["y"], np.full(ts.size, phase)))
 
 
-def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance, rec: _Record, tol, frame_x):
+def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance: float, rec: _Record,
+         tol: tuple[float, float], frame_x: float) -> StepResult:
     """The step from ``a`` in the frame that starts at ``x = frame_x`` (messages give world x)."""
     fh = find_foothold(a, u, p, terr, frame_x)
     rec.flight(dict(x=a.x, y=a.y, vx=a.vx, vy=0.0), 0.0, fh.t, _DESCENT)
     if fh.status is not Status.OK:
         return rec.result(fh.status, fh.message)
     yg = fh.y_ground
+    assert yg is not None  # a descent that ends OK has found its foothold
 
     td = evaluate(flight.touchdown_polar(), x=a.x, y=a.y, vx=a.vx, theta_td=u.theta_td,
                   r_td=u.r_td, y_ground=yg, m=p.m, g=p.g, f_wind=p.f_wind)
@@ -150,14 +154,14 @@ def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance, rec: _Record,
     return _ascent(lo, p, terr, yg, clearance, rec, base, frame_x)
 
 
-def _ascent(lo, p: Params, terr: Terrain, yg, clearance, rec: _Record, base: dict,
-            frame_x) -> StepResult:
+def _ascent(lo: EventState, p: Params, terr: Terrain, yg: float, clearance: float, rec: _Record,
+            base: dict[str, Any], frame_x: float) -> StepResult:
     """Liftoff to the next apex (eq. 2.8, corrected), with the body checked against the terrain."""
     if lo.vy <= 0:
         return rec.result(Status.LOW_APEX, NO_ASCENT, **base)
     body = {f: getattr(lo, f) for f in BODY.fields}
     ap = evaluate(flight.liftoff_to_apex(), **body, m=p.m, g=p.g, f_wind=p.f_wind)
-    path = flight.flight_path(*(body[f] for f in BODY.fields), p.m, p.g, p.f_wind)
+    path = flight.flight_path(body["x"], body["y"], body["vx"], body["vy"], p.m, p.g, p.f_wind)
     body_hit = terr.first_entry(path, ap["t_rise"])
     rec.flight(body, lo.t, body_hit.t if body_hit else ap["t_rise"], _ASCENT)
     if body_hit is not None:
@@ -171,17 +175,32 @@ def _ascent(lo, p: Params, terr: Terrain, yg, clearance, rec: _Record, base: dic
     return rec.result(Status.LOW_APEX, low, **base) if low else rec.result(Status.OK, **base)
 
 
-def _stance_failure(rec: _Record, ev, phase_name: str, base: dict) -> StepResult:
+def _stance_failure(rec: _Record, ev: Event | None, phase_name: str, base: dict[str, Any]) -> StepResult:
     if ev is None:
         return rec.result(Status.NO_LIFTOFF, f"no event within {MAX_PERIODS:g} spring "
                                              f"periods of {phase_name}", **base)
     return rec.result(STATUS_OF_EVENT[ev], f"{_EVENT_WORDS[ev]} during {phase_name}", **base)
 
 
+class _Surface:
+    """One event surface ``c . q + d = 0`` as ``solve_ivp`` takes it: terminal, crossed
+    upwards, and named by its ``Event`` code."""
+
+    terminal = True
+    direction = 1.0
+
+    def __init__(self, code: int, c: np.ndarray, d: float) -> None:
+        self.code, self.c, self.d = code, c, d
+
+    def __call__(self, _t: float, q: np.ndarray) -> float:
+        return float(self.c @ q + self.d)
+
+
 class _Stance:
     """Integrates the stance subphases of one step about its toe ``(x_toe, yg)``."""
 
-    def __init__(self, u: Control, p: Params, terr: Terrain, x_toe, yg, rec: _Record, tol):
+    def __init__(self, u: Control, p: Params, terr: Terrain, x_toe: float, yg: float, rec: _Record,
+                 tol: tuple[float, float]) -> None:
         self.u, self.p, self.terr, self.x_toe, self.yg, self.rec = u, p, terr, x_toe, yg, rec
         self.rtol, self.atol = tol
 
@@ -194,21 +213,16 @@ class _Stance:
         def f(_t, q):
             return rhs(q, k, p.m, p.l0, p.g, p.f_wind).full().ravel()
 
-        events = []
-        for code, c, d, active in event_surfaces(self.u.r_lo, phase, p.l0):
-            if not active:
-                continue
-            c = np.asarray(c, dtype=float)
-            fun = (lambda c_, d_: (lambda _t, q: float(c_ @ q + d_)))(c, d)
-            fun.terminal, fun.direction, fun.code = True, 1.0, code
-            events.append(fun)
+        events = [_Surface(code, np.asarray(c, dtype=float), d)
+                  for code, c, d, active in event_surfaces(self.u.r_lo, phase, p.l0) if active]
         t_end = MAX_PERIODS * 2 * math.pi / math.sqrt(k / p.m)
         sol = solve_ivp(f, (0.0, t_end), np.asarray(q0, dtype=float), method="DOP853",
                         rtol=self.rtol, atol=self.atol, events=events, dense_output=True)
-        fired = [(te[0], e.code, ye[0]) for te, ye, e in zip(sol.t_events, sol.y_events, events)
-                 if len(te)]
+        assert sol.t_events is not None and sol.y_events is not None  # asked for by events=
+        fired = [(te[0], e.code, ye[0])
+                 for te, ye, e in zip(sol.t_events, sol.y_events, events, strict=True) if len(te)]
         first = min(fired, key=lambda z: z[0]) if fired else None
-        t_stop = first[0] if fired else sol.t[-1]
+        t_stop = first[0] if first is not None else sol.t[-1]
         piece = _COMPRESSION + phase
         collision = self._collision(sol.sol, t_stop)
         if collision is not None:
@@ -240,4 +254,4 @@ class _Stance:
     def _solid(self, Q):
         b = evaluate_batch(polar_to_cartesian(), Q.shape[1], q=Q, x_toe=self.x_toe,
                            y_ground=self.yg)
-        return np.array([self.terr.is_solid(x, y) for x, y in zip(b["x"], b["y"])])
+        return np.array([self.terr.is_solid(x, y) for x, y in zip(b["x"], b["y"], strict=True)])

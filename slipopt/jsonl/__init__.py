@@ -20,7 +20,8 @@ The contract every JSON-lines command keeps (``slipopt step``, ``slipopt deadbea
 
 from __future__ import annotations
 
-from typing import IO, Iterable
+from collections.abc import Iterable
+from typing import IO
 
 from . import transport
 from .deadbeat import DEADBEAT

@@ -5,23 +5,38 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
 from .. import models
 from ..model import Apex, Params, excerpt
 from ..terrain import Terrain
 from .transport import Service, error_line, safely
 
-__all__ = ["DeadbeatRequest", "parse_deadbeat", "answer_deadbeats", "DEADBEAT"]
+if TYPE_CHECKING:  # loaded on the first deadbeat line: slipopt step need not import control/
+    from ..control.deadbeat import Deadbeat
+
+__all__ = ["Setting", "DeadbeatRequest", "parse_deadbeat", "answer_deadbeats", "DEADBEAT"]
 
 _DB_KEYS = {"mode", "model", "params", "apex", "target", "k", "terrain", "bounds", "solver",
             "margin"}
+
+
+class Setting(NamedTuple):
+    """What a controller is built for: the requests with the same setting share one."""
+
+    mode: str
+    model: str
+    params: Params
+    bounds: str    # the bounds as canonical JSON
+    solver: str
+    margin: float
 
 
 @dataclass(frozen=True)
 class DeadbeatRequest:
     """One validated deadbeat request; ``key`` names the controller that answers it."""
 
-    key: tuple
+    key: Setting
     apex: Apex
     target: Apex
     k: float | None
@@ -70,24 +85,24 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     apex = Apex.from_dict(request["apex"])
     target = Apex.from_dict(request["target"], "target")
     terrain = Terrain.load(request.get("terrain"))
-    key = (mode, model, params, _canonical(bounds.as_dict()), solver, margin)
-    return DeadbeatRequest(key, apex, target, k, terrain)
+    setting = Setting(mode, model, params, _canonical(bounds.as_dict()), solver, margin)
+    return DeadbeatRequest(setting, apex, target, k, terrain)
 
 
 class _Controllers:
     """The deadbeat controllers the requests have asked for, built once each; a controller
     warm-starts each solve from its previous one."""
 
-    def __init__(self):
-        self.built: dict = {}
+    def __init__(self) -> None:
+        self.built: dict[Setting, Deadbeat] = {}
 
-    def get(self, key):
+    def get(self, key: Setting) -> Deadbeat:
         if key not in self.built:
             from ..control.bounds import Bounds
-            from ..control.deadbeat import Deadbeat
+            from ..control.deadbeat import Deadbeat as _Deadbeat
 
             mode, model, params, bounds, solver, margin = key
-            self.built[key] = Deadbeat(mode, model, params, Bounds.from_dict(json.loads(bounds), params),
+            self.built[key] = _Deadbeat(mode, model, params, Bounds.from_dict(json.loads(bounds), params),
                                        solver=solver, margin=margin)
         return self.built[key]
 

@@ -103,7 +103,7 @@ def _answer_batch(reqs, idx, params, out):
         br = step_batch(apex, ctrl, params, yg, clearance)
     except ValueError:
         return  # some line is bad: the reference answers each, with its own error
-    for j, (i, r) in enumerate(zip(idx, rs)):
+    for j, (i, r) in enumerate(zip(idx, rs, strict=True)):
         seg = r.terrain.segments[0]
         res = br.result(j)
         if not seg.x0 <= br.x_toe[j] < seg.x1:

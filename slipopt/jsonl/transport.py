@@ -13,8 +13,9 @@ import re
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import IO, Callable, Iterable
+from typing import IO, NoReturn
 
 from ..model import excerpt
 
@@ -99,7 +100,7 @@ def safely(fn, *args) -> dict:
         return fn(*args)
     except ValueError as e:
         return error_line(e)
-    except Exception as e:  # noqa: BLE001 - the contract: every line gets its answer
+    except Exception as e:  # the contract: every line gets its answer
         return error_line(internal_error(e))
 
 
@@ -113,7 +114,7 @@ def _parsed(service: Service, raw):
         return service.parse(decode_line(raw))
     except ValueError as e:
         return e
-    except Exception as e:  # noqa: BLE001 - the contract: every line gets its answer
+    except Exception as e:  # the contract: every line gets its answer
         return ValueError(internal_error(e))
 
 
@@ -238,7 +239,7 @@ def _bar(total, name, done):
                 dynamic_ncols=True)
 
 
-def quiet_exit(code: int):
+def quiet_exit(code: int) -> NoReturn:
     """End now, without flushing what can no longer be written."""
     try:
         sys.stderr.flush()

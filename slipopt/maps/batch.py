@@ -8,8 +8,10 @@ compiled and mapped over the rows; NaN with ``valid = False`` where the map leav
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..jit import RowKernel
 from ..layouts import CONTROL
@@ -21,7 +23,7 @@ from .functions import functions_of
 
 __all__ = ["MapBatch", "apex_map_batch"]
 
-_COMPILED: dict[tuple, RowKernel] = {}
+_COMPILED: dict[tuple[object, ...], RowKernel] = {}
 #: inputs of ``apex_map`` shared by every point; the others (apex, u, y_ground) are per point
 _SHARED = ("m", "l0", "g", "f_wind")
 #: the outputs of every map's ``apex_map`` (``slipopt.maps.functions``)
@@ -54,8 +56,8 @@ class MapBatch:
     valid: np.ndarray
 
 
-def apex_map_batch(name: str, apex, control, params: Params = Params(), y_ground=0.0,
-                   compile: bool = True, **options) -> MapBatch:
+def apex_map_batch(name: str, apex: ArrayLike, control: ArrayLike, params: Params = Params(),
+                   y_ground: ArrayLike = 0.0, compile: bool = True, **options: Any) -> MapBatch:
     """Evaluate the apex return map of stance map ``name`` at ``n`` points (compiled,
     vectorised).
 
@@ -77,10 +79,10 @@ def apex_map_batch(name: str, apex, control, params: Params = Params(), y_ground
     else:
         f = functions_of(method).apex_map
         out = [o.full().T for o in mapped(f, n)(apex.T, control.T, yg[None, :], *shared)]
-    res = dict(zip(_OUTPUTS, out))
+    res = dict(zip(_OUTPUTS, out, strict=True))
     ok = res["valid"].ravel() > 0.5
-    cols = [res["apex_next"], res["liftoff"], res["x_toe"].ravel(), res["stance_time"].ravel(),
-            res["t_apex"].ravel()]
-    for a in cols:
+    cols = dict(apex=res["apex_next"], liftoff=res["liftoff"], x_toe=res["x_toe"].ravel(),
+                stance_time=res["stance_time"].ravel(), t_apex=res["t_apex"].ravel())
+    for a in cols.values():
         a[~ok] = np.nan
-    return MapBatch(*cols, ok)
+    return MapBatch(**cols, valid=ok)

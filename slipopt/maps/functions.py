@@ -100,14 +100,14 @@ def functions_of(method: StanceMap) -> MapFunctions:
 
 def _build(key: tuple, method: StanceMap) -> MapFunctions:
     base = "_".join(str(k) for k in key)
-    fs = [_stance_function(f"{base}_td_to_bottom", method.td_to_bottom, "q_td", "q_b"),
-          _stance_function(f"{base}_bottom_to_lo", method.bottom_to_lo, "q_b", "q_lo"),
-          _stance_function(f"{base}_td_to_lo", method.td_to_lo, "q_td", "q_lo")]
-    for name, detail in ((f"{base}_apex_map", False), (f"{base}_apex_detail", True)):
+    fs = dict(td_to_bottom=_stance_function(f"{base}_td_to_bottom", method.td_to_bottom, "q_td", "q_b"),
+              bottom_to_lo=_stance_function(f"{base}_bottom_to_lo", method.bottom_to_lo, "q_b", "q_lo"),
+              td_to_lo=_stance_function(f"{base}_td_to_lo", method.td_to_lo, "q_td", "q_lo"))
+    for name, detail in (("apex_map", False), ("apex_detail", True)):
         ins, outs = _apex_expressions(method, detail)
-        fs.append(ca.Function(name, list(ins.values()), [ca.densify(o) for o in outs.values()],
-                              list(ins), list(outs), {"cse": True}))
-    return MapFunctions(*fs, method)
+        fs[name] = ca.Function(f"{base}_{name}", list(ins.values()), [ca.densify(o) for o in outs.values()],
+                               list(ins), list(outs), {"cse": True})
+    return MapFunctions(**fs, method=method)
 
 
 def functions(name: str, **options) -> MapFunctions:

@@ -14,8 +14,18 @@ from __future__ import annotations
 
 from ..layouts import POLAR
 from .base import StanceMap
-from .common import (PHASE_BOTTOM, arc, arc_through, geyer_energy, momentum, phase_liftoff,
-                     phase_touchdown, radial_rate, radius, sweep)
+from .common import (
+    PHASE_BOTTOM,
+    arc,
+    arc_through,
+    geyer_energy,
+    momentum,
+    phase_liftoff,
+    phase_touchdown,
+    radial_rate,
+    radius,
+    sweep,
+)
 
 __all__ = ["Geyer", "SimpleVS", "geyer_compression", "geyer_decompression"]
 

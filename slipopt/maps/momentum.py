@@ -33,8 +33,18 @@ import casadi as ca
 
 from ..layouts import POLAR
 from .base import StanceMap
-from .common import (PHASE_BOTTOM, arc_through, bottom_energy_residual, energy, h_dagger,
-                     mean_radius, momentum, phase_liftoff, phase_touchdown, sweep_cos)
+from .common import (
+    PHASE_BOTTOM,
+    arc_through,
+    bottom_energy_residual,
+    energy,
+    h_dagger,
+    mean_radius,
+    momentum,
+    phase_liftoff,
+    phase_touchdown,
+    sweep_cos,
+)
 
 __all__ = ["Momentum", "MomentumVS"]
 
@@ -94,13 +104,13 @@ class _Subphase:
         """``theta`` at the nodes on Geyer's linearised sweep (eq. 2.21; ``cos(phi) = sin(x)``):
         cheaper, for the first pass's torque estimate."""
         a_ = replace(self.arc, omega=p_mean / (self.par["m"] * self.par["l0"] ** 2))
-        return [self.th0 + sweep_cos(a_, tj, self.sin_x[0], sj) for tj, sj in zip(self.t, self.sin_x)]
+        return [self.th0 + sweep_cos(a_, tj, self.sin_x[0], sj) for tj, sj in zip(self.t, self.sin_x, strict=True)]
 
     def nodes_theta(self, p_mean):
         """``theta`` at the nodes for a constant momentum, exact in ``rho`` (``_j2``)."""
         m, l0 = self.par["m"], self.par["l0"]
         c = p_mean / (m * l0**2 * self.arc.w_hat)
-        j = [_j2_sc(self.arc, sj, cj) for sj, cj in zip(self.sin_x, self.cos_x)]
+        j = [_j2_sc(self.arc, sj, cj) for sj, cj in zip(self.sin_x, self.cos_x, strict=True)]
         return [self.th0 + c * (jk - j[0]) for jk in j]
 
     def sweep(self, p_mean):
@@ -113,10 +123,10 @@ class _Subphase:
         """``p_theta`` at the nodes from the torque on angles ``th``; its ``1/r^2``-weighted mean;
         and the time-mean of ``cos(theta)``."""
         m, g = self.par["m"], self.par["g"]
-        tau = [m * g * r * ca.sin(a) for r, a in zip(self.r, th)]
+        tau = [m * g * r * ca.sin(a) for r, a in zip(self.r, th, strict=True)]
         p = [self.p0 + dp for dp in _trap_cum(tau, self.t)]
         w = [1 / r**2 for r in self.r]
-        num = _trap_cum([wi * pi for wi, pi in zip(w, p)], self.t)[-1]
+        num = _trap_cum([wi * pi for wi, pi in zip(w, p, strict=True)], self.t)[-1]
         den = _trap_cum(w, self.t)[-1]
         T = ca.fmax(self.t[-1], 1e-12)
         cos_mean = _trap_cum([ca.cos(a) for a in th], self.t)[-1] / T

@@ -52,8 +52,20 @@ import casadi as ca
 
 from ..layouts import POLAR
 from .base import StanceMap
-from .common import (PHASE_BOTTOM, arc, arc_through, bottom_energy_residual, energy, geyer_energy,
-                     h_dagger, momentum, phase_liftoff, phase_touchdown, radius, sweep)
+from .common import (
+    PHASE_BOTTOM,
+    arc,
+    arc_through,
+    bottom_energy_residual,
+    energy,
+    geyer_energy,
+    h_dagger,
+    momentum,
+    phase_liftoff,
+    phase_touchdown,
+    radius,
+    sweep,
+)
 
 __all__ = ["Schwind", "IterativeVS", "bottom_length_quartic"]
 
@@ -166,9 +178,9 @@ class IterativeVS(StanceMap):
                               phase_touchdown(zg, a_, r_td / l0 - 1))
 
         if self.xi_touchdown == "printed":
-            xi_of = lambda x: 0.75 * r_td + 0.25 * x  # noqa: E731
+            xi_of = lambda x: 0.75 * r_td + 0.25 * x  # noqa: E731 - a one-line local formula, named for its use
         else:
-            xi_of = lambda x: 0.75 * x + 0.25 * r_td  # noqa: E731
+            xi_of = lambda x: 0.75 * x + 0.25 * r_td  # noqa: E731 - a one-line local formula, named for its use
         start = (r_td, q_td[POLAR.theta], p_td, 0)
         if self.bottom == "consistent":
             # eq. 3.26 with the iterate's own bottom angle and momentum (instead of theta_b = 0,

@@ -40,6 +40,7 @@ def _local_step(name, method, apex, control, params, terrain, clearance, frame_x
     if fh.status is not Status.OK:
         return StepResult(fh.status, fh.message)
     yg = fh.y_ground
+    assert yg is not None  # a descent that ends OK has found its foothold
     d = evaluate(functions_of(method).apex_detail, apex=apex.as_list(), u=control.as_list(),
                  y_ground=yg, m=params.m, l0=params.l0, g=params.g, f_wind=params.f_wind)
     x_toe, t_td = d["x_toe"], d["t_td"]

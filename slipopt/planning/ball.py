@@ -18,7 +18,7 @@ Every formula is one SX Function; the flight parts are ``slipopt.dynamics.flight
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import casadi as ca
 
@@ -29,7 +29,7 @@ __all__ = ["stance", "descent", "apex_map", "gain_terms", "reflection_inverse", 
            "liftoff_for_goal"]
 
 
-@lru_cache(maxsize=None)
+@cache
 def stance() -> ca.Function:
     """The touchdown-to-liftoff map of eq. 6.3, ``X_lo = A X_td + B``.
 
@@ -52,7 +52,7 @@ def _touchdown(x, y, vx, y_ground, m, g, l0, fw):
                                                 y_ground=y_ground, m=m, g=g, f_wind=fw))
 
 
-@lru_cache(maxsize=None)
+@cache
 def descent() -> ca.Function:
     """The ball's fall from apex ``x, y, vx`` onto the virtual ground of a segment at
     ``y_ground``: ``x_td``, ``t_fall`` and ``drop`` (the fall height; ``<= 0``: it is not
@@ -66,7 +66,7 @@ def descent() -> ca.Function:
                          cy=pc["cy"]))
 
 
-@lru_cache(maxsize=None)
+@cache
 def apex_map() -> ca.Function:
     """The apex return map ``F_a(X_n, u)`` of the ball hopper landing on a flat segment at
     ``y_ground`` [m]: flight (eq. 2.5), bounce (eq. 6.3), flight (eq. 2.8).
@@ -91,7 +91,7 @@ def apex_map() -> ca.Function:
              valid=ca.logic_and(td["valid"], ap["valid"])))
 
 
-@lru_cache(maxsize=None)
+@cache
 def gain_terms() -> ca.Function:
     """The gain ``k`` of the bounce that turns touchdown velocity ``a`` into lift-off velocity
     ``b``, as ``k = N / D`` (inverting eq. 6.3's velocity block).
@@ -106,7 +106,7 @@ def gain_terms() -> ca.Function:
                     dict(N=bx**2 + by**2 - ab, D=ax**2 + ay**2 - ab))
 
 
-@lru_cache(maxsize=None)
+@cache
 def reflection_inverse() -> ca.Function:
     """The bounce control ``theta, k`` that maps touchdown velocity ``vx_td, vy_td`` onto
     lift-off velocity ``vx_lo, vy_lo`` (eq. 6.3 inverted): the surface's normal is along
@@ -119,7 +119,7 @@ def reflection_inverse() -> ca.Function:
                     dict(theta=th, k=t["N"] / t["D"], D=t["D"]))
 
 
-@lru_cache(maxsize=None)
+@cache
 def liftoff_for_goal() -> ca.Function:
     """The lift-off state that rises to the apex ``x_g, y_g, vx_g`` from the virtual ground
     ``y_ground + l0``: the ballistic flight (``flight.ballistic``) run back from the apex for
@@ -137,7 +137,7 @@ def liftoff_for_goal() -> ca.Function:
                          valid=rise > 0))
 
 
-@lru_cache(maxsize=None)
+@cache
 def inverse() -> ca.Function:
     """The one-step deadbeat inverse ``u = F_a^-1(X_n, X_g)`` (section 6.2.1) for a landing on
     the flat segment at ``y_ground``: the control ``dx, theta, k`` that takes apex ``x, y, vx``
@@ -168,7 +168,7 @@ def _isotropic_minimiser(q, a):
     return -grad / curv
 
 
-@lru_cache(maxsize=None)
+@cache
 def goal_gain() -> ca.Function:
     """Whether one lift-off velocity ``b = (vx_lo, vy_lo)`` is reachable with a gain in
     ``[k_min, k_max]`` from *every* touchdown velocity ``a`` of the box

@@ -83,7 +83,7 @@ class Run:
     def to_json(self) -> dict:
         """The ``--json`` object of ``slipopt plan``."""
         return {"status": self.status, "reason": self.reason,
-                "apexes": [dict(zip(APEX.fields, map(float, a))) for a in self.apexes],
+                "apexes": [dict(zip(APEX.fields, map(float, a), strict=True)) for a in self.apexes],
                 "footholds": [float(x) for x in self.footholds], "policies": list(self.policies),
                 "steps": self.steps, "plan_time_s": float(self.plan_time_s),
                 "mean_decision_time_s": (float(np.mean(self.decision_times))
@@ -158,7 +158,7 @@ def _check_start(world: BallWorld, start) -> np.ndarray:
         raise ValueError(f"start must be three finite numbers x, y, vx; got {s.tolist()}")
     a = APEX.unpack(s)
     if world.virtual.is_solid(a["x"], a["y"]):
-        raise ValueError(f"start {dict(zip(APEX.fields, s.tolist()))} is less than l0 above "
+        raise ValueError(f"start {dict(zip(APEX.fields, s.tolist(), strict=True))} is less than l0 above "
                          f"the ground under it")
     return s
 
@@ -172,7 +172,11 @@ def run_reactive(order: Order, policies: PolicySet, world: BallWorld, start,
     max_steps = fam.max_steps if max_steps is None else max_steps
     rng = np.random.default_rng(disturbance.seed)
     apex = _check_start(world, start)
-    apexes, feet, names, us, path, times = [apex], [], [], [], [np.zeros((0, 2))], []
+    apexes, path = [apex], [np.zeros((0, 2))]
+    feet: list[float] = []
+    names: list[str] = []
+    us: list[np.ndarray] = []
+    times: list[float] = []
 
     def done(status, reason):
         return Run(status, reason, np.array(apexes), feet, names,
@@ -204,6 +208,7 @@ def run_reactive(order: Order, policies: PolicySet, world: BallWorld, start,
                 feet.append(f.x_td)
             return done(f.status, f.reason)
         feet.append(f.x_td)
+        assert f.apex is not None  # a stride that ends ok has its next apex
         apex = f.apex
         apexes.append(apex)
 
@@ -215,7 +220,8 @@ def run_open_loop(order: Order, policies: PolicySet, world: BallWorld, start,
     ideal = type(world)(policies.terrain, policies.params)
     planned = run_reactive(order, policies, ideal, start, max_steps=max_steps)
     apex = _check_start(world, start)
-    apexes, feet, path = [apex], [], [np.zeros((0, 2))]
+    apexes, path = [apex], [np.zeros((0, 2))]
+    feet: list[float] = []
 
     def done(status, reason, n):
         return Run(status, reason, np.array(apexes), feet, planned.policies[:n],
@@ -228,6 +234,7 @@ def run_open_loop(order: Order, policies: PolicySet, world: BallWorld, start,
             feet.append(f.x_td)
         if f.status != "ok":
             return done(f.status, f.reason, n)
+        assert f.apex is not None  # a stride that ends ok has its next apex
         apex = f.apex
         apexes.append(apex)
     if _near(apex, order.global_goal, policies.families.tolerance):

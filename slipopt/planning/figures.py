@@ -85,7 +85,8 @@ def run_figure(path, policies: BallPolicies, order: Order, run: Run, actual: Ter
         _ground(ax, policies.terrain, pr.l0, "--", "sensed ground", fill=False)
     if sections:
         prev = None
-        for a, name in zip(run.apexes, run.policies):
+        # each policy with the apex it was chosen at (the last apex has none)
+        for a, name in zip(run.apexes[:len(run.policies)], run.policies, strict=True):
             p = policies.names.index(name)
             c = APEX.unpack(a)
             xs, ys, m = cross_section(policies, p, c["vx"], "domain")
@@ -136,7 +137,7 @@ def coverage_figure(path, policies: BallPolicies, order: Order, speeds=(-1.0, 0.
     ordered = np.zeros(policies.size, dtype=bool)
     ordered[order.policy] = True
     fig, axes = plt.subplots(len(speeds), 1, figsize=(12, 2.6 * len(speeds)), squeeze=False)
-    for ax, v in zip(axes[:, 0], speeds):
+    for ax, v in zip(axes[:, 0], speeds, strict=True):
         X = APEX.stack(x=gx.ravel(), y=gy.ravel(), vx=np.full(gx.size, v))
         m = policies.domain(X)
         keep = ordered[m.policy]
@@ -150,7 +151,7 @@ def coverage_figure(path, policies: BallPolicies, order: Order, speeds=(-1.0, 0.
             idx = np.flatnonzero(near & dom & ~goal)
             if idx.size == 0:
                 continue
-            mask = policies._goal_mask(X[idx], cell)
+            mask = policies.goal_mask(X[idx], cell).mask
             mask &= ordered[cell * policies.per_cell + np.arange(policies.per_cell)][None, :]
             goal[idx[mask.any(axis=1)]] = True
         _ground(ax, policies.terrain, pr.l0)

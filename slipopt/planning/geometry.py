@@ -11,11 +11,13 @@ and above the segment it starts over. The margins here are those heights, in met
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..terrain import Terrain
 
-__all__ = ["Ground", "raised"]
+__all__ = ["Ground", "EdgeMargin", "raised"]
 
 #: edges a path may cross: 16 edges of 0.25 m is 4 m, more than a hop of the policies
 _WINDOW = 16
@@ -26,6 +28,15 @@ def raised(terrain: Terrain, lift: float) -> Terrain:
     from ..terrain import Segment
 
     return Terrain([Segment(s.x0, s.x1, s.height + lift, s.foothold) for s in terrain.segments])
+
+
+class EdgeMargin(NamedTuple):
+    """What ``Ground.edge_margin`` measures of each path [m]: its least ``height`` above the
+    edges it crosses, and the least ``side``ways shift that would meet a corner it passes
+    (``+inf`` unless asked for, or where it crosses no edge)."""
+
+    height: np.ndarray
+    side: np.ndarray
 
 
 class Ground:
@@ -73,7 +84,7 @@ class Ground:
         return (i >= 0) & self._foothold[np.maximum(i, 0)]
 
     def edge_margin(self, cx: np.ndarray, cy: np.ndarray, t_end: np.ndarray,
-                    sideways: bool = False):
+                    sideways: bool = False) -> EdgeMargin:
         """Least height [m] of each path above the higher side of every edge it crosses in
         ``0 < t < t_end`` (``+inf`` when it crosses none); negative: it hits a wall.
 
@@ -85,7 +96,7 @@ class Ground:
         t_end = np.broadcast_to(np.asarray(t_end, dtype=float), cx.shape[:1])
         n = cx.shape[0]
         if self.edges.size == 0 or n == 0:
-            return np.full(n, np.inf)
+            return EdgeMargin(np.full(n, np.inf), np.full(n, np.inf))
         x_start = cx[:, 0]
         x_stop = cx[:, 0] + t_end * (cx[:, 1] + t_end * cx[:, 2])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -127,5 +138,4 @@ class Ground:
         # a path longer than the window is refused rather than half checked
         far = ok[:, -1] & (self.edges[idx[:, -1]] < np.maximum(np.maximum(x_start, x_stop),
                                                                 x_turn))
-        margin = np.where(far, -np.inf, margin)
-        return (margin, np.where(far, -np.inf, side)) if sideways else margin
+        return EdgeMargin(np.where(far, -np.inf, margin), np.where(far, -np.inf, side))

@@ -53,7 +53,7 @@ class PreparesGraph:
     build_time_s: float
 
     @classmethod
-    def build(cls, policies: PolicySet) -> "PreparesGraph":
+    def build(cls, policies: PolicySet) -> PreparesGraph:
         """Try every candidate goal point of every cell's policies against every domain."""
         t0 = time.perf_counter()
         fam = policies.families
@@ -151,7 +151,7 @@ def plan(graph: PreparesGraph, goal) -> Order:
     # FindGoalPolicies: every policy whose feasible goal set holds the goal
     hits = np.flatnonzero(pol.in_goal(np.repeat(goal[None, :], n, axis=0), np.arange(n)))
     if hits.size == 0:
-        raise ValueError(f"goal {dict(zip(APEX.fields, goal.tolist()))} is in no policy's "
+        raise ValueError(f"goal {dict(zip(APEX.fields, goal.tolist(), strict=True))} is in no policy's "
                          f"feasible goal set: no policy can stop there")
     prio = np.full(n, np.inf)
     succ = np.full(n, -1)
@@ -174,7 +174,7 @@ def plan(graph: PreparesGraph, goal) -> Order:
         js = graph.source[es]
         c = graph.cost[es] + p_i
         better = c < prio[js]
-        for e, j, cj in zip(es[better], js[better], c[better]):
+        for e, j, cj in zip(es[better], js[better], c[better], strict=True):
             if cj < prio[j]:
                 prio[j], succ[j], edge[j] = cj, i, e
                 heapq.heappush(heap, (float(cj), int(j)))

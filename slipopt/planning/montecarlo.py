@@ -4,6 +4,7 @@ global domain, reactive and open-loop runs to one goal, success rates with inter
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,12 +12,12 @@ import numpy as np
 from ..layouts import APEX
 from .executor import BallWorld, Disturbance, Run, run_open_loop, run_reactive
 from .graph import Order
-from .policies import PolicySet
+from .policies import BallPolicies, PolicySet
 
 __all__ = ["sample_starts", "wilson", "Tally", "run_many"]
 
 
-def sample_starts(order: Order, policies: PolicySet, n: int, seed: int,
+def sample_starts(order: Order, policies: BallPolicies, n: int, seed: int,
                   world: BallWorld | None = None) -> np.ndarray:
     """``n`` apex states drawn uniformly from the global domain ``D_g``, the union of the
     domains of the ordered policies (Fig. 6.4), by rejection from its bounding box of
@@ -34,7 +35,7 @@ def sample_starts(order: Order, policies: PolicySet, n: int, seed: int,
     v_lo, v_hi = v[:, 0].min(), v[:, 1].max()
     ordered = np.zeros(policies.size, dtype=bool)
     ordered[order.policy] = True
-    out = []
+    out: list[np.ndarray] = []
     while sum(len(o) for o in out) < n:
         X = APEX.stack(x=rng.uniform(x_lo, x_hi, 4 * n), y=rng.uniform(y_lo, y_hi, 4 * n),
                        vx=rng.uniform(v_lo, v_hi, 4 * n))
@@ -43,7 +44,7 @@ def sample_starts(order: Order, policies: PolicySet, n: int, seed: int,
         inside[m.point[ordered[m.policy]]] = True
         if world is not None:
             c = APEX.columns(X)
-            inside &= np.array([not world.virtual.is_solid(x, y) for x, y in zip(c["x"], c["y"])])
+            inside &= np.array([not world.virtual.is_solid(x, y) for x, y in zip(c["x"], c["y"], strict=True)])
         out.append(X[inside])
     return np.concatenate(out)[:n]
 
@@ -83,8 +84,10 @@ def run_many(order: Order, policies: PolicySet, world: BallWorld, starts: np.nda
     """Run every start in ``world`` (``mode``: ``reactive`` or ``open_loop``) and tally."""
     if mode not in ("reactive", "open_loop"):
         raise ValueError(f"mode must be 'reactive' or 'open_loop', got {mode!r}")
-    outcomes, times, reached = {}, [], 0
-    it = starts
+    outcomes: dict[str, int] = {}
+    times: list[float] = []
+    reached = 0
+    it: Iterable[np.ndarray] = starts
     if progress:
         from tqdm import tqdm
 

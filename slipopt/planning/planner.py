@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+from numpy.typing import ArrayLike
+
 from ..model import Params
 from ..terrain import Terrain
 from .executor import BallWorld, Disturbance, Run, run_open_loop, run_reactive
@@ -34,8 +36,8 @@ class Planner:
     """The ball hopper's policies on the planner's terrain (``terrain``: the sensed one when
     it differs from the ground) and their prepares graph."""
 
-    def __init__(self, terrain, families: Families | str | None = None,
-                 params: Params | None = None):
+    def __init__(self, terrain: Terrain | str, families: Families | str | None = None,
+                 params: Params | None = None) -> None:
         fam = families if isinstance(families, Families) else Families.load(families or
                                                                               "ball_hopper")
         self.terrain = Terrain.load(terrain)
@@ -47,15 +49,15 @@ class Planner:
     def families(self) -> Families:
         return self.policies.families
 
-    def order(self, goal) -> Order:
+    def order(self, goal: ArrayLike) -> Order:
         """The total order of instantiated policies for the global goal apex (Table 6.2)."""
         return plan(self.graph, goal)
 
-    def world(self, actual=None, wind: float = 0.0) -> BallWorld:
+    def world(self, actual: Terrain | str | None = None, wind: float = 0.0) -> BallWorld:
         """The true motion over ``actual`` ground (default: the planner's own) in ``wind``."""
-        return BallWorld(self.terrain if actual is None else actual, self.params, wind)
+        return BallWorld(self.terrain if actual is None else Terrain.load(actual), self.params, wind)
 
-    def run(self, order: Order, start, actual=None, wind: float = 0.0,
+    def run(self, order: Order, start: ArrayLike, actual: Terrain | str | None = None, wind: float = 0.0,
             open_loop: bool = False, noise: float = 0.0, seed: int = 0) -> Run:
         """One run from the apex ``start`` over ``actual`` ground in ``wind`` [N]: reactive
         (with apex measurement ``noise`` drawn from ``seed``) or the open-loop replay."""

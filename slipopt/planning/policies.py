@@ -15,7 +15,9 @@ The families (levels, kinds, control limits, the planner's cost) are data:
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -28,7 +30,7 @@ from ..terrain import Terrain
 from . import ball
 from .geometry import Ground, raised
 
-__all__ = ["Level", "Kind", "DepthScale", "Families", "Cell", "cells_of", "PolicySet", "BallPolicies",
+__all__ = ["Level", "Kind", "GoalMask", "DepthScale", "Families", "Cell", "cells_of", "PolicySet", "BallPolicies",
            "Membership"]
 
 #: how far past a bound an inclusion still counts [m, m/s]: floating-point rounding of an
@@ -36,7 +38,7 @@ __all__ = ["Level", "Kind", "DepthScale", "Families", "Cell", "cells_of", "Polic
 TOL = 1e-9
 
 
-def _pair(what: str, v) -> tuple[float, float]:
+def _pair(what: str, v: object) -> tuple[float, float]:
     if not isinstance(v, list) or len(v) != 2:
         raise ValueError(f"{what} must be a pair [low, high], got {v!r}")
     lo, hi = (check_finite(f"{what} bound", x) for x in v)
@@ -62,6 +64,14 @@ class Kind:
     v_in: tuple[float, float]
     v_out: tuple[float, float]
     dx: tuple[float, float]
+
+
+class GoalMask(NamedTuple):
+    """Goal-set membership of states for one cell's policies (``BallPolicies.goal_mask``)."""
+
+    mask: np.ndarray    # (n, per_cell) bool
+    climb: np.ndarray   # (n,) in [0, 1]
+    risk: np.ndarray    # (n,) in [0, 1]
 
 
 class DepthScale(NamedTuple):
@@ -97,7 +107,7 @@ class Families:
     max_steps: int
 
     @classmethod
-    def load(cls, spec="ball_hopper") -> "Families":
+    def load(cls, spec: str | os.PathLike[str] = "ball_hopper") -> Families:
         """From a file path or the name of a shipped file (``problems/planning/``)."""
         from ..resources import resolve
 
@@ -109,7 +119,7 @@ class Families:
             raise ValueError(f"planning file {str(path)!r}: {e}") from None
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Families":
+    def from_dict(cls, d: dict) -> Families:
         check_fields("planning", d, ("cell_length", "height_range", "h_min", "k", "theta", "level",
                                      "kind", "cost", "depth", "candidates", "run"),
                      ("cell_length", "height_range", "h_min", "k", "theta", "level", "kind"))
@@ -167,7 +177,7 @@ class Cell:
 def cells_of(terrain: Terrain, length: float) -> tuple[Cell, ...]:
     """The terrain's footholds cut into cells of about ``length`` [m] (section 6.2.2): each
     foothold segment into ``round(len / length)`` equal cells (at least one)."""
-    out = []
+    out: list[Cell] = []
     for j, s in enumerate(terrain.segments):
         if not s.foothold:
             continue
@@ -177,7 +187,7 @@ def cells_of(terrain: Terrain, length: float) -> tuple[Cell, ...]:
         n = max(1, round((s.x1 - s.x0) / length))
         edges = np.linspace(s.x0, s.x1, n + 1)
         out += [Cell(len(out) + i, float(a), float(b), s.height, j)
-                for i, (a, b) in enumerate(zip(edges, edges[1:]))]
+                for i, (a, b) in enumerate(pairwise(edges))]
     if not out:
         raise ValueError("terrain has no foothold to plan on")
     return tuple(out)
@@ -240,7 +250,7 @@ class BallPolicies:
         self.cell, self.kind, self.level = c.ravel(), k.ravel(), lv.ravel()
         self.size = self.cell.size
         self.names = [f"{fam.kinds[k].name}/{fam.levels[lv].name}@{c}"
-                      for c, k, lv in zip(self.cell, self.kind, self.level)]
+                      for c, k, lv in zip(self.cell, self.kind, self.level, strict=True)]
         self.cell_x0 = np.array([c.x0 for c in self.cells])
         self.cell_x1 = np.array([c.x1 for c in self.cells])
         self.cell_h = np.array([c.height for c in self.cells])
@@ -249,7 +259,7 @@ class BallPolicies:
         self.z_lo = np.maximum(z[:, 0], fam.h_min)[None, :].repeat(nk, 0).ravel()
         self.z_hi = z[:, 1][None, :].repeat(nk, 0).ravel()
         kinds = fam.kinds
-        rep = lambda a: np.repeat(np.array(a), nl, axis=0)  # noqa: E731
+        rep = lambda a: np.repeat(np.array(a), nl, axis=0)  # noqa: E731 - a one-line local formula, named for its use
         self.v_in = rep([kd.v_in for kd in kinds])
         self.v_out = rep([kd.v_out for kd in kinds])
         self.dx = rep([kd.dx for kd in kinds])
@@ -327,9 +337,8 @@ class BallPolicies:
         if pt.size == 0:
             return none
         # the descent T_D: clear of walls over the planner's ground
-        clear = self.ground.edge_margin(td["cx"].T[keep], td["cy"].T[keep], t_fall,
-                                        sideways=depth)
-        clear, side = clear if depth else (clear, None)
+        clear, side = self.ground.edge_margin(td["cx"].T[keep], td["cy"].T[keep], t_fall,
+                                              sideways=depth)
         keep = clear >= -TOL
         pt, x_td, z, cell = (a[keep] for a in (pt, x_td, z, cell))
         zz, vv = z[:, None], c["vx"][pt][:, None]
@@ -381,13 +390,13 @@ class BallPolicies:
         out = np.zeros(len(X), dtype=bool)
         for cell in np.unique(p // self.per_cell):
             sel = np.flatnonzero(p // self.per_cell == cell)
-            mask = self._goal_mask(X[sel], int(cell))
+            mask = self.goal_mask(X[sel], int(cell)).mask
             out[sel] = mask[np.arange(sel.size), p[sel] % self.per_cell]
         return out
 
-    def _goal_mask(self, X: np.ndarray, cell: int, safety: bool = False):
-        """``(n, per_cell)``: each state in the goal set of each of ``cell``'s policies; with
-        ``safety``, also two ``(n,)`` arrays in [0, 1] about the ascent to each state:
+    def goal_mask(self, X: np.ndarray, cell: int) -> GoalMask:
+        """``mask``, ``(n, per_cell)``: each state in the goal set of each of ``cell``'s
+        policies; and two ``(n,)`` arrays in [0, 1] about the ascent to each state:
 
         * ``climb``: its least height above the walls it passes, over the depth scale
           ``clearance`` (1 from that many metres up);
@@ -400,7 +409,7 @@ class BallPolicies:
         out = np.zeros((n, self.per_cell), dtype=bool)
         climb, risk = np.zeros(n), np.ones(n)
         if n == 0:
-            return (out, climb, risk) if safety else out
+            return GoalMask(out, climb, risk)
         fam, pr = self.families, self.params
         h = self.cell_h[cell]
         c = APEX.columns(X)
@@ -434,28 +443,28 @@ class BallPolicies:
                                 vy_min=box[:, 2], vy_max=box[:, 3], k_min=fam.k[0],
                                 k_max=fam.k[1])
             out[r, q] = (gg["low"] >= 0) & (gg["high"] >= 0) & (gg["approach"] > 0)
-        return (out, climb, risk) if safety else out
+        return GoalMask(out, climb, risk)
 
     def goal_candidates(self, cell: int) -> tuple[np.ndarray, ...]:
         """Goal points to try for cell ``cell``'s policies: apexes rising from lift-off points
         over the cell and half a cell either side, at the candidate heights and speeds
         (``[candidates]``). Returns the points ``(n, 3)``, their ``(n, per_cell)`` goal-set
         membership for the cell's policies, and their ascent's ``climb`` and lift-off
-        ``risk`` (``(n,)`` each, ``_goal_mask``)."""
+        ``risk`` (``(n,)`` each, ``goal_mask``)."""
         fam, pr = self.families, self.params
         cl = self.cells[cell]
         half = fam.cell_length / 2
         edge = (cl.x1 - cl.x0 + 2 * half) / (2 * fam.liftoff)
         xs = np.linspace(cl.x0 - half + edge, cl.x1 + half - edge, fam.liftoff)
-        zz, vv = np.meshgrid(fam.heights, fam.speeds, indexing="ij")
-        zz, vv = zz.ravel(), vv.ravel()
+        grid_z, grid_v = np.meshgrid(fam.heights, fam.speeds, indexing="ij")
+        zz, vv = grid_z.ravel(), grid_v.ravel()
         y = cl.height + pr.l0 + zz
         # where an apex at x = 0 lifts off: the shift from lift-off to apex, from the flight
         shift = evaluate_batch(ball.liftoff_for_goal(), zz.size, x_g=0.0, y_g=y, vx_g=vv,
                                y_ground=cl.height, l0=pr.l0, **self._pr())["x_lo"]
         X = APEX.stack(x=(xs[:, None] - shift[None, :]).ravel(), y=np.tile(y, xs.size),
                        vx=np.tile(vv, xs.size))
-        return (X, *self._goal_mask(X, cell, safety=True))
+        return (X, *self.goal_mask(X, cell))
 
     # -- the deadbeat controller -------------------------------------------------------------
     def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> dict:
