@@ -17,8 +17,49 @@ import argparse
 import os
 import signal
 import sys
+from typing import NoReturn
 
-__all__ = ["main"]
+__all__ = ["main", "parse_state"]
+
+
+def parse_state(what: str, text: str) -> tuple[float, float, float]:
+    """``"X,Y,VX"`` as an apex inside the documented ranges (``slipopt.model``); ``ValueError``
+    naming ``what`` otherwise."""
+    from .model import Apex, excerpt
+
+    parts = str(text).split(",")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        vals = []
+    if len(vals) != 3 or not all(v == v and abs(v) != float("inf") for v in vals):
+        raise ValueError(f"{what} must be three finite numbers X,Y,VX, got {excerpt(text)}")
+    try:
+        a = Apex(*vals)
+    except ValueError as e:
+        raise ValueError(f"{what}: {str(e).replace('apex.', '')}") from None
+    return a.x, a.y, a.vx
+
+
+#: the options whose values may begin with a minus sign (coordinates): argparse would take
+#: "-0.2,2.2,0" for an option of its own
+_SIGNED = ("--start", "--goal", "--wind", "--noise", "--seed")
+
+
+def _join_signed(argv: list[str]) -> list[str]:
+    """``--start -0.2,2.2,0`` as ``--start=-0.2,2.2,0``, so that it parses as written."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else None
+        if a in _SIGNED and nxt is not None and nxt.startswith("-") and nxt[1:2] in tuple("0123456789."):
+            out.append(f"{a}={nxt}")
+            i += 2
+        else:
+            out.append(a)
+            i += 1
+    return out
 
 
 class CommandError(Exception):
@@ -29,21 +70,36 @@ def _interrupted(message: str):
     """A SIGINT handler that ends the process at once with ``message``: no traceback, no
     half-done cleanup; results written so far were written atomically."""
     def handler(signum, frame):
-        try:
-            sys.stdout.flush()
-        except Exception:  # ending anyway: nothing may stop the exit
-            pass
+        # what Python still buffers for standard output is dropped, not flushed: a flush into a
+        # full pipe could end mid-line (JSON lines go out whole, written by the transport)
         import multiprocessing
 
         for child in multiprocessing.active_children():
             child.terminate()
+        _remove_temporary()
         os.write(2, (message + "\n").encode())
         os._exit(130)
     return handler
 
 
+def _say(line: str) -> None:
+    """One line on standard error, whatever state standard output is in."""
+    try:
+        os.write(2, (line + "\n").encode(errors="replace"))
+    except OSError:
+        pass
+
+
+def _remove_temporary() -> None:
+    from .atomic_write import remove_pending
+
+    remove_pending()
+
+
 def _os_error(e: OSError, doing: str) -> CommandError:
-    where = f" {e.filename!r}" if e.filename else ""
+    from .model import excerpt_path
+
+    where = f" {excerpt_path(e.filename)}" if e.filename else ""
     return CommandError(f"cannot {doing}{where}: {e.strerror or e}")
 
 
@@ -59,11 +115,27 @@ def _count_lines(path) -> int | None:
         return None
 
 
+def _shipped_example(path: str) -> str:
+    """``path`` itself when it exists; else, for ``examples/NAME`` or a bare ``NAME``, the
+    installed copy of that example (``slipopt.examples``), so that the README's commands run
+    from any folder."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.exists() or p.parent.name not in ("examples", "") or len(p.parts) > 2:
+        return path
+    from importlib.resources import files
+
+    shipped = files("slipopt.examples").joinpath(p.name)
+    return str(shipped) if shipped.is_file() else path
+
+
 def _cmd_step(args) -> int:
     from .jsonl import DEADBEAT, STEP, serve
 
     service = DEADBEAT if args.command == "deadbeat" else STEP
     if args.input and args.input != "-":
+        args.input = _shipped_example(args.input)
         if os.path.isdir(args.input):
             raise CommandError(f"cannot read {args.input!r}: it is a folder")
         try:
@@ -73,6 +145,8 @@ def _cmd_step(args) -> int:
         with stream:
             serve(stream, sys.stdout, service, total=_count_lines(args.input))
     else:
+        if sys.stdin is None:
+            raise CommandError("cannot read standard input: it is closed")
         serve(sys.stdin.buffer, sys.stdout, service)
     return 0
 
@@ -88,26 +162,44 @@ def _cmd_models(args) -> int:
 
 # --- demo ---------------------------------------------------------------------------------
 
+def _writable(what: str, out: str):
+    """``out`` as a path if a file can be written there (checked before any work): a name,
+    a folder that exists and is writable, and not a folder itself."""
+    from pathlib import Path
+
+    from .model import excerpt_path as excerpt
+
+    if not out:
+        raise CommandError(f"cannot write {what}: the file name is empty")
+    p = Path(out)
+    folder = p.parent if str(p.parent) else Path(".")
+    try:
+        if not folder.is_dir():
+            raise CommandError(f"cannot write {what} to {excerpt(out)}: folder {excerpt(str(folder))} does not exist")
+        if p.is_dir():
+            raise CommandError(f"cannot write {what} to {excerpt(out)}: it is a folder")
+        if not os.access(folder, os.W_OK):
+            raise CommandError(f"cannot write {what} to {excerpt(out)}: folder {excerpt(str(folder))} is not writable")
+        if len(p.name.encode()) > os.pathconf(folder, "PC_NAME_MAX"):
+            raise CommandError(f"cannot write {what} to {excerpt(out)}: the file name is too long")
+    except OSError as e:
+        raise CommandError(f"cannot write {what} to {excerpt(out)}: {e.strerror or e}") from None
+    return p
+
+
 def _figure_path(out: str):
     """``out`` if a figure can be written there: its folder exists and its ending is a format
     matplotlib writes."""
-    from pathlib import Path
-
     from matplotlib.backend_bases import FigureCanvasBase
 
-    p = Path(out)
+    from .model import excerpt_path as excerpt
+
+    p = _writable("a figure", out)
     fmt = p.suffix.lstrip(".").lower()
     formats = FigureCanvasBase.get_supported_filetypes()
     if fmt not in formats:
-        raise CommandError(f"cannot write a figure to {out!r}: unknown format {fmt!r}; use one of "
+        raise CommandError(f"cannot write a figure to {excerpt(out)}: unknown format {fmt!r}; use one of "
                            f"{', '.join(sorted(formats))}")
-    folder = p.parent if str(p.parent) else Path(".")
-    if not folder.is_dir():
-        raise CommandError(f"cannot write a figure to {out!r}: folder {str(folder)!r} does not exist")
-    if p.is_dir():
-        raise CommandError(f"cannot write a figure to {out!r}: it is a folder")
-    if not os.access(folder, os.W_OK):
-        raise CommandError(f"cannot write a figure to {out!r}: folder {str(folder)!r} is not writable")
     return p
 
 
@@ -172,15 +264,21 @@ def _cmd_accuracy(args) -> int:
 
     from .accuracy.figures import write_figures
     from .accuracy.run import check_size, run_study
+    from .accuracy.runner import Runner
     from .accuracy.study import load_study
     from .accuracy.summary import write_summary, write_table
 
     t0 = time.perf_counter()
     study = load_study(_study_path(args.study, args.quick))
     check_size(study, force=args.force)
-    out = _out_folder(args.out or f"out/accuracy/{study.name}")
+    runner = Runner(args.workers, args.scheduler)  # a scheduler out of reach: nothing written
     try:
-        result = run_study(study, out / "cache", workers=args.workers, scheduler=args.scheduler)
+        out = _out_folder(args.out or f"out/accuracy/{study.name}")
+    except CommandError:
+        runner.close()
+        raise
+    try:
+        result = run_study(study, out / "cache", runner=runner)
         summary = write_summary(result, out / "summary.json")
         write_table(result, out / "samples.csv.gz")
         figs = write_figures(result, out)
@@ -238,22 +336,33 @@ def _cmd_codegen(args) -> int:
 
 # --- plan ---------------------------------------------------------------------------------
 
+#: the largest apex measurement noise a run takes [m, m, m/s] (its standard deviation)
+_NOISE_LIMIT = 1.0
+
 def _cmd_plan(args) -> int:
     import json
     from pathlib import Path
 
     from .planning.figures import animate_run, run_figure
-    from .planning.planner import Planner, parse_state
+    from .planning.planner import Planner
     from .terrain import Terrain
 
     start = parse_state("--start", args.start)
     goal = parse_state("--goal", args.goal)
-    if args.wind is not None and not abs(args.wind) < float("inf"):
-        raise CommandError(f"--wind must be a finite number, got {args.wind!r}")
-    if not (args.noise >= 0 and args.noise < float("inf")):
-        raise CommandError(f"--noise must be a finite number >= 0, got {args.noise!r}")
-    if args.animate and not args.animate.lower().endswith(".gif"):
-        raise CommandError(f"--animate writes a GIF: the file must end in .gif, got {args.animate!r}")
+    from .model import Params
+
+    if args.wind is not None:
+        try:
+            Params(f_wind=args.wind)
+        except ValueError as e:
+            raise CommandError(f"--wind: {e}") from None
+    if not (0 <= args.noise <= _NOISE_LIMIT):
+        raise CommandError(f"--noise must be a number in the documented range [0, {_NOISE_LIMIT:g}], "
+                           f"got {args.noise:g}")
+    if args.animate is not None:
+        if not args.animate.lower().endswith(".gif"):
+            raise CommandError(f"--animate writes a GIF: the file must end in .gif, got {args.animate!r}")
+        _writable("the animation (--animate)", args.animate)
     actual = Terrain.load(args.terrain)
     sensed = Terrain.load(args.sensed) if args.sensed else actual
     planner = Planner(sensed)
@@ -292,10 +401,28 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {v}")
+    return v
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument errors as one line naming the flag, with exit status 2 (``--help`` shows the
+    usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def _parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    parser = argparse.ArgumentParser(prog="slipopt", description="SLIP models, maps and control.")
+    parser = _Parser(prog="slipopt", description="SLIP models, maps and control.")
     parser.add_argument("--version", action="version", version=f"slipopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("step", help="answer JSON-lines step requests (stdin or --input)")
@@ -336,7 +463,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="replay the controls planned for the ideal model instead of reacting")
     p.add_argument("--noise", type=float, default=0.0,
                    help="std of the apex measurement noise [m, m, m/s] (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the noise, a whole number >= 0 (default 0)")
     p.add_argument("--out", default="out/plan", help="folder of the figure (default out/plan)")
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
     p.add_argument("--animate", help="also write an animation of the run to FILE.gif")
@@ -351,17 +478,26 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     signal.signal(signal.SIGINT, _interrupted("slipopt: interrupted"))
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(_join_signed(list(sys.argv[1:] if argv is None else argv)))
     signal.signal(signal.SIGINT, _interrupted(args.interrupt))
+    from .jsonl.transport import StreamError, quiet_exit
+
     try:
+        if sys.stdout is None:
+            raise CommandError("cannot write standard output: it is closed")
         return args.func(args)
-    except (CommandError, ValueError) as e:
-        print(f"slipopt {args.command}: {e}", file=sys.stderr)
+    except (CommandError, ValueError, StreamError) as e:
+        _say(f"slipopt {args.command}: {e}")
         return 2
     except BrokenPipeError:
-        from .jsonl.transport import quiet_exit
-
         quiet_exit(141)
+    except OSError as e:  # a stream or file the system refuses: one line, nothing flushed after
+        from .model import excerpt_path
+
+        where = f" {excerpt_path(e.filename)}" if e.filename else " the output"
+        _remove_temporary()
+        _say(f"slipopt {args.command}: cannot write{where}: {e.strerror or e}")
+        quiet_exit(2)
     finally:
         # done: a Ctrl-C from now on must not kill the interpreter while it shuts down
         signal.signal(signal.SIGINT, signal.SIG_IGN)

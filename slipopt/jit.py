@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic_write import pending
+
 __all__ = ["cache_dir", "source_key", "Library", "compiled", "RowKernel", "rows_driver",
            "write_function", "run_rows", "threads", "CFLAGS", "C_OPTIONS"]
 
@@ -126,7 +128,7 @@ def _build(name, write, lib: Path, meta_path: Path) -> bool:
     try:
         if cc is None:
             raise OSError("no C compiler found (set CC)")
-        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+        with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp, pending(tmp):
             meta = write(Path(tmp))
             sources = [str(Path(tmp) / s) for s in meta["sources"]]
             out = Path(tmp) / lib.name

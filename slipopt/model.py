@@ -20,12 +20,27 @@ from numpy.typing import ArrayLike
 from .layouts import APEX, CONTROL
 
 __all__ = ["Params", "Control", "Apex", "check_number", "check_finite", "check_positive", "column",
-           "check_rows", "check_batch", "check_fields", "read_toml", "excerpt", "clearance_of",
-           "POSITION_LIMIT"]
+           "check_rows", "check_batch", "check_fields", "check_stiffness", "read_toml", "excerpt",
+           "excerpt_path", "clearance_of",
+           "POSITION_LIMIT", "SPEED_LIMIT", "MASS_RANGE", "LEG_RANGE", "GRAVITY_RANGE", "WIND_LIMIT",
+           "STIFFNESS_RANGE"]
 
+# The documented physical range of every number a step takes, checked once where the number is
+# decoded (docs/conventions.md, "Input ranges"): far beyond any running robot, and inside what
+# the integrators resolve (a speed of 1e8 m/s has a stance of nanoseconds, 1e300 none at all).
 #: The largest absolute position [m] an apex may have: a double resolves 1.2e-7 m there, and
 #: every step is computed relative to its apex, so results do not depend on x below it.
 POSITION_LIMIT = 1e9
+#: The largest apex speed |vx| [m/s].
+SPEED_LIMIT = 100.0
+#: Body mass [kg], leg rest length [m] and gravity [m/s^2]: the closed intervals allowed.
+MASS_RANGE = (1e-3, 1e4)
+LEG_RANGE = (1e-3, 100.0)
+GRAVITY_RANGE = (0.1, 100.0)
+#: The largest wind force, in body weights: |f_wind| <= WIND_LIMIT * m * g.
+WIND_LIMIT = 10.0
+#: Leg stiffness per kg of body mass [N/m/kg]: k / m in (low, high].
+STIFFNESS_RANGE = (1.0, 1e6)
 #: How much of a user's value an error message repeats.
 EXCERPT = 60
 
@@ -35,6 +50,13 @@ def excerpt(value: object, limit: int = EXCERPT) -> str:
     given without echoing a megabyte of it."""
     r = repr(value)
     return r if len(r) <= limit else f"{r[:limit - 12]}...({len(r)} chars)"
+
+
+def excerpt_path(path: object, limit: int = 100) -> str:
+    """A path as an error message names it: whole when short, else its end (the file's own
+    name is what tells one path from another), quoted."""
+    text = str(path)
+    return repr(text) if len(text) <= limit else repr("..." + text[-(limit - 3):])
 
 
 def check_number(name: str, value: object) -> float:
@@ -61,6 +83,17 @@ def check_positive(name: str, value: object) -> float:
     v = check_finite(name, value)
     if v <= 0.0:
         raise ValueError(f"{name} must be positive, got {v!r}")
+    return v
+
+
+def check_stiffness(name: str, value: object, params: Params) -> float:
+    """``value`` as a stiffness [N/m] inside the documented ``STIFFNESS_RANGE`` per kg of
+    ``params.m``; ``ValueError`` naming ``name`` and the range otherwise."""
+    v = check_finite(name, value)
+    lo, hi = (params.m * s for s in STIFFNESS_RANGE)
+    if not lo < v <= hi:
+        raise ValueError(f"{name} = {v:g} is outside the documented range ({lo:g}, {hi:g}] N/m "
+                         f"({STIFFNESS_RANGE[0]:g} to {STIFFNESS_RANGE[1]:g} N/m per kg)")
     return v
 
 
@@ -101,7 +134,7 @@ def column(name: str, v: ArrayLike, n: int) -> np.ndarray:
     bad = ~np.isfinite(a)
     if bad.any():
         i = int(np.argmax(bad))
-        raise ValueError(f"{name}[{i}] must be finite, got {a[i]!r}")
+        raise ValueError(f"{name}[{i}] must be finite, got {float(a[i])!r}")
     return a
 
 
@@ -109,7 +142,7 @@ def check_rows(name: str, a: np.ndarray, ok: np.ndarray, why: str) -> None:
     """``ValueError`` naming the first entry of ``a`` where ``ok`` is False, and why."""
     if not ok.all():
         i = int(np.argmin(ok))
-        raise ValueError(f"{name}[{i}] = {a[i]!r}: {why}")
+        raise ValueError(f"{name}[{i}] = {float(a[i])!r}: {why}")
 
 
 @dataclass(frozen=True)
@@ -127,17 +160,23 @@ class _Interval:
         return (v > self.low) & ((v <= self.high) if self.high_closed else (v < self.high))
 
 
-def _control_rules(l0: float | None) -> dict[str, _Interval]:
+def _control_rules(params: Params | None) -> dict[str, _Interval]:
     """The bounds of every control field, written once (``Control`` and ``check_batch``). Leg
-    lengths are checked against ``l0`` when it is known, else only for being positive."""
-    leg = (_Interval(0.0, l0, True, f"must lie in (0, l0 = {l0!r}]") if l0 is not None
-           else _Interval(0.0, math.inf, False, "must be positive"))
-    stiff = _Interval(0.0, math.inf, False, "must be positive")
+    lengths and stiffnesses are checked against ``params`` when they are known (``l0``, the
+    documented ``STIFFNESS_RANGE`` per kg), else only for being positive."""
+    if params is None:
+        leg = _Interval(0.0, math.inf, False, "must be positive")
+        stiff = _Interval(0.0, math.inf, False, "must be positive")
+    else:
+        l0, (k_lo, k_hi) = params.l0, (params.m * v for v in STIFFNESS_RANGE)
+        leg = _Interval(0.0, l0, True, f"must lie in (0, l0 = {l0:g}]")
+        stiff = _Interval(k_lo, k_hi, True, f"must lie in the documented range ({k_lo:g}, {k_hi:g}] N/m "
+                                            f"({STIFFNESS_RANGE[0]:g} to {STIFFNESS_RANGE[1]:g} N/m per kg)")
     return {"theta_td": _Interval(-math.pi / 2, math.pi / 2, False, "must lie in (-pi/2, pi/2)"),
             "r_td": leg, "r_lo": leg, "k_c": stiff, "k_d": stiff}
 
 
-def check_batch(apex: ArrayLike, control: ArrayLike, l0: float) -> tuple[np.ndarray, np.ndarray]:
+def check_batch(apex: ArrayLike, control: ArrayLike, params: Params) -> tuple[np.ndarray, np.ndarray]:
     """Validate batch inputs: ``apex (n, 3)`` in the ``APEX`` layout and ``control (n, 5)`` in
     the ``CONTROL`` layout (``slipopt.layouts``); returns them as float arrays. ``ValueError``
     names the first bad entry."""
@@ -150,13 +189,14 @@ def check_batch(apex: ArrayLike, control: ArrayLike, l0: float) -> tuple[np.ndar
     if control.shape != (n, CONTROL.size):
         raise ValueError(f"control must have shape ({n}, {CONTROL.size}) "
                          f"({', '.join(CONTROL.fields)}), got {control.shape}")
-    rules = _control_rules(l0)
+    rules = _control_rules(params)
     # Every rule is an interval, so a column obeys it when its extremes do: one reduction of
     # each array tests everything, and the field by field search only names a failure.
     lo, hi = control.min(axis=0).tolist(), control.max(axis=0).tolist()
     a_lo, a_hi = apex.min(axis=0).tolist(), apex.max(axis=0).tolist()
     fine = (math.isfinite(apex.sum()) and math.isfinite(control.sum())
             and max(-a_lo[APEX.x], a_hi[APEX.x], -a_lo[APEX.y], a_hi[APEX.y]) <= POSITION_LIMIT
+            and max(-a_lo[APEX.vx], a_hi[APEX.vx]) <= SPEED_LIMIT
             and all(rules[f].holds(lo[i]) and rules[f].holds(hi[i])
                     for i, f in enumerate(CONTROL.fields)))
     if not fine:
@@ -165,6 +205,9 @@ def check_batch(apex: ArrayLike, control: ArrayLike, l0: float) -> tuple[np.ndar
             if f in ("x", "y"):
                 check_rows(f"apex.{f}", a, np.abs(a) <= POSITION_LIMIT,
                            f"beyond the documented range |{f}| <= {POSITION_LIMIT:g} m")
+            else:
+                check_rows(f"apex.{f}", a, np.abs(a) <= SPEED_LIMIT,
+                           f"beyond the documented range |{f}| <= {SPEED_LIMIT:g} m/s")
         for f, a in CONTROL.columns(control).items():
             column(f, a, n)
             check_rows(f, a, rules[f].holds(a), rules[f].why)
@@ -194,14 +237,22 @@ class Params:
     f_wind: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("m", "l0", "g"):
-            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
-        object.__setattr__(self, "f_wind", check_finite("f_wind", self.f_wind))
+        for name, (lo, hi), unit in (("m", MASS_RANGE, "kg"), ("l0", LEG_RANGE, "m"),
+                                     ("g", GRAVITY_RANGE, "m/s^2")):
+            v = check_positive(name, getattr(self, name))
+            if not lo <= v <= hi:
+                raise ValueError(f"{name} = {v:g} is outside the documented range [{lo:g}, {hi:g}] {unit}")
+            object.__setattr__(self, name, v)
+        w = check_finite("f_wind", self.f_wind)
+        if abs(w) > WIND_LIMIT * self.m * self.g:
+            raise ValueError(f"f_wind = {w:g} N is outside the documented range |f_wind| <= "
+                             f"{WIND_LIMIT:g} m g = {WIND_LIMIT * self.m * self.g:g} N")
+        object.__setattr__(self, "f_wind", w)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> Params:
         """Build from a mapping with keys among ``m, l0, g, f_wind``; unknown keys are an error."""
-        return cls(**_known_keys(cls, d or {}, "params"))
+        return cls(**_known_keys(cls, {} if d is None else d, "params"))
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -253,14 +304,20 @@ class Control:
         return cls(**_known_keys(cls, d, "control"))
 
     def check_against(self, params: Params) -> None:
-        """Raise ``ValueError`` if the leg lengths exceed the rest length ``params.l0``."""
+        """Raise ``ValueError`` if the leg lengths exceed the rest length ``params.l0`` or a
+        stiffness is outside the documented range for the mass ``params.m``."""
         for name in ("r_td", "r_lo"):
             v = getattr(self, name)
             if v > params.l0:
                 raise ValueError(
-                    f"{name} = {v!r} exceeds the leg rest length l0 = {params.l0!r}: "
+                    f"{name} = {v:g} exceeds the leg rest length l0 = {params.l0:g}: "
                     "the spring only pushes"
                 )
+        rules = _control_rules(params)
+        for name in ("k_c", "k_d"):
+            v = getattr(self, name)
+            if not rules[name].holds(v):
+                raise ValueError(f"{name} = {v:g} {rules[name].why}")
 
     @classmethod
     def from_array(cls, u: ArrayLike) -> Control:
@@ -289,8 +346,11 @@ class Apex:
         for name in ("x", "y"):
             v = getattr(self, name)
             if abs(v) > POSITION_LIMIT:
-                raise ValueError(f"apex.{name} = {v!r} is beyond the documented range "
+                raise ValueError(f"apex.{name} = {v:g} is beyond the documented range "
                                  f"|{name}| <= {POSITION_LIMIT:g} m")
+        if abs(self.vx) > SPEED_LIMIT:
+            raise ValueError(f"apex.vx = {self.vx:g} is beyond the documented range "
+                             f"|vx| <= {SPEED_LIMIT:g} m/s")
 
     @classmethod
     def from_dict(cls, d: dict[str, Any], what: str = "apex") -> Apex:

@@ -13,7 +13,7 @@ import re
 from importlib import resources as _res
 from pathlib import Path
 
-from .model import excerpt
+from .model import excerpt, excerpt_path
 
 __all__ = ["resolve", "names", "folder", "is_name", "KINDS"]
 
@@ -46,13 +46,20 @@ def resolve(kind: str, spec) -> Path:
     root); ``ValueError`` otherwise."""
     text = str(spec)
     what = {"terrains": "terrain", "studies": "study"}.get(kind, kind)
+    if not text:
+        raise ValueError(f"{what} file name is empty")
     if len(text) > 4096 or "\0" in text:
-        raise ValueError(f"{what} file {excerpt(text)} is not a usable path")
+        raise ValueError(f"{what} file {excerpt_path(text)} is not a usable path")
     path = Path(text)
-    if path.is_file():
-        return path
-    if path.exists():
-        raise ValueError(f"{what} file {text!r} is a folder, not a file")
+    try:
+        if path.is_file():
+            return path
+        if path.is_dir():
+            raise ValueError(f"{what} file {excerpt_path(text)} is a folder, not a file")
+        if path.exists():
+            raise ValueError(f"{what} file {excerpt_path(text)} is not a regular file")
+    except OSError as e:  # a name the file system refuses (too long, ...)
+        raise ValueError(f"{what} file {excerpt_path(text)} cannot be used: {e.strerror or e}") from None
     name = path.name[:-5] if path.name.endswith(".toml") else path.name
     if (is_name(text) or (path.parent.name == kind and is_name(path.name))):
         shipped = folder(kind) / f"{name}.toml"
@@ -60,4 +67,4 @@ def resolve(kind: str, spec) -> Path:
             return shipped
     if is_name(text) and not text.endswith(".toml"):
         raise ValueError(f"no {what} named {excerpt(text)}; shipped: {', '.join(names(kind))}")
-    raise ValueError(f"{what} file {excerpt(text)} does not exist")
+    raise ValueError(f"{what} file {excerpt_path(text)} does not exist")

@@ -9,6 +9,7 @@ import signal
 import socket
 import subprocess
 import sys
+import sysconfig
 import time
 from pathlib import Path
 
@@ -291,6 +292,13 @@ def test_names_resolve_from_any_folder(tmp_path):
 def test_installed_package_works_from_an_empty_folder(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True)
+    # the dependencies come from this interpreter's own site-packages, a venv's too (a venv's
+    # "system" packages are its base interpreter's, which need not have casadi)
+    child = subprocess.run([str(venv / "bin" / "python"), "-c",
+                            "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    ours = {sysconfig.get_paths()[k] for k in ("purelib", "platlib")}
+    (Path(child) / "_slipopt_test_parent.pth").write_text("\n".join(sorted(ours)) + "\n")
     pip = subprocess.run([str(venv / "bin" / "pip"), "install", "-q", "--no-deps", str(ROOT)],
                          capture_output=True, text=True, timeout=600)
     assert pip.returncode == 0, pip.stderr

@@ -12,13 +12,14 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from slipopt.cli import parse_state
 from slipopt.layouts import APEX, BALL_CONTROL
 from slipopt.model import Params
 from slipopt.planning import ball
 from slipopt.planning.executor import BallWorld, run_reactive
 from slipopt.planning.geometry import Ground, raised
 from slipopt.planning.montecarlo import sample_starts, wilson
-from slipopt.planning.planner import Planner, parse_state
+from slipopt.planning.planner import Planner
 from slipopt.planning.policies import BallPolicies, Families, cells_of
 from slipopt.symbolic import evaluate, evaluate_batch
 from slipopt.terrain import QuadraticPath, Terrain

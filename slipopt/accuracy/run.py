@@ -249,17 +249,19 @@ def _predictions(study: Study, apex, ctrl, runnable, exact, valid):
 
 def run_study(study: Study, out: Path | str | None = None, workers: int = 1,
               scheduler: str | None = None, progress: bool | None = None,
-              stop_after: int | None = None) -> StudyResult:
+              stop_after: int | None = None, runner: Runner | None = None) -> StudyResult:
     """Run ``study``; ground truth and neutral angles are cached under ``out`` when given.
 
     ``progress=None`` shows bars only on a terminal. ``stop_after`` stops (with
     ``KeyboardInterrupt``) after that many new truth chunks: for testing resumption.
+    ``runner``: one already connected (``Runner(workers, scheduler)``), closed here.
     """
     if progress is None:
         progress = sys.stderr.isatty()
-    cache = _open_cache(out, study)
-    runner = Runner(workers, scheduler)
+    # the workers or the scheduler first: a scheduler that cannot be reached leaves no cache
+    runner = runner or Runner(workers, scheduler)
     try:
+        cache = _open_cache(out, study)
         s = study.samples()
         s["theta_neutral"] = _neutral_angles(study, runner, cache, progress)[study.combo_of_sample()]
         s["theta_td"] = s["theta_neutral"] + s["rel_angle"]

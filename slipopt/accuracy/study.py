@@ -187,7 +187,7 @@ def _check_range(path, where, name, out):
     if not np.isfinite(out).all():
         _fail(path, where, "values must be finite")
     if name in _POSITIVE and (out <= 0).any():
-        _fail(path, where, f"values must be positive, got {out.min()!r}")
+        _fail(path, where, f"values must be positive, got {float(out.min())!r}")
     if name == "speed" and (out < 0).any():
         _fail(path, where, "speeds must be >= 0 (forward hopping)")
     return out

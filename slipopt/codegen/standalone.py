@@ -52,6 +52,15 @@ _TEMPLATES = Path(__file__).resolve().parent / "templates"
 FILES = ("main.c", "apex_map_main.c", "bench.c", "Makefile", "README.md")
 
 
+def _ours(path: Path) -> bool:
+    """Whether ``path`` is a file an earlier ``slipopt codegen`` wrote (its first lines say so)."""
+    try:
+        with open(path, "rb") as f:
+            return b"slipopt" in f.read(256)
+    except OSError:
+        return False
+
+
 def _version() -> str:
     try:
         return metadata.version("slipopt")
@@ -103,6 +112,8 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     bounds = bounds if isinstance(bounds, Bounds) else Bounds.from_dict(bounds, params)
     # the controller checks the mode against the map and the bounds against the mode
     ctrl = Deadbeat(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, **options)
+    if not str(out):
+        raise ValueError("--out is empty: name the folder to write into")
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -110,6 +121,10 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
         raise ValueError(f"cannot write into --out {str(out)!r}: {e.strerror or e}") from None
     if not out.is_dir():
         raise ValueError(f"--out {str(out)!r} is not a folder")
+    foreign = [n for n in FILES if (out / n).exists() and not _ours(out / n)]
+    if foreign:
+        raise ValueError(f"--out {str(out)!r} holds {', '.join(foreign)}, which slipopt did not "
+                         "write: choose another folder, or remove them")
     maps = map_entries(model, **options)
     written = write_c([CEntry(f, "slipopt_map") for f in maps], out)
     problem = ctrl.gauss_newton.problem

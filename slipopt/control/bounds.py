@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layouts import CONTROL
-from ..model import Params, check_fields, check_finite, excerpt
+from ..model import STIFFNESS_RANGE, Params, check_fields, check_finite, excerpt
 
 __all__ = ["Bounds", "DEFAULT_THETA", "DEFAULT_LEG", "DEFAULT_STIFFNESS", "NOMINAL_STIFFNESS",
            "nominal_stiffness"]
@@ -46,15 +46,15 @@ class Bounds:
         hi = np.asarray(self.hi, dtype=float).reshape(CONTROL.size)
         for i, f in enumerate(CONTROL.fields):
             if not (math.isfinite(lo[i]) and math.isfinite(hi[i])):
-                raise ValueError(f"bounds.{f} must be finite, got [{lo[i]!r}, {hi[i]!r}]")
+                raise ValueError(f"bounds.{f} must be finite, got [{lo[i]:g}, {hi[i]:g}]")
             if lo[i] > hi[i]:
-                raise ValueError(f"bounds.{f}: lower bound {lo[i]!r} is above upper bound {hi[i]!r}")
+                raise ValueError(f"bounds.{f}: lower bound {lo[i]:g} is above upper bound {hi[i]:g}")
         th = CONTROL.theta_td
         if lo[th] <= -math.pi / 2 or hi[th] >= math.pi / 2:
             raise ValueError("bounds.theta_td must lie inside (-pi/2, pi/2)")
         for f in ("r_td", "r_lo", "k_c", "k_d"):
             if lo[getattr(CONTROL, f)] <= 0:
-                raise ValueError(f"bounds.{f} must be positive, got lower bound {lo[getattr(CONTROL, f)]!r}")
+                raise ValueError(f"bounds.{f} must be positive, got lower bound {lo[getattr(CONTROL, f)]:g}")
         object.__setattr__(self, "lo", lo)
         object.__setattr__(self, "hi", hi)
 
@@ -83,7 +83,23 @@ class Bounds:
             a, z = (check_finite(f"bounds.{key}", x) for x in v)
             for f in alias.get(key, (key,)):
                 lo[getattr(CONTROL, f)], hi[getattr(CONTROL, f)] = a, z
-        return cls(lo, hi)
+        bounds = cls(lo, hi)
+        bounds.check_against(params)
+        return bounds
+
+    def check_against(self, params: Params) -> None:
+        """``ValueError`` unless every interval lies in the documented range of its control for
+        ``params`` (legs up to ``l0``, stiffnesses in ``STIFFNESS_RANGE`` per kg)."""
+        k_lo, k_hi = (params.m * v for v in STIFFNESS_RANGE)
+        for f in CONTROL.fields:
+            a, z = self.lo[getattr(CONTROL, f)], self.hi[getattr(CONTROL, f)]
+            if f in ("r_td", "r_lo") and z > params.l0:
+                raise ValueError(f"bounds.{f} = [{a:g}, {z:g}] reaches above the leg rest length "
+                                 f"l0 = {params.l0:g}")
+            if f in ("k_c", "k_d") and not (k_lo < a and z <= k_hi):
+                raise ValueError(f"bounds.{f} = [{a:g}, {z:g}] is outside the documented range "
+                                 f"({k_lo:g}, {k_hi:g}] N/m ({STIFFNESS_RANGE[0]:g} to "
+                                 f"{STIFFNESS_RANGE[1]:g} N/m per kg)")
 
     def as_dict(self) -> dict[str, list[float]]:
         return {f: [float(self.lo[i]), float(self.hi[i])] for i, f in enumerate(CONTROL.fields)}

@@ -47,7 +47,7 @@ from ..dynamics import flight
 from ..dynamics.footholds import find_foothold
 from ..layouts import APEX, BODY, CONTROL
 from ..maps.catalog import get_map
-from ..model import Apex, Control, Params, check_positive, excerpt
+from ..model import Apex, Control, Params, check_positive, check_stiffness, excerpt
 from ..steps import Status
 from ..symbolic import evaluate_batch
 from ..terrain import Terrain
@@ -208,6 +208,7 @@ class Deadbeat:
             raise ValueError(f"unknown solver {excerpt(solver)}; solvers: {', '.join(SOLVER_NAMES)}")
         self.params, self.model, self.solver, self.verbose = params, model, solver, verbose
         self.bounds = bounds if isinstance(bounds, Bounds) else Bounds.from_dict(bounds, params)
+        self.bounds.check_against(params)
         self.margin = check_positive("margin", margin) if margin != 0 else 0.0
         if not isinstance(max_candidates, int) or isinstance(max_candidates, bool) or max_candidates < 1:
             raise ValueError(f"max_candidates must be a positive integer, got {excerpt(max_candidates)}")
@@ -294,17 +295,21 @@ class Deadbeat:
         if self.mode.name == "LLC":
             if k is None:
                 raise ValueError("mode LLC needs the leg stiffness k [N/m]")
-            k = check_positive("k", k)
+            k = check_stiffness("k", k, self.params)
         elif k is not None:
             raise ValueError(f"k is LLC's fixed stiffness; mode {self.mode.name} chooses its own")
         terrain = Terrain.load(terrain)
+        under = terrain.height_at(apex.x)
+        if apex.y <= under:  # bad input, as for a step (slipopt step answers it with an error)
+            raise ValueError(f"apex.y = {apex.y:g} is at or below the ground at x = {apex.x:g} "
+                             f"(height {under:g})")
         cands = self._candidates(apex, terrain)
         ground = terrain.height_at(target.x)
         if not math.isfinite(ground):
             ground = max(c.height for c in cands) if cands else -math.inf
         if target.y <= ground:
-            raise ValueError(f"target.y = {target.y!r} is below the ground at x = {target.x!r} "
-                             f"(height {ground!r})")
+            raise ValueError(f"target.y = {target.y:g} is below the ground at x = {target.x:g} "
+                             f"(height {ground:g})")
         if not cands:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver,

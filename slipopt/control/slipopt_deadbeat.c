@@ -12,6 +12,7 @@
 #include <math.h>
 #include <stddef.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "slipopt_db_config.h"
 #include "slipopt_deadbeat.h"
@@ -294,7 +295,8 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     best[n_best++] = pick;
   }
   /* Gauss-Newton from each start in turn: the first that reaches the target, else the best */
-  db_solution sol, top = {{0}};
+  db_solution sol, top;
+  memset(&top, 0, sizeof top);
   int have = 0;
   out->iterations = 0;
   for (int t = 0; t < n_best && !flag; ++t) {

@@ -31,7 +31,7 @@ from ..layouts import APEX, BODY, CONTROL, EVENT, PARAMS, POLAR, STANCE_PARAM, S
 from ..model import Apex, Params, check_batch, check_rows, column
 from ..steps import STATUS_CODE, STATUSES, EventState, Status, StepResult
 from ..symbolic import evaluate_batch, mapped
-from .kernels import STEP_SIZE, stance_chunk, stance_event, stance_setup
+from .kernels import MAX_STEPS, STEP_SIZE, stance_chunk, stance_event, stance_setup
 
 __all__ = ["BatchResult", "step_batch", "STATUSES", "EVENT_FIELDS", "STEP_SIZE"]
 
@@ -118,7 +118,7 @@ def step_batch(apex: ArrayLike, control: ArrayLike, params: Params = Params(), y
     Every step is computed in the frame of its own apex, so its result does not depend on
     where along x it happens.
     """
-    apex, control = check_batch(apex, control, params.l0)
+    apex, control = check_batch(apex, control, params)
     n = apex.shape[0]
     yg = column("y_ground", y_ground, n)
     # not column(): the neutral-angle search passes -inf to keep every apex
@@ -161,7 +161,8 @@ def _constants() -> str:
     assert EVENT.offset(POLAR, "theta") and STANCE_STATE.offset(POLAR, "theta")
     lines += [f"#define CODE_{e.name} {int(e)}" for e in Event]
     lines += [f"#define STATUS_{s.name} {STATUS_CODE[s]}" for s in STATUSES]
-    lines += [f"#define BAD_APEX {_BAD_APEX}", f"#define TIME_CHECK {_CHUNK}"]
+    lines += [f"#define BAD_APEX {_BAD_APEX}", f"#define TIME_CHECK {_CHUNK}",
+              f"#define MAX_STEPS {MAX_STEPS}LL"]
     cases = "".join(f"    case CODE_{e.name}: return STATUS_{st.name};\n"
                     for e, st in STATUS_OF_EVENT.items())
     lines.append("static int slipopt_failure(int code) {\n  switch (code) {\n" + cases
@@ -309,7 +310,9 @@ def _stance(q0: np.ndarray, t0: np.ndarray, k: np.ndarray, r_lo: np.ndarray, pha
     t_end = setup["t_end"]
     idx = np.flatnonzero(run)
     chunk = stance_chunk(_CHUNK)
-    while idx.size:
+    for _ in range(MAX_STEPS // _CHUNK):  # as the C loop: at most MAX_STEPS steps, then no event
+        if not idx.size:
+            break
         S[idx] = mapped(chunk, idx.size)(S[idx].T, P[idx].T).full().T
         idx = idx[(S[idx, STANCE_STATE.done] < 0.5) & (S[idx, STANCE_STATE.t] < t_end[idx])]
     code = np.where(run, S[:, STANCE_STATE.code], 0).astype(int)

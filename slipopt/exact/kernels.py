@@ -24,10 +24,14 @@ from ..layouts import POLAR, STANCE_PARAM, STANCE_STATE
 from ..symbolic import function, sym
 from .tableau import rk8_step
 
-__all__ = ["stance_setup", "stance_chunk", "stance_event", "STEP_SIZE"]
+__all__ = ["stance_setup", "stance_chunk", "stance_event", "STEP_SIZE", "MAX_STEPS"]
 
 #: RK8 step in units of ``1 / omega_ref``, ``omega_ref = sqrt(k/m + 4 theta_dot^2 + g/l0)``.
 STEP_SIZE = 0.1
+#: The most RK8 steps one stance subphase may take: a subphase that has not met its event by
+#: then ends with none (``no_liftoff``). Inside the documented input ranges a subphase takes at
+#: most a few tens of thousands (``MAX_PERIODS`` spring periods at ``STEP_SIZE``).
+MAX_STEPS = 1_000_000
 
 
 def _polar(s):

@@ -88,8 +88,10 @@ static int slipopt_subphase(slipopt_mem* M, const double* q0, double t0, double 
   p[STANCE_PARAM_L0] = par[PARAMS_L0]; p[STANCE_PARAM_G] = par[PARAMS_G];
   p[STANCE_PARAM_F_WIND] = par[PARAMS_F_WIND];
   for (long long steps = 0;; ++steps) {
-    /* the time limit is looked at every TIME_CHECK steps */
+    /* the time limit is looked at every TIME_CHECK steps; MAX_STEPS bounds the loop whatever
+       the step size (a step too small to advance the time would otherwise never end) */
     if (steps % TIME_CHECK == 0 && steps > 0 && !(s[STANCE_STATE_T] < t_end)) return CODE_NONE;
+    if (steps >= MAX_STEPS) return CODE_NONE;
     M->arg[CHUNK_IN_S] = s; M->arg[CHUNK_IN_P] = p; M->res[CHUNK_OUT_S_NEXT] = sn;
     if (stance_chunk1(M->arg, M->res, M->iw, M->w, 0)) { *flag = 1; return CODE_NONE; }
     for (int j = 0; j < STANCE_STATE_SIZE; ++j) s[j] = sn[j];

@@ -11,8 +11,14 @@ The contract every JSON-lines command keeps (``slipopt step``, ``slipopt deadbea
 * input is decoded line by line (a byte that is not UTF-8 is an error on its line); a number
   field takes a JSON number and nothing else; duplicate keys are an error; a line longer than
   ``MAX_LINE_BYTES`` or nested deeper than ``MAX_DEPTH`` is an error;
-* the process exits 0 after answering every line, unless the output itself fails: a write to a
-  closed pipe ends the process quietly (exit 141);
+* input is decoded in time linear in its length (json's own scanner; the nesting is measured
+  on the decoded value), and every number is checked against its documented range
+  (docs/conventions.md, "Input ranges");
+* output goes out in whole lines, written in pieces a pipe takes whole: a Ctrl-C (exit 130)
+  with the reader behind never leaves half a line;
+* the process exits 0 after answering every line, unless the streams fail: a write to a
+  closed pipe ends the process quietly (exit 141), any other read or write error with one line
+  on standard error and exit 2;
 * lines that arrive together are answered together (``Service.answer``: ``slipopt step``
   batches exact steps on flat ground through ``step_batch``), but a line that arrives alone is
   answered at once, within about 50 ms of the time it takes.

@@ -55,7 +55,7 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     from ..control.bounds import Bounds
     from ..control.deadbeat import SOLVER_NAMES
     from ..control.modes import get_mode
-    from ..model import check_finite, check_positive
+    from ..model import check_finite, check_stiffness
 
     if not isinstance(request, dict):
         raise ValueError(f"a request must be a JSON object, got {type(request).__name__}")
@@ -75,11 +75,13 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     if not isinstance(solver, str) or solver not in SOLVER_NAMES:
         raise ValueError(f"unknown solver {excerpt(solver)}; solvers: {', '.join(SOLVER_NAMES)}")
     margin = check_finite("margin", request.get("margin", 0.02))
+    if not 0 <= margin <= params.l0:
+        raise ValueError(f"margin = {margin:g} is outside the documented range [0, l0 = {params.l0:g}] m")
     k = request.get("k")
     if mode == "LLC":
         if k is None:
             raise ValueError("mode LLC needs the leg stiffness k [N/m]")
-        k = check_positive("k", k)
+        k = check_stiffness("k", k, params)
     elif k is not None:
         raise ValueError(f"k is LLC's fixed stiffness; mode {mode} chooses its own")
     apex = Apex.from_dict(request["apex"])

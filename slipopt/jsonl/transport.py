@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import os
 import queue
-import re
 import sys
 import threading
 import time
@@ -20,7 +19,7 @@ from typing import IO, NoReturn
 from ..model import excerpt
 
 __all__ = ["decode_line", "error_line", "Service", "safely", "internal_error", "run_lines",
-           "serve", "quiet_exit", "MAX_LINE_BYTES", "MAX_DEPTH", "MAX_ERROR"]
+           "serve", "quiet_exit", "StreamError", "MAX_LINE_BYTES", "MAX_DEPTH", "MAX_ERROR"]
 
 #: the longest line answered [bytes]; a longer one is an error on its line
 MAX_LINE_BYTES = 1 << 20
@@ -32,8 +31,6 @@ MAX_ERROR = 400
 _GATHER_IDLE = 0.005
 _GATHER_MAX = 0.05
 _GROUP = 4096
-_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
-_BRACKET = re.compile(r"[\[\]{}]")
 
 
 def _no_duplicates(pairs):
@@ -63,18 +60,37 @@ def decode_line(raw) -> object:
         text = raw
         if len(text) > MAX_LINE_BYTES:
             raise ValueError(f"line is longer than {MAX_LINE_BYTES} bytes")
-    depth = deepest = 0
-    for b in _BRACKET.findall(_STRING.sub('""', text)):
-        depth += 1 if b in "[{" else -1
-        deepest = max(deepest, depth)
-    if deepest > MAX_DEPTH:
-        raise ValueError(f"line nests arrays and objects deeper than {MAX_DEPTH} levels")
+    # json's own scanner is linear in the line; the nesting is measured on what it returns
     try:
-        return json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_no_constants)
+        value = json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_no_constants,
+                           parse_int=_integer)
     except json.JSONDecodeError as e:
         raise ValueError(f"not valid JSON: {e}") from None
     except RecursionError:
         raise ValueError(f"line nests arrays and objects deeper than {MAX_DEPTH} levels") from None
+    if _depth(value) > MAX_DEPTH:
+        raise ValueError(f"line nests arrays and objects deeper than {MAX_DEPTH} levels")
+    return value
+
+
+def _integer(digits: str) -> int | float:
+    # an integer too long for int() (Python refuses more than 4300 digits) is a float, infinite
+    # beyond the double range, so that the field that holds it says what is wrong with it
+    return int(digits) if len(digits) <= 300 else float(digits)
+
+
+def _depth(value: object) -> int:
+    """How deeply arrays and objects nest in a decoded JSON value (a scalar: 0), counted
+    without recursion and only up to one level past ``MAX_DEPTH``."""
+    deepest, todo = 0, [(value, 1)]
+    while todo:
+        v, d = todo.pop()
+        if isinstance(v, (list, dict)):
+            deepest = max(deepest, d)
+            if deepest > MAX_DEPTH:
+                return deepest
+            todo.extend((c, d + 1) for c in (v.values() if isinstance(v, dict) else v))
+    return deepest
 
 
 def error_line(message) -> dict:
@@ -145,9 +161,43 @@ def run_lines(lines: Iterable, out: IO[str], service: Service) -> int:
     return n
 
 
+class StreamError(Exception):
+    """The input cannot be read or the output cannot be written (not a bad line: the command
+    ends, with one line saying why)."""
+
+
+#: bytes a pipe takes in one write, whole or not at all (POSIX PIPE_BUF, Linux's value)
+_ATOMIC = 4096
+
+
 def _write(out: IO[str], answers: list) -> None:
-    out.write("".join(json.dumps(a, allow_nan=False) + "\n" for a in answers))
+    text = "".join(json.dumps(a, allow_nan=False) + "\n" for a in answers)
+    try:
+        fd = out.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = None
+    if fd is None:  # an in-memory stream (run_lines in Python)
+        out.write(text)
+        out.flush()
+        return
     out.flush()
+    _write_lines(fd, text.encode("utf-8"))
+
+
+def _write_lines(fd: int, data: bytes) -> None:
+    """Write ``data`` (whole lines) to ``fd`` in pieces of whole lines of at most ``_ATOMIC``
+    bytes where the lines allow: a pipe takes each piece whole or not at all, so an
+    interruption (Ctrl-C with the reader behind) never leaves half a line."""
+    start = 0
+    while start < len(data):
+        end = start + _ATOMIC
+        if end < len(data):
+            cut = data.rfind(b"\n", start, end)
+            end = cut + 1 if cut >= start else data.index(b"\n", end) + 1
+        piece = memoryview(data)[start:end]
+        while piece:  # a piece longer than _ATOMIC (one long line) may go out in parts
+            piece = piece[os.write(fd, piece):]
+        start = end
 
 
 class _Reader(threading.Thread):
@@ -180,11 +230,11 @@ class _Reader(threading.Thread):
 def _gather(lines: queue.Queue):
     """The next group of lines: the first as it comes, then every line that follows within
     ``_GATHER_IDLE`` of the last (at most ``_GATHER_MAX`` after the first); ``None`` at the
-    end. An ``OSError`` of the reader is raised."""
+    end. A read error of the reader is a ``StreamError``."""
     first = lines.get()
-    if first is None or isinstance(first, OSError):
-        if isinstance(first, OSError):
-            raise first
+    if isinstance(first, OSError):
+        raise StreamError(f"cannot read the input: {first.strerror or first}")
+    if first is None:
         return None
     group = [first]
     start = time.monotonic()
@@ -222,6 +272,8 @@ def serve(stream, out: IO[str], service: Service, total: int | None = None,
             _write(out, answers)
         except BrokenPipeError:
             quiet_exit(141)
+        except OSError as e:
+            raise StreamError(f"cannot write the output: {e.strerror or e}") from None
         n += len(group)
         if progress and bar is None and (n >= 1000 or (total or 0) >= 1000):
             bar = _bar(total, service.name, n)

@@ -65,7 +65,7 @@ def apex_map_batch(name: str, apex: ArrayLike, control: ArrayLike, params: Param
     (``geyer``, ``schwind``, ``gravity``, ``momentum``) need ``k_d == k_c``.
     """
     method = get_map(name, **options)
-    apex, control = check_batch(apex, control, params.l0)
+    apex, control = check_batch(apex, control, params)
     n = apex.shape[0]
     yg = column("y_ground", y_ground, n)
     if not method.two_phase:

@@ -51,6 +51,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ..layouts import POLAR
+from ..model import excerpt
 from .base import StanceMap
 from .common import (
     PHASE_BOTTOM,
@@ -119,7 +120,7 @@ class IterativeVS(StanceMap):
     def __init__(self, iterations: int = 10, bottom: str = "consistent", xi_touchdown: str = "bottom",
                  zeroth: str = "start"):
         if not isinstance(iterations, int) or isinstance(iterations, bool) or not 0 <= iterations <= 50:
-            raise ValueError(f"iterations must be an integer in [0, 50], got {iterations!r}")
+            raise ValueError(f"iterations must be an integer in [0, 50], got {excerpt(iterations)}")
         if bottom not in ("quartic", "geyer", "consistent"):
             raise ValueError(f"bottom must be 'quartic', 'geyer' or 'consistent', got {bottom!r}")
         if xi_touchdown not in ("bottom", "printed"):

@@ -6,6 +6,6 @@ through them (``executor``), the whole built once per terrain (``planner.Planner
 robustness (``montecarlo``) and figures (``figures``). ``docs/planning.md`` has the readings
 of the thesis and the measurements."""
 
-from .planner import Planner, parse_state
+from .planner import Planner
 
-__all__ = ["Planner", "parse_state"]
+__all__ = ["Planner"]

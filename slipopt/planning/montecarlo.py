@@ -17,6 +17,10 @@ from .policies import BallPolicies, PolicySet
 __all__ = ["sample_starts", "wilson", "Tally", "run_many"]
 
 
+#: rounds of ``4 n`` draws ``sample_starts`` makes at most
+_MAX_ROUNDS = 1000
+
+
 def sample_starts(order: Order, policies: BallPolicies, n: int, seed: int,
                   world: BallWorld | None = None) -> np.ndarray:
     """``n`` apex states drawn uniformly from the global domain ``D_g``, the union of the
@@ -36,7 +40,9 @@ def sample_starts(order: Order, policies: BallPolicies, n: int, seed: int,
     ordered = np.zeros(policies.size, dtype=bool)
     ordered[order.policy] = True
     out: list[np.ndarray] = []
-    while sum(len(o) for o in out) < n:
+    for _ in range(_MAX_ROUNDS):
+        if sum(len(o) for o in out) >= n:
+            break
         X = APEX.stack(x=rng.uniform(x_lo, x_hi, 4 * n), y=rng.uniform(y_lo, y_hi, 4 * n),
                        vx=rng.uniform(v_lo, v_hi, 4 * n))
         m = policies.domain(X)
@@ -46,6 +52,9 @@ def sample_starts(order: Order, policies: BallPolicies, n: int, seed: int,
             c = APEX.columns(X)
             inside &= np.array([not world.virtual.is_solid(x, y) for x, y in zip(c["x"], c["y"], strict=True)])
         out.append(X[inside])
+    if sum(len(o) for o in out) < n:
+        raise ValueError(f"drew {sum(len(o) for o in out)} of {n} starts in {_MAX_ROUNDS} rounds: "
+                         "the ordered policies' domains are too small a part of their box")
     return np.concatenate(out)[:n]
 
 

@@ -17,19 +17,7 @@ from .executor import BallWorld, Disturbance, Run, run_open_loop, run_reactive
 from .graph import Order, PreparesGraph, plan
 from .policies import BallPolicies, Families
 
-__all__ = ["Planner", "parse_state"]
-
-
-def parse_state(what: str, text: str) -> tuple[float, float, float]:
-    """``"X,Y,VX"`` as three finite floats; ``ValueError`` naming ``what`` otherwise."""
-    parts = str(text).split(",")
-    try:
-        vals = tuple(float(p) for p in parts)
-    except ValueError:
-        vals = ()
-    if len(vals) != 3 or not all(v == v and abs(v) != float("inf") for v in vals):
-        raise ValueError(f"{what} must be three finite numbers X,Y,VX, got {text!r}")
-    return vals
+__all__ = ["Planner"]
 
 
 class Planner:

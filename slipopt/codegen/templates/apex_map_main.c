@@ -3,8 +3,11 @@
    Reads lines of 8 numbers on stdin: x y vx theta_td r_td r_lo k_c k_d
    and prints per line: x_next y_next vx_next valid (flat ground at 0, the generated setup's
    m, l0, g, f_wind). A malformed line prints "line N: error: why" on stderr and
-   "nan nan nan error" on stdout. Written by slipopt codegen; do not edit. */
+   "nan nan nan error" on stdout; a NUL byte makes its line malformed. Written by slipopt
+   codegen; do not edit. */
+#define _POSIX_C_SOURCE 200809L /* getline */
 #include <ctype.h>
+#include <string.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -26,13 +29,15 @@ int main(void) {
   long long lineno = 0;
   int bad = 0;
   double y_ground = 0;
-  while (getline(&line, &cap, stdin) != -1) {
+  ssize_t len;
+  while ((len = getline(&line, &cap, stdin)) != -1) {
     double v[8], next[3], valid = 0;
     const char* p = line;
     const char* why = NULL;
     int k = 0;
     ++lineno;
-    for (;;) {
+    if (strlen(line) != (size_t)len) why = "a NUL byte in the line";
+    while (!why) {
       while (isspace((unsigned char)*p)) ++p;
       if (!*p) break;
       if (k == 8) { why = "too many numbers"; break; }

@@ -3,6 +3,7 @@
    Reads deadbeat problems in the format of ./deadbeat ($in_fields) on stdin, solves each
    `repeat` times (argument 1, default 200) and evaluates the apex map at each answer as often;
    prints the median over the problems of the time per call [us]. Written by slipopt codegen. */
+#define _POSIX_C_SOURCE 200809L /* clock_gettime */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -5,7 +5,9 @@
    (status ok, infeasible or failed; units m, m/s, rad, N/m). A malformed line prints
    "line N: error: why" on stderr and a line of nan fields with status "error" on stdout, so that
    output line i always answers input line i; blank lines are skipped. Exit status 1 if any line
-   was malformed, else 0. Written by slipopt codegen; do not edit. */
+   was malformed, else 0. A NUL byte makes its line malformed (the line is still answered).
+   Written by slipopt codegen; do not edit. */
+#define _POSIX_C_SOURCE 200809L /* getline */
 #include <ctype.h>
 #include <math.h>
 #include <stdio.h>
@@ -41,11 +43,13 @@ int main(void) {
   size_t cap = 0;
   long long lineno = 0;
   int bad = 0;
-  while (getline(&line, &cap, stdin) != -1) {
+  ssize_t len;
+  while ((len = getline(&line, &cap, stdin)) != -1) {
     double v[N_IN], k = 0;
     const char* why = "";
     ++lineno;
-    int n = parse(line, v, &why);
+    /* a NUL inside the line would end it for the parser: the line is malformed, not blank */
+    int n = strlen(line) != (size_t)len ? (why = "a NUL byte in the line", -1) : parse(line, v, &why);
     if (n == 0) continue;
     if (n > 0 && (v[1] <= 0 || v[4] <= 0)) { why = "the apex heights y and y_target must be above the ground (0)"; n = -1; }
     if (n > 0 && N_IN == 7 && !((k = v[6]) > 0)) { why = "the stiffness k must be positive"; n = -1; }

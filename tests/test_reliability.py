@@ -1,0 +1,452 @@
+"""No input can stall, half-write or crash a command: one test per class of failure found by
+hostile input (each failed before its fix), and fuzzing of every command's arguments and of the
+generated programs' input. Every subprocess has a timeout: a stall fails the test, it does not
+hang the suite."""
+
+import io
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from slipopt import Apex, Params
+from slipopt.atomic_write import atomic_path, pending, remove_pending
+from slipopt.exact import batch as exact_batch
+from slipopt.jsonl import DEADBEAT, decode_line, run_lines
+from slipopt.layouts import POLAR
+
+ROOT = Path(__file__).resolve().parents[1]
+GOOD = {"apex": {"x": 0.0, "y": 1.2, "vx": 3.0}, "control": {"theta_td": 0.3, "k_c": 500}}
+DB = {"mode": "LSC", "apex": {"x": 0, "y": 1.2, "vx": 3}, "target": {"x": 1.7, "y": 1.3, "vx": 2.5}}
+LONG = "a" * 300  # a path component longer than any file system takes (255 bytes)
+HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
+
+
+def _cli(*args, input=None, cwd=ROOT, timeout=120, stdout=subprocess.PIPE, stdin=None):
+    return subprocess.run([sys.executable, "-m", "slipopt", *args], input=input, cwd=cwd,
+                          stdout=stdout, stderr=subprocess.PIPE, stdin=stdin, timeout=timeout)
+
+
+def _one_line(p, *words):
+    err = p.stderr.decode()
+    assert p.returncode == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for w in words:
+        assert w in err, err
+
+
+def _answers(lines, service=None):
+    out = io.StringIO()
+    run_lines([json.dumps(x) if not isinstance(x, str) else x for x in lines], out,
+              *([service] if service else []))
+    return [json.loads(s) for s in out.getvalue().splitlines()]
+
+
+def _leftovers(folder: Path) -> list[str]:
+    return [str(p) for p in folder.rglob("*") if p.name.startswith(".slipopt-") or ".tmp" in p.name]
+
+
+# --- 1. a stall; the documented ranges; the same answer alone and in a batch --------------------
+
+def test_a_huge_speed_among_other_lines_is_an_error_not_a_stall(tmp_path):
+    fast = dict(GOOD, apex={"x": 0, "y": 1.2, "vx": 1e300})
+    p = _cli("step", input=(json.dumps(GOOD) + "\n" + json.dumps(fast) + "\n").encode(), timeout=60)
+    out = [json.loads(s) for s in p.stdout.decode().splitlines()]
+    assert [a["status"] for a in out] == ["ok", "error"]
+    assert "apex.vx" in out[1]["error"] and "100 m/s" in out[1]["error"]
+
+
+@pytest.mark.parametrize("line,words", [
+    (dict(GOOD, apex={"x": 0, "y": 1.2, "vx": 1e8}), ("apex.vx", "range")),
+    (dict(GOOD, params={"m": 1e5}), ("m =", "range")),
+    (dict(GOOD, params={"l0": 1e3}), ("l0 =", "range")),
+    (dict(GOOD, params={"g": 1e3}), ("g =", "range")),
+    (dict(GOOD, params={"f_wind": 1e3}), ("f_wind", "range")),
+    (dict(GOOD, control={"theta_td": 0.3, "k_c": 1e7}), ("k_c", "range")),
+    (dict(GOOD, control={"theta_td": 0.3, "k_c": 0.5}), ("k_c", "range")),
+])
+def test_every_step_number_has_its_documented_range(line, words):
+    (ans,) = _answers([line])
+    assert ans["status"] == "error"
+    for w in words:
+        assert w in ans["error"], ans["error"]
+
+
+@pytest.mark.parametrize("line,words", [
+    (dict(DB, bounds={"k": [10, 1e8]}), ("bounds.k_c", "range")),
+    (dict(DB, bounds={"r": [0.5, 2.0]}), ("bounds.r_td", "l0")),
+    (dict(DB, mode="LLC", k=1e9), ("k", "range")),
+    (dict(DB, target={"x": 1.7, "y": 1.3, "vx": 500}), ("target.vx", "range")),
+])
+def test_every_deadbeat_number_has_its_documented_range(line, words):
+    (ans,) = _answers([line], DEADBEAT)
+    assert ans["status"] == "error"
+    for w in words:
+        assert w in ans["error"], ans["error"]
+    assert "np.float64" not in ans["error"]
+
+
+def test_a_line_answers_the_same_alone_and_in_a_batch():
+    # exact steps on flat ground run through step_batch when they arrive together
+    rng = np.random.default_rng(3)
+    lines = [dict(apex={"x": float(rng.uniform(-2, 2)), "y": float(rng.uniform(1.1, 1.5)),
+                        "vx": float(rng.uniform(0.5, 5))},
+                  control={"theta_td": float(rng.uniform(0.0, 0.5)), "k_c": float(rng.uniform(200, 2000))})
+             for _ in range(12)]
+    together = _answers(lines)
+    alone = [_answers([x])[0] for x in lines]
+
+    def flat(d, key=""):
+        if isinstance(d, dict):
+            return {k2: v for k, x in d.items() for k2, v in flat(x, f"{key}.{k}").items()}
+        return {key: d}
+
+    for a, b in zip(alone, together, strict=True):
+        fa, fb = flat(a), flat(b)
+        assert fa.keys() == fb.keys() and a["status"] == b["status"]
+        for k in fa:
+            if isinstance(fa[k], float):
+                assert fb[k] == pytest.approx(fa[k], abs=1e-9, rel=1e-9), k
+            else:
+                assert fb[k] == fa[k], k
+
+
+def test_the_batch_integrator_stops_after_its_step_limit(monkeypatch):
+    """A step too small to advance the time (the leg spinning at 1e200 rad/s) would loop for
+    ever; the loop ends after MAX_STEPS with no event (here 800, for speed)."""
+    monkeypatch.setattr(exact_batch, "MAX_STEPS", 800)
+    q0 = np.zeros((POLAR.size, 1))
+    # theta_dot^2 overflows: the step size is 0 and the time never advances
+    q0[POLAR.theta], q0[POLAR.theta_dot], q0[POLAR.r], q0[POLAR.r_dot] = 0.2, -1e200, 1.0, -1.0
+    code, t, _ = exact_batch._stance(q0, np.zeros(1), np.full(1, 500.0), np.ones(1), 0, Params(),
+                                    np.ones(1, dtype=bool))
+    assert int(code[0]) == 0 and np.isnan(t[0])
+
+
+# --- 2. decoding in linear time ------------------------------------------------------------------
+
+def test_the_worst_line_decodes_in_linear_time():
+    """An unterminated string of escaped quotes took time quadratic in its length (1.5 h for
+    the allowed 1 MiB); it is answered at once now (the 60 s bound only catches a return of
+    the quadratic decoding: the line takes milliseconds)."""
+    code = ("from slipopt.jsonl import decode_line\n"
+            "line = '\"' + '\\\\\"' * ((1 << 20) // 2 - 1)\n"
+            "try:\n    decode_line(line)\nexcept ValueError as e:\n    print(e)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert "not valid JSON" in p.stdout, p.stderr
+
+
+def test_an_integer_of_5000_digits_names_its_field():
+    (ans,) = _answers(['{"apex": {"x": 0, "y": ' + "1" * 5000 + ', "vx": 3}, '
+                       '"control": {"theta_td": 0.3, "k_c": 500}}'])
+    assert ans["status"] == "error" and "apex.y" in ans["error"] and "digits" not in ans["error"]
+    assert decode_line("[" + "7" * 300 + "]") == [int("7" * 300)]  # short integers stay exact
+
+
+# --- 3. whole lines when interrupted with a full pipe --------------------------------------------
+
+def _waiting(fd: int) -> int:
+    """Bytes waiting to be read in the pipe ``fd`` (FIONREAD)."""
+    import fcntl
+    import struct
+    import termios
+
+    return struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0\0\0\0"))[0]
+
+
+def test_ctrl_c_with_the_reader_behind_leaves_only_whole_lines(tmp_path):
+    src = tmp_path / "in.jsonl"
+    src.write_text((json.dumps(dict(GOOD, terrain="steps")) + "\n") * 300)  # 400 KB of answers
+    r, w = os.pipe()
+    p = subprocess.Popen([sys.executable, "-m", "slipopt", "step", "--input", str(src)], cwd=tmp_path,
+                         stdout=w, stderr=subprocess.PIPE)
+    os.close(w)
+    deadline = time.monotonic() + 240  # the first line may wait for a compile
+    while time.monotonic() < deadline and _waiting(r) < 45000:  # the pipe holds 64 KiB
+        time.sleep(0.2)
+    assert _waiting(r) >= 45000, "the output pipe never filled"
+    time.sleep(1)  # the writer is blocked on the full pipe now
+    p.send_signal(signal.SIGINT)
+    chunks = []
+    while True:
+        b = os.read(r, 1 << 16)
+        if not b:
+            break
+        chunks.append(b)
+    os.close(r)
+    assert p.wait(timeout=30) == 130
+    data = b"".join(chunks)
+    assert data and data.endswith(b"\n"), data[-200:]
+    for line in data.splitlines():
+        assert json.loads(line)["status"] in ("ok", "low_apex", "hole")
+
+
+# --- 4. stream and file-system errors: one line, exit 2 ------------------------------------------
+
+_DEV_FULL = Path("/dev/full").exists()
+
+
+@pytest.mark.skipif(not _DEV_FULL, reason="needs /dev/full")
+@pytest.mark.parametrize("args,stdin", [
+    (("step",), json.dumps(GOOD) + "\n"), (("deadbeat",), json.dumps(DB) + "\n"), (("models",), ""),
+    (("plan", "--terrain", "rough", "--start", "0.2,2.2,0", "--goal", "10.6,1.7,0", "--json"), ""),
+    (("demo",), ""),
+])
+def test_an_unwritable_output_is_one_line(tmp_path, args, stdin):
+    with open("/dev/full", "wb") as full:
+        p = _cli(*args, input=stdin.encode(), cwd=tmp_path, stdout=full, timeout=300)
+    _one_line(p, "cannot write", "No space left")
+
+
+def test_a_read_error_and_a_closed_input_are_one_line(tmp_path):
+    if Path("/proc/self/mem").exists():
+        _one_line(_cli("step", "--input", "/proc/self/mem", cwd=tmp_path), "cannot read the input")
+    p = subprocess.run([sys.executable, "-m", "slipopt", "step"], cwd=tmp_path, capture_output=True,
+                       stdin=subprocess.DEVNULL, timeout=60, preexec_fn=lambda: os.close(0))
+    _one_line(p, "standard input", "closed")
+
+
+@pytest.mark.parametrize("args", [
+    ("plan", "--terrain", f"/tmp/{LONG}.toml", "--start", "0.2,2.2,0", "--goal", "10.6,1.7,0"),
+    ("plan", "--terrain", "rough", "--start", "0.2,2.2,0", "--goal", "10.6,1.7,0", "--out", LONG),
+    ("demo", "--terrain", f"{LONG}.toml"), ("demo", "--out", f"{LONG}.png"),
+    ("accuracy", f"{LONG}.toml"), ("accuracy", "table3_1", "--quick", "--out", LONG),
+])
+def test_a_name_too_long_is_one_line(tmp_path, args):
+    p = _cli(*args, cwd=tmp_path, timeout=300)
+    _one_line(p)
+    assert "too long" in p.stderr.decode() and "Traceback" not in p.stderr.decode()
+    assert not _leftovers(tmp_path) and not (tmp_path / "out").exists()
+
+
+def test_a_name_too_long_in_a_json_line_is_an_error_line_not_an_internal_error():
+    (ans,) = _answers([dict(GOOD, terrain=f"/tmp/{LONG}.toml")])
+    assert ans["status"] == "error" and "too long" in ans["error"] and "internal" not in ans["error"]
+
+
+# --- 5. nothing left behind ----------------------------------------------------------------------
+
+def test_the_animation_path_is_checked_before_the_run(tmp_path):
+    p = _cli("plan", "--terrain", "rough", "--start", "0.2,2.2,0", "--goal", "10.6,1.7,0",
+             "--animate", "nodir/run.gif", cwd=tmp_path)
+    _one_line(p, "--animate", "nodir")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_interrupted_writes_are_removed(tmp_path):
+    # what the Ctrl-C handler calls before it exits: every temporary file and folder still open
+    # (an atomic write's file, a compile's folder) is removed
+    with pytest.raises(FileNotFoundError), atomic_path(tmp_path / "fig.png", suffix=".png") as tmp:
+        tmp.write_bytes(b"half a figure")
+        folder = tmp_path / "tmpbuild"
+        folder.mkdir()
+        (folder / "k.c").write_text("int x;")
+        with pending(folder):
+            remove_pending()
+            assert not tmp.exists() and not folder.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unreachable_scheduler_leaves_nothing(tmp_path):
+    p = _cli("accuracy", "table3_1", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", "res",
+             cwd=tmp_path)
+    _one_line(p, "scheduler")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_codegen_names_its_folder_and_keeps_what_it_did_not_write(tmp_path):
+    _one_line(_cli("codegen", "--model", "geyer", "--out", "", cwd=tmp_path), "--out")
+    assert list(tmp_path.iterdir()) == []
+    mine = tmp_path / "robot"
+    mine.mkdir()
+    (mine / "Makefile").write_text("all:\n\techo mine\n")
+    _one_line(_cli("codegen", "--model", "geyer", "--out", "robot", cwd=tmp_path), "Makefile")
+    assert (mine / "Makefile").read_text() == "all:\n\techo mine\n"
+    assert sorted(x.name for x in mine.iterdir()) == ["Makefile"]
+
+
+# --- 6. arguments --------------------------------------------------------------------------------
+
+def test_negative_coordinates_parse_as_written(tmp_path):
+    p = _cli("plan", "--terrain", "rough", "--start", "-0.2,2.2,0", "--goal", "10.6,1.7,0", "--json",
+             "--wind", "-0.01", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr.decode()
+    assert json.loads(p.stdout)["status"] in ("reached", "stuck", "crashed")
+
+
+@pytest.mark.parametrize("args,words", [
+    (("--seed", "-1"), ("--seed", ">= 0")),
+    (("--seed", "x"), ("--seed",)),
+    (("--noise", "5"), ("--noise", "range")),
+    (("--wind", "1e9"), ("--wind", "range")),
+])
+def test_every_argument_error_names_its_flag(tmp_path, args, words):
+    p = _cli("plan", "--terrain", "rough", "--start", "0.2,2.2,0", "--goal", "10.6,1.7,0", *args,
+             cwd=tmp_path)
+    _one_line(p, *words)
+
+
+def test_an_absurd_start_is_refused_with_its_range(tmp_path):
+    p = _cli("plan", "--terrain", "rough", "--start=0.2,1e300,0", "--goal", "10.6,1.7,0", cwd=tmp_path)
+    _one_line(p, "--start", "range")
+    assert "Singular" not in p.stderr.decode()
+
+
+# --- 7. no silent defaults -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("value", [[], 0, False, "", 1.5])
+def test_params_of_the_wrong_type_are_an_error(value):
+    (step_ans,) = _answers([dict(GOOD, params=value)])
+    (db_ans,) = _answers([dict(DB, params=value)], DEADBEAT)
+    for ans in (step_ans, db_ans):
+        assert ans["status"] == "error" and "params" in ans["error"]
+
+
+# --- 8. the generated C --------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    if not HAVE_CC:
+        pytest.skip("gcc and make are needed to build generated C")
+    from slipopt.codegen.standalone import generate
+
+    out = tmp_path_factory.mktemp("lsc")
+    generate("momentum_vs", "LSC", out)
+    return out
+
+
+def test_the_generated_c_compiles_strict_c99_without_a_warning(generated, tmp_path):
+    shutil.copytree(generated, tmp_path / "c", dirs_exist_ok=True)
+    p = subprocess.run(["make", "-s", "-C", str(tmp_path / "c"), "all", "bench",
+                        "CFLAGS=-std=c99 -Wall -Wextra -pedantic -Werror -O1"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+
+
+def test_a_nul_byte_is_an_error_on_its_line(generated, tmp_path):
+    shutil.copytree(generated, tmp_path / "c", dirs_exist_ok=True)
+    subprocess.run(["make", "-s", "-C", str(tmp_path / "c")], check=True, capture_output=True, timeout=600)
+    good = b"0 1.2 3 1.7 1.3 2.5\n"
+    text = good + b"\0\n" + b"0 1.2 3\0 1.7 1.3 2.5\n" + b"\n" + good
+    p = subprocess.run([str(tmp_path / "c" / "deadbeat")], input=text, capture_output=True, timeout=60)
+    status = [line.split()[-1] for line in p.stdout.decode().splitlines()]
+    assert status == [b"ok".decode(), "error", "error", "ok"]
+    assert [e.split(":")[0] for e in p.stderr.decode().splitlines()] == ["line 2", "line 3"]
+    p = subprocess.run([str(tmp_path / "c" / "apex_map")], input=b"0 1.2 3 0.3 1 1 500 500\n\0\n",
+                       capture_output=True, timeout=60)
+    assert [line.split()[-1] for line in p.stdout.decode().splitlines()] == ["1", "error"]
+
+
+def _sanitizers_work(tmp_path) -> bool:
+    src = tmp_path / "t.c"
+    src.write_text("int main(void) { return 0; }\n")
+    p = subprocess.run(["gcc", "-fsanitize=address,undefined", str(src), "-o", str(tmp_path / "t")],
+                       capture_output=True)
+    return p.returncode == 0 and subprocess.run([str(tmp_path / "t")]).returncode == 0
+
+
+def test_random_bytes_into_the_generated_programs_under_sanitizers(generated, tmp_path):
+    if not _sanitizers_work(tmp_path):
+        pytest.skip("the compiler has no working address/undefined sanitizers")
+    shutil.copytree(generated, tmp_path / "c", dirs_exist_ok=True)
+    flags = "CFLAGS=-O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined"
+    subprocess.run(["make", "-s", "-C", str(tmp_path / "c"), flags], check=True, capture_output=True,
+                   timeout=600)
+    rng = random.Random(19)
+    alphabet = b"0123456789 .-+eEnaif\t\r\0x\xff"
+    lines = []
+    for _ in range(300):
+        kind = rng.random()
+        if kind < 0.3:
+            lines.append(bytes(rng.randrange(256) for _ in range(rng.randrange(40))))
+        elif kind < 0.7:
+            lines.append(bytes(rng.choice(alphabet) for _ in range(rng.randrange(60))))
+        else:
+            lines.append(" ".join(f"{rng.uniform(-3, 3):.6g}" for _ in range(rng.choice((5, 6, 7, 8)))).encode())
+    text = b"\n".join(x.replace(b"\n", b" ") for x in lines) + b"\n"
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=0", UBSAN_OPTIONS="print_stacktrace=1")
+    for prog in ("deadbeat", "apex_map"):
+        p = subprocess.run([str(tmp_path / "c" / prog)], input=text, capture_output=True, timeout=300, env=env)
+        assert p.returncode in (0, 1), p.stderr[-2000:]
+        assert b"Sanitizer" not in p.stderr and b"runtime error" not in p.stderr, p.stderr[-2000:]
+        # one answer per line that is not blank (a line of blanks only is skipped)
+        answered = sum(1 for x in text.split(b"\n")[:-1] if x.strip(b" \t\r\v\f") or b"\0" in x)
+        assert len(p.stdout.splitlines()) == answered
+
+
+# --- 9. messages ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("terrain,words", [("", ("empty",)), ("/dev/null", ("not a regular file",))])
+def test_terrain_names_are_described_as_what_they_are(terrain, words):
+    (ans,) = _answers([dict(GOOD, terrain=terrain)])
+    assert ans["status"] == "error" and "folder" not in ans["error"]
+    for w in words:
+        assert w in ans["error"]
+
+
+def test_an_option_s_error_shows_only_an_excerpt_of_the_value():
+    (ans,) = _answers([dict(GOOD, model="schwind", iterations=[1] * 100)])
+    assert ans["status"] == "error" and "iterations" in ans["error"] and len(ans["error"]) < 150
+
+
+def test_an_apex_below_the_ground_is_an_error_in_both_commands():
+    under = {"x": 0, "y": -0.5, "vx": 3}
+    (s,) = _answers([dict(GOOD, apex=under)])
+    (d,) = _answers([dict(DB, apex=under)], DEADBEAT)
+    assert s["status"] == d["status"] == "error"
+    assert "apex" in d["error"] and "ground" in d["error"]
+
+
+# --- 10, 11. CI as a newcomer; the README's commands from any folder -----------------------------
+
+def test_ci_runs_the_readme_command_in_a_fresh_virtual_environment():
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "python3 -m venv" in ci and "pip install -e '.[test]' && python -m pytest -q" in ci
+
+
+def test_the_readme_s_example_input_is_found_from_any_folder(tmp_path):
+    p = _cli("step", "--input", "examples/requests.jsonl", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr.decode()
+    want = sum(1 for x in (ROOT / "examples" / "requests.jsonl").read_text().splitlines() if x.strip())
+    assert len(p.stdout.decode().splitlines()) == want
+
+
+# --- fuzzing every command's arguments -----------------------------------------------------------
+
+_WORDS = ["--terrain", "--start", "--goal", "--out", "--json", "--animate", "--seed", "--noise", "--wind",
+          "--sensed", "--open-loop", "--model", "--mode", "--params", "--bounds", "--quick", "--workers",
+          "--force", "--input", "--scheduler", "rough", "steps", "table3_1", "geyer", "LSC", "-1",
+          "0.2,2.2,0", "10.6,1.7,0", "-0.2,2,0", "1e300", "nan", "", "x.gif", "o.png", "nodir/x", "{}", "[]",
+          '{"m": -1}', LONG, "/dev/null", "\u00e9", "--", "-"]
+_COMMANDS = ["plan", "codegen", "accuracy", "demo", "step", "deadbeat"]
+
+
+@settings(max_examples=36, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(command=st.sampled_from(_COMMANDS), words=st.lists(st.sampled_from(_WORDS), max_size=6))
+def test_any_argument_vector_is_one_line_and_exit_2_or_success(tmp_path_factory, command, words):
+    cwd = tmp_path_factory.mktemp("fuzz")
+    p = _cli(command, *words, cwd=cwd, input=b"", timeout=120)
+    err = p.stderr.decode(errors="replace")
+    assert "Traceback" not in err, err
+    assert p.returncode in (0, 2), (p.returncode, err)
+    if p.returncode == 2:
+        assert err.count("\n") == 1, err
+    assert not _leftovers(cwd), _leftovers(cwd)
+
+
+def test_an_apex_is_a_valid_start_of_the_ranges():
+    # the ranges are wide enough for every shipped scenario and the README's examples
+    Apex(-0.2, 2.2, 0.0)
+    Apex(0.0, 1e9, 100.0)
+    with pytest.raises(ValueError, match="range"):
+        Apex(0.0, 1.0, 100.5)
