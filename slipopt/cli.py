@@ -391,24 +391,17 @@ def _cmd_plan(args) -> int:
 
 # --- the command line ---------------------------------------------------------------------
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {v}")
-    return v
+def _whole(low: int):
+    """An argparse type: a whole number of at least ``low``."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number of at least {low}, got {text!r}") from None
+        if v < low:
+            raise argparse.ArgumentTypeError(f"must be a whole number of at least {low}, got {v}")
+        return v
+    return parse
 
 
 class _Parser(argparse.ArgumentParser):
@@ -438,7 +431,7 @@ def _parser() -> argparse.ArgumentParser:
                                  "or a .toml path")
     p.add_argument("--quick", action="store_true", help="run the study's _quick variant")
     p.add_argument("--out", help="results folder (default out/accuracy/NAME)")
-    p.add_argument("--workers", type=_positive_int, default=1,
+    p.add_argument("--workers", type=_whole(1), default=1,
                    help="local worker processes, at least 1 (default 1)")
     p.add_argument("--scheduler", help="address of a Dask scheduler to run the chunks on")
     p.add_argument("--force", action="store_true",
@@ -463,7 +456,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="replay the controls planned for the ideal model instead of reacting")
     p.add_argument("--noise", type=float, default=0.0,
                    help="std of the apex measurement noise [m, m, m/s] (default 0)")
-    p.add_argument("--seed", type=_seed, default=0, help="seed of the noise, a whole number >= 0 (default 0)")
+    p.add_argument("--seed", type=_whole(0), default=0, help="seed of the noise, a whole number >= 0 (default 0)")
     p.add_argument("--out", default="out/plan", help="folder of the figure (default out/plan)")
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
     p.add_argument("--animate", help="also write an animation of the run to FILE.gif")

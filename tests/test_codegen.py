@@ -50,16 +50,6 @@ def _python(mode, model, apex, target, k=None):
     return r
 
 
-@pytest.fixture(scope="module")
-def lsc(tmp_path_factory):
-    if not HAVE_CC:
-        pytest.skip("gcc and make are needed to build generated C")
-    out = tmp_path_factory.mktemp("lsc")
-    generate("momentum_vs", "LSC", out)
-    subprocess.run(["make", "-s", "-j2", "-C", str(out)], check=True, capture_output=True)
-    return out
-
-
 def _run(program, text):
     return subprocess.run([str(program)], input=text, capture_output=True, text=True, timeout=60)
 

@@ -29,7 +29,6 @@ ROOT = Path(__file__).resolve().parents[1]
 GOOD = {"apex": {"x": 0.0, "y": 1.2, "vx": 3.0}, "control": {"theta_td": 0.3, "k_c": 500}}
 DB = {"mode": "LSC", "apex": {"x": 0, "y": 1.2, "vx": 3}, "target": {"x": 1.7, "y": 1.3, "vx": 2.5}}
 LONG = "a" * 300  # a path component longer than any file system takes (255 bytes)
-HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 
 
 def _cli(*args, input=None, cwd=ROOT, timeout=120, stdout=subprocess.PIPE, stdin=None):
@@ -285,7 +284,7 @@ def test_negative_coordinates_parse_as_written(tmp_path):
 
 
 @pytest.mark.parametrize("args,words", [
-    (("--seed", "-1"), ("--seed", ">= 0")),
+    (("--seed", "-1"), ("--seed", "at least 0")),
     (("--seed", "x"), ("--seed",)),
     (("--noise", "5"), ("--noise", "range")),
     (("--wind", "1e9"), ("--wind", "range")),
@@ -314,35 +313,29 @@ def test_params_of_the_wrong_type_are_an_error(value):
 
 # --- 8. the generated C --------------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def generated(tmp_path_factory):
-    if not HAVE_CC:
-        pytest.skip("gcc and make are needed to build generated C")
-    from slipopt.codegen.standalone import generate
-
-    out = tmp_path_factory.mktemp("lsc")
-    generate("momentum_vs", "LSC", out)
-    return out
+def _fresh_copy(lsc: Path, to: Path) -> Path:
+    """The generated folder without its build products: to be built with other flags."""
+    shutil.copytree(lsc, to)
+    subprocess.run(["make", "-s", "-C", str(to), "clean"], check=True, capture_output=True)
+    return to
 
 
-def test_the_generated_c_compiles_strict_c99_without_a_warning(generated, tmp_path):
-    shutil.copytree(generated, tmp_path / "c", dirs_exist_ok=True)
-    p = subprocess.run(["make", "-s", "-C", str(tmp_path / "c"), "all", "bench",
+def test_the_generated_c_compiles_strict_c99_without_a_warning(lsc, tmp_path):
+    c = _fresh_copy(lsc, tmp_path / "c")
+    p = subprocess.run(["make", "-s", "-C", str(c), "all", "bench",
                         "CFLAGS=-std=c99 -Wall -Wextra -pedantic -Werror -O1"],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
 
 
-def test_a_nul_byte_is_an_error_on_its_line(generated, tmp_path):
-    shutil.copytree(generated, tmp_path / "c", dirs_exist_ok=True)
-    subprocess.run(["make", "-s", "-C", str(tmp_path / "c")], check=True, capture_output=True, timeout=600)
+def test_a_nul_byte_is_an_error_on_its_line(lsc):
     good = b"0 1.2 3 1.7 1.3 2.5\n"
     text = good + b"\0\n" + b"0 1.2 3\0 1.7 1.3 2.5\n" + b"\n" + good
-    p = subprocess.run([str(tmp_path / "c" / "deadbeat")], input=text, capture_output=True, timeout=60)
+    p = subprocess.run([str(lsc / "deadbeat")], input=text, capture_output=True, timeout=60)
     status = [line.split()[-1] for line in p.stdout.decode().splitlines()]
     assert status == [b"ok".decode(), "error", "error", "ok"]
     assert [e.split(":")[0] for e in p.stderr.decode().splitlines()] == ["line 2", "line 3"]
-    p = subprocess.run([str(tmp_path / "c" / "apex_map")], input=b"0 1.2 3 0.3 1 1 500 500\n\0\n",
+    p = subprocess.run([str(lsc / "apex_map")], input=b"0 1.2 3 0.3 1 1 500 500\n\0\n",
                        capture_output=True, timeout=60)
     assert [line.split()[-1] for line in p.stdout.decode().splitlines()] == ["1", "error"]
 
@@ -355,13 +348,12 @@ def _sanitizers_work(tmp_path) -> bool:
     return p.returncode == 0 and subprocess.run([str(tmp_path / "t")]).returncode == 0
 
 
-def test_random_bytes_into_the_generated_programs_under_sanitizers(generated, tmp_path):
+def test_random_bytes_into_the_generated_programs_under_sanitizers(lsc, tmp_path):
     if not _sanitizers_work(tmp_path):
         pytest.skip("the compiler has no working address/undefined sanitizers")
-    shutil.copytree(generated, tmp_path / "c", dirs_exist_ok=True)
+    c = _fresh_copy(lsc, tmp_path / "c")
     flags = "CFLAGS=-O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined"
-    subprocess.run(["make", "-s", "-C", str(tmp_path / "c"), flags], check=True, capture_output=True,
-                   timeout=600)
+    subprocess.run(["make", "-s", "-C", str(c), flags], check=True, capture_output=True, timeout=600)
     rng = random.Random(19)
     alphabet = b"0123456789 .-+eEnaif\t\r\0x\xff"
     lines = []
@@ -376,7 +368,7 @@ def test_random_bytes_into_the_generated_programs_under_sanitizers(generated, tm
     text = b"\n".join(x.replace(b"\n", b" ") for x in lines) + b"\n"
     env = dict(os.environ, ASAN_OPTIONS="detect_leaks=0", UBSAN_OPTIONS="print_stacktrace=1")
     for prog in ("deadbeat", "apex_map"):
-        p = subprocess.run([str(tmp_path / "c" / prog)], input=text, capture_output=True, timeout=300, env=env)
+        p = subprocess.run([str(c / prog)], input=text, capture_output=True, timeout=300, env=env)
         assert p.returncode in (0, 1), p.stderr[-2000:]
         assert b"Sanitizer" not in p.stderr and b"runtime error" not in p.stderr, p.stderr[-2000:]
         # one answer per line that is not blank (a line of blanks only is skipped)
