@@ -307,3 +307,25 @@ def test_nested_and_nlp_pose_the_same_problem_for_a_heavier_body(mode):
     assert nested.status == nlp.status == "ok"
     np.testing.assert_allclose(nested.control.as_list(), nlp.control.as_list(), rtol=1e-6)
     assert Deadbeat(mode, "momentum_vs", params).k_nom == 2 * Deadbeat(mode, "momentum_vs").k_nom
+
+
+def test_the_exact_controller_s_ok_is_confirmed_by_the_exact_simulator(monkeypatch):
+    """An ok of the exact-dynamics controller holds on the exact simulator (here to 1e-9, on
+    flat ground and on the stairs); and a control the simulator does not confirm is retried cold
+    and then reported failed, never ok (the verification is made to refuse it here)."""
+    ctrl = Deadbeat("LSC", "exact")
+    for terrain in (None, "stairs"):
+        res = ctrl.make_step(A, Apex(1.7, 1.3, 2.5), terrain=terrain)
+        assert res.status == "ok"
+        flown = step(A, res.control, Params(), Terrain.load(terrain))
+        assert np.max(np.abs(np.array(flown.apex.as_list()) - [1.7, 1.3, 2.5])) <= 1e-9
+    calls = []
+
+    def refuse(self, apex, control, terrain, segment, target):
+        calls.append(control)
+        return 0.2
+
+    monkeypatch.setattr(Deadbeat, "_exact_miss", refuse)
+    res = ctrl.make_step(A, Apex(1.7, 1.3, 2.5))
+    assert res.status == "failed" and "misses the target" in res.message
+    assert len(calls) == 2  # the warm answer, then the cold one

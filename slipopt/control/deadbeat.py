@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -58,12 +58,16 @@ from .modes import DB_PARAM, energy_change, get_mode
 from .nlp import NLP
 from .problem import EXACT_STEPS, exact_problem, map_problem
 
-__all__ = ["Deadbeat", "DeadbeatResult", "TOL", "STATIONARY", "SOLVER_NAMES", "EXACT_GUIDE"]
+__all__ = ["Deadbeat", "DeadbeatResult", "TOL", "STATIONARY", "SOLVER_NAMES", "EXACT_GUIDE",
+           "EXACT_VERIFY"]
 
 #: the solvers a controller takes
 SOLVER_NAMES = ("auto", "gauss_newton", "ipopt", "sqpmethod")
 #: the map whose solution starts the exact-dynamics controller
 EXACT_GUIDE = "momentum_vs"
+#: how close the exact simulator must land to the target before the exact controller says
+#: ``ok`` [m, m/s] (its solutions reach targets to about 1e-12; the simulators agree to 1e-11)
+EXACT_VERIFY = 1e-7
 _RANK = {"ok": 0, "infeasible": 1, "failed": 2}
 _MIRROR = "the target's speed points the other way: no step of this hop reaches it"
 
@@ -288,7 +292,53 @@ class Deadbeat:
                   guess: np.ndarray | None = None) -> DeadbeatResult:
         """The control from ``apex`` to ``target`` (module docstring). ``k`` is LLC's fixed
         stiffness [N/m]; ``terrain`` a ``Terrain``, a name, a path or None (flat at 0);
-        ``guess`` a starting point for the free controls (``Mode.layout``)."""
+        ``guess`` a starting point for the free controls (``Mode.layout``).
+
+        The exact-dynamics controller's ``ok`` is a promise about the exact SLIP: before it is
+        returned, the exact simulator flies the control (one step of ``exact.batch.step_batch``
+        on the ground of the toe's segment, about 0.1 ms) and must land within ``EXACT_VERIFY``
+        of the target. An ``ok`` that does not is solved again from a cold
+        start (the grid, no warm start, no guess); one that still does not is ``failed``."""
+        t0 = time.perf_counter()
+        res = self._make_step(apex, target, k, terrain, guess)
+        if self._guide is None or res.status != "ok" or res.control is None:
+            return res
+        terr = Terrain.load(terrain)
+        miss = self._exact_miss(apex, res.control, terr, res.segment, target)
+        if miss <= EXACT_VERIFY:
+            return res
+        self.forget()
+        cold = self._make_step(apex, target, k, terr, None)
+        if cold.status == "ok" and cold.control is not None:
+            miss = self._exact_miss(apex, cold.control, terr, cold.segment, target)
+            if miss <= EXACT_VERIFY:
+                return replace(cold, iterations=res.iterations + cold.iterations,
+                               solve_time_s=time.perf_counter() - t0)
+        self.forget()  # a control the simulator does not confirm starts no later solve
+        return replace(res, status="failed", iterations=res.iterations + cold.iterations,
+                       solve_time_s=time.perf_counter() - t0,
+                       message=f"the exact simulator misses the target by {miss:.3g} with the "
+                               "solution's control (the solve converged to a stance the SLIP does "
+                               "not take): not ok")
+
+    def _exact_miss(self, apex: Apex, control: Control, terrain: Terrain, segment: int | None,
+                    target: Apex) -> float:
+        """How far the exact simulator lands from ``target`` with ``control`` (the largest of
+        ``|dx|, |dy|, |dvx|`` [m, m/s]; inf without an apex, or with the toe off ``segment``):
+        one event-driven step of the batch simulator on the ground of the segment the toe lands
+        on (the flight against the terrain's walls is checked by ``_flight_blocked``)."""
+        from ..exact.batch import step_batch
+
+        seg = terrain.segments[segment if segment is not None else 0]
+        br = step_batch(np.array([apex.as_list()]), np.array([control.as_list()]), self.params,
+                        y_ground=seg.height, clearance=-np.inf)
+        if not (br.ok[0] or br.statuses()[0] is Status.LOW_APEX) or not seg.x0 <= br.x_toe[0] < seg.x1:
+            return math.inf
+        return float(np.max(np.abs(br.apex[0] - np.array(target.as_list()))))
+
+    def _make_step(self, apex: Apex, target: Apex, k: float | None,
+                   terrain: Terrain | str | list[Any] | None,
+                   guess: np.ndarray | None) -> DeadbeatResult:
         t0 = time.perf_counter()
         if not isinstance(apex, Apex) or not isinstance(target, Apex):
             raise ValueError("apex and target must be Apex states")
