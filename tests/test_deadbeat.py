@@ -329,3 +329,53 @@ def test_the_exact_controller_s_ok_is_confirmed_by_the_exact_simulator(monkeypat
     res = ctrl.make_step(A, Apex(1.7, 1.3, 2.5))
     assert res.status == "failed" and "misses the target" in res.message
     assert len(calls) == 2  # the warm answer, then the cold one
+
+
+def test_the_same_requests_get_the_same_answers_in_any_order():
+    """Warm starts are a speed-up only: a file of deadbeat requests (reachable targets made by
+    the map from known controls, unreachable ones, targets on the stairs) answered in order and
+    shuffled gives the same status for every request, and the same control to 1e-8 relative where
+    the solution is unique (all but an ok of the free mode's least effort)."""
+    rng = np.random.default_rng(11)
+    lines = []
+    for i in range(48):
+        mode = ("LLC", "LSC", "TPSC", "free")[i % 4]
+        a = Apex(0.0, float(rng.uniform(1.1, 1.4)), float(rng.uniform(1.5, 4.0)))
+        k = float(rng.uniform(300, 1500))
+        # LLC with both legs at l0 has a curve of solutions (no energy to change: any equal
+        # shortening of both legs keeps it); an energy change makes its solution unique
+        legs = (float(rng.uniform(0.9, 0.97)), float(rng.uniform(0.9, 0.97))) if mode == "LLC" else (1.0, 1.0)
+        u = Control(float(rng.uniform(0.1, 0.4)), *legs, k, k * float(rng.uniform(0.8, 1.25))
+                    if mode in ("TPSC", "free") else k)
+        t = map_step("momentum_vs", a, u, clearance=0.0).apex
+        if i % 5 == 3:
+            t = Apex(t.x + 3.0, t.y, t.vx)  # out of reach
+        line = {"mode": mode, "apex": a.as_dict(), "target": t.as_dict()}
+        if mode == "LLC":
+            line["k"] = k
+        if i % 6 == 5:
+            line["terrain"] = "stairs"
+        lines.append(json.dumps(line))
+
+    def answers(order):
+        out = io.StringIO()
+        run_lines([lines[i] for i in order], out, DEADBEAT)
+        got = [json.loads(s) for s in out.getvalue().splitlines()]
+        return {i: g for i, g in zip(order, got, strict=True)}
+
+    lines_mode = [json.loads(x)["mode"] for x in lines]
+    first = answers(list(range(len(lines))))
+    shuffled = answers(list(rng.permutation(len(lines))))
+    differ = []
+    for i in range(len(lines)):
+        a, b = first[i], shuffled[i]
+        if a["status"] != b["status"]:
+            differ.append((i, a["status"], b["status"]))
+        elif (a["control"] is not None and (lines_mode[i] != "free" or a["status"] != "ok")
+              and not np.allclose(list(b["control"].values()), list(a["control"].values()),
+                                  rtol=1e-8, atol=1e-10)):
+            # (the free mode's least effort can have several local minima, so an ok control
+            # need not be unique; an answer that is not ok is the cold one, the same always)
+            differ.append((i, a["control"], b["control"]))
+    assert not differ, differ
+    assert {a["status"] for a in first.values()} >= {"ok", "infeasible"}

@@ -521,19 +521,30 @@ class Deadbeat:
         """One candidate's solve; with ``fallback`` False the auto solver's IPOPT finish
         (``_finish``) is left to the caller."""
         p = self._p(apex, target, k, c.height)
-        if self._guide is not None:
+        if self._guide is not None:  # tries its warm starts first, then solves cold itself
             sol = self._solve_exact(apex, target, k, c, p, guess)
         else:
             starts = [s for s in (guess, self._last) if s is not None]
-            if self.mode.name == "free":
-                return self._solve_free(p, starts, c)
-            kind = "gauss_newton" if self.solver == "auto" else self.solver
-            if kind == "gauss_newton":
-                sol = self._gauss_newton(p, starts, c)
-            else:
-                return self._solve_nlp(kind, p, starts, c)
+            sol = self._solve_map(p, starts, c)
+            if starts and sol.status != "ok":
+                # a warm start is a speed-up only: an answer that is not ok is the cold one, so
+                # that it does not depend on what was solved before
+                cold = self._solve_map(p, [], c)
+                cold.iterations += sol.iterations
+                sol = cold
+            if self.mode.name == "free" or self.solver not in ("auto", "gauss_newton"):
+                return sol  # the least effort, or an explicit NLP solver's answer: final
         sol.extra["p"] = p
         return self._finish(sol, c) if fallback and self._needs_nlp(sol) else sol
+
+    def _solve_map(self, p: np.ndarray, starts: list[np.ndarray], c: _Candidate) -> _Solution:
+        """One solve on a stance map by the controller's solver, from ``starts`` and the grid."""
+        if self.mode.name == "free":
+            return self._solve_free(p, starts, c)
+        kind = "gauss_newton" if self.solver == "auto" else self.solver
+        if kind == "gauss_newton":
+            return self._gauss_newton(p, starts, c)
+        return self._solve_nlp(kind, p, starts, c)
 
     def _needs_nlp(self, sol: _Solution) -> bool:
         """Whether the auto solver hands ``sol`` on to IPOPT: a violated constraint (only the
