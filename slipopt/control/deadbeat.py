@@ -334,7 +334,8 @@ class Deadbeat:
                         y_ground=seg.height, clearance=-np.inf)
         if not (br.ok[0] or br.statuses()[0] is Status.LOW_APEX) or not seg.x0 <= br.x_toe[0] < seg.x1:
             return math.inf
-        return float(np.max(np.abs(br.apex[0] - np.array(target.as_list()))))
+        got = br.apex.reshape(APEX.size)  # the one row
+        return float(np.max(np.abs(got - np.array(target.as_list()))))
 
     def _make_step(self, apex: Apex, target: Apex, k: float | None,
                    terrain: Terrain | str | list[Any] | None,
