@@ -299,3 +299,14 @@ def test_the_reference_conserves_energy_to_its_documented_tolerance(apex, u):
     r = step(apex, u)
     assert r.ok
     assert apex_energy(r.apex, Params()) == pytest.approx(apex_energy(apex, Params()), abs=1e-9)
+
+
+def test_positive_means_above_zero():
+    # the boundary of every "must be positive" field (the ranges of Params sit inside it, so it
+    # is tested where it stands alone: a stiffness of the free mode's effort, a cell length)
+    from slipopt.model import check_positive
+
+    assert check_positive("k_nom", 1e-300) == 1e-300
+    for bad in (0.0, -0.0, -1e-300):
+        with pytest.raises(ValueError, match="k_nom must be positive"):
+            check_positive("k_nom", bad)
