@@ -379,3 +379,24 @@ def test_the_same_requests_get_the_same_answers_in_any_order():
             differ.append((i, a["control"], b["control"]))
     assert not differ, differ
     assert {a["status"] for a in first.values()} >= {"ok", "infeasible"}
+
+
+def test_llc_says_infeasible_only_after_a_second_solver():
+    """Targets the momentum_vs map makes from known LLC controls inside U (legs 0.82 to 0.99
+    l0): projected Gauss-Newton stopped with a leg on a bound on 2 of these 53 and answered
+    infeasible; the default now hands such an answer to IPOPT, which reaches every one."""
+    rng = np.random.default_rng(5)
+    ctrl = Deadbeat("LLC", "momentum_vs")
+    n = 0
+    for _ in range(75):
+        a = Apex(0.0, float(rng.uniform(1.1, 1.4)), float(rng.uniform(1.5, 4.5)))
+        k = float(rng.uniform(300, 2500))
+        u = Control(float(rng.uniform(0.05, 0.45)), float(rng.uniform(0.82, 0.99)),
+                    float(rng.uniform(0.82, 0.99)), k, k)
+        r = map_step("momentum_vs", a, u, clearance=0.0)
+        if not r.ok:
+            continue
+        n += 1
+        res = ctrl.make_step(a, r.apex, k=k)
+        assert res.status == "ok" and res.residual <= 1e-9, (a, u, res)
+    assert n == 53

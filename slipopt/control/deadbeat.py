@@ -550,12 +550,14 @@ class Deadbeat:
     def _needs_nlp(self, sol: _Solution) -> bool:
         """Whether the auto solver hands ``sol`` on to IPOPT: a violated constraint (only the
         NLP holds TPSC's k_d and the toe's segment), a least-squares minimum Gauss-Newton
-        approaches only linearly (a large residual), or an exact solve short of its target."""
+        approaches only linearly (a large residual), an exact solve short of its target, or an
+        ``infeasible`` answer: projected Gauss-Newton can stop with a control on a bound short
+        of a target the bounds allow, so ``infeasible`` is said only after a second solver."""
         if self.solver != "auto" or self.mode.name == "free" or "p" not in sol.extra:
             return False
         if self._guide is not None:
             return sol.status != "ok"
-        return sol.status == "failed" or (sol.status != "ok" and sol.violates)
+        return sol.status in ("failed", "infeasible") or (sol.status != "ok" and sol.violates)
 
     def _finish(self, sol: _Solution, c: _Candidate) -> _Solution:
         """IPOPT from ``sol``; the better of the two."""
