@@ -300,10 +300,10 @@ class Deadbeat:
         of the target. An ``ok`` that does not is solved again from a cold
         start (the grid, no warm start, no guess); one that still does not is ``failed``."""
         t0 = time.perf_counter()
-        res = self._make_step(apex, target, k, terrain, guess)
+        terr = Terrain.load(terrain)
+        res = self._make_step(apex, target, k, terr, guess)
         if self._guide is None or res.status != "ok" or res.control is None:
             return res
-        terr = Terrain.load(terrain)
         miss = self._exact_miss(apex, res.control, terr, res.segment, target)
         if miss <= EXACT_VERIFY:
             return res
@@ -337,8 +337,7 @@ class Deadbeat:
         got = br.apex.reshape(APEX.size)  # the one row
         return float(np.max(np.abs(got - np.array(target.as_list()))))
 
-    def _make_step(self, apex: Apex, target: Apex, k: float | None,
-                   terrain: Terrain | str | list[Any] | None,
+    def _make_step(self, apex: Apex, target: Apex, k: float | None, terrain: Terrain,
                    guess: np.ndarray | None) -> DeadbeatResult:
         t0 = time.perf_counter()
         if not isinstance(apex, Apex) or not isinstance(target, Apex):
@@ -349,7 +348,6 @@ class Deadbeat:
             k = check_stiffness("k", k, self.params)
         elif k is not None:
             raise ValueError(f"k is LLC's fixed stiffness; mode {self.mode.name} chooses its own")
-        terrain = Terrain.load(terrain)
         under = terrain.height_at(apex.x)
         if apex.y <= under:  # bad input, as for a step (slipopt step answers it with an error)
             raise ValueError(f"apex.y = {apex.y:g} is at or below the ground at x = {apex.x:g} "
