@@ -487,9 +487,9 @@ def main(argv=None) -> int:
     except OSError as e:  # a stream or file the system refuses: one line, nothing flushed after
         from .model import excerpt_path
 
-        where = f" {excerpt_path(e.filename)}" if e.filename else " the output"
+        what = f"use {excerpt_path(e.filename)}" if e.filename else "write the output"
         _remove_temporary()
-        _say(f"slipopt {args.command}: cannot write{where}: {e.strerror or e}")
+        _say(f"slipopt {args.command}: cannot {what}: {e.strerror or e}")
         quiet_exit(2)
     finally:
         # done: a Ctrl-C from now on must not kill the interpreter while it shuts down

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layouts import CONTROL
-from ..model import STIFFNESS_RANGE, Params, check_fields, check_finite, excerpt
+from ..model import Params, check_fields, check_finite, check_stiffness, excerpt
 
 __all__ = ["Bounds", "DEFAULT_THETA", "DEFAULT_LEG", "DEFAULT_STIFFNESS", "NOMINAL_STIFFNESS",
            "nominal_stiffness"]
@@ -90,16 +90,14 @@ class Bounds:
     def check_against(self, params: Params) -> None:
         """``ValueError`` unless every interval lies in the documented range of its control for
         ``params`` (legs up to ``l0``, stiffnesses in ``STIFFNESS_RANGE`` per kg)."""
-        k_lo, k_hi = (params.m * v for v in STIFFNESS_RANGE)
         for f in CONTROL.fields:
             a, z = self.lo[getattr(CONTROL, f)], self.hi[getattr(CONTROL, f)]
             if f in ("r_td", "r_lo") and z > params.l0:
                 raise ValueError(f"bounds.{f} = [{a:g}, {z:g}] reaches above the leg rest length "
                                  f"l0 = {params.l0:g}")
-            if f in ("k_c", "k_d") and not (k_lo < a and z <= k_hi):
-                raise ValueError(f"bounds.{f} = [{a:g}, {z:g}] is outside the documented range "
-                                 f"({k_lo:g}, {k_hi:g}] N/m ({STIFFNESS_RANGE[0]:g} to "
-                                 f"{STIFFNESS_RANGE[1]:g} N/m per kg)")
+            if f in ("k_c", "k_d"):  # both ends inside the range every stiffness has
+                check_stiffness(f"bounds.{f} low", a, params)
+                check_stiffness(f"bounds.{f} high", z, params)
 
     def as_dict(self) -> dict[str, list[float]]:
         return {f: [float(self.lo[i]), float(self.hi[i])] for i, f in enumerate(CONTROL.fields)}
