@@ -32,6 +32,8 @@ from slipopt.control.modes import MODES
 TERRAINS = (None, "stairs", "steps")
 MODELS = ("exact", "momentum_vs", "gravity_vs")
 MARGIN = 0.02
+#: the controller's default margin of the toe inside its segment [m] (``Deadbeat(margin=...)``)
+TOE_MARGIN = 0.02
 
 
 def _inside(rng, lo, hi):
@@ -67,6 +69,16 @@ def _guess(mode: str, u: Control, l0: float = 1.0) -> np.ndarray:
     return np.array(u.as_list())
 
 
+def _toe_clear(terrain: Terrain, x_toe: float) -> bool:
+    """Whether the toe lands twice the controller's margin inside its segment (the controller
+    keeps it ``margin`` inside: a known control closer to an edge is not one it may use)."""
+    i = terrain.segment_index(x_toe)
+    if i is None:
+        return False
+    seg = terrain.segments[i]
+    return seg.x0 + 2 * TOE_MARGIN <= x_toe <= seg.x1 - 2 * TOE_MARGIN
+
+
 def make_targets(mode: str, n: int, rng, params: Params):
     bounds = Deadbeat(mode, "momentum_vs", params).bounds
     out = []
@@ -86,11 +98,13 @@ def make_targets(mode: str, n: int, rng, params: Params):
             continue
         if not r.ok or r.apex.vx <= 0.2:
             continue
+        if terrain is not None and not _toe_clear(Terrain.load(terrain), r.x_toe):
+            continue
         out.append((apex, r.apex, u, terrain))
     return out
 
 
-def run(mode: str, model: str, targets, unreachable, rng, params: Params) -> dict:
+def run(mode: str, model: str, targets, unreachable, rng, params: Params, show: bool = False) -> dict:
     ctrl = Deadbeat(mode, model, params)
     order = rng.permutation(len(targets))
     st: dict[str, int] = {}
@@ -114,10 +128,18 @@ def run(mode: str, model: str, targets, unreachable, rng, params: Params) -> dic
         if res.status == "infeasible":
             if model == "exact":  # the known control is in U and reaches the target exactly
                 false_inf += 1
+                wrong = True
             else:
                 fresh = Deadbeat(mode, model, params).make_step(apex, target, k=k, terrain=terrain,
                                                                 guess=_guess(mode, u))
-                false_inf += fresh.status == "ok"
+                wrong = fresh.status == "ok"
+                false_inf += wrong
+            if wrong and show:
+                print(f"  false infeasible: {mode} {model} {apex} -> {target} k={k} terrain={terrain} "
+                      f"known {u}: {res.message} (residual {res.residual:.3g})", flush=True)
+        elif show and res.status != "ok" and model == "exact":
+            print(f"  {res.status}: {mode} {model} {apex} -> {target} k={k} terrain={terrain} "
+                  f"known {u}: {res.message}", flush=True)
     not_refused = 0
     for apex, target, u, terrain in unreachable:
         k = u.k_c if mode == "LLC" else None
@@ -139,6 +161,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--models", default=",".join(MODELS))
     ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--show", action="store_true", help="print every false status and exact non-ok")
     args = ap.parse_args()
     params = Params()
     rng = np.random.default_rng(args.seed)
@@ -152,7 +175,7 @@ def main():
         for model in args.models.split(","):
             if MODES[mode].two_phase and model == "momentum":
                 continue
-            r = run(mode, model, targets, unreachable, rng, params)
+            r = run(mode, model, targets, unreachable, rng, params, args.show)
             sts = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
             print(f"| {mode} | {model} | {r['n']} | {sts} | {r['false_ok']} | {r['false_infeasible']} | "
                   f"{r['miss_median']:.1e} / {r['miss_max']:.1e} | {r['median_ms']:.2f} / {r['p90_ms']:.2f} | "

@@ -16,7 +16,7 @@ from slipopt import Apex, Params
 from slipopt.codegen import compiled_function, generate
 from slipopt.codegen.standalone import _jacobian, map_entries
 from slipopt.control import Deadbeat, deadbeat_batch
-from slipopt.control.deadbeat import _Candidate
+from slipopt.control.candidates import Candidate
 from slipopt.control.problem import effort
 from slipopt.layouts import APEX, CONTROL
 from slipopt.maps.functions import functions
@@ -142,11 +142,12 @@ def test_batch_equals_single_solves(mode, model):
     apex, target, k = _targets(model, mode, 10, seed=7)
     kk = k if mode == "LLC" else None
     b = deadbeat_batch(mode, model, apex, target, k=kk)
-    assert b.counts()["ok"] >= 7
+    # gravity_vs does not keep LSC's energy balance: its answers are least-squares minima
+    assert b.counts()["closest" if model == "gravity_vs" else "ok"] >= 7
     for i in range(len(apex)):
         r = _python(mode, model, apex[i], target[i], None if kk is None else float(kk[i]))
         assert b.status[i] == r.status
-        if r.status == "ok":
+        if r.status in ("ok", "closest"):
             assert np.max(np.abs(b.control[i] - r.control.as_list())
                           / np.maximum(1, np.abs(b.control[i]))) <= 1e-8
             assert abs(b.residual[i] - r.residual) <= 1e-9
@@ -337,7 +338,7 @@ def test_standalone_free_mode_is_the_least_effort(tmp_path):
         assert np.max(np.abs(u - r.control.as_list()) / np.maximum(1, np.abs(u))) <= 1e-8
         assert np.max(np.abs(np.array([float(v) for v in row[5:8]]) - t)) <= 1e-8
         ctrl = Deadbeat("free", "momentum_vs")
-        gn = ctrl._gauss_newton(ctrl._p(Apex(*a), Apex(*t), 0.0, 0.0), [], _Candidate(0, 0.0))
+        gn = ctrl._gauss_newton(ctrl._p(Apex(*a), Apex(*t), 0.0, 0.0), [], Candidate(0, 0.0))
         assert gn.status == "ok"
         assert _effort(u) <= _effort(gn.ev["u"][0]) + 1e-12
     assert by.count("sqpmethod") >= 2  # the least effort, not only a control that reaches

@@ -72,11 +72,12 @@ def test_map_controllers_reach_their_own_predictions(mode, model):
 def test_a_map_that_breaks_the_energy_balance_gets_its_least_squares_minimum(mode):
     # gravity_vs does not keep eq. 5.3: the three target conditions overdetermine the two
     # unknowns, and the answer must be a minimum of the weighted residual: no nearby control
-    # of the mode (finite steps along each free control) does better
+    # of the mode (finite steps along each free control) does better; its status says so
+    # (closest, not ok: the map's own prediction misses the target by the residual)
     ctrl = Deadbeat(mode, "gravity_vs")
     target = map_step("gravity_vs", A, TRUE[mode]).apex
     res = ctrl.make_step(A, target)
-    assert res.status == "ok" and res.residual > 1e-6
+    assert res.status == "closest" and res.residual > 1e-6 and not res.ok
     rel, _ = _relations(mode)
     p = ctrl._p(A, target, 0.0, 0.0)
     z = np.array([res.control.theta_td, res.control.k_c])
@@ -204,7 +205,7 @@ def test_deadbeat_lines_answer_in_order_with_the_documented_fields():
              json.dumps(dict(GOOD, target={"x": 9.0, "y": 1.3, "vx": 2.5})),
              json.dumps(dict(GOOD, model="exact")), "", "not json"]
     out = _db(lines)
-    assert [o["status"] for o in out] == ["ok", "ok", "infeasible", "ok", "error"]
+    assert [o["status"] for o in out] == ["ok", "closest", "infeasible", "ok", "error"]
     for o in out[:4]:
         assert set(o) >= {"status", "control", "predicted", "residual", "segment", "iterations",
                           "solve_time_s"}

@@ -130,13 +130,14 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     problem = ctrl.gauss_newton.problem
     prefix = f"slipopt_db_{mode}_{model}"
     parts = gn_parts(problem, prefix)
-    if mode == "free":  # the least effort: sqpmethod with qrqp, generated (libm only)
+    least_effort = ctrl.mode.least_effort
+    if least_effort:  # the least effort: sqpmethod with qrqp, generated (libm only)
         parts["nlp"] = ctrl.nlp.solve_function("sqpmethod", f"{prefix}_nlp")
     cfg = solver_config(problem, params=params, bounds=bounds, k_nom=ctrl.k_nom)
     write_solver(out, parts, cfg, "slipopt_db.c")
     written += [out / n for n in ("slipopt_db.c", "slipopt_db.h", "slipopt_db_config.h",
                                   "slipopt_deadbeat.c", "slipopt_deadbeat.h")]
-    llc = mode == "LLC"
+    llc = ctrl.mode.takes_k
     # a line of the program: the apex and the target (and LLC's stiffness), as DB_PARAM begins
     fields = DB_PARAM.fields[:DB_PARAM.k + (1 if llc else 0)]
     sw = max(f.sz_w() for f in parts.values())
@@ -147,9 +148,9 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
                   k_arg="500.0" if llc else "0.0", max_iter=cfg.max_iter, tol=cfg.tol,
                   grid=GRID_ANGLES * GRID_SECOND,
                   free_step=("then the least effort by the generated sqpmethod from there,"
-                             if mode == "free" else ""),
+                             if least_effort else ""),
                   reentrant=("it is not re-entrant: the generated sqpmethod keeps its memory in a "
-                             "static pool, so one solve runs at a time" if mode == "free" else
+                             "static pool, so one solve runs at a time" if least_effort else
                              "it is re-entrant"),
                   stack_kb=max(1, round(8 * (sw + 64) / 1024)),
                   bounds_table="\n".join(f"| `{f}` | {bounds.lo[i]:g} | {bounds.hi[i]:g} |"

@@ -26,11 +26,12 @@ from ..model import Apex, Params, check_positive
 from .bounds import Bounds
 from .c_solver import pack_setup
 from .deadbeat import Deadbeat
+from .modes import get_mode
 
 __all__ = ["deadbeat_batch", "DeadbeatBatch", "STATUSES"]
 
 #: the driver's status codes, by value
-STATUSES = ("ok", "infeasible", "failed")
+STATUSES = ("ok", "closest", "infeasible", "failed")
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,7 @@ class DeadbeatBatch:
     Attributes
     ----------
     status : numpy.ndarray of str, (n,)
-        ``"ok"``, ``"infeasible"`` or ``"failed"`` per row (``slipopt.control.deadbeat``).
+        ``"ok"``, ``"closest"``, ``"infeasible"`` or ``"failed"`` per row (``slipopt.control.deadbeat``).
     control : numpy.ndarray, (n, 5)
         The controls, ``CONTROL`` layout; NaN in an ``infeasible`` row where no control of
         ``U`` keeps the mode's energy relation (``Deadbeat`` answers None there).
@@ -112,7 +113,7 @@ def deadbeat_batch(mode: str, model: str, apex: ArrayLike, target: ArrayLike, k:
     if model == "exact":
         raise ValueError("deadbeat_batch solves on the stance maps; the exact model is "
                          "Deadbeat(mode, 'exact').make_step, one step at a time")
-    if mode == "free":
+    if get_mode(mode).least_effort:
         raise ValueError("deadbeat_batch covers LLC, LSC and TPSC: the free mode's least effort "
                          "needs sqpmethod, whose generated code is not re-entrant (one at a time: "
                          "Deadbeat('free', ...).make_step, or slipopt codegen --mode free)")
@@ -122,7 +123,7 @@ def deadbeat_batch(mode: str, model: str, apex: ArrayLike, target: ArrayLike, k:
     if len(a) != len(t) and 1 not in (len(a), len(t)):
         raise ValueError(f"apex has {len(a)} rows and target {len(t)}: give as many, or one")
     a, t = (np.ascontiguousarray(np.broadcast_to(x, (n, APEX.size))) for x in (a, t))
-    if ctrl.mode.name == "LLC":
+    if ctrl.mode.takes_k:
         if k is None:
             raise ValueError("mode LLC needs the leg stiffness k [N/m]")
         kk = np.broadcast_to(np.asarray(k, dtype=float), (n,))
@@ -151,7 +152,7 @@ def _loop(ctrl: Deadbeat, a: np.ndarray, t: np.ndarray, kk: np.ndarray) -> Deadb
     res, it = np.full(n, np.nan), np.zeros(n, dtype=int)
     for i in range(n):
         ctrl.forget()  # every row from the grid, as in C
-        r = ctrl.make_step(Apex(*a[i]), Apex(*t[i]), k=float(kk[i]) if ctrl.mode.name == "LLC" else None)
+        r = ctrl.make_step(Apex(*a[i]), Apex(*t[i]), k=float(kk[i]) if ctrl.mode.takes_k else None)
         status[i], res[i], it[i] = r.status, r.residual if math.isfinite(r.residual) else np.nan, r.iterations
         if r.control is not None:
             u[i] = r.control.as_list()

@@ -34,9 +34,10 @@ def nominal_stiffness(params: Params) -> float:
     return params.m * NOMINAL_STIFFNESS
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Bounds:
-    """Lower and upper bounds of every control, arrays in the ``CONTROL`` layout."""
+    """Lower and upper bounds of every control, arrays in the ``CONTROL`` layout. Equal bounds
+    compare equal and hash alike (a controller's settings are a dictionary key)."""
 
     lo: np.ndarray
     hi: np.ndarray
@@ -98,6 +99,15 @@ class Bounds:
             if f in ("k_c", "k_d"):  # both ends inside the range every stiffness has
                 check_stiffness(f"bounds.{f} low", a, params)
                 check_stiffness(f"bounds.{f} high", z, params)
+
+    def _values(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in np.r_[self.lo, self.hi])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Bounds) and self._values() == other._values()
+
+    def __hash__(self) -> int:
+        return hash(self._values())
 
     def as_dict(self) -> dict[str, list[float]]:
         return {f: [float(self.lo[i]), float(self.hi[i])] for i, f in enumerate(CONTROL.fields)}

@@ -98,9 +98,9 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
                            ("SI", SOLVE_INFO)):
         lines += [f"#define DB_{prefix}_{f} {i}" for i, f in enumerate(layout.fields)]
     mode = cfg.mode
-    lines += ["", f"#define DB_FREE_MODE {int(mode.name == 'free')}",
+    lines += ["", f"#define DB_FREE_MODE {int(mode.least_effort)}",
               f"#define DB_HAS_NLP {int('nlp' in fns)}",
-              f"#define DB_SECOND_IS_STIFFNESS {int(len(mode.free) > 1 and mode.free[1].startswith('k'))}",
+              f"#define DB_SECOND_IS_STIFFNESS {int(mode.second_is_stiffness)}",
               f"#define DB_CONSISTENT {int(cfg.consistent)}", f"#define DB_TOL {_c(cfg.tol)}",
               f"#define DB_STATIONARY {_c(cfg.stationary)}", f"#define DB_MAX_ITER {cfg.max_iter}",
               f"#define DB_STEP_TOL {_c(cfg.step_tol)}", f"#define DB_COST_TOL {_c(cfg.cost_tol)}",

@@ -82,10 +82,12 @@ def scenario_figure(scenario: Scenario, runs: list[TrackingRun], path) -> Path:
         got = [s.achieved for s in run.steps if s.achieved is not None]
         ax.plot([a.x for a in got], [a.y for a in got], "x", color="r", ms=6, label="achieved")
         ax.plot(scenario.start.x, scenario.start.y, "*", color="k", ms=8)
-        bad = sum(1 for s in run.steps if s.result.status != "ok")
+        bad = sum(1 for s in run.steps if s.result.status not in ("ok", "closest"))
+        closest = sum(1 for s in run.steps if s.result.status == "closest")
         err = max(run.max_error("x"), run.max_error("y"))
         ax.set_title(f"{run.mode} on {run.model}: max error {err:.1e} m"
-                     + (f", {bad} not ok" if bad else "")
+                     + (f", {closest} closest" if closest else "")
+                     + (f", {bad} neither ok nor closest" if bad else "")
                      + ("" if run.completed else f", stopped ({run.steps[-1].exact_status})"
                         if run.steps else ""), fontsize=9)
         ax.set_xlim(x0, x1)

@@ -31,12 +31,13 @@ from .c_solver import GN_INFO, SOLVE_INFO, SolverConfig, write_solver
 from .problem import Problem
 
 __all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "TOL",
-           "STATIONARY", "STEP_TOL", "COST_TOL", "MAX_ITER", "ALPHAS", "NO_DECREASE"]
+           "STATIONARY", "stationarity", "STEP_TOL", "COST_TOL", "MAX_ITER", "ALPHAS", "NO_DECREASE"]
 
 #: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
 TOL = 1e-9
-#: a projected least-squares gradient at most this is a minimum
-STATIONARY = 1e-8
+#: a solution whose ``stationarity`` (the largest cosine between the residual and a free
+#: control's column of the Jacobian) is at most this is a least-squares minimum
+STATIONARY = 1e-6
 #: stop when no control moved by more than this share of its range
 STEP_TOL = 1e-15
 #: or when the cost |r|^2 / 2 is below this
@@ -76,6 +77,17 @@ def _update(n: int, m: int, name: str = "gn_update") -> ca.Function:
         dz = -ca.mtimes(S, ca.mtimes(Jf.T, ca.solve(JJ, r)))
     return ca.Function(name, [z, lb, ub, r, J], [dz, ca.norm_inf(free * grad), held],
                        ["z", "lb", "ub", "r", "J"], ["dz", "pgrad", "held"], {"cse": True})
+
+
+def stationarity(r, J, held):
+    """How far ``z`` is from a least-squares minimum, free of units and of the residual's size:
+    the largest cosine, over the controls not held on a bound, between the residual ``r`` and
+    the control's column of ``J`` (``|J_i' r| / (|J_i| |r|)``). At a minimum every free column
+    is orthogonal to ``r`` (0); short of one the cosine stays finite however small ``r`` is (an
+    absolute gradient ``J' r`` is small near any small residual, converged or not)."""
+    cols = ca.sqrt(ca.sum1(J * J)).T
+    grad = ca.mtimes(J.T, r)
+    return ca.mmax((1 - held) * ca.fabs(grad) / (cols * ca.norm_2(r) + 1e-300))
 
 
 def gn_parts(problem: Problem, name: str) -> dict:
@@ -119,12 +131,13 @@ def gn_parts(problem: Problem, name: str) -> dict:
     span = ca.fmax(ub - lb, 1e-300)
     zc = ca.fmin(ca.fmax(z, lb), ub)
     r0, J0 = RJ(zc, p)
-    _, pgrad, held = U(zc, lb, ub, r0, J0)
+    _, _, held = U(zc, lb, ub, r0, J0)
     # the status of a solution, at the clipped point as the solver's iterates are
     at_bound = ca.logic_or(zc <= lb + 1e-9 * span, zc >= ub - 1e-9 * span)
     model = model_fn(zc, p, ulo, uhi)
     outs = dict(zip(said, model, strict=True), rnorm=ca.norm_2(r0), target_rnorm=ca.norm_2(r0[:problem.target_rows]),
-                pgrad=pgrad, n_held=ca.sum1(held), n_at_bound=ca.sum1(at_bound), lbz=lb, ubz=ub)
+                stationarity=stationarity(r0, J0, held), n_held=ca.sum1(held),
+                n_at_bound=ca.sum1(at_bound), lbz=lb, ubz=ub)
     evaluate = ca.Function(f"{name}_eval", [z, p, ulo, uhi], [D(v) for v in outs.values()],
                            ["z", "p", "ulo", "uhi"], list(outs))
     rc = R(zc, p)

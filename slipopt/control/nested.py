@@ -61,7 +61,7 @@ def nested_deadbeat(mode: str, model: str, apex: Apex, target: Apex, k: float | 
 
     t0 = time.perf_counter()
     md = get_mode(mode)
-    if md.name == "free":
+    if md.least_effort:
         raise ValueError("the nested searches solve two unknowns; the free mode has five")
     method = get_map(model, **options)
     if md.two_phase and not method.two_phase:
@@ -81,7 +81,7 @@ def nested_deadbeat(mode: str, model: str, apex: Apex, target: Apex, k: float | 
         calls[0] += 1
         z = np.array([theta, second])
         r_b = params.l0
-        if md.name == "TPSC":
+        if md.bottom_dependent:
             rest = np.asarray(rel(z, p, 0.5 * params.l0)).ravel()
             rest[CONTROL.k_d] = rest[CONTROL.k_c]
             r_b = float(_call(F, apex, rest, y_ground, params)["q_b"][2])

@@ -65,7 +65,7 @@ class NLP:
         rows = pr.target_rows
         events = [r[i] for i in range(rows, r.numel())]
         cons = [c for c, _, _ in pr.constraints]
-        self.free_mode = pr.mode.name == "free"
+        self.free_mode = pr.mode.least_effort
         u = CONTROL.unpack(pr.u)
         if self.free_mode:
             # free controls do not fix the energy change: height and speed are two conditions
@@ -74,8 +74,18 @@ class NLP:
         else:
             target, f = [], 0.5 * ca.sumsqr(r[:rows])
         g = ca.vertcat(*events, *cons, pr.x_toe, *target)
-        self.n_events, self.n_cons, self.n_target = len(events), len(cons), len(target)
+        self.n_events, self.n_target = len(events), len(target)
+        self.n_cons = int(sum(c.numel() for c in cons))
         self.nlp = {"x": pr.z, "p": ca.vertcat(pr.p, pr.ulo, pr.uhi), "f": f, "g": g}
+        # the terms of the Lagrangian's gradient, for the certificate of an answer (``certify``)
+        x, pa = pr.z, self.nlp["p"]
+        lam_g = type(x).sym("lam_g", g.numel())
+        rt = r[:rows]
+        # the largest each component of grad f = J' r could be, |J_i| |r|: the scale of the
+        # certificate, as Gauss-Newton's stationarity
+        cap = ca.sqrt(ca.sum1(ca.jacobian(rt, x) ** 2)).T * ca.norm_2(rt)
+        self._kkt = ca.Function(f"{self.name}_kkt", [x, pa, lam_g],
+                                [ca.gradient(f, x), ca.mtimes(ca.jacobian(g, x).T, lam_g), g, cap])
         empty = type(pr.p).zeros(0, 1)
         glo = ca.vertcat(*[lo for _, lo, _ in pr.constraints]) if cons else empty
         ghi = ca.vertcat(*[hi for _, _, hi in pr.constraints]) if cons else empty
@@ -108,15 +118,50 @@ class NLP:
         return ca.Function(name or f"{self.name}_{kind}_solve", [z0, p, ulo, uhi], [sol["x"]],
                            ["z0", "p", "ulo", "uhi"], ["z"])
 
-    def solve(self, kind: str, z0, p, ulo, uhi, toe=(-np.inf, np.inf), warm: dict | None = None):
+    def certify(self, z, p, ulo, uhi, lam: dict, toe=(-np.inf, np.inf), tol: float = 1e-6) -> tuple[bool, bool]:
+        """Whether ``z`` is a KKT point of the NLP with the multipliers ``lam`` (``solve``) given
+        the signs their bounds allow, and whether a bound or an inequality holds it there:
+        ``(certified, held)``. Each multiplier of an inequality or a bound that is not active
+        is set to 0 and each active one's is kept only with the sign that says the bound holds
+        the solution in (CasADi: positive at an upper bound, negative at a lower one); then the
+        Lagrangian's gradient ``grad f + J_g' lam_g + lam_x`` must vanish to ``tol`` of the size
+        of its terms, component by component. The solver's own success flag is not read.
+        Only an answer whose objective is the least squares of the target (not the free mode's
+        effort) can be certified as the closest allowed control."""
+        if self.free_mode:
+            return False, False
+        lbz, ubz, glo, ghi = (np.asarray(v).ravel() for v in self.bounds(p, ulo, uhi))
+        lbg = np.r_[np.zeros(self.n_events), glo, toe[0]]
+        ubg = np.r_[np.zeros(self.n_events), ghi, toe[1]]
+        z = np.asarray(z, dtype=float).ravel()
+        pa = np.r_[p, ulo, uhi]
+        lam_g, lam_x = np.asarray(lam["lam_g"], dtype=float), np.asarray(lam["lam_x"], dtype=float)
+
+        def signed(lam_v, v, lo, hi):
+            near = lambda b: np.isfinite(b) & (np.abs(v - b) <= 1e-8 * np.maximum(1.0, np.abs(b)))  # noqa: E731 - a one-line local formula, named for its use
+            eq = lo == hi
+            up, down = near(hi) & ~eq, near(lo) & ~eq
+            kept = np.where(up, np.fmax(lam_v, 0), np.where(down, np.fmin(lam_v, 0), 0.0))
+            return np.where(eq, lam_v, kept), up | down
+
+        g = np.asarray(self._kkt(z, pa, np.zeros(lam_g.size))[2]).ravel()
+        lg, g_act = signed(lam_g, g, lbg, ubg)
+        lx, x_act = signed(lam_x, z, lbz, ubz)
+        grad_f, jg, _, cap = (np.asarray(v).ravel() for v in self._kkt(z, pa, lg))
+        scale = cap + np.abs(jg) + np.abs(lx) + 1e-300
+        certified = bool(np.all(np.abs(grad_f + jg + lx) <= tol * scale))
+        ineq = np.r_[lbg != ubg]
+        size = np.max(scale)
+        held = bool(np.any((np.abs(lg) > tol * size) & g_act & ineq) or np.any((np.abs(lx) > tol * size) & x_act))
+        return certified, held
+
+    def solve(self, kind: str, z0, p, ulo, uhi, toe=(-np.inf, np.inf)):
         """Solve from ``z0``; returns ``(z, iterations, success flag, multipliers)``."""
         lbz, ubz, glo, ghi = (np.asarray(v).ravel() for v in self.bounds(p, ulo, uhi))
         lbg = np.r_[np.zeros(self.n_events), glo, toe[0], np.zeros(self.n_target)]
         ubg = np.r_[np.zeros(self.n_events), ghi, toe[1], np.zeros(self.n_target)]
         z0 = np.clip(np.asarray(z0, dtype=float).ravel(), lbz, ubz)
         args = dict(x0=z0, p=np.r_[p, ulo, uhi], lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
-        if warm:
-            args.update(lam_x0=warm["lam_x"], lam_g0=warm["lam_g"])
         S = self.solver(kind)
         res = S(**args)
         st = S.stats()

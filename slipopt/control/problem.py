@@ -30,7 +30,8 @@ from ..maps.base import StanceMap
 from ..maps.functions import functions_of
 from .modes import DB_PARAM, Mode
 
-__all__ = ["Problem", "map_problem", "exact_problem", "EXACT_STEPS", "effort"]
+__all__ = ["Problem", "map_problem", "exact_problem", "physical_stance", "EXACT_STEPS", "SUBPHASE_LIMIT",
+           "STANCE_RULES", "constraint_labels", "effort"]
 
 #: RK8 steps per stance subphase in the exact-dynamics NLP (its integration error is ~1e-11)
 EXACT_STEPS = 16
@@ -101,7 +102,7 @@ def map_problem(mode: Mode, method: StanceMap) -> Problem:
     zl, z, p, ulo, uhi = _symbols(mode)
     F = functions_of(method).apex_detail
     r_b = None
-    if mode.name == "TPSC":
+    if mode.bottom_dependent:
         # the bottom depends on the compression only: k_d is not needed to find it
         rest = mode.control(z, p, r_b=DB_PARAM.unpack(p)["l0"] * 0.5)
         r_b = F.call(_apex_args(p, dict(rest, k_d=rest["k_c"])))["q_b"][POLAR.r]
@@ -125,6 +126,56 @@ def _rk8_step() -> ca.Function:
                        ["q_next"], {"cse": True})
 
 
+#: the longest a stance subphase may last, in units of ``1 / sqrt(k / m)`` of its spring: the
+#: first bottom (and the first liftoff after it) come within half an undamped oscillation, ``pi``,
+#: when the leg meets the ground at rest length and the centrifugal term only stiffens the leg;
+#: ``1.5 pi`` leaves room for gravity and a shortened leg and is still short of the next bottom
+#: (a whole period, ``2 pi``, or less)
+SUBPHASE_LIMIT = 1.5 * ca.pi
+
+#: what each row group of ``physical_stance`` says, for the judge's messages
+STANCE_RULES = ("the radial speed is positive during compression",
+                "the radial speed is negative during decompression",
+                "the leg grows longer than its liftoff length before liftoff",
+                "a subphase outlasts the first half-oscillation of its spring")
+
+
+def constraint_labels(mode: Mode, exact_steps: int | None = None) -> list[str]:
+    """What each row of a problem's constraints says (``Mode.constraints``, then for the exact
+    problem with ``exact_steps`` the rows of ``physical_stance``): the judge's words for a
+    violated or active row."""
+    rows = list(mode.constraint_labels)
+    if exact_steps is not None:
+        n = exact_steps
+        rows += [STANCE_RULES[0]] * (n - 1) + [STANCE_RULES[1]] * n + [STANCE_RULES[2]] * (n - 1)
+        rows += [STANCE_RULES[3]] * 2
+    return rows
+
+
+def physical_stance(nodes_c, nodes_d, u: dict, Z: dict, m, l0, g) -> list:
+    """``(expression, low, high)`` rows that keep the exact problem's stance the SLIP's own: the
+    compression runs to the *first* bottom and the decompression to the *first* liftoff
+    crossing. At every shooting node of the compression (``nodes_c``, 4 x steps, the bottom last)
+    the radial speed is at most 0; of the decompression (``nodes_d``, the liftoff last) at least
+    0, with the leg no longer than its liftoff length ``r_lo`` before the last node; each
+    subphase lasts at most ``SUBPHASE_LIMIT / sqrt(k / m)`` of its spring (eq. 2.3 and 2.4 hold
+    at the first crossings only). Without these rows a solution can take 1.5 spring
+    oscillations, the leg pulling on the ground, and meet the bottom and liftoff residuals at a
+    later crossing that the SLIP never reaches. Speeds in ``sqrt(g l0)``, lengths in ``l0``."""
+    v, rd, r = ca.sqrt(g * l0), POLAR.r_dot, POLAR.r
+    inf = ca.inf
+    n = nodes_c.size2()
+    down = ca.vec(nodes_c[rd, : n - 1]) / v
+    up = ca.vec(nodes_d[rd, :]) / v
+    inside = ca.vec(nodes_d[r, : n - 1] - u["r_lo"]) / l0
+    lasting = ca.vertcat(Z["t_c"] * ca.sqrt(u["k_c"] / m), Z["t_d"] * ca.sqrt(u["k_d"] / m))
+    zeros = ca.DM.zeros
+    return [(down, -inf * ca.DM.ones(down.numel()), zeros(down.numel())),
+            (up, zeros(up.numel()), inf * ca.DM.ones(up.numel())),
+            (inside, -inf * ca.DM.ones(inside.numel()), zeros(inside.numel())),
+            (lasting, zeros(2), SUBPHASE_LIMIT * ca.DM.ones(2))]
+
+
 def exact_problem(mode: Mode, steps: int = EXACT_STEPS) -> Problem:
     """The deadbeat problem of ``mode`` on the exact SLIP: multiple shooting of the stance ODE
     of ``slipopt.dynamics.stance`` over the compression and decompression durations ``t_c``,
@@ -146,11 +197,14 @@ def exact_problem(mode: Mode, steps: int = EXACT_STEPS) -> Problem:
     stance = _rk8_step().mapaccum(f"stance{steps}", steps)
 
     def subphase(q, k, duration):
-        return stance(q, k, duration / steps, m, l0, g, fw)[:, -1]
+        """The states after each of the ``steps`` RK8 steps (4 x steps)."""
+        return stance(q, k, duration / steps, m, l0, g, fw)
 
-    q_b = subphase(q_td, u0["k_c"], Z["t_c"])
+    nodes_c = subphase(q_td, u0["k_c"], Z["t_c"])
+    q_b = nodes_c[:, -1]
     u = mode.control(zc, p, r_b=q_b[POLAR.r])
-    q_lo = subphase(q_b, u["k_d"], Z["t_d"])
+    nodes_d = subphase(q_b, u["k_d"], Z["t_d"])
+    q_lo = nodes_d[:, -1]
     lo = polar_to_cartesian().call(dict(q=q_lo, x_toe=td["x_toe"], y_ground=P["y_ground"]))
     ap = flight.liftoff_to_apex().call(dict({f: lo[f] for f in BODY.fields}, m=m, g=g, f_wind=fw))
     apex_next = APEX.pack(x=ap["x_apex"], y=ap["y_apex"], vx=ap["vx_apex"])
@@ -162,6 +216,7 @@ def exact_problem(mode: Mode, steps: int = EXACT_STEPS) -> Problem:
     lbz, ubz = ca.vertcat(lbz, 1e-4, 1e-4), ca.vertcat(ubz, t_max, t_max)
     valid = ca.logic_and(td["valid"], ap["valid"])
     return Problem(mode, True, z, p, ulo, uhi, zl, CONTROL.pack(u), apex_next, td["x_toe"], valid,
-                   residual, 3, lbz, ubz, mode.constraints(u, ulo, uhi),
+                   residual, 3, lbz, ubz,
+                   mode.constraints(u, ulo, uhi) + physical_stance(nodes_c, nodes_d, u, Z, m, l0, g),
                    dict(liftoff=BODY.pack({f: lo[f] for f in BODY.fields}), q_b=q_b, q_lo=q_lo,
                         events=events))

@@ -157,7 +157,7 @@ static int db_tight(double v, double b) {
 /* The status of the solution z: slipopt.control.deadbeat.Deadbeat._judge on flat ground. */
 static int db_judge(db_work* m, const double* z, const double* p, const double* ulo,
                     const double* uhi, int consistent, db_solution* s) {
-  double valid = 0, rnorm = NAN, pgrad = NAN, n_held = 0, n_at_bound = 0;
+  double valid = 0, rnorm = NAN, stationarity = NAN, n_held = 0, n_at_bound = 0;
   double g[DB_NG], g_lo[DB_NG], g_hi[DB_NG];
   for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = NULL;
   m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
@@ -169,7 +169,7 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   m->res[DB_EV_g_hi] = g_hi;
   m->res[DB_EV_rnorm] = &rnorm;
   m->res[DB_EV_target_rnorm] = &s->residual;
-  m->res[DB_EV_pgrad] = &pgrad;
+  m->res[DB_EV_stationarity] = &stationarity;
   m->res[DB_EV_n_held] = &n_held;
   m->res[DB_EV_n_at_bound] = &n_at_bound;
   int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
@@ -187,21 +187,20 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   /* a violated constraint marks the control as not allowed, whatever the status (as
      Deadbeat._judge) */
   s->violates = g_finite && !g_ok;
-  if (flag || !finite || valid < 0.5) return s->status = SLIPOPT_DB_FAILED;
-  int held = n_held > 0 || !g_ok || g_active;
+  if (flag || !finite || valid < 0.5 || !g_ok) return s->status = SLIPOPT_DB_FAILED;
   /* the mirror root: a predicted apex moving against the target's speed is never reached */
   double vt = p[DB_P_vx_target];
   int mirror = vt != 0 && s->apex[DB_APEX_vx] * vt <= 0;
-  if (rnorm <= DB_TOL && g_ok && !mirror) return s->status = SLIPOPT_DB_OK;
-  if (consistent || DB_FREE_MODE) {
-    if (held || n_at_bound > 0 || mirror || pgrad <= DB_STATIONARY)
-      return s->status = SLIPOPT_DB_INFEASIBLE;
+  if (rnorm <= DB_TOL && !mirror) return s->status = SLIPOPT_DB_OK;
+  if (mirror) return s->status = SLIPOPT_DB_INFEASIBLE;
+  /* the exact model's bottom and liftoff rows: a point that misses them is no stance */
+  if (sqrt(fmax(rnorm * rnorm - s->residual * s->residual, 0.0)) > DB_TOL)
     return s->status = SLIPOPT_DB_FAILED;
-  }
-  if (pgrad <= DB_STATIONARY && n_at_bound == 0 && !held && !mirror)
-    return s->status = SLIPOPT_DB_OK;
-  if (held || n_at_bound > 0 || mirror) return s->status = SLIPOPT_DB_INFEASIBLE;
-  return s->status = SLIPOPT_DB_FAILED;
+  /* a constraint on its bound (TPSC's k_d): only an NLP's multipliers could certify the
+     answer, and this solver has none */
+  if (g_active || !(stationarity <= DB_STATIONARY)) return s->status = SLIPOPT_DB_FAILED;
+  if (consistent || DB_FREE_MODE || n_held > 0) return s->status = SLIPOPT_DB_INFEASIBLE;
+  return s->status = SLIPOPT_DB_CLOSEST;
 }
 
 #if DB_FREE_MODE || DB_SECOND_IS_STIFFNESS
@@ -369,7 +368,8 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve(const slipopt_db_setup* setup, const d
 }
 
 const char* slipopt_db_status_name(int status) {
-  return status == SLIPOPT_DB_OK ? "ok" : status == SLIPOPT_DB_INFEASIBLE ? "infeasible" : "failed";
+  return status == SLIPOPT_DB_OK ? "ok" : status == SLIPOPT_DB_CLOSEST ? "closest"
+         : status == SLIPOPT_DB_INFEASIBLE ? "infeasible" : "failed";
 }
 
 /* Deadbeat solves on rows i0 <= i < i1 (slipopt.control.batch): apex, target (3 per row), k (one

@@ -18,11 +18,13 @@ extern "C" {
 #endif
 
 /* the statuses of slipopt.control.deadbeat */
-#define SLIPOPT_DB_OK 0          /* the target is reached (or, on a map that does not keep the
-                                    mode's energy balance, the least-squares minimum) */
-#define SLIPOPT_DB_INFEASIBLE 1  /* the bounds or the mode keep the target out of reach; the
+#define SLIPOPT_DB_OK 0          /* the target is reached in the model (residual <= TOL) */
+#define SLIPOPT_DB_CLOSEST 1     /* on a map that does not keep the mode's energy balance: the
+                                    least-squares minimum inside the bounds, short of the
+                                    target by the residual */
+#define SLIPOPT_DB_INFEASIBLE 2  /* the bounds or the mode keep the target out of reach; the
                                     control is the allowed one closest to the target */
-#define SLIPOPT_DB_FAILED 2      /* neither: the solver stopped short, or the map left its domain */
+#define SLIPOPT_DB_FAILED 3      /* neither: the solver stopped short, or the map left its domain */
 
 typedef struct {
   double m, l0, g;     /* mass [kg], leg rest length [m], gravity [m/s^2] */
@@ -36,7 +38,7 @@ typedef struct {
   double apex[3];      /* the next apex the map predicts for u (x, y, vx) */
   double residual;     /* weighted distance of apex from the target: positions in l0, speed in
                           sqrt(g l0) */
-  int status;          /* SLIPOPT_DB_OK, _INFEASIBLE or _FAILED */
+  int status;          /* SLIPOPT_DB_OK, _CLOSEST, _INFEASIBLE or _FAILED */
   long long iterations;  /* Gauss-Newton iterations, summed over the starting points */
 } slipopt_db_result;
 
@@ -48,7 +50,7 @@ void slipopt_db_default_setup(slipopt_db_setup* setup);
 int slipopt_db_solve(const slipopt_db_setup* setup, const double apex[3], const double target[3],
                      double k, slipopt_db_result* out);
 
-/* The name of the status code: "ok", "infeasible" or "failed". */
+/* The name of the status code: "ok", "closest", "infeasible" or "failed". */
 const char* slipopt_db_status_name(int status);
 
 #ifdef __cplusplus

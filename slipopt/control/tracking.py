@@ -174,7 +174,7 @@ def track(scenario: Scenario, mode: str, model: str, controller: Deadbeat | None
     ctrl = (controller or Deadbeat(mode, model, scenario.params, **options)).prepare()
     if (ctrl.mode.name, ctrl.model) != (mode, model):
         raise ValueError(f"the controller is {ctrl.mode.name} on {ctrl.model}, not {mode} on {model}")
-    k = scenario.k if mode == "LLC" else None
+    k = scenario.k if ctrl.mode.takes_k else None
     apex, steps = scenario.start, []
     for target in scenario.targets:
         res = ctrl.make_step(apex, target, k=k, terrain=scenario.terrain)

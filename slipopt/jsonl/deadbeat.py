@@ -1,11 +1,11 @@
 """``slipopt deadbeat``: one deadbeat request per line, answered by a controller built once per
-setting (mode, model, params, bounds, solver, margin) and kept for the later lines."""
+setting (``control.settings.Settings``: mode, model, params, bounds, solver, margin) and kept
+for the later lines."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 from .. import models
 from ..model import Apex, Params, excerpt
@@ -14,37 +14,23 @@ from .transport import Service, error_line, safely
 
 if TYPE_CHECKING:  # loaded on the first deadbeat line: slipopt step need not import control/
     from ..control.deadbeat import Deadbeat
+    from ..control.settings import Settings
 
-__all__ = ["Setting", "DeadbeatRequest", "parse_deadbeat", "answer_deadbeats", "DEADBEAT"]
+__all__ = ["DeadbeatRequest", "parse_deadbeat", "answer_deadbeats", "DEADBEAT"]
 
 _DB_KEYS = {"mode", "model", "params", "apex", "target", "k", "terrain", "bounds", "solver",
             "margin"}
-
-
-class Setting(NamedTuple):
-    """What a controller is built for: the requests with the same setting share one."""
-
-    mode: str
-    model: str
-    params: Params
-    bounds: str    # the bounds as canonical JSON
-    solver: str
-    margin: float
 
 
 @dataclass(frozen=True)
 class DeadbeatRequest:
     """One validated deadbeat request; ``key`` names the controller that answers it."""
 
-    key: Setting
+    key: Settings
     apex: Apex
     target: Apex
     k: float | None
     terrain: Terrain
-
-
-def _canonical(v):
-    return json.dumps(v, sort_keys=True)
 
 
 def parse_deadbeat(request) -> DeadbeatRequest:
@@ -78,7 +64,7 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     if not 0 <= margin <= params.l0:
         raise ValueError(f"margin = {margin:g} is outside the documented range [0, l0 = {params.l0:g}] m")
     k = request.get("k")
-    if mode == "LLC":
+    if get_mode(mode).takes_k:
         if k is None:
             raise ValueError("mode LLC needs the leg stiffness k [N/m]")
         k = check_stiffness("k", k, params)
@@ -87,7 +73,9 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     apex = Apex.from_dict(request["apex"])
     target = Apex.from_dict(request["target"], "target")
     terrain = Terrain.load(request.get("terrain"))
-    setting = Setting(mode, model, params, _canonical(bounds.as_dict()), solver, margin)
+    from ..control.settings import Settings as _Settings
+
+    setting = _Settings(mode, model, params, bounds, solver, margin)
     return DeadbeatRequest(setting, apex, target, k, terrain)
 
 
@@ -96,16 +84,13 @@ class _Controllers:
     warm-starts each solve from its previous one."""
 
     def __init__(self) -> None:
-        self.built: dict[Setting, Deadbeat] = {}
+        self.built: dict[Settings, Deadbeat] = {}
 
-    def get(self, key: Setting) -> Deadbeat:
+    def get(self, key: Settings) -> Deadbeat:
         if key not in self.built:
-            from ..control.bounds import Bounds
             from ..control.deadbeat import Deadbeat as _Deadbeat
 
-            mode, model, params, bounds, solver, margin = key
-            self.built[key] = _Deadbeat(mode, model, params, Bounds.from_dict(json.loads(bounds), params),
-                                       solver=solver, margin=margin)
+            self.built[key] = _Deadbeat.from_settings(key)
         return self.built[key]
 
 

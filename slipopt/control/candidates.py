@@ -1,0 +1,105 @@
+"""The foothold candidates of a deadbeat step on a terrain: which segments the toe can reach
+under the bounds ``U``, how a grid of starting points ranks against one, and whether the exact
+flight can follow a planned step there (the descent lands on the segment, the ascent clears the
+ground).
+
+On a terrain the controller solves once per candidate (at most ``max_candidates``, the most
+promising first) with the toe kept ``margin`` inside the segment and that segment's height.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dynamics import flight
+from ..dynamics.footholds import find_foothold
+from ..layouts import BODY, CONTROL
+from ..model import Apex, Control, Params
+from ..steps import Status
+from ..symbolic import evaluate_batch
+from ..terrain import Terrain
+from .bounds import Bounds
+
+__all__ = ["Candidate", "foothold_candidates", "toe_inside", "start_order", "flight_blocked"]
+
+
+@dataclass
+class Candidate:
+    """One foothold segment: its index, its height [m] and the interval the toe must land in
+    (the segment less the margin) [m]."""
+
+    segment: int
+    height: float
+    toe: tuple = (-np.inf, np.inf)
+    #: the best starting points of the grid for this candidate (``Deadbeat._rank``)
+    starts: np.ndarray | None = None
+
+
+def toe_inside(x_toe: float, c: Candidate | None) -> bool:
+    return c is None or c.toe[0] <= x_toe <= c.toe[1]
+
+
+def start_order(cost: dict[str, np.ndarray], c: Candidate | None) -> np.ndarray:
+    """Indices of the points of ``cost`` (``GaussNewton.cost``) best first: valid points with
+    the toe inside ``c``'s segment, then the other valid ones, each by target residual."""
+    valid = cost["valid"][:, 0] > 0.5
+    inside = np.array([toe_inside(x, c) for x in cost["x_toe"][:, 0]], dtype=bool)
+    key = np.where(valid, cost["target_rnorm"][:, 0], np.inf)
+    return np.lexsort((key, ~(valid & inside)))
+
+
+def foothold_candidates(apex: Apex, terrain: Terrain, bounds: Bounds, params: Params, margin: float,
+                        max_candidates: int) -> list[Candidate]:
+    """The foothold segments the toe can reach under the bounds, nearest first: for each, the
+    toe positions of a grid of touchdown angles and leg lengths (eq. 2.5 at the segment's
+    height) must meet it, ``margin`` [m] inside its ends."""
+    segs = terrain.segments
+    if len(segs) == 1:
+        return [Candidate(0, segs[0].height)] if segs[0].foothold else []
+    b, pr = bounds, params
+    feet = [i for i, s in enumerate(segs) if s.foothold]
+    # the toe moves smoothly with the angle and the leg (eq. 2.5): a coarse grid gives each
+    # segment's reach interval to millimetres (an interior extreme is flat)
+    th = np.linspace(b.lo[CONTROL.theta_td], b.hi[CONTROL.theta_td], 9)
+    r = np.linspace(b.lo[CONTROL.r_td], b.hi[CONTROL.r_td], 2)
+    TH, RR, SI = (a.ravel() for a in np.meshgrid(th, r, feet))
+    heights = np.array([segs[i].height for i in SI])
+    td = evaluate_batch(flight.apex_to_touchdown(), TH.size, x=apex.x, y=apex.y, vx=apex.vx,
+                        theta_td=TH, r_td=RR, y_ground=heights, m=pr.m, g=pr.g, f_wind=pr.f_wind)
+    out = []
+    for i in feet:
+        s = segs[i]
+        reach = td["x_toe"][(SI == i) & (td["valid"] > 0.5)]
+        lo, hi = s.x0 + margin, s.x1 - margin
+        if reach.size and reach.min() <= hi and reach.max() >= lo and lo < hi:
+            middle = 0.5 * (reach.min() + reach.max())
+            nearest = min(max(middle, lo), hi)
+            out.append((abs(nearest - middle), Candidate(i, s.height, (lo, hi))))
+    out.sort(key=lambda t: t[0])
+    return [c for _, c in out[:max_candidates]]
+
+
+def flight_blocked(apex: Apex, u_row: np.ndarray, liftoff_row: np.ndarray, terrain: Terrain,
+                   c: Candidate, params: Params) -> str:
+    """Why a step cannot fly as planned on ``terrain`` ("" if it can): with the control
+    ``u_row`` (``CONTROL`` layout) the exact descent must land on segment ``c``, and the ascent
+    from the predicted liftoff ``liftoff_row`` (``BODY`` layout) clear the ground."""
+    u = Control.from_array(u_row)
+    try:
+        u.check_against(params)
+        fh = find_foothold(apex, u, params, terrain)
+    except ValueError as e:
+        return str(e)
+    if fh.status is not Status.OK:
+        return f"descent: {fh.message}"
+    if fh.segment != c.segment:
+        return f"the toe lands on segment {fh.segment}, not {c.segment}"
+    lo = BODY.unpack(liftoff_row)
+    if not all(math.isfinite(v) for v in lo.values()) or lo["vy"] <= 0:
+        return ""
+    path = flight.flight_path(lo["x"], lo["y"], lo["vx"], lo["vy"], params.m, params.g, params.f_wind)
+    hit = terrain.first_entry(path, lo["vy"] / params.g)
+    return f"the body would hit the terrain at x = {hit.x:.6g} in ascent" if hit else ""

@@ -1,0 +1,109 @@
+"""The solvers of a deadbeat problem behind one interface: ``solve(task, starts) -> Solution``
+(from the given starts, then the best points of the grid) and ``polish(task, z0) -> Solution``
+(one solve from one point). Gauss-Newton is slipopt's compiled fixed-iteration solver
+(``gauss_newton``); IPOPT and sqpmethod are CasADi's ``nlpsol`` on the same problem (``nlp``).
+Each answer is judged by the controller's ``judge`` (``slipopt.control.judge``), an NLP answer
+with its multipliers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .bounds import Bounds
+from .c_solver import N_STARTS
+from .candidates import Candidate
+from .gauss_newton import GaussNewton
+from .judge import Solution
+from .nlp import NLP
+
+__all__ = ["Task", "Solver", "GaussNewtonSolver", "NlpSolver", "Judge", "Starts"]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One problem: the parameters ``p`` (``DB_PARAM``) and the foothold candidate."""
+
+    p: np.ndarray
+    candidate: Candidate
+
+
+#: ``(z, task, iterations, solver name, multipliers or None) -> Solution``
+Judge = Callable[[np.ndarray, Task, int, str, "dict | None"], Solution]
+#: ``(task, starts, count) -> the count best starting points`` (``Deadbeat._best_start``)
+Starts = Callable[[Task, list, int], np.ndarray]
+
+
+class Solver(Protocol):
+    name: str
+
+    def solve(self, task: Task, starts: list[np.ndarray]) -> Solution: ...
+
+    def polish(self, task: Task, z0: np.ndarray) -> Solution: ...
+
+
+class GaussNewtonSolver:
+    """Projected Gauss-Newton (``gauss_newton``): from the first start alone if it reaches the
+    target (a warm start), else from each of the ``N_STARTS`` best starts in turn, the first
+    that reaches the target or the best (as the C driver's ``slipopt_db_solve``)."""
+
+    name = "gauss_newton"
+
+    def __init__(self, gn: GaussNewton, bounds: Bounds, judge: Judge, best: Starts) -> None:
+        self.gn, self.bounds, self.judge, self.best = gn, bounds, judge, best
+
+    def polish(self, task: Task, z0: np.ndarray) -> Solution:
+        z, it, _ = self.gn.solve(np.atleast_2d(z0), task.p, self.bounds.lo, self.bounds.hi)
+        return self.judge(z[0], task, int(it[0]), self.name, None)
+
+    def solve(self, task: Task, starts: list[np.ndarray]) -> Solution:
+        iters = 0
+        if starts:
+            z0 = np.atleast_2d(np.asarray(starts[0], dtype=float))
+            if z0.shape[1] == self.gn.nz and np.isfinite(z0).all():
+                sol = self.polish(task, z0)
+                if sol.status == "ok":
+                    return sol
+                iters = sol.iterations
+        best: Solution | None = None
+        for z0 in self.best(task, starts, N_STARTS):
+            sol = self.polish(task, z0)
+            iters += sol.iterations
+            if best is None or sol.key < best.key:
+                best = sol
+            if best.status == "ok" and not best.violates:
+                break
+        assert best is not None  # the grid gives at least one start
+        best.iterations = iters
+        return best
+
+
+class NlpSolver:
+    """IPOPT or sqpmethod on the problem's NLP (``nlp``): from the first start, then the three
+    best of the grid, the first that reaches the target or the best."""
+
+    def __init__(self, kind: str, nlp: Callable[[], NLP], bounds: Bounds, judge: Judge, best: Starts) -> None:
+        self.name, self._nlp, self.bounds, self.judge, self.best = kind, nlp, bounds, judge, best
+
+    def polish(self, task: Task, z0: np.ndarray) -> Solution:
+        z, it, _, lam = self._nlp().solve(self.name, z0, task.p, self.bounds.lo, self.bounds.hi,
+                                          task.candidate.toe)
+        return self.judge(z, task, it, self.name, lam)
+
+    def solve(self, task: Task, starts: list[np.ndarray]) -> Solution:
+        best: Solution | None = None
+        iters = 0
+        for z0 in list(starts[:1]) + list(self.best(task, starts, 3)):
+            sol = self.polish(task, z0)
+            iters += sol.iterations
+            if best is None or sol.key < best.key:
+                best = sol
+            if best.status == "ok":
+                break
+        assert best is not None  # the grid gives at least one start
+        best.iterations = iters
+        return best
