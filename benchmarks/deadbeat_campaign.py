@@ -8,13 +8,17 @@ For each mode (LLC, LSC, TPSC, free) and model (exact, momentum_vs, gravity_vs):
 targets, a third each on flat ground, on ``stairs`` and on ``steps`` (a hole and a wall), each
 the next apex of a known control drawn inside ``U`` with a 2 % margin from every bound (the
 mode's own relation: LSC one leg at l0 and k_c = k_d, TPSC both legs at l0, LLC and free any
-legs), flown by the reference simulator; plus ``--unreachable`` targets 5 m further than a
-reachable one. It prints per mode and model: the statuses; false ``ok`` (for ``exact``: the
-control misses the target on the exact simulator by more than 1e-7; for a map: its own
-residual above ``TOL``); false ``infeasible`` (for ``exact`` every one, as the known control
-reaches the target; for a map, a fresh controller started from the known control reaches
-it); the achieved miss on the exact simulator (median, max); median and p90 time per solve;
-and for the unreachable targets, how many were not ``infeasible`` or ``failed``.
+legs), flown by the reference simulator, with the toe twice the controller's margin inside its
+segment; plus ``--unreachable`` targets 5 m further than a reachable one; and for
+``momentum_vs`` a second set made by its own forward map (which it must reach). It prints per
+mode and model: the statuses; false ``ok`` (for ``exact``: the control misses the target on the
+exact simulator by more than 1e-7; for a map: the map's own step of the control, evaluated
+apart by ``map_step``, misses by more than ``TOL`` in the weighted residual); false
+``infeasible`` (for ``exact`` every one, as the known control reaches the target; for a map,
+a fresh controller started from the known control reaches it); the achieved miss on the exact
+simulator (median, max); median solve times over all targets, on flat ground and on the
+terrains, and the p90; and for the unreachable targets, how many were not ``infeasible`` or
+``failed``.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import numpy as np
 from slipopt import Apex, Control, Deadbeat, Params, Terrain, step
 from slipopt.control.deadbeat import TOL
 from slipopt.control.modes import MODES
+from slipopt.maps.step import map_step
 
 TERRAINS = (None, "stairs", "steps")
 MODELS = ("exact", "momentum_vs", "gravity_vs")
@@ -79,7 +84,19 @@ def _toe_clear(terrain: Terrain, x_toe: float) -> bool:
     return seg.x0 + 2 * TOE_MARGIN <= x_toe <= seg.x1 - 2 * TOE_MARGIN
 
 
-def make_targets(mode: str, n: int, rng, params: Params):
+def _map_miss(model: str, apex: Apex, u: Control, params: Params, terrain, target: Apex) -> float:
+    """The weighted distance (``TOL``'s units: positions in l0, speed in sqrt(g l0)) of the map's
+    own step of ``u`` (``slipopt.maps.step.map_step``, an independent evaluation) from ``target``."""
+    r = map_step(model, apex, u, params, terrain)
+    if r.apex is None:
+        return np.inf
+    w = np.array([1 / params.l0, 1 / params.l0, 1 / np.sqrt(params.g * params.l0)])
+    return float(np.linalg.norm((np.array(r.apex.as_list()) - target.as_list()) * w))
+
+
+def make_targets(mode: str, n: int, rng, params: Params, maker: str = "exact"):
+    """``n`` targets of ``mode``: each the next apex of a known control from a random apex, by
+    the reference simulator (``maker`` ``"exact"``) or by the stance map ``maker``."""
     bounds = Deadbeat(mode, "momentum_vs", params).bounds
     out = []
     tries = 0
@@ -93,7 +110,8 @@ def make_targets(mode: str, n: int, rng, params: Params):
         apex = Apex(x0, ground + float(rng.uniform(1.05, 1.5)), float(rng.uniform(1.0, 4.5)))
         u = _known(rng, mode, bounds)
         try:
-            r = step(apex, u, params, terrain)
+            r = (step(apex, u, params, terrain) if maker == "exact"
+                 else map_step(maker, apex, u, params, terrain))
         except ValueError:  # the leg would start under the ground ahead: not a start
             continue
         if not r.ok or r.apex.vx <= 0.2:
@@ -109,6 +127,7 @@ def run(mode: str, model: str, targets, unreachable, rng, params: Params, show: 
     order = rng.permutation(len(targets))
     st: dict[str, int] = {}
     times, misses = [], []
+    by_ground: dict[bool, list[float]] = {True: [], False: []}
     false_ok = false_inf = 0
     for i in order:
         apex, target, u, terrain = targets[i]
@@ -116,14 +135,15 @@ def run(mode: str, model: str, targets, unreachable, rng, params: Params, show: 
         t0 = time.perf_counter()
         res = ctrl.make_step(apex, target, k=k, terrain=terrain)
         times.append(time.perf_counter() - t0)
+        by_ground[terrain is None].append(times[-1])
         st[res.status] = st.get(res.status, 0) + 1
         if res.control is not None:
             flown = step(apex, res.control, params, terrain)
             miss = (float(np.max(np.abs(np.array(flown.apex.as_list()) - target.as_list())))
                     if flown.apex is not None else np.inf)
             misses.append(miss)
-            if res.status == "ok" and ((model == "exact" and miss > 1e-7)
-                                       or (model != "exact" and res.residual > TOL)):
+            if res.status == "ok" and (miss > 1e-7 if model == "exact" else _map_miss(
+                    model, apex, res.control, params, terrain, target) > TOL):
                 false_ok += 1
         if res.status == "infeasible":
             if model == "exact":  # the known control is in U and reaches the target exactly
@@ -151,6 +171,8 @@ def run(mode: str, model: str, targets, unreachable, rng, params: Params, show: 
                 miss_median=statistics.median(finite) if finite else np.nan,
                 miss_max=max(finite) if finite else np.nan,
                 median_ms=1e3 * statistics.median(ms), p90_ms=1e3 * ms[int(0.9 * (len(ms) - 1))],
+                flat_ms=1e3 * statistics.median(by_ground[True]) if by_ground[True] else np.nan,
+                terrain_ms=1e3 * statistics.median(by_ground[False]) if by_ground[False] else np.nan,
                 unreachable=len(unreachable), unreachable_not_refused=not_refused)
 
 
@@ -165,20 +187,24 @@ def main():
     args = ap.parse_args()
     params = Params()
     rng = np.random.default_rng(args.seed)
-    print("| mode | model | targets | statuses | false ok | false infeasible | miss on the exact SLIP, "
-          "median / max | median / p90 solve [ms] | unreachable not refused |")
+    print("| mode | model (targets by) | targets | statuses | false ok | false infeasible | miss on the exact "
+          "SLIP, median / max | median: all / flat / terrain, p90 [ms] | unreachable not refused |")
     print("|---|---|---|---|---|---|---|---|---|")
     for mode in args.modes.split(","):
         targets = make_targets(mode, args.per_mode, rng, params)
         unreachable = [(a, Apex(t.x + 5.0, t.y, t.vx), u, terr)
                        for a, t, u, terr in targets[: args.unreachable]]
-        for model in args.models.split(","):
-            if MODES[mode].two_phase and model == "momentum":
-                continue
-            r = run(mode, model, targets, unreachable, rng, params, args.show)
+        rows = [(model, "exact", targets, unreachable) for model in args.models.split(",")]
+        if "momentum_vs" in args.models.split(","):
+            # the map's own targets: its forward map from known controls, which it must reach
+            own = make_targets(mode, args.per_mode, rng, params, maker="momentum_vs")
+            rows.append(("momentum_vs", "momentum_vs", own, []))
+        for model, maker, tg, unr in rows:
+            r = run(mode, model, tg, unr, rng, params, args.show)
             sts = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
-            print(f"| {mode} | {model} | {r['n']} | {sts} | {r['false_ok']} | {r['false_infeasible']} | "
-                  f"{r['miss_median']:.1e} / {r['miss_max']:.1e} | {r['median_ms']:.2f} / {r['p90_ms']:.2f} | "
+            print(f"| {mode} | {model} ({maker}) | {r['n']} | {sts} | {r['false_ok']} | {r['false_infeasible']} | "
+                  f"{r['miss_median']:.1e} / {r['miss_max']:.1e} | {r['median_ms']:.2f} / {r['flat_ms']:.2f} / "
+                  f"{r['terrain_ms']:.2f}, {r['p90_ms']:.2f} | "
                   f"{r['unreachable_not_refused']} of {r['unreachable']} |", flush=True)
 
 

@@ -55,7 +55,7 @@ from .gauss_newton import STATIONARY, TOL, GaussNewton
 from .judge import Solution, judge
 from .modes import DB_PARAM, energy_change, get_mode
 from .nlp import NLP
-from .problem import EXACT_STEPS, constraint_labels, exact_problem, map_problem
+from .problem import EXACT_STEPS, constraint_labels, exact_problem, forward_check, map_problem
 from .settings import EXACT_VERIFY, SOLVER_NAMES, Settings
 from .solvers import GaussNewtonSolver, NlpSolver, Solver, Task
 
@@ -189,6 +189,8 @@ class Deadbeat:
         self._labels = constraint_labels(self.mode, s.exact_steps if s.model == "exact" else None)
         self._nlp: NLP | None = None
         self._last: np.ndarray | None = None
+        self._box_memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._forward: Any = None
         self.solvers: dict[str, Solver] = {"gauss_newton": GaussNewtonSolver(
             self.gauss_newton, self.bounds, self._judge_task, self._best_for)}
         for kind in ("ipopt", "sqpmethod"):
@@ -234,32 +236,53 @@ class Deadbeat:
         stiffness [N/m]; ``terrain`` a ``Terrain``, a name, a path or None (flat at 0);
         ``guess`` a starting point for the free controls (``Mode.layout``).
 
-        The exact-dynamics controller's ``ok`` is a promise about the exact SLIP: before it is
-        returned, the exact simulator flies the control (one step of ``exact.batch.step_batch``
-        on the ground of the toe's segment, about 0.1 ms) and must land within ``EXACT_VERIFY``
-        of the target. An ``ok`` that does not is solved again from a cold
-        start (the grid, no warm start, no guess); one that still does not is ``failed``."""
+        An ``ok`` is a promise about the model: before it is returned, the model's own forward
+        step flies the returned control and must land on the target. For the exact-dynamics
+        controller that is one event-driven step of the exact simulator
+        (``exact.batch.step_batch``, on the ground of the toe's segment, about 0.1 ms) within
+        ``EXACT_VERIFY``; for a map, the map's forward step of the full control
+        (``problem.forward_check``, with no mode relation in between) within ``TOL``. An ``ok``
+        that does not is solved again from a cold start (the grid, no warm start, no guess); one
+        that still does not is ``failed``."""
         t0 = time.perf_counter()
         terr = Terrain.load(terrain)
         res = self._make_step(apex, target, k, terr, guess)
-        if self._guide is None or res.status != "ok" or res.control is None:
+        if res.status != "ok" or res.control is None:
             return res
-        miss = self._exact_miss(apex, res.control, terr, res.segment, target)
-        if miss <= EXACT_VERIFY:
+        miss = self._miss(apex, res, terr, target, k)
+        if miss <= self._verify_tol:
             return res
         self.forget()
         cold = self._make_step(apex, target, k, terr, None)
         if cold.status == "ok" and cold.control is not None:
-            miss = self._exact_miss(apex, cold.control, terr, cold.segment, target)
-            if miss <= EXACT_VERIFY:
+            miss = self._miss(apex, cold, terr, target, k)
+            if miss <= self._verify_tol:
                 return replace(cold, iterations=res.iterations + cold.iterations,
                                solve_time_s=time.perf_counter() - t0)
-        self.forget()  # a control the simulator does not confirm starts no later solve
+        self.forget()  # a control the model does not confirm starts no later solve
+        who = "the exact simulator" if self._guide is not None else f"the {self.model} map's forward step"
         return replace(res, status="failed", iterations=res.iterations + cold.iterations,
                        solve_time_s=time.perf_counter() - t0,
-                       message=f"the exact simulator misses the target by {miss:.3g} with the "
-                               "solution's control (the solve converged to a stance the SLIP does "
-                               "not take): not ok")
+                       message=f"{who} misses the target by {miss:.3g} with the solution's control "
+                               "(the solve converged to a point the model's step does not take): not ok")
+
+    @property
+    def _verify_tol(self) -> float:
+        return self.settings.exact_verify if self._guide is not None else TOL
+
+    def _miss(self, apex: Apex, res: DeadbeatResult, terrain: Terrain, target: Apex, k: float | None) -> float:
+        """How far the model's own forward step of ``res.control`` lands from ``target``
+        (``make_step``): for ``exact`` the largest of ``|dx|, |dy|, |dvx|`` [m, m/s], for a map
+        the weighted residual (``TOL``)."""
+        assert res.control is not None
+        if self._guide is not None:
+            return self._exact_miss(apex, res.control, terrain, res.segment, target)
+        if self._forward is None:
+            self._forward = forward_check(get_map(self.model, **dict(self.settings.options)),
+                                          f"{self._name}_forward")
+        seg = terrain.segments[res.segment if res.segment is not None else 0]
+        out = self._forward(self._p(apex, target, k or 0.0, seg.height), res.control.as_list())
+        return float(out[0]) if float(out[1]) > 0.5 else math.inf
 
     def _exact_miss(self, apex: Apex, control: Control, terrain: Terrain, segment: int | None,
                     target: Apex) -> float:
@@ -356,8 +379,7 @@ class Deadbeat:
         bounds its relation puts on the free controls (``Mode.box``) cross, e.g. LLC or LSC
         asked for more energy than the leg lengths allowed can store."""
         p = self._p(apex, target, k, c.height)
-        box = self.gauss_newton.evaluate(np.zeros(self.gauss_newton.nz), p, self.bounds.lo, self.bounds.hi)
-        lb, ub = box["lbz"][0], box["ubz"][0]
+        lb, ub = self._box(p)
         # the mode's free controls lead z (the exact problem's stance durations follow)
         n = len(self.mode.free)
         bad = [f for f, a, b in zip(self.mode.free, lb[:n], ub[:n], strict=True)
@@ -465,12 +487,20 @@ class Deadbeat:
         """An explicit nlpsol back-end: from the warm start, then the three best of the grid."""
         return self.solvers[kind].solve(Task(p, c), starts)
 
+    def _box(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bounds ``(lbz, ubz)`` of the free controls at the parameters ``p`` (``Mode.box``);
+        the last one is kept, as a step asks for it twice."""
+        key = np.asarray(p, dtype=float).tobytes()
+        if self._box_memo is None or self._box_memo[0] != key:
+            box = self.gauss_newton.evaluate(np.zeros(self.gauss_newton.nz), p, self.bounds.lo, self.bounds.hi)
+            self._box_memo = (key, box["lbz"][0], box["ubz"][0])
+        return self._box_memo[1], self._box_memo[2]
+
     def _grid(self, p: np.ndarray) -> np.ndarray:
         """Starting points over the box: ``GRID_ANGLES`` touchdown angles by ``GRID_SECOND`` values
         of the mode's other control (stiffness geometrically); in the free mode rest-length legs
         and one stiffness. ``slipopt_deadbeat.c`` makes the same grid."""
-        box = self.gauss_newton.evaluate(np.zeros(self.gauss_newton.nz), p, self.bounds.lo, self.bounds.hi)
-        lb, ub = box["lbz"][0], box["ubz"][0]
+        lb, ub = self._box(p)
         th = np.linspace(lb[0], ub[0], GRID_ANGLES + 2)[1:-1]
         if self.mode.least_effort:
             l0 = self.params.l0

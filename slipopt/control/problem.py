@@ -30,8 +30,8 @@ from ..maps.base import StanceMap
 from ..maps.functions import functions_of
 from .modes import DB_PARAM, Mode
 
-__all__ = ["Problem", "map_problem", "exact_problem", "physical_stance", "EXACT_STEPS", "SUBPHASE_LIMIT",
-           "STANCE_RULES", "constraint_labels", "effort"]
+__all__ = ["Problem", "map_problem", "exact_problem", "forward_check", "physical_stance", "EXACT_STEPS",
+           "SUBPHASE_LIMIT", "STANCE_RULES", "constraint_labels", "effort"]
 
 #: RK8 steps per stance subphase in the exact-dynamics NLP (its integration error is ~1e-11)
 EXACT_STEPS = 16
@@ -115,6 +115,20 @@ def map_problem(mode: Mode, method: StanceMap) -> Problem:
                    d["apex_next"], d["x_toe"], d["valid"], _target_residual(d["apex_next"], p), 3,
                    lbz, ubz, mode.constraints(u, ulo, uhi),
                    dict(liftoff=d["liftoff"], t_b=d["t_b"], stance_time=d["stance_time"]))
+
+
+def forward_check(method: StanceMap, name: str = "forward_check") -> ca.Function:
+    """``(p, u) -> (residual, valid)``: the weighted target residual of the map's own forward
+    step of the full control ``u`` (``CONTROL`` layout) from the apex in ``p`` (``DB_PARAM``) to
+    its target, with no mode relation in between: the check a map controller's ``ok`` passes
+    before it is returned."""
+    p, u = DB_PARAM.sym("p"), CONTROL.sym("u")
+    U = CONTROL.unpack(u)
+    if not method.two_phase:
+        U = dict(U, k_d=U["k_c"])
+    d = functions_of(method).apex_detail.call(_apex_args(p, U))
+    return ca.Function(name, [p, u], [ca.norm_2(_target_residual(d["apex_next"], p)), d["valid"]],
+                       ["p", "u"], ["residual", "valid"])
 
 
 def _rk8_step() -> ca.Function:
