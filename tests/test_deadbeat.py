@@ -256,9 +256,9 @@ def test_an_energy_change_the_bounds_cannot_store_is_infeasible_without_a_contro
     assert np.isfinite(other).all()  # the row beside it is solved as ever
 
 
-@pytest.mark.parametrize("vx", [1.0, 2.0])
+@pytest.mark.parametrize("vx", [1.0, 2.5])
 def test_a_failed_solve_offers_only_an_allowed_control(vx):
-    # TPSC stopping dead within a metre: the map leaves its domain, and at 2 m/s every solution
+    # TPSC stopping dead within a metre: the map leaves its domain, and at 2.5 m/s every solution
     # found breaks k_d's bounds (a constraint, not a box); none is offered then, in Python
     # and in C alike (found by the contract property test)
     from slipopt.control.batch import deadbeat_batch

@@ -450,6 +450,15 @@ class Deadbeat:
                 cold = self._solve_map(p, [], c)
                 cold.iterations += sol.iterations
                 sol = cold
+            if sol.status in ("infeasible", "failed") and not self.mode.least_effort and self.solver in (
+                    "auto", "gauss_newton"):
+                # a minimum on a bound of the box can be a local one (the problem is not
+                # convex): a second opinion from a start moved off the bounds
+                gn = self.solvers["gauss_newton"]
+                for z1 in self._inward(sol.z, p):
+                    alt = gn.polish(Task(p, c), z1)
+                    alt.iterations += sol.iterations
+                    sol = alt if alt.key < sol.key else replace(sol, iterations=alt.iterations)
             if self.mode.least_effort or self.solver not in ("auto", "gauss_newton"):
                 return sol  # the least effort, or an explicit NLP solver's answer: final
         sol.extra["p"] = p
@@ -578,8 +587,30 @@ class Deadbeat:
                     break
             return sol
         sol = gn.polish(task, z0)
-        sol.iterations += iters + g.iterations
+        iters += g.iterations + sol.iterations
+        # the exact problem is not convex: a start on a bound of the map's box can hold
+        # Gauss-Newton in a local minimum there, and an ill-conditioned one can stall short of
+        # the target; starts moved off the bounds, and a restart from where it stopped, give a
+        # second and a third opinion before anything but ok is said
+        for z1 in (*self._inward(z0, p), sol.z):
+            if sol.status == "ok":
+                break
+            alt = gn.polish(task, z1)
+            iters += alt.iterations
+            if alt.key < sol.key:
+                sol = alt
+        sol.iterations = iters
         return sol
+
+    def _inward(self, z: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
+        """``z`` with every control that sits on a bound of its box moved a tenth of its span
+        inside (none when no control is on a bound)."""
+        lb, ub = self._box(p)
+        span = ub - lb
+        low, high = z <= lb + 1e-9 * span, z >= ub - 1e-9 * span
+        if not (low.any() or high.any()):
+            return []
+        return [np.where(low, lb + 0.1 * span, np.where(high, ub - 0.1 * span, z))]
 
     def _best_for(self, task: Task, starts: list, count: int) -> np.ndarray:
         return self._best_start(task.p, starts, count, task.candidate)

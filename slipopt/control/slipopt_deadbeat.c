@@ -310,6 +310,28 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     have = 1;
     if (top.status == SLIPOPT_DB_OK && !top.violates) break;
   }
+  /* a minimum on a bound of the box can be a local one: a second opinion from the answer with
+     every control on a bound moved a tenth of its span inside (Deadbeat._inward) */
+  if (have && !flag && !DB_FREE_MODE &&
+      (top.status == SLIPOPT_DB_INFEASIBLE || top.status == SLIPOPT_DB_FAILED)) {
+    double z[DB_NZ], cost;
+    long long it = 0;
+    int moved = 0;
+    for (int j = 0; j < DB_NZ; ++j) {
+      double span = ub[j] - lb[j];
+      z[j] = top.z[j];
+      if (top.z[j] <= lb[j] + 1e-9 * span) { z[j] = lb[j] + 0.1 * span; moved = 1; }
+      else if (top.z[j] >= ub[j] - 1e-9 * span) { z[j] = ub[j] - 0.1 * span; moved = 1; }
+    }
+    if (moved) {
+      flag = db_gn(m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost);
+      out->iterations += it;
+      if (!flag) {
+        db_judge(m, z, p, ulo, uhi, consistent, &sol);
+        if (db_better(&sol, &top)) top = sol;
+      }
+    }
+  }
 #if DB_HAS_NLP
   /* the free mode: the least effort by the generated sqpmethod, from the Gauss-Newton answer
      (as Deadbeat._solve_free); its own flag is ignored and its answer judged, kept only if it

@@ -1,0 +1,200 @@
+"""Deadbeat statuses are promises (the honest-status issue's four findings): no ``ok`` the model's
+own step does not confirm, no ``infeasible`` without a certificate, no answer that depends on
+what was solved before, and ``closest`` (not ``ok``) for a map's least-squares minimum. Each
+target is made as the campaign makes them: the next apex of a known control inside ``U``."""
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from slipopt import Apex, Control, Params, step
+from slipopt.control import Deadbeat
+from slipopt.control.candidates import Candidate
+from slipopt.control.judge import RANK, STATUSES
+from slipopt.control.problem import SUBPHASE_LIMIT
+from slipopt.control.solvers import Task
+from slipopt.jsonl import DEADBEAT, run_lines
+from slipopt.maps import map_step
+
+A = Apex(0.0, 1.2, 3.0)
+T = Apex(1.7, 1.3, 2.5)
+FLAT = Candidate(0, 0.0)
+
+
+def _miss(apex: Apex, u: Control, target: Apex, terrain=None) -> float:
+    flown = step(apex, u, Params(), terrain)
+    return max(abs(a - b) for a, b in zip(flown.apex.as_list(), target.as_list(), strict=True))
+
+
+# --- 1. a false ok: a stance the SLIP does not take ------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def lsc_exact():
+    return Deadbeat("LSC", "exact")
+
+
+def _late_crossing(ctrl):
+    """A zero of the old exact problem's residual: the stiff spring (k = 2600 N/m) meets its
+    bottom and liftoff conditions on a later crossing, 1.5 oscillations into the stance
+    (the true first bottom of that spring comes at about 0.03 s)."""
+    p = ctrl._p(A, T, 0.0, 0.0)
+    z, _, _ = ctrl.gauss_newton.solve(np.array([0.28132, 2600.287, 0.0927, 0.0868]), p,
+                                      ctrl.bounds.lo, ctrl.bounds.hi)
+    return z[0], p
+
+
+def test_a_later_spring_crossing_meets_the_old_residual_but_not_the_physical_stance(lsc_exact):
+    z, p = _late_crossing(lsc_exact)
+    ev = lsc_exact.gauss_newton.evaluate(z, p, lsc_exact.bounds.lo, lsc_exact.bounds.hi)
+    # the target, bottom and liftoff rows all vanish: the old problem called this ok
+    assert ev["rnorm"][0, 0] < 1e-9 and z[2] > 0.08
+    # the exact simulator flies the control elsewhere (the spring pulls on the ground)
+    u = Control.from_array(ev["u"][0])
+    assert _miss(A, u, T) > 0.05
+    # the physical-stance rows say why: the compression outlasts half an oscillation and the
+    # radial speed changes sign in it
+    assert z[2] * np.sqrt(z[1] / Params().m) > SUBPHASE_LIMIT
+    sol = lsc_exact._judge(z, p, FLAT, 0, "gauss_newton")
+    assert sol.status == "failed" and sol.violates and "radial speed" in sol.message
+
+
+def test_the_exact_controller_started_on_a_later_crossing_finds_the_first(lsc_exact, monkeypatch):
+    """Started on the late crossing (as a warm start from another target could), the answer
+    is the SLIP's own stance: confirmed by the exact simulator to 1e-9 even with the
+    controller's own verification switched off (the problem's constraints alone decide)."""
+    z, _ = _late_crossing(lsc_exact)
+    monkeypatch.setattr(Deadbeat, "_exact_miss", lambda *a: 0.0)
+    lsc_exact.forget()
+    res = lsc_exact.make_step(A, T, guess=z)
+    assert res.status == "ok"
+    assert _miss(A, res.control, T) <= 1e-9
+    assert res.control.k_c < 1000  # the first crossing's spring, not the stiff one
+
+
+def test_an_ok_the_map_does_not_confirm_is_not_ok(monkeypatch):
+    """A map controller's ok passes the map's own forward step of the full control; one that
+    fails it is solved cold and then reported failed."""
+    ctrl = Deadbeat("LSC", "momentum_vs")
+    assert ctrl.make_step(A, T).status == "ok"
+    calls = []
+    monkeypatch.setattr(Deadbeat, "_miss", lambda self, *a: calls.append(a) or 1e-3)
+    res = ctrl.make_step(A, T)
+    assert res.status == "failed" and "forward step" in res.message and len(calls) == 2
+
+
+# --- 2. false infeasible -----------------------------------------------------------------------
+
+# exact-made LLC targets with soft springs that the exact controller called infeasible
+# ("the mode cannot reach the target", residual 2e-9: an absolute gradient test passed at a
+# point that was not a minimum); the known controls reach them
+SOFT = [(Apex(0.0, 1.278211998388075, 2.6459767935421548), None,
+         Control(0.4160342922070202, 0.9941826302454984, 0.894407941422489, 104.68235247715207,
+                 104.68235247715207)),
+        (Apex(0.2247444449898106, 1.4622655787384304, 2.2906519009772968), "steps",
+         Control(0.27678381873410485, 0.9761685713478059, 0.9944644050148095, 167.1899786967017,
+                 167.1899786967017))]
+
+
+@pytest.mark.parametrize("apex,terrain,u", SOFT)
+def test_soft_spring_targets_are_reached_not_infeasible(apex, terrain, u):
+    target = step(apex, u, Params(), terrain).apex
+    res = Deadbeat("LLC", "exact").make_step(apex, target, k=u.k_c, terrain=terrain)
+    assert res.status == "ok", res.message
+    assert _miss(apex, res.control, target, terrain) <= 1e-7
+
+
+def test_infeasible_needs_a_certificate():
+    """A far target (9 m in one hop): Gauss-Newton stopped after 2 iterations is short of the
+    least-squares minimum and is failed, not infeasible (a held bound alone is no reason); the
+    default answer is infeasible with a certificate that holds: IPOPT's KKT conditions with
+    the bound's multiplier of the outward sign, and no allowed control on a fine grid of the
+    box comes closer (tests/test_deadbeat.py)."""
+    ctrl = Deadbeat("LSC", "momentum_vs")
+    far = Apex(9.0, 1.3, 2.5)
+    p = ctrl._p(A, far, 0.0, 0.0)
+    z0 = ctrl._best_start(p, [], 1, FLAT)[0]
+    z, _, _ = ctrl.gauss_newton.solve(z0, p, ctrl.bounds.lo, ctrl.bounds.hi, max_iter=2)
+    short = ctrl._judge(z[0], p, FLAT, 2, "gauss_newton")
+    assert short.status == "failed" and "stopped short" in short.message
+    res = ctrl.make_step(A, far)
+    assert res.status == "infeasible" and "bounds" in res.message
+    sol = ctrl.solvers["ipopt"].polish(Task(p, FLAT), z[0])
+    z_i, _, _, lam = ctrl.nlp.solve("ipopt", z[0], p, ctrl.bounds.lo, ctrl.bounds.hi)
+    assert ctrl.nlp.certify(z_i, p, ctrl.bounds.lo, ctrl.bounds.hi, lam) == (True, True)
+    # the wrong sign on the held bound's multiplier breaks the certificate
+    bad = dict(lam, lam_x=-lam["lam_x"])
+    assert ctrl.nlp.certify(z_i, p, ctrl.bounds.lo, ctrl.bounds.hi, bad)[0] is False
+    assert sol.status == "infeasible" and abs(sol.residual - res.residual) <= 1e-9 * res.residual
+
+
+# --- 3. history-free answers -----------------------------------------------------------------
+
+
+def test_error_lines_and_order_change_no_answer():
+    """The same requests with error lines between them, and shuffled, give the same statuses
+    and the same controls to 1e-8 relative (the free mode, whose least effort can have several
+    minima, excepted): the controllers keep no state but warm starts, which are a speed-up
+    only."""
+    rng = np.random.default_rng(4)
+    lines: list[str] = []
+    while len(lines) < 24:
+        i = len(lines)
+        mode = ("LLC", "LSC", "TPSC")[i % 3]
+        a = Apex(0.0, float(rng.uniform(1.1, 1.4)), float(rng.uniform(1.5, 4.0)))
+        k = float(rng.uniform(300, 1500))
+        legs = (float(rng.uniform(0.88, 0.97)), float(rng.uniform(0.88, 0.97))) if mode == "LLC" else (
+            (1.0, float(rng.uniform(0.88, 0.99))) if mode == "LSC" else (1.0, 1.0))
+        u = Control(float(rng.uniform(0.1, 0.4)), *legs, k, k * float(rng.uniform(0.8, 1.25))
+                    if mode == "TPSC" else k)
+        t = map_step("momentum_vs", a, u, clearance=0.0).apex
+        if t is None:  # the map leaves its domain: not a target
+            continue
+        if i % 7 == 3:
+            t = Apex(t.x + 3.0, t.y, t.vx)
+        line = {"mode": mode, "apex": a.as_dict(), "target": t.as_dict()}
+        if mode == "LLC":
+            line["k"] = k
+        lines.append(json.dumps(line))
+
+    def answers(texts):
+        out = io.StringIO()
+        run_lines(texts, out, DEADBEAT)
+        return [json.loads(s) for s in out.getvalue().splitlines()]
+
+    plain = answers(lines)
+    noisy_in = []
+    for i, line in enumerate(lines):
+        noisy_in += [line] + (['{"mode": "LSC"}', "not json"] if i % 4 == 1 else [])
+    noisy = [o for o in answers(noisy_in) if o["status"] != "error"]
+    order = rng.permutation(len(lines))
+    shuffled = dict(zip(order, answers([lines[i] for i in order]), strict=True))
+    for i, a in enumerate(plain):
+        for b in (noisy[i], shuffled[i]):
+            assert a["status"] == b["status"], (i, a, b)
+            if a["control"] is not None:
+                np.testing.assert_allclose(list(b["control"].values()), list(a["control"].values()),
+                                           rtol=1e-8, atol=1e-10)
+    assert {a["status"] for a in plain} >= {"ok", "infeasible"}
+
+
+# --- 4. closest, not ok --------------------------------------------------------------------------
+
+
+def test_a_least_squares_minimum_is_closest_and_its_prediction_misses():
+    """gravity_vs does not keep LSC's energy balance: its best control is a least-squares
+    minimum, reported closest with a residual the map's own step confirms (not ok, which
+    promises the target is reached in the model)."""
+    u = Control(0.28, 1.0, 0.96, 450.0, 450.0)
+    target = step(A, u).apex  # the exact SLIP's apex: the map cannot reach it exactly
+    res = Deadbeat("LSC", "gravity_vs").make_step(A, target)
+    assert res.status == "closest" and not res.ok and "least-squares" in res.message
+    pred = map_step("gravity_vs", A, res.control).apex
+    w = np.array([1.0, 1.0, 1 / np.sqrt(9.81)])
+    miss = float(np.linalg.norm((np.array(pred.as_list()) - target.as_list()) * w))
+    assert miss == pytest.approx(res.residual, rel=1e-9) and miss > 1e-4
+    # the statuses are ordered as the C driver's codes
+    assert STATUSES == ("ok", "closest", "infeasible", "failed")
+    assert [RANK[s] for s in STATUSES] == [0, 1, 2, 3]
