@@ -12,20 +12,18 @@ model (any stance map of ``slipopt models``, or ``"exact"``), and called per ste
 
 Solvers (``solver``): ``"gauss_newton"``, slipopt's compiled fixed-iteration projected
 Gauss-Newton (``slipopt.control.gauss_newton``); ``"ipopt"`` and ``"sqpmethod"`` (with
-``qrqp``), CasADi's ``nlpsol`` on the same NLP (``slipopt.control.nlp``); ``"auto"`` (the default)
-runs Gauss-Newton and hands a solve to IPOPT only when a constraint the box cannot hold
-(TPSC's ``k_d``, the toe's segment) is violated; the free mode starts with ``sqpmethod``.
+``qrqp``), CasADi's ``nlpsol`` on the same NLP (``slipopt.control.nlp``), behind one interface
+(``slipopt.control.solvers``); ``"auto"`` (the default) runs Gauss-Newton and hands a solve to
+IPOPT when a constraint the box cannot hold (TPSC's ``k_d``, the toe's segment, a stance rule of
+the exact problem) is violated, when it stalls short of a certified minimum, and before any
+``infeasible``; the free mode starts with ``sqpmethod``.
 
-Status, decided from the solution itself, never from a solver's own flag:
-
-* ``ok``: the target is reached (weighted residual <= ``TOL``) or, on a model that does not
-  conserve the mode's energy balance, the least-squares residual is at its unconstrained
-  minimum (no bound held, stationary);
-* ``infeasible``: the bounds ``U`` (or the toe's segment) keep the target out of reach, or the
-  mode's controls cannot reach it at all; the control returned is the allowed one closest to
-  the target in the weighted distance (a least-squares minimum);
-* ``failed``: the solver found neither (it stopped short of the target and of a minimum, or
-  the model left its domain).
+Statuses (``slipopt.control.judge``; docs/deadbeat.md, "Statuses"), decided from the solution
+itself, never from a solver's own flag, each checked before it is returned: ``ok`` (the target
+is reached in the model, confirmed by the model's own forward step), ``closest`` (a map that
+does not keep the mode's energy balance: its certified least-squares minimum), ``infeasible``
+(a certified minimum held by the bounds, the toe's segment or ``k_d``, after a second opinion;
+the control returned is the allowed one closest to the target found) and ``failed``.
 
 On a terrain the controller solves once per foothold segment the toe can reach (at most
 ``max_candidates``, the most promising first: by the best residual of the starting grid with
@@ -43,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from ..jit import RowKernel
 from ..layouts import APEX, CONTROL
 from ..maps.catalog import get_map
 from ..model import Apex, Control, Params, check_stiffness
@@ -278,11 +277,14 @@ class Deadbeat:
         if self._guide is not None:
             return self._exact_miss(apex, res.control, terrain, res.segment, target)
         if self._forward is None:
-            self._forward = forward_check(get_map(self.model, **dict(self.settings.options)),
-                                          f"{self._name}_forward")
+            method = get_map(self.model, **dict(self.settings.options))
+            name = "slipopt_forward_" + "_".join(str(k) for k in method.key())
+            # compiled like the maps' batch kernels (on first use, cached on disk)
+            self._forward = RowKernel(name, ("forward",) + method.key(), lambda: forward_check(method, name))
         seg = terrain.segments[res.segment if res.segment is not None else 0]
-        out = self._forward(self._p(apex, target, k or 0.0, seg.height), res.control.as_list())
-        return float(out[0]) if float(out[1]) > 0.5 else math.inf
+        residual, valid = self._forward(self._p(apex, target, k or 0.0, seg.height)[None, :],
+                                        np.array([res.control.as_list()]))
+        return float(residual[0, 0]) if valid[0, 0] > 0.5 else math.inf
 
     def _exact_miss(self, apex: Apex, control: Control, terrain: Terrain, segment: int | None,
                     target: Apex) -> float:

@@ -2,7 +2,7 @@
 
    Reads lines of $n_in numbers on stdin: $in_fields
    and prints per line: theta_td r_td r_lo k_c k_d x_pred y_pred vx_pred status
-   (status ok, infeasible or failed; units m, m/s, rad, N/m). A malformed line prints
+   (status ok, closest, infeasible or failed; units m, m/s, rad, N/m). A malformed line prints
    "line N: error: why" on stderr and a line of nan fields with status "error" on stdout, so that
    output line i always answers input line i; blank lines are skipped. Exit status 1 if any line
    was malformed, else 0. A NUL byte makes its line malformed (the line is still answered).
