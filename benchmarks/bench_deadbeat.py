@@ -40,7 +40,7 @@ def problems(names):
 
 def time_solves(ctrl: Deadbeat, probs, repeats: int):
     """Per-solve times [s] and statuses over ``repeats`` passes through ``probs``."""
-    k_of = (lambda k: k) if ctrl.mode.name == "LLC" else (lambda k: None)
+    k_of = (lambda k: k) if ctrl.mode.takes_k else (lambda k: None)
     times, status = [], {}
     for _ in range(repeats):
         for apex, target, k, terrain in probs:

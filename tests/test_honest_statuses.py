@@ -230,3 +230,22 @@ def test_equal_settings_are_one_controller():
     run_lines(lines, out, DEADBEAT)
     assert [json.loads(s)["status"] for s in out.getvalue().splitlines()] == ["ok", "ok"]
     assert len(_CONTROLLERS.built) == before + 1
+
+
+@pytest.mark.parametrize("apex,far", [
+    (Apex(0.0, 1.156434670672875, 2.689114324435825), Apex(6.566297654380595, 1.1481173364268764, 2.214022907555371)),
+    (Apex(0.0, 1.257935448671095, 2.231764612086007), Apex(5.7883678085335655, 1.3423135149855556, 0.3829705131824488)),
+])
+def test_an_unreachable_exact_target_offers_no_control_outside_u(apex, far):
+    """Unreachable TPSC targets (5 m further than reachable ones, from the campaign): the best
+    the exact controller finds leaves the model's domain with k_d far outside its bounds (once
+    -1.9e5 N/m, and the step raised instead of answering); the answer refuses it: not ok, and
+    no control, or one within U."""
+    ctrl = Deadbeat("TPSC", "exact")
+    res = ctrl.make_step(apex, far)
+    assert res.status in ("infeasible", "failed")
+    if res.control is None:
+        assert res.message.startswith("no allowed control found")
+    else:
+        u = np.array(res.control.as_list())
+        assert np.all(u >= ctrl.bounds.lo - 1e-9) and np.all(u <= ctrl.bounds.hi + 1e-9)

@@ -371,7 +371,17 @@ class Deadbeat:
             return DeadbeatResult(best.status, None, None, best.residual, best.extra["segment"],
                                   iters, time.perf_counter() - t0, best.solver,
                                   f"no allowed control found; {best.message}")
-        control = Control.from_array(ev["u"][0])
+        u = ev["u"][0]
+        lo, hi = self.bounds.lo, self.bounds.hi
+        inside = (u >= lo - 1e-9 * np.abs(lo)) & (u <= hi + 1e-9 * np.abs(hi))
+        if self.mode.takes_k:  # LLC's stiffness is the caller's, not a control U bounds
+            inside[[CONTROL.k_c, CONTROL.k_d]] = True
+        if not inside.all():
+            # a returned control is always within U, whatever the solver left behind
+            return DeadbeatResult("failed", None, None, best.residual, best.extra["segment"], iters,
+                                  time.perf_counter() - t0, best.solver,
+                                  f"no allowed control found; {best.message}")
+        control = Control.from_array(u)
         predicted = Apex.from_array(ev["apex_next"][0]) if np.isfinite(ev["apex_next"]).all() else None
         return DeadbeatResult(best.status, control, predicted, best.residual, best.extra["segment"],
                               iters, time.perf_counter() - t0, best.solver, best.message)

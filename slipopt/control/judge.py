@@ -101,8 +101,8 @@ def judge(ev: dict, z: np.ndarray, p: np.ndarray, toe: tuple[float, float], *, c
     if not finite or scalars["valid"] < 0.5:
         # a violated constraint still marks the control as not allowed
         why = "the model leaves its domain at the solution"
-        broken = np.isfinite(g).all() and not g_ok
-        return answer("failed", f"constraint: {said(labels, ~inside)}, and {why}" if broken else why)
+        # (a row that is not finite is no more allowed than one outside its bounds)
+        return answer("failed", f"constraint: {said(labels, ~inside)}, and {why}" if not g_ok else why)
     x_toe = scalars["x_toe"]
     toe_ok = toe[0] - 1e-12 <= x_toe <= toe[1] + 1e-12
     if not (g_ok and toe_ok):  # violated: only the NLP with its constraints can answer
