@@ -258,9 +258,11 @@ def test_an_energy_change_the_bounds_cannot_store_is_infeasible_without_a_contro
 
 @pytest.mark.parametrize("vx", [1.0, 2.5])
 def test_a_failed_solve_offers_only_an_allowed_control(vx):
-    # TPSC stopping dead within a metre: the map leaves its domain, and at 2.5 m/s every solution
-    # found breaks k_d's bounds (a constraint, not a box); none is offered then, in Python
-    # and in C alike (found by the contract property test)
+    # TPSC stopping dead within a metre: the map leaves its domain; at 2.5 m/s the three best
+    # starts' solutions broke k_d's bounds (a constraint, not a box), and none was offered, in
+    # Python and in C alike (found by the contract property test); since a failed start goes on
+    # through the rest of the grid, an allowed control is found there too. Whatever the
+    # branch, Python and C agree and a control offered is within U (no control: NaN in C)
     from slipopt.control.batch import deadbeat_batch
 
     b = Bounds.default()
@@ -275,7 +277,6 @@ def test_a_failed_solve_offers_only_an_allowed_control(vx):
         u = CONTROL.pack(res.control.as_dict())
         assert all(b.lo[i] - 1e-9 <= u[i] <= b.hi[i] + 1e-9 for i in range(CONTROL.size))
         assert np.allclose(row, u, rtol=1e-9)
-    assert vx == 1.0 or res.control is None  # both branches are exercised
 
 
 def test_params_scale_the_default_bounds():

@@ -249,3 +249,15 @@ def test_an_unreachable_exact_target_offers_no_control_outside_u(apex, far):
     else:
         u = np.array(res.control.as_list())
         assert np.all(u >= ctrl.bounds.lo - 1e-9) and np.all(u <= ctrl.bounds.hi + 1e-9)
+
+
+def test_a_foothold_whose_best_starts_fail_is_searched_further():
+    """A TPSC target momentum_vs makes on the stairs from a known control (the toe on
+    segment 2): the three best starts of that segment all left the map's domain, and the
+    answer was infeasible, certified on the wrong segment (1). Now the rest of the grid is
+    tried when the best starts fail, and an infeasible answer needs every foothold certified."""
+    a = Apex(3.270149243316202, 1.1511210526909221, 2.7480804515425596)
+    u = Control(0.3256259666554001, 1.0, 1.0, 1298.884279628499, 1775.6196848234727)
+    r = map_step("momentum_vs", a, u, Params(), "stairs")
+    res = Deadbeat("TPSC", "momentum_vs").make_step(a, r.apex, terrain="stairs")
+    assert res.status == "ok" and res.segment == 2 and res.residual <= 1e-9

@@ -339,8 +339,9 @@ class Deadbeat:
         best: Solution | None = None
         iters = 0
         tried: list[tuple[Candidate, Solution]] = []
-        for final in (False, True):
-            for c, sol in (((c, None) for c in cands) if not final else tried):
+        final: dict[int, Solution] = {}  # each candidate's last answer
+        for second in (False, True):
+            for c, sol in (((c, None) for c in cands) if not second else tried):
                 if sol is None:
                     sol = self._solve_at(apex, target, k or 0.0, c, guess, fallback=False)
                     tried.append((c, sol))
@@ -354,6 +355,7 @@ class Deadbeat:
                 else:
                     continue
                 sol = self._checked(apex, sol, terrain, c)
+                final[c.segment] = sol
                 if best is None or sol.key < best.key:
                     best = sol
                 if best.status == "ok":
@@ -365,6 +367,13 @@ class Deadbeat:
         assert best is not None
         self._last = best.z.copy()
         ev = best.ev
+        unsure = [seg for seg, s in final.items() if s.status == "failed"]
+        if best.status == "infeasible" and unsure:
+            # infeasible is a claim about every foothold: one whose solve failed could still
+            # reach the target, so the answer cannot be certified
+            best = replace(best, status="failed",
+                           message=f"no foothold reached the target, and the solve on segment {unsure[0]} "
+                                   f"failed ({final[unsure[0]].message}); the closest found: {best.message}")
         if best.violates:
             # the best the solvers found breaks a bound U cannot hold as a box (TPSC's k_d, the
             # toe's segment): not a control to offer
@@ -538,11 +547,11 @@ class Deadbeat:
         return np.array([[a, b] for a in th for b in second])
 
     def _best_start(self, p: np.ndarray, starts: list[np.ndarray], count: int = 1,
-                    c: Candidate | None = None) -> np.ndarray:
+                    c: Candidate | None = None, full: bool = False) -> np.ndarray:
         """The ``count`` best of the grid and ``starts``: valid, the toe inside the candidate
         ``c``'s segment, then the smallest target residual; a candidate ranked by ``_rank``
-        brings its grid's best points instead of the whole grid."""
-        pts: np.ndarray = self._grid(p) if c is None or c.starts is None else c.starts
+        brings its grid's best points instead of the whole grid (unless ``full``)."""
+        pts: np.ndarray = self._grid(p) if c is None or c.starts is None or full else c.starts
         if starts:
             pts = np.vstack([np.atleast_2d(s) for s in starts if np.size(s) == self.gauss_newton.nz] + [pts])
         cost = self.gauss_newton.cost(pts, p, self.bounds.lo, self.bounds.hi)
@@ -624,8 +633,8 @@ class Deadbeat:
             return []
         return [np.where(low, lb + 0.1 * span, np.where(high, ub - 0.1 * span, z))]
 
-    def _best_for(self, task: Task, starts: list, count: int) -> np.ndarray:
-        return self._best_start(task.p, starts, count, task.candidate)
+    def _best_for(self, task: Task, starts: list, count: int, full: bool = False) -> np.ndarray:
+        return self._best_start(task.p, starts, count, task.candidate, full)
 
     def _judge_task(self, z: np.ndarray, task: Task, iterations: int, solver: str,
                     lam: dict | None) -> Solution:

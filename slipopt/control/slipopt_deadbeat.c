@@ -256,7 +256,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
                       int consistent, slipopt_db_result* out) {
 #define DB_GRID (DB_GRID_ANGLES * DB_GRID_SECOND)
   double lb[DB_NZ], ub[DB_NZ], pts[DB_GRID * DB_NZ], key[DB_GRID];
-  int invalid[DB_GRID], best[DB_N_STARTS];
+  int invalid[DB_GRID], best[DB_GRID];
   int flag = db_box(m, p, ulo, uhi, lb, ub);
   /* crossed bounds: no control of U keeps the mode's energy relation (Deadbeat._empty_box);
      infeasible with no control, as Python's None */
@@ -281,7 +281,9 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     key[i] = invalid[i] || !isfinite(c) ? INFINITY : sqrt(c);
   }
   int n_best = 0;
-  for (int t = 0; t < DB_N_STARTS && t < n; ++t) {
+  /* every point in order (the first DB_N_STARTS are tried; the rest only while no start has
+     reached anything but failed, as GaussNewtonSolver.solve) */
+  for (int t = 0; t < n; ++t) {
     int pick = -1;
     for (int i = 0; i < n; ++i) {
       int used = 0;
@@ -299,6 +301,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   int have = 0;
   out->iterations = 0;
   for (int t = 0; t < n_best && !flag; ++t) {
+    if (t >= DB_N_STARTS && top.status != SLIPOPT_DB_FAILED) break;
     double z[DB_NZ], cost;
     long long it = 0;
     for (int j = 0; j < DB_NZ; ++j) z[j] = pts[DB_NZ * best[t] + j];

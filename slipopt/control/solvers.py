@@ -15,11 +15,14 @@ from typing import Protocol
 import numpy as np
 
 from .bounds import Bounds
-from .c_solver import N_STARTS
+from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .candidates import Candidate
 from .gauss_newton import GaussNewton
 from .judge import Solution
 from .nlp import NLP
+
+#: the starting grid's points (``Deadbeat._grid``)
+GRID_SIZE = GRID_ANGLES * GRID_SECOND
 
 __all__ = ["Task", "Solver", "GaussNewtonSolver", "NlpSolver", "Judge", "Starts"]
 
@@ -34,8 +37,9 @@ class Task:
 
 #: ``(z, task, iterations, solver name, multipliers or None) -> Solution``
 Judge = Callable[[np.ndarray, Task, int, str, "dict | None"], Solution]
-#: ``(task, starts, count) -> the count best starting points`` (``Deadbeat._best_start``)
-Starts = Callable[[Task, list, int], np.ndarray]
+#: ``(task, starts, count[, full grid]) -> the count best starting points``
+#: (``Deadbeat._best_start``)
+Starts = Callable[..., np.ndarray]
 
 
 class Solver(Protocol):
@@ -70,14 +74,29 @@ class GaussNewtonSolver:
                     return sol
                 iters = sol.iterations
         best: Solution | None = None
+        tried: list[np.ndarray] = []
         for z0 in self.best(task, starts, N_STARTS):
             sol = self.polish(task, z0)
+            tried.append(z0)
             iters += sol.iterations
             if best is None or sol.key < best.key:
                 best = sol
             if best.status == "ok" and not best.violates:
                 break
         assert best is not None  # the grid gives at least one start
+        if best.status == "failed":
+            # no start of the three reached anything certified (they left the model's domain,
+            # or broke k_d): the rest of the grid, best first, until one does (bounded by the
+            # grid's size; the C driver does the same)
+            for z0 in self.best(task, [], GRID_SIZE, True):
+                if any(np.array_equal(z0, t) for t in tried):
+                    continue
+                sol = self.polish(task, z0)
+                iters += sol.iterations
+                if sol.key < best.key:
+                    best = sol
+                if best.status != "failed":
+                    break
         best.iterations = iters
         return best
 
