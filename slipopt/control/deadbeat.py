@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -48,7 +49,7 @@ from ..model import Apex, Control, Params, check_stiffness
 from ..steps import Status
 from ..terrain import Terrain
 from .bounds import Bounds
-from .c_solver import GRID_ANGLES, GRID_SECOND
+from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .candidates import Candidate, flight_blocked, foothold_candidates, start_order, toe_inside
 from .gauss_newton import STATIONARY, TOL, GaussNewton
 from .judge import Solution, judge
@@ -613,7 +614,7 @@ class Deadbeat:
         # Gauss-Newton in a local minimum there, and an ill-conditioned one can stall short of
         # the target; starts moved off the bounds, and a restart from where it stopped, give a
         # second and a third opinion before anything but ok is said
-        for z1 in (*self._inward(z0, p), sol.z):
+        for z1 in (*self._inward(z0, p), sol.z, *self._guide_starts(p, c)):
             if sol.status == "ok":
                 break
             alt = gn.polish(task, z1)
@@ -622,6 +623,19 @@ class Deadbeat:
                 sol = alt
         sol.iterations = iters
         return sol
+
+    def _guide_starts(self, p: np.ndarray, c: Candidate) -> Iterator[np.ndarray]:
+        """More starts for the exact problem, made on demand: the guide map's solutions from
+        each of its grid's best points in turn, with their stance durations (the guide's own
+        answer can be a root of the map whose stance the exact problem cannot follow)."""
+        assert self._guide is not None
+        guide = self._guide.solvers["gauss_newton"]
+        for z_map in self._guide._best_start(p, [], 2 * N_STARTS, c, True):
+            g = guide.polish(Task(p, c), z_map)
+            t_b = float(g.ev["t_b"][0, 0])
+            t_d = float(g.ev["stance_time"][0, 0]) - t_b
+            if np.isfinite(g.z).all() and math.isfinite(t_b) and math.isfinite(t_d) and t_b > 0 and t_d > 0:
+                yield np.r_[g.z, t_b, t_d]
 
     def _inward(self, z: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
         """``z`` with every control that sits on a bound of its box moved a tenth of its span

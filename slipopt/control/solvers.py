@@ -18,7 +18,7 @@ from .bounds import Bounds
 from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .candidates import Candidate
 from .gauss_newton import GaussNewton
-from .judge import Solution
+from .judge import MIRROR, Solution
 from .nlp import NLP
 
 #: the starting grid's points (``Deadbeat._grid``)
@@ -48,6 +48,12 @@ class Solver(Protocol):
     def solve(self, task: Task, starts: list[np.ndarray]) -> Solution: ...
 
     def polish(self, task: Task, z0: np.ndarray) -> Solution: ...
+
+
+def _unsure(sol: Solution) -> bool:
+    """Whether ``sol`` says nothing about the target: failed, or a mirror root (a root of the
+    problem whose speed has the other sign: another start can find the right one)."""
+    return sol.status == "failed" or sol.message == MIRROR
 
 
 class GaussNewtonSolver:
@@ -84,7 +90,7 @@ class GaussNewtonSolver:
             if best.status == "ok" and not best.violates:
                 break
         assert best is not None  # the grid gives at least one start
-        if best.status == "failed":
+        if _unsure(best):
             # no start of the three reached anything certified (they left the model's domain,
             # or broke k_d): the rest of the grid, best first, until one does (bounded by the
             # grid's size; the C driver does the same)
@@ -95,7 +101,7 @@ class GaussNewtonSolver:
                 iters += sol.iterations
                 if sol.key < best.key:
                     best = sol
-                if best.status != "failed":
+                if not _unsure(best):
                     break
         best.iterations = iters
         return best
