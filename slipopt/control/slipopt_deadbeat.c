@@ -311,7 +311,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     db_judge(m, z, p, ulo, uhi, consistent, &sol);
     if (!have || db_better(&sol, &top)) top = sol;
     have = 1;
-    if (top.status == SLIPOPT_DB_OK && !top.violates) break;
+    if ((top.status == SLIPOPT_DB_OK || top.status == SLIPOPT_DB_CLOSEST) && !top.violates) break;
   }
   /* a minimum on a bound of the box can be a local one: a second opinion from the answer with
      every control on a bound moved a tenth of its span inside (Deadbeat._inward) */

@@ -56,6 +56,13 @@ def _unsure(sol: Solution) -> bool:
     return sol.status == "failed" or sol.message == MIRROR
 
 
+def _final(sol: Solution) -> bool:
+    """Whether the starts in turn stop at ``sol``: the target reached, or the certified
+    least-squares minimum of a map that does not keep the energy (``closest``: the grid's
+    order, not the history, says which start it came from), with an allowed control."""
+    return sol.status in ("ok", "closest") and not sol.violates
+
+
 class GaussNewtonSolver:
     """Projected Gauss-Newton (``gauss_newton``): from the first start alone if it reaches the
     target (a warm start), else from each of the ``N_STARTS`` best starts in turn, the first
@@ -87,7 +94,7 @@ class GaussNewtonSolver:
             iters += sol.iterations
             if best is None or sol.key < best.key:
                 best = sol
-            if best.status == "ok" and not best.violates:
+            if _final(best):
                 break
         assert best is not None  # the grid gives at least one start
         if _unsure(best):
@@ -127,7 +134,7 @@ class NlpSolver:
             iters += sol.iterations
             if best is None or sol.key < best.key:
                 best = sol
-            if best.status == "ok":
+            if _final(best):
                 break
         assert best is not None  # the grid gives at least one start
         best.iterations = iters
