@@ -148,6 +148,7 @@ typedef struct {
   double residual;
   int status;
   int violates;  /* a constraint the box cannot hold (TPSC's k_d) is violated */
+  int mirror;    /* infeasible as a mirror root: another start can find the right root */
 } db_solution;
 
 static int db_tight(double v, double b) {
@@ -187,12 +188,16 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   /* a violated constraint marks the control as not allowed, whatever the status (as
      Deadbeat._judge) */
   s->violates = g_finite && !g_ok;
+  s->mirror = 0;
   if (flag || !finite || valid < 0.5 || !g_ok) return s->status = SLIPOPT_DB_FAILED;
   /* the mirror root: a predicted apex moving against the target's speed is never reached */
   double vt = p[DB_P_vx_target];
   int mirror = vt != 0 && s->apex[DB_APEX_vx] * vt <= 0;
   if (rnorm <= DB_TOL && !mirror) return s->status = SLIPOPT_DB_OK;
-  if (mirror) return s->status = SLIPOPT_DB_INFEASIBLE;
+  if (mirror) {
+    s->mirror = 1;
+    return s->status = SLIPOPT_DB_INFEASIBLE;
+  }
   /* the exact model's bottom and liftoff rows: a point that misses them is no stance */
   if (sqrt(fmax(rnorm * rnorm - s->residual * s->residual, 0.0)) > DB_TOL)
     return s->status = SLIPOPT_DB_FAILED;
@@ -301,7 +306,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   int have = 0;
   out->iterations = 0;
   for (int t = 0; t < n_best && !flag; ++t) {
-    if (t >= DB_N_STARTS && top.status != SLIPOPT_DB_FAILED) break;
+    if (t >= DB_N_STARTS && !(top.status == SLIPOPT_DB_FAILED || top.mirror)) break;
     double z[DB_NZ], cost;
     long long it = 0;
     for (int j = 0; j < DB_NZ; ++j) z[j] = pts[DB_NZ * best[t] + j];
