@@ -38,6 +38,7 @@ import math
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -57,7 +58,7 @@ from .modes import DB_PARAM, energy_change, get_mode
 from .nlp import NLP
 from .problem import EXACT_STEPS, constraint_labels, exact_problem, forward_check, map_problem
 from .settings import EXACT_VERIFY, SOLVER_NAMES, Settings
-from .solvers import GaussNewtonSolver, NlpSolver, Solver, Task
+from .solvers import GaussNewtonSolver, NlpSolver, Solver, Task, in_turn
 
 __all__ = ["Deadbeat", "DeadbeatResult", "TOL", "STATIONARY", "SOLVER_NAMES", "EXACT_GUIDE",
            "EXACT_VERIFY", "Settings"]
@@ -117,6 +118,14 @@ class DeadbeatResult:
         if self.message:
             d["message"] = self.message
         return d
+
+
+def _with_durations(g: Solution) -> np.ndarray:
+    """A start of the exact problem from a guide map's answer ``g``: its free controls, then the
+    compression and decompression durations the map predicts [s]."""
+    t_b = float(g.ev["t_b"][0, 0])
+    z0: np.ndarray = np.r_[g.z, t_b, float(g.ev["stance_time"][0, 0]) - t_b]
+    return z0
 
 
 class Deadbeat:
@@ -598,9 +607,7 @@ class Deadbeat:
                 return sol
         assert self._guide is not None  # the exact controller always has its guide map
         g = self._guide._solve_at(apex, target, k, c, None, fallback=False)
-        t_b = float(g.ev["t_b"][0, 0])
-        t_d = float(g.ev["stance_time"][0, 0]) - t_b
-        z0 = np.r_[g.z, t_b, t_d]
+        z0 = _with_durations(g)
         if self.mode.least_effort or self.solver in ("ipopt", "sqpmethod"):
             kinds = ((self.solver,) if self.solver in ("ipopt", "sqpmethod") else ("sqpmethod", "ipopt"))
             for kind in kinds:
@@ -614,13 +621,12 @@ class Deadbeat:
         # Gauss-Newton in a local minimum there, and an ill-conditioned one can stall short of
         # the target; starts moved off the bounds, and a restart from where it stopped, give a
         # second and a third opinion before anything but ok is said
-        for z1 in (*self._inward(z0, p), sol.z, *self._guide_starts(p, c)):
-            if sol.status == "ok":
-                break
-            alt = gn.polish(task, z1)
-            iters += alt.iterations
-            if alt.key < sol.key:
-                sol = alt
+        if sol.status != "ok":
+            # lazily: the guide's further solves are made only when the earlier starts fail
+            more = chain(self._inward(z0, p), [sol.z], self._guide_starts(p, c))
+            best, n = in_turn(gn.polish, task, more, lambda s: s.status == "ok", sol)
+            assert best is not None
+            sol, iters = best, iters + n
         sol.iterations = iters
         return sol
 
@@ -631,11 +637,9 @@ class Deadbeat:
         assert self._guide is not None
         guide = self._guide.solvers["gauss_newton"]
         for z_map in self._guide._best_start(p, [], 2 * N_STARTS, c, True):
-            g = guide.polish(Task(p, c), z_map)
-            t_b = float(g.ev["t_b"][0, 0])
-            t_d = float(g.ev["stance_time"][0, 0]) - t_b
-            if np.isfinite(g.z).all() and math.isfinite(t_b) and math.isfinite(t_d) and t_b > 0 and t_d > 0:
-                yield np.r_[g.z, t_b, t_d]
+            z0 = _with_durations(guide.polish(Task(p, c), z_map))
+            if np.isfinite(z0).all() and z0[-2] > 0 and z0[-1] > 0:
+                yield z0
 
     def _inward(self, z: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
         """``z`` with every control that sits on a bound of its box moved a tenth of its span

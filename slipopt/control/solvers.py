@@ -8,7 +8,7 @@ with its multipliers.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -24,7 +24,7 @@ from .nlp import NLP
 #: the starting grid's points (``Deadbeat._grid``)
 GRID_SIZE = GRID_ANGLES * GRID_SECOND
 
-__all__ = ["Task", "Solver", "GaussNewtonSolver", "NlpSolver", "Judge", "Starts"]
+__all__ = ["Task", "Solver", "GaussNewtonSolver", "NlpSolver", "Judge", "Starts", "in_turn"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,23 @@ class Solver(Protocol):
     def solve(self, task: Task, starts: list[np.ndarray]) -> Solution: ...
 
     def polish(self, task: Task, z0: np.ndarray) -> Solution: ...
+
+
+def in_turn(polish: Callable[[Task, np.ndarray], Solution], task: Task, points: Iterable[np.ndarray],
+            done: Callable[[Solution], bool], best: Solution | None = None) -> tuple[Solution | None, int]:
+    """Solve from each of ``points`` in turn (``polish``), keeping the best answer
+    (``Solution.key``; ``best`` an answer already in hand) and stopping once ``done(best)``:
+    ``(best, the iterations of the solves made)``. ``points`` may be a generator: a point is
+    made only when it is tried."""
+    iters = 0
+    for z0 in points:
+        sol = polish(task, z0)
+        iters += sol.iterations
+        if best is None or sol.key < best.key:
+            best = sol
+        if done(best):
+            break
+    return best, iters
 
 
 def _unsure(sol: Solution) -> bool:
@@ -86,30 +103,19 @@ class GaussNewtonSolver:
                 if sol.status == "ok":
                     return sol
                 iters = sol.iterations
-        best: Solution | None = None
-        tried: list[np.ndarray] = []
-        for z0 in self.best(task, starts, N_STARTS):
-            sol = self.polish(task, z0)
-            tried.append(z0)
-            iters += sol.iterations
-            if best is None or sol.key < best.key:
-                best = sol
-            if _final(best):
-                break
+        first = list(self.best(task, starts, N_STARTS))
+        best, n = in_turn(self.polish, task, first, _final)
+        iters += n
         assert best is not None  # the grid gives at least one start
         if _unsure(best):
             # no start of the three reached anything certified (they left the model's domain,
             # or broke k_d): the rest of the grid, best first, until one does (bounded by the
             # grid's size; the C driver does the same)
-            for z0 in self.best(task, [], GRID_SIZE, True):
-                if any(np.array_equal(z0, t) for t in tried):
-                    continue
-                sol = self.polish(task, z0)
-                iters += sol.iterations
-                if sol.key < best.key:
-                    best = sol
-                if not _unsure(best):
-                    break
+            rest = (z0 for z0 in self.best(task, [], GRID_SIZE, True)
+                    if not any(np.array_equal(z0, t) for t in first))
+            best, n = in_turn(self.polish, task, rest, lambda sol: not _unsure(sol), best)
+            iters += n
+        assert best is not None
         best.iterations = iters
         return best
 
@@ -127,15 +133,7 @@ class NlpSolver:
         return self.judge(z, task, it, self.name, lam)
 
     def solve(self, task: Task, starts: list[np.ndarray]) -> Solution:
-        best: Solution | None = None
-        iters = 0
-        for z0 in list(starts[:1]) + list(self.best(task, starts, 3)):
-            sol = self.polish(task, z0)
-            iters += sol.iterations
-            if best is None or sol.key < best.key:
-                best = sol
-            if _final(best):
-                break
+        best, iters = in_turn(self.polish, task, list(starts[:1]) + list(self.best(task, starts, 3)), _final)
         assert best is not None  # the grid gives at least one start
         best.iterations = iters
         return best
