@@ -75,7 +75,6 @@ class NLP:
             target, f = [], 0.5 * ca.sumsqr(r[:rows])
         g = ca.vertcat(*events, *cons, pr.x_toe, *target)
         self.n_events, self.n_target = len(events), len(target)
-        self.n_cons = int(sum(c.numel() for c in cons))
         self.nlp = {"x": pr.z, "p": ca.vertcat(pr.p, pr.ulo, pr.uhi), "f": f, "g": g}
         # the terms of the Lagrangian's gradient, for the certificate of an answer (``certify``)
         x, pa = pr.z, self.nlp["p"]

@@ -12,7 +12,7 @@ from typing import Any
 from ..layouts import CONTROL
 from ..model import Params, check_positive, excerpt
 from .bounds import Bounds, nominal_stiffness
-from .modes import Mode, get_mode
+from .modes import get_mode
 from .problem import EXACT_STEPS
 
 __all__ = ["Settings", "SOLVER_NAMES", "EXACT_VERIFY"]
@@ -91,13 +91,9 @@ class Settings:
         object.__setattr__(self, "options", tuple(sorted(dict(self.options).items())))
         self._check_rest_legs()
 
-    @property
-    def the_mode(self) -> Mode:
-        return get_mode(self.mode)
-
     def _check_rest_legs(self) -> None:
         """TPSC keeps both legs at l0 and LSC one of them: l0 must be allowed."""
-        l0, b, mode = self.params.l0, self.bounds, self.the_mode
+        l0, b, mode = self.params.l0, self.bounds, get_mode(self.mode)
         for f in mode.rest_legs:
             i = getattr(CONTROL, f)
             if not b.lo[i] <= l0 <= b.hi[i]:
