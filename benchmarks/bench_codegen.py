@@ -89,7 +89,6 @@ def main():
             t_nlp, t_py = [], []
             for a, t in zip(apex[:40], target[:40], strict=True):
                 for ctrl, times in ((nlp, t_nlp), (gn, t_py)):
-                    ctrl._last = None  # every solve from the grid, as the C solver
                     t0 = time.perf_counter()
                     ctrl.make_step(Apex(*a), Apex(*t))
                     times.append(time.perf_counter() - t0)

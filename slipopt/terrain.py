@@ -116,13 +116,22 @@ class Terrain:
         (``"steps"``: ``problems/terrains/steps.toml``), a list of segment dicts, or a Terrain.
         A path that exists wins over a name."""
         if spec is None:
-            return cls.flat()
+            return _FLAT
         if isinstance(spec, Terrain):
             return spec
         if isinstance(spec, (str, Path)):
             from .resources import resolve
 
-            return cls.from_toml(resolve("terrains", spec))
+            path = resolve("terrains", spec)
+            # a terrain is immutable: a file read once serves every later step until it changes
+            # (parsing the TOML cost more than a deadbeat solve)
+            st = path.stat()
+            key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+            if key not in _LOADED:
+                if len(_LOADED) >= 64:
+                    _LOADED.pop(next(iter(_LOADED)))
+                _LOADED[key] = cls.from_toml(path)
+            return _LOADED[key]
         if isinstance(spec, list):
             return cls(spec)
         raise ValueError(f"terrain must be a file path, a terrain name or a list of segments, "
@@ -149,8 +158,15 @@ class Terrain:
         """The same ground with every hole filled up to its rim (the lower neighbour's height).
 
         A toe that reaches the cover of a hole has gone into the hole: this is how the
-        simulator tells "came down on a hole" from "hit the hole's far wall".
+        simulator tells "came down on a hole" from "hit the hole's far wall". Made once (a
+        terrain does not change), as every descent asks for it.
         """
+        cover: Terrain | None = self.__dict__.get("_cover")
+        if cover is None:
+            cover = self.__dict__["_cover"] = self._covered()
+        return cover
+
+    def _covered(self) -> Terrain:
         segs = list(self.segments)
         out = []
         for i, s in enumerate(segs):
@@ -196,6 +212,12 @@ class Terrain:
 
     def __repr__(self) -> str:
         return f"Terrain({len(self.segments)} segments)"
+
+
+#: ``Terrain.load(None)``: endless flat ground at 0
+_FLAT = Terrain.flat()
+#: terrain files read by ``Terrain.load``, by (path, modification time, size); oldest dropped first
+_LOADED: dict[tuple[str, int, int], Terrain] = {}
 
 
 @dataclass(frozen=True)

@@ -67,7 +67,6 @@ def test_the_exact_controller_started_on_a_later_crossing_finds_the_first(lsc_ex
     controller's own verification switched off (the problem's constraints alone decide)."""
     z, _ = _late_crossing(lsc_exact)
     monkeypatch.setattr(Deadbeat, "_exact_miss", lambda *a: 0.0)
-    lsc_exact.forget()
     res = lsc_exact.make_step(A, T, guess=z)
     assert res.status == "ok"
     assert _miss(A, res.control, T) <= 1e-9

@@ -151,7 +151,6 @@ def _loop(ctrl: Deadbeat, a: np.ndarray, t: np.ndarray, kk: np.ndarray) -> Deadb
     status, u, nxt = np.empty(n, dtype="<U10"), np.full((n, CONTROL.size), np.nan), np.full((n, APEX.size), np.nan)
     res, it = np.full(n, np.nan), np.zeros(n, dtype=int)
     for i in range(n):
-        ctrl.forget()  # every row from the grid, as in C
         r = ctrl.make_step(Apex(*a[i]), Apex(*t[i]), k=float(kk[i]) if ctrl.mode.takes_k else None)
         status[i], res[i], it[i] = r.status, r.residual if math.isfinite(r.residual) else np.nan, r.iterations
         if r.control is not None:

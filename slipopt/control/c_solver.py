@@ -69,7 +69,7 @@ def _c(x: float) -> str:
 
 
 def config_header(cfg: SolverConfig, fns: dict) -> str:
-    """``slipopt_db_config.h`` for the Functions ``fns`` (``gn_parts``: ``box``, ``r``, ``rv``,
+    """``slipopt_db_config.h`` for the Functions ``fns`` (``gn_parts``: ``box``, ``r``,
     ``rj``, ``update``, ``eval``, ``cost``; and ``nlp``, ``NLP.solve_function``, for the free
     mode's minimum effort)."""
     ev = fns["eval"]
@@ -91,9 +91,11 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
               f"#define DB_NU {CONTROL.size}", f"#define DB_NA {APEX.size}",
               f"#define DB_NGI {GN_INFO.size}", f"#define DB_NSI {SOLVE_INFO.size}",
               f"#define DB_NR {fns['r'].size1_out(0)}",
-              f"#define DB_NT {cfg.target_rows}", f"#define DB_NG {ev.size1_out(ev.index_out('g'))}"]
+              f"#define DB_NT {cfg.target_rows}", f"#define DB_NG {ev.size1_out(ev.index_out('g'))}",
+              f"#define DB_N_EV {ev.n_out()}"]
     lines += [f"#define DB_{k.upper()} {v}" for k, v in sizes.items()]
     lines += [f"#define DB_EV_{n} {i}" for i, n in enumerate(ev.name_out())]
+    lines += [f"#define DB_CO_{n} {i}" for i, n in enumerate(fns["cost"].name_out())]
     for prefix, layout in (("P", DB_PARAM), ("U", CONTROL), ("APEX", APEX), ("GNI", GN_INFO),
                            ("SI", SOLVE_INFO)):
         lines += [f"#define DB_{prefix}_{f} {i}" for i, f in enumerate(layout.fields)]

@@ -46,7 +46,8 @@ def start_order(cost: dict[str, np.ndarray], c: Candidate | None) -> np.ndarray:
     """Indices of the points of ``cost`` (``GaussNewton.cost``) best first: valid points with
     the toe inside ``c``'s segment, then the other valid ones, each by target residual."""
     valid = cost["valid"][:, 0] > 0.5
-    inside = np.array([toe_inside(x, c) for x in cost["x_toe"][:, 0]], dtype=bool)
+    x = cost["x_toe"][:, 0]
+    inside = np.ones(x.shape, dtype=bool) if c is None else (c.toe[0] <= x) & (x <= c.toe[1])
     key = np.where(valid, cost["target_rnorm"][:, 0], np.inf)
     return np.lexsort((key, ~(valid & inside)))
 
@@ -60,24 +61,32 @@ def foothold_candidates(apex: Apex, terrain: Terrain, bounds: Bounds, params: Pa
     if len(segs) == 1:
         return [Candidate(0, segs[0].height)] if segs[0].foothold else []
     b, pr = bounds, params
-    feet = [i for i, s in enumerate(segs) if s.foothold]
+    feet = np.array([i for i, s in enumerate(segs) if s.foothold], dtype=int)
+    if not feet.size:
+        return []
     # the toe moves smoothly with the angle and the leg (eq. 2.5): a coarse grid gives each
-    # segment's reach interval to millimetres (an interior extreme is flat)
+    # segment's reach interval to millimetres (an interior extreme is flat); one row of the
+    # grid per foothold segment
     th = np.linspace(b.lo[CONTROL.theta_td], b.hi[CONTROL.theta_td], 9)
-    r = np.linspace(b.lo[CONTROL.r_td], b.hi[CONTROL.r_td], 2)
-    TH, RR, SI = (a.ravel() for a in np.meshgrid(th, r, feet))
-    heights = np.array([segs[i].height for i in SI])
-    td = evaluate_batch(flight.apex_to_touchdown(), TH.size, x=apex.x, y=apex.y, vx=apex.vx,
-                        theta_td=TH, r_td=RR, y_ground=heights, m=pr.m, g=pr.g, f_wind=pr.f_wind)
+    r = np.array([b.lo[CONTROL.r_td], b.hi[CONTROL.r_td]])
+    per = th.size * r.size
+    heights = np.array([s.height for s in segs])[feet]
+    td = evaluate_batch(flight.apex_to_touchdown(), feet.size * per, x=apex.x, y=apex.y, vx=apex.vx,
+                        theta_td=np.tile(np.repeat(th, r.size), feet.size),
+                        r_td=np.tile(r, th.size * feet.size), y_ground=np.repeat(heights, per),
+                        m=pr.m, g=pr.g, f_wind=pr.f_wind)
+    x = td["x_toe"].reshape(feet.size, per)
+    valid = td["valid"].reshape(feet.size, per) > 0.5
+    reach_lo = np.where(valid, x, np.inf).min(axis=1)
+    reach_hi = np.where(valid, x, -np.inf).max(axis=1)
     out = []
-    for i in feet:
+    for j, i in enumerate(feet):
         s = segs[i]
-        reach = td["x_toe"][(SI == i) & (td["valid"] > 0.5)]
         lo, hi = s.x0 + margin, s.x1 - margin
-        if reach.size and reach.min() <= hi and reach.max() >= lo and lo < hi:
-            middle = 0.5 * (reach.min() + reach.max())
+        if valid[j].any() and reach_lo[j] <= hi and reach_hi[j] >= lo and lo < hi:
+            middle = 0.5 * (reach_lo[j] + reach_hi[j])
             nearest = min(max(middle, lo), hi)
-            out.append((abs(nearest - middle), Candidate(i, s.height, (lo, hi))))
+            out.append((abs(nearest - middle), Candidate(int(i), s.height, (lo, hi))))
     out.sort(key=lambda t: t[0])
     return [c for _, c in out[:max_candidates]]
 

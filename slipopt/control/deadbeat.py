@@ -128,6 +128,15 @@ def _with_durations(g: Solution) -> np.ndarray:
     return z0
 
 
+def _geomspace(lo: float, hi: float, n: int) -> np.ndarray:
+    """``numpy.geomspace(lo, hi, n)`` for ``0 < lo``, ``0 < hi`` and ``n >= 2`` by the C
+    driver's operations (``db_geomspace``, libm's ``pow``: numpy's vectorised power can differ
+    in the last bit), in a tenth of numpy's time: the grid is made on every solve."""
+    a = math.log10(lo)
+    step = (math.log10(hi) - a) / (n - 1)
+    return np.array([lo] + [10.0 ** (b * step + a) for b in range(1, n - 1)] + [hi])
+
+
 class Deadbeat:
     """A deadbeat controller for one mode on one model (module docstring).
 
@@ -197,11 +206,11 @@ class Deadbeat:
         self.gauss_newton = GaussNewton(name, key, build)
         self._labels = constraint_labels(self.mode, s.exact_steps if s.model == "exact" else None)
         self._nlp: NLP | None = None
-        self._last: np.ndarray | None = None
         self._box_memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self._forward: Any = None
-        self.solvers: dict[str, Solver] = {"gauss_newton": GaussNewtonSolver(
-            self.gauss_newton, self.bounds, self._judge_task, self._best_for)}
+        self._gn_solver = GaussNewtonSolver(self.gauss_newton, self.bounds, self._judge_task, self._best_for,
+                                            None if s.model == "exact" else self.consistent)
+        self.solvers: dict[str, Solver] = {"gauss_newton": self._gn_solver}
         for kind in ("ipopt", "sqpmethod"):
             self.solvers[kind] = NlpSolver(kind, lambda: self.nlp, self.bounds, self._judge_task, self._best_for)
 
@@ -213,11 +222,6 @@ class Deadbeat:
         if self._nlp is None:
             self._nlp = NLP(self._build(), self.consistent, self._name, bool(self.verbose))
         return self._nlp
-
-    def forget(self) -> None:
-        """Drop the previous solve's answer, so that the next solve starts cold (from the
-        grid), as every row of the C driver does."""
-        self._last = None
 
     def prepare(self) -> Deadbeat:
         """Build now what the first solves would build (the NLP and its solvers, the guide of
@@ -251,7 +255,7 @@ class Deadbeat:
         (``exact.batch.step_batch``, on the ground of the toe's segment, about 0.1 ms) within
         ``EXACT_VERIFY``; for a map, the map's forward step of the full control
         (``problem.forward_check``, with no mode relation in between) within ``TOL``. An ``ok``
-        that does not is solved again from a cold start (the grid, no warm start, no guess); one
+        that does not is solved again from a cold start (the grid, no guess); one
         that still does not is ``failed``."""
         t0 = time.perf_counter()
         terr = Terrain.load(terrain)
@@ -261,14 +265,12 @@ class Deadbeat:
         miss = self._miss(apex, res, terr, target, k)
         if miss <= self._verify_tol:
             return res
-        self.forget()
         cold = self._make_step(apex, target, k, terr, None)
         if cold.status == "ok" and cold.control is not None:
             miss = self._miss(apex, cold, terr, target, k)
             if miss <= self._verify_tol:
                 return replace(cold, iterations=res.iterations + cold.iterations,
                                solve_time_s=time.perf_counter() - t0)
-        self.forget()  # a control the model does not confirm starts no later solve
         who = "the exact simulator" if self._guide is not None else f"the {self.model} map's forward step"
         return replace(res, status="failed", iterations=res.iterations + cold.iterations,
                        solve_time_s=time.perf_counter() - t0,
@@ -338,12 +340,21 @@ class Deadbeat:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver,
                                   "no foothold segment is within reach of the leg")
+        if len(cands) > 1:
+            cands = self._rank(apex, target, k or 0.0, cands)
+        ctrl = self._guide or self
+        if guess is None:
+            # the first candidate is first solved cold on the map (the exact controller's guide)
+            # by its compiled driver, which the solve below finds kept; its evaluation holds
+            # the box the next line asks for
+            p0 = ctrl._p(apex, target, k or 0.0, cands[0].height)
+            first = ctrl._gn_solver.cold(Task(p0, cands[0]))
+            if first is not None:
+                ctrl._box_memo = (p0.tobytes(), first.ev["lbz"][0], first.ev["ubz"][0])
         empty = self._empty_box(apex, target, k or 0.0, cands[0])
         if empty:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver, empty)
-        if len(cands) > 1:
-            cands = self._rank(apex, target, k or 0.0, cands)
         # Gauss-Newton on every candidate first; the NLP (with the toe's segment and k_d as
         # constraints) only when no candidate is reached that way
         best: Solution | None = None
@@ -375,7 +386,6 @@ class Deadbeat:
                     s.status == "failed" and self._needs_nlp(s) for _, s in tried)):
                 break
         assert best is not None
-        self._last = best.z.copy()
         ev = best.ev
         unsure = [seg for seg, s in final.items() if s.status == "failed"]
         if best.status == "infeasible" and unsure:
@@ -409,9 +419,11 @@ class Deadbeat:
         """Why no control of ``U`` keeps the mode's energy relation ("" if some does): the
         bounds its relation puts on the free controls (``Mode.box``) cross, e.g. LLC or LSC
         asked for more energy than the leg lengths allowed can store."""
-        p = self._p(apex, target, k, c.height)
-        lb, ub = self._box(p)
-        # the mode's free controls lead z (the exact problem's stance durations follow)
+        # the mode's free controls lead z (the exact problem's stance durations follow), and
+        # the exact controller's guide map has the same relation: its box is the cheaper one
+        ctrl = self._guide or self
+        p = ctrl._p(apex, target, k, c.height)
+        lb, ub = ctrl._box(p)
         n = len(self.mode.free)
         bad = [f for f, a, b in zip(self.mode.free, lb[:n], ub[:n], strict=True)
                if not a <= b + 1e-12 * max(1, abs(b))]
@@ -432,11 +444,12 @@ class Deadbeat:
         starting points whose toe lands inside the candidate (the exact controller asks its
         guide map), in one evaluation of all their grids; the nearest first among equals."""
         ctrl = self._guide or self
-        ps = [ctrl._p(apex, target, k, c.height) for c in cands]
-        grids = [ctrl._grid(p) for p in ps]
-        cost = ctrl.gauss_newton.cost(np.vstack(grids), np.vstack([np.broadcast_to(p, (len(g), p.size))
-                                                          for p, g in zip(ps, grids, strict=True)]),
-                             self.bounds.lo, self.bounds.hi)
+        gn, lo, hi = ctrl.gauss_newton, self.bounds.lo, self.bounds.hi
+        P = np.vstack([ctrl._p(apex, target, k, c.height) for c in cands])
+        box = gn.evaluate(np.zeros((len(cands), gn.nz)), P, lo, hi)  # every candidate's box at once
+        grids = [ctrl._grid_in(box["lbz"][i], box["ubz"][i]) for i in range(len(cands))]
+        sizes = [len(g) for g in grids]
+        cost = gn.cost(np.vstack(grids), np.repeat(P, sizes, axis=0), lo, hi)
         score, i0 = [], 0
         for c, g in zip(cands, grids, strict=True):
             sl = slice(i0, i0 + len(g))
@@ -470,14 +483,15 @@ class Deadbeat:
         """One candidate's solve; with ``fallback`` False the auto solver's IPOPT finish
         (``_finish``) is left to the caller."""
         p = self._p(apex, target, k, c.height)
-        if self._guide is not None:  # tries its warm starts first, then solves cold itself
+        if self._guide is not None:  # tries the guess first, then solves from the guide map
             sol = self._solve_exact(apex, target, k, c, p, guess)
         else:
-            starts = [s for s in (guess, self._last) if s is not None]
+            # a map's solve starts cold (the compiled driver's whole solve is as fast as a warm
+            # start's polish), so that its answer does not depend on what was solved before;
+            # a guess is tried first, and an answer from it that is not ok is the cold one
+            starts = [] if guess is None else [guess]
             sol = self._solve_map(p, starts, c)
             if starts and sol.status != "ok":
-                # a warm start is a speed-up only: an answer that is not ok is the cold one, so
-                # that it does not depend on what was solved before
                 cold = self._solve_map(p, [], c)
                 cold.iterations += sol.iterations
                 sol = cold
@@ -524,7 +538,7 @@ class Deadbeat:
             Solution(sol.status, sol.z, sol.ev, alt.iterations, sol.solver, sol.message, alt.extra))
 
     def _solve_nlp(self, kind: str, p: np.ndarray, starts: list[np.ndarray], c: Candidate) -> Solution:
-        """An explicit nlpsol back-end: from the warm start, then the three best of the grid."""
+        """An explicit nlpsol back-end: from the guess, then the three best of the grid."""
         return self.solvers[kind].solve(Task(p, c), starts)
 
     def _box(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -540,21 +554,25 @@ class Deadbeat:
         """Starting points over the box: ``GRID_ANGLES`` touchdown angles by ``GRID_SECOND`` values
         of the mode's other control (stiffness geometrically); in the free mode rest-length legs
         and one stiffness. ``slipopt_deadbeat.c`` makes the same grid."""
-        lb, ub = self._box(p)
+        return self._grid_in(*self._box(p))
+
+    def _grid_in(self, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+        """``_grid`` in the box ``[lb, ub]``."""
         th = np.linspace(lb[0], ub[0], GRID_ANGLES + 2)[1:-1]
         if self.mode.least_effort:
             l0 = self.params.l0
-            ks = np.geomspace(max(lb[CONTROL.k_c], lb[CONTROL.k_d]), min(ub[CONTROL.k_c], ub[CONTROL.k_d]),
-                              GRID_SECOND)
+            ks = _geomspace(max(lb[CONTROL.k_c], lb[CONTROL.k_d]), min(ub[CONTROL.k_c], ub[CONTROL.k_d]),
+                            GRID_SECOND)
             legs = float(np.clip(l0, max(lb[CONTROL.r_td], lb[CONTROL.r_lo]),
                                  min(ub[CONTROL.r_td], ub[CONTROL.r_lo])))
             return np.array([CONTROL.pack(theta_td=a, r_td=legs, r_lo=legs, k_c=k, k_d=k)
                              for a in th for k in ks])
         if self.mode.second_is_stiffness:
-            second = np.geomspace(max(lb[1], 1e-9), ub[1], GRID_SECOND)
+            second = _geomspace(max(lb[1], 1e-9), ub[1], GRID_SECOND)
         else:
             second = np.linspace(lb[1], ub[1], GRID_SECOND + 2)[1:-1]
-        return np.array([[a, b] for a in th for b in second])
+        # every angle with every second value, the angle the outer loop (as the C driver)
+        return np.column_stack([np.repeat(th, GRID_SECOND), np.tile(second, GRID_ANGLES)])
 
     def _best_start(self, p: np.ndarray, starts: list[np.ndarray], count: int = 1,
                     c: Candidate | None = None, full: bool = False) -> np.ndarray:
@@ -598,7 +616,7 @@ class Deadbeat:
                      guess: np.ndarray | None) -> Solution:
         """Warm-started from the guide map's control and its stance durations."""
         gn, task = self.solvers["gauss_newton"], Task(p, c)
-        starts = [s for s in (guess, self._last) if s is not None and np.size(s) == self.gauss_newton.nz]
+        starts = [guess] if guess is not None and np.size(guess) == self.gauss_newton.nz else []
         iters = 0
         for z0 in starts:
             sol = gn.polish(task, z0)
@@ -655,14 +673,16 @@ class Deadbeat:
         return self._best_start(task.p, starts, count, task.candidate, full)
 
     def _judge_task(self, z: np.ndarray, task: Task, iterations: int, solver: str,
-                    lam: dict | None) -> Solution:
-        return self._judge(z, task.p, task.candidate, iterations, solver, lam)
+                    lam: dict | None, ev: dict | None = None) -> Solution:
+        return self._judge(z, task.p, task.candidate, iterations, solver, lam, ev)
 
     def _judge(self, z: np.ndarray, p: np.ndarray, c: Candidate, iterations: int, solver: str,
-               lam: dict | None = None) -> Solution:
+               lam: dict | None = None, ev: dict | None = None) -> Solution:
         """The status of a solution ``z`` (``judge.judge``); ``lam`` the NLP's multipliers of an
-        IPOPT or sqpmethod answer, which certify it (``NLP.certify``)."""
-        ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi)
+        IPOPT or sqpmethod answer, which certify it (``NLP.certify``); ``ev`` the evaluation at
+        ``z`` when the solver made it already (``GaussNewton.solve_cold``)."""
+        if ev is None:
+            ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi)
         zz = np.asarray(z, dtype=float).ravel()
 
         def certify() -> tuple[bool, bool]:

@@ -40,8 +40,10 @@ TOL = 1e-9
 STATIONARY = 1e-6
 #: stop when no control moved by more than this share of its range
 STEP_TOL = 1e-15
-#: or when the cost |r|^2 / 2 is below this
-COST_TOL = 1e-30
+#: or when the cost |r|^2 / 2 is below this: a residual of 1e-13, four decades inside TOL and
+#: below what the exact model's integration resolves (its next iterations only shuffle the last
+#: digits: on the exact dynamics they were half of a solve's time)
+COST_TOL = 0.5 * 1e-13**2
 #: iterations at most
 MAX_ITER = 40
 #: the step lengths tried, longest first
@@ -93,8 +95,7 @@ def stationarity(r, J, held):
 def gn_parts(problem: Problem, name: str) -> dict:
     """The Functions the C driver (``slipopt_deadbeat.c``) calls, by its names for them:
 
-    ``box(p, ulo, uhi) -> (lbz, ubz)``, ``r(z, p) -> r``, ``rv(z, p) -> (r, valid)``,
-    ``rj(z, p) -> (r, J)``,
+    ``box(p, ulo, uhi) -> (lbz, ubz)``, ``r(z, p) -> r``, ``rj(z, p) -> (r, J)``,
     ``update(z, lb, ub, r, J) -> (dz, pgrad, held)`` (``_update``), ``eval(z, p, ulo, uhi)``
     (the status of a solution: the control, the prediction, the residuals, the bounds held) and
     ``cost(z, p, ulo, uhi) -> (target_rnorm, rnorm, valid, x_toe)`` (no Jacobian: the grid of
@@ -107,9 +108,6 @@ def gn_parts(problem: Problem, name: str) -> dict:
     # structural zero of the Jacobian would otherwise shift the entries after it)
     D = ca.densify
     R = ca.Function(f"{name}_r", ins[:2], [D(res)], ["z", "p"], ["r"], {"cse": True})
-    # the residual with the validity flag in one pass of the map (the grid of starting points)
-    RV = ca.Function(f"{name}_rv", ins[:2], [D(res), D(problem.valid)], ["z", "p"], ["r", "valid"],
-                     {"cse": True})
     RJ = ca.Function(f"{name}_rj", ins[:2], [D(res), D(ca.jacobian(res, problem.z))], ["z", "p"],
                      ["r", "J"], {"cse": True})
     box = ca.Function(f"{name}_box", [problem.p, problem.ulo, problem.uhi], [D(problem.lbz), D(problem.ubz)],
@@ -146,7 +144,7 @@ def gn_parts(problem: Problem, name: str) -> dict:
                        ["z", "p", "ulo", "uhi"], ["target_rnorm", "rnorm", "valid", "x_toe"])
     if isinstance(problem.z, ca.SX):  # a map: one SX graph each, the map evaluated once in it
         evaluate, cost = _fused(evaluate), _fused(cost)
-    return dict(box=box, r=R, rv=RV, rj=RJ, update=U, eval=evaluate, cost=cost)
+    return dict(box=box, r=R, rj=RJ, update=U, eval=evaluate, cost=cost)
 
 
 def _fused(f: ca.Function) -> ca.Function:
@@ -244,6 +242,10 @@ class GaussNewton:
             fn.restype = ctypes.c_int
             fn.argtypes = [_VP] * 7 + [ctypes.c_longlong, ctypes.c_longlong]
             self._deadbeat_c = fn
+            fn = self.lib.dll.slipopt_db_solve_one
+            fn.restype = ctypes.c_int
+            fn.argtypes = [_VP] * 4 + [ctypes.c_longlong, _VP, _VP, ctypes.POINTER(_VP)]
+            self._task_c = fn
             self._eval_c, self._cost_c = (self._rows(meta[k]) for k in ("ev", "co"))
         else:
             ev = self.parts["eval"]
@@ -321,9 +323,13 @@ class GaussNewton:
     def _call(self, which, c_fn, names, rows, *inputs) -> dict:
         ins = [np.atleast_2d(np.asarray(a, dtype=float)) for a in inputs]
         n = max(a.shape[0] for a in ins)
-        ins = [_n_rows(a, n) for a in ins]
-        outs = [np.empty((n, r)) for r in rows]
+        # one buffer for all outputs (each its own block of n rows): a numpy array's address
+        # costs a microsecond to fetch, and this is on every solve's path
+        ends = np.cumsum([0] + [n * r for r in rows])
+        buf = np.empty(int(ends[-1]))
+        outs = [buf[a:b].reshape(n, r) for a, b, r in zip(ends[:-1], ends[1:], rows, strict=True)]
         if c_fn is None:
+            ins = [_n_rows(a, n) for a in ins]
             f = self.functions[which]
             for i in range(n):
                 res = f(*[a[i] for a in ins])
@@ -331,12 +337,21 @@ class GaussNewton:
                 for o, v in zip(outs, res, strict=True):
                     o[i] = np.asarray(v).ravel()
         else:
+            # a one-row input is shared by every row (stride 0), not repeated: the call costs
+            # more in Python than in C, and this is on every solve's path
+            ins = [a if a.flags.c_contiguous else np.ascontiguousarray(a) for a in ins]
             in_p = (_VP * 4)(*[a.ctypes.data for a in ins])
-            out_p = (_VP * len(outs))(*[o.ctypes.data for o in outs])
-            in_s = (ctypes.c_longlong * 4)(*[a.shape[1] for a in ins])
-            out_s = (ctypes.c_longlong * len(outs))(*rows)
+            base = buf.ctypes.data
+            out_p = (_VP * len(outs))(*[base + 8 * int(a) for a in ends[:-1]])
+            in_s = (ctypes.c_longlong * 4)(*[a.shape[1] if a.shape[0] == n else 0 for a in ins])
+            out_s = self._out_strides[which]
             run_rows(lambda i0, i1: c_fn(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
         return dict(zip(names, outs, strict=True))
+
+    @cached_property
+    def _out_strides(self) -> dict:
+        return {1: (ctypes.c_longlong * len(self.rows_out))(*self.rows_out),
+                2: (ctypes.c_longlong * 4)(1, 1, 1, 1)}
 
     def solve_deadbeat(self, apex, target, k, setup: np.ndarray):
         """``n`` deadbeat solves on flat ground by the C driver (``slipopt_db_solve``):
@@ -354,3 +369,27 @@ class GaussNewton:
         run_rows(lambda i0, i1: self._deadbeat_c(*ptrs, i0, i1), n, self.name)
         si = SOLVE_INFO.columns(info)
         return u, nxt, si["residual"], si["status"].astype(int), si["iterations"].astype(int)
+
+    def solve_cold(self, p, toe, ulo, uhi, consistent: bool) -> tuple[np.ndarray, int, int, dict]:
+        """One whole deadbeat solve of the parameters ``p`` (``DB_PARAM``) by the C driver,
+        cold (``slipopt_db_solve``: the grid, Gauss-Newton from its best starts in turn, the
+        second opinion off the bounds), with the toe kept in ``toe`` [m]; needs the compiled
+        library. Returns ``(z, status code, iterations, evaluation)``: the codes index
+        ``judge.STATUSES``, the evaluation is ``evaluate`` at ``z`` (from the same call)."""
+        p, ulo, uhi, toe = (np.ascontiguousarray(a, dtype=float) for a in (p, ulo, uhi, toe))
+        z, info = np.empty(self.nz), np.empty(SOLVE_INFO.size)
+        ends = self._ends
+        buf = np.empty(int(ends[-1]))
+        base = buf.ctypes.data
+        out_p = (_VP * len(self.rows_out))(*[base + 8 * int(a) for a in ends[:-1]])
+        flag = self._task_c(p.ctypes.data, ulo.ctypes.data, uhi.ctypes.data, toe.ctypes.data,
+                            int(consistent), z.ctypes.data, info.ctypes.data, out_p)
+        if flag:
+            raise RuntimeError(f"{self.name}: the C driver's solve failed in generated code (flag {flag})")
+        ev = {k: buf[a:b].reshape(1, r) for k, a, b, r in
+              zip(self.name_out, ends[:-1], ends[1:], self.rows_out, strict=True)}
+        return z, int(info[SOLVE_INFO.status]), int(info[SOLVE_INFO.iterations]), ev
+
+    @cached_property
+    def _ends(self) -> np.ndarray:
+        return np.cumsum([0] + list(self.rows_out))

@@ -157,8 +157,8 @@ static int db_tight(double v, double b) {
 
 /* The status of the solution z: slipopt.control.deadbeat.Deadbeat._judge on flat ground. */
 static int db_judge(db_work* m, const double* z, const double* p, const double* ulo,
-                    const double* uhi, int consistent, db_solution* s) {
-  double valid = 0, rnorm = NAN, stationarity = NAN, n_held = 0, n_at_bound = 0;
+                    const double* uhi, int consistent, const double toe[2], db_solution* s) {
+  double valid = 0, rnorm = NAN, stationarity = NAN, n_held = 0, n_at_bound = 0, x_toe = NAN;
   double g[DB_NG], g_lo[DB_NG], g_hi[DB_NG];
   for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = NULL;
   m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
@@ -173,6 +173,7 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   m->res[DB_EV_stationarity] = &stationarity;
   m->res[DB_EV_n_held] = &n_held;
   m->res[DB_EV_n_at_bound] = &n_at_bound;
+  m->res[DB_EV_x_toe] = &x_toe;
   int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
   for (int j = 0; j < DB_NZ; ++j) s->z[j] = z[j];
   int finite = isfinite(rnorm) && isfinite(s->residual);
@@ -186,10 +187,15 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
     g_finite = g_finite && isfinite(g[j]);
   }
   /* a violated constraint marks the control as not allowed, whatever the status (as
-     Deadbeat._judge) */
+     judge.judge); the toe's segment [toe[0], toe[1]] is one on a terrain */
   s->violates = g_finite && !g_ok;
   s->mirror = 0;
   if (flag || !finite || valid < 0.5 || !g_ok) return s->status = SLIPOPT_DB_FAILED;
+  if (!(x_toe >= toe[0] - 1e-12 && x_toe <= toe[1] + 1e-12)) {
+    s->violates = 1;
+    return s->status = SLIPOPT_DB_FAILED;
+  }
+  g_active = g_active || db_tight(x_toe, toe[0]) || db_tight(x_toe, toe[1]);
   /* the mirror root: a predicted apex moving against the target's speed is never reached */
   double vt = p[DB_P_vx_target];
   int mirror = vt != 0 && s->apex[DB_APEX_vx] * vt <= 0;
@@ -201,8 +207,8 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   /* the exact model's bottom and liftoff rows: a point that misses them is no stance */
   if (sqrt(fmax(rnorm * rnorm - s->residual * s->residual, 0.0)) > DB_TOL)
     return s->status = SLIPOPT_DB_FAILED;
-  /* a constraint on its bound (TPSC's k_d): only an NLP's multipliers could certify the
-     answer, and this solver has none */
+  /* a constraint on its bound (TPSC's k_d, the toe's segment): only an NLP's multipliers
+     could certify the answer, and this solver has none */
   if (g_active || !(stationarity <= DB_STATIONARY)) return s->status = SLIPOPT_DB_FAILED;
   if (consistent || DB_FREE_MODE || n_held > 0) return s->status = SLIPOPT_DB_INFEASIBLE;
   return s->status = SLIPOPT_DB_CLOSEST;
@@ -258,7 +264,7 @@ static int db_better(const db_solution* a, const db_solution* b) {
 }
 
 static int db_solve_p(db_work* m, const double* p, const double* ulo, const double* uhi,
-                      int consistent, slipopt_db_result* out) {
+                      int consistent, const double toe[2], double* z_out, slipopt_db_result* out) {
 #define DB_GRID (DB_GRID_ANGLES * DB_GRID_SECOND)
   double lb[DB_NZ], ub[DB_NZ], pts[DB_GRID * DB_NZ], key[DB_GRID];
   int invalid[DB_GRID], best[DB_GRID];
@@ -275,15 +281,17 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     }
   }
   int n = flag ? 0 : db_grid(lb, ub, p, pts);
-  /* the grid's points by the residual of their targets, valid ones first (Deadbeat._best_start) */
+  /* the grid's points by the residual of their targets, valid ones with the toe inside its
+     segment first (candidates.start_order) */
   for (int i = 0; i < n && !flag; ++i) {
-    double r[DB_NR], valid = 0, c = 0;
-    m->arg[0] = pts + DB_NZ * i; m->arg[1] = p;
-    m->res[0] = r; m->res[1] = &valid;
-    flag = DB_RV(m->arg, m->res, m->iw, m->w, 0);
-    for (int j = 0; j < DB_NT; ++j) c += r[j] * r[j];
-    invalid[i] = !(valid > 0.5);
-    key[i] = invalid[i] || !isfinite(c) ? INFINITY : sqrt(c);
+    double target_rnorm = NAN, rnorm = NAN, valid = 0, x_toe = NAN;
+    m->arg[0] = pts + DB_NZ * i; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
+    m->res[DB_CO_target_rnorm] = &target_rnorm; m->res[DB_CO_rnorm] = &rnorm;
+    m->res[DB_CO_valid] = &valid; m->res[DB_CO_x_toe] = &x_toe;
+    flag = DB_COST(m->arg, m->res, m->iw, m->w, 0);
+    int ok = valid > 0.5;
+    invalid[i] = !(ok && x_toe >= toe[0] && x_toe <= toe[1]);
+    key[i] = !ok || !isfinite(target_rnorm) ? INFINITY : target_rnorm;
   }
   int n_best = 0;
   /* every point in order (the first DB_N_STARTS are tried; the rest only while no start has
@@ -313,7 +321,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     flag = db_gn(m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost);
     out->iterations += it;
     if (flag) break;
-    db_judge(m, z, p, ulo, uhi, consistent, &sol);
+    db_judge(m, z, p, ulo, uhi, consistent, toe, &sol);
     if (!have || db_better(&sol, &top)) top = sol;
     have = 1;
     if ((top.status == SLIPOPT_DB_OK || top.status == SLIPOPT_DB_CLOSEST) && !top.violates) break;
@@ -335,7 +343,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
       flag = db_gn(m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost);
       out->iterations += it;
       if (!flag) {
-        db_judge(m, z, p, ulo, uhi, consistent, &sol);
+        db_judge(m, z, p, ulo, uhi, consistent, toe, &sol);
         if (db_better(&sol, &top)) top = sol;
       }
     }
@@ -352,12 +360,14 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     int f2 = mem < 0 ? 1 : DB_NLP(m->arg, m->res, m->iw, m->w, mem);
     if (mem >= 0) DB_NLP_RELEASE(mem);
     if (!f2) {
-      db_judge(m, z, p, ulo, uhi, consistent, &sol);
+      db_judge(m, z, p, ulo, uhi, consistent, toe, &sol);
       if (sol.status == SLIPOPT_DB_OK && !sol.violates) top = sol;
     }
   }
 #endif
   if (!have) {
+    if (z_out)
+      for (int j = 0; j < DB_NZ; ++j) z_out[j] = NAN;
     for (int j = 0; j < DB_NU; ++j) out->u[j] = NAN;
     for (int j = 0; j < DB_NA; ++j) out->apex[j] = NAN;
     out->residual = NAN;
@@ -365,11 +375,16 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   }
   /* the best found breaks a bound the box cannot hold (TPSC's k_d): no control to offer, as
      Python's None */
+  if (z_out)
+    for (int j = 0; j < DB_NZ; ++j) z_out[j] = top.z[j];
   for (int j = 0; j < DB_NU; ++j) out->u[j] = top.violates ? NAN : top.u[j];
   for (int j = 0; j < DB_NA; ++j) out->apex[j] = top.violates ? NAN : top.apex[j];
   out->residual = top.residual;
   return out->status = top.status;
 }
+
+/* flat ground: the toe may land anywhere */
+static const double DB_FLAT[2] = {-INFINITY, INFINITY};
 
 static void db_pack(const slipopt_db_setup* s, const double apex[3], const double target[3],
                     double k, double* p) {
@@ -394,7 +409,8 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve(const slipopt_db_setup* setup, const d
   db_work m;
   double p[DB_NP];
   db_pack(setup, apex, target, k, p);
-  return db_solve_p(&m, p, setup->ulo, setup->uhi, DB_CONSISTENT && setup->f_wind == 0, out);
+  return db_solve_p(&m, p, setup->ulo, setup->uhi, DB_CONSISTENT && setup->f_wind == 0, DB_FLAT,
+                    NULL, out);
 }
 
 const char* slipopt_db_status_name(int status) {
@@ -416,7 +432,7 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve_rows(const slipopt_db_setup* setup, co
     double p[DB_NP];
     slipopt_db_result r;
     db_pack(setup, apex + DB_NA * i, target + DB_NA * i, k[i], p);
-    db_solve_p(m, p, setup->ulo, setup->uhi, consistent, &r);
+    db_solve_p(m, p, setup->ulo, setup->uhi, consistent, DB_FLAT, NULL, &r);
     for (int j = 0; j < DB_NU; ++j) u[DB_NU * i + j] = r.u[j];
     for (int j = 0; j < DB_NA; ++j) apex_next[DB_NA * i + j] = r.apex[j];
     info[DB_NSI * i + DB_SI_residual] = r.residual;
@@ -425,4 +441,28 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve_rows(const slipopt_db_setup* setup, co
   }
   free(m);
   return 0;
+}
+
+/* One deadbeat solve of the parameters p (DB_NP) as given, with the bounds ulo, uhi (DB_NU)
+   and the toe kept in [toe[0], toe[1]]: the Python controllers' cold solve of one foothold
+   candidate (slipopt.control.solvers.GaussNewtonSolver.cold). Writes the solution z (DB_NZ;
+   NaN without one), info as slipopt_db_solve_rows, and the outputs of the generated eval at z
+   into ev[0 .. DB_N_EV - 1], for the caller's own judge. Returns 0, or the flag of the
+   generated code. */
+CASADI_SYMBOL_EXPORT int slipopt_db_solve_one(const double* p, const double* ulo,
+                                              const double* uhi, const double* toe,
+                                              long long consistent, double* z, double* info,
+                                              double** ev) {
+  db_work* m = malloc(sizeof(db_work));
+  if (!m) return 2;
+  slipopt_db_result r;
+  db_solve_p(m, p, ulo, uhi, (int)consistent, toe, z, &r);
+  info[DB_SI_residual] = r.residual;
+  info[DB_SI_status] = (double)r.status;
+  info[DB_SI_iterations] = (double)r.iterations;
+  m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
+  for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = j < DB_N_EV ? ev[j] : NULL;
+  int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
+  free(m);
+  return flag;
 }

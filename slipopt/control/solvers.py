@@ -9,7 +9,7 @@ with its multipliers.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -35,8 +35,8 @@ class Task:
     candidate: Candidate
 
 
-#: ``(z, task, iterations, solver name, multipliers or None) -> Solution``
-Judge = Callable[[np.ndarray, Task, int, str, "dict | None"], Solution]
+#: ``(z, task, iterations, solver name, multipliers or None[, evaluation at z]) -> Solution``
+Judge = Callable[..., Solution]
 #: ``(task, starts, count[, full grid]) -> the count best starting points``
 #: (``Deadbeat._best_start``)
 Starts = Callable[..., np.ndarray]
@@ -83,19 +83,46 @@ def _final(sol: Solution) -> bool:
 class GaussNewtonSolver:
     """Projected Gauss-Newton (``gauss_newton``): from the first start alone if it reaches the
     target (a warm start), else from each of the ``N_STARTS`` best starts in turn, the first
-    that reaches the target or the best (as the C driver's ``slipopt_db_solve``)."""
+    that reaches the target or the best (as the C driver's ``slipopt_db_solve``).
+
+    With ``consistent`` given (a map's problem; ``Deadbeat.consistent``) and the library
+    compiled, a solve without starts is first the C driver's whole cold solve
+    (``GaussNewton.solve_cold``), whose point is judged here like any other; only an answer
+    that is not ``ok`` goes on to the starts in turn in Python (which the C driver made
+    too, and the second opinions it does not have)."""
 
     name = "gauss_newton"
 
-    def __init__(self, gn: GaussNewton, bounds: Bounds, judge: Judge, best: Starts) -> None:
+    def __init__(self, gn: GaussNewton, bounds: Bounds, judge: Judge, best: Starts,
+                 consistent: bool | None = None) -> None:
         self.gn, self.bounds, self.judge, self.best = gn, bounds, judge, best
+        self.consistent = consistent
+        self._memo: tuple[tuple, Solution] | None = None
 
     def polish(self, task: Task, z0: np.ndarray) -> Solution:
         z, it, _ = self.gn.solve(np.atleast_2d(z0), task.p, self.bounds.lo, self.bounds.hi)
         return self.judge(z[0], task, int(it[0]), self.name, None)
 
+    def cold(self, task: Task) -> Solution | None:
+        """The C driver's cold solve, judged; None where there is no compiled driver to ask.
+        The last one is kept (a copy is returned): a step asks for its first candidate's
+        before the solve proper (``Deadbeat._make_step``)."""
+        if self.consistent is None or not self.gn.compiled:
+            return None
+        key = (task.p.tobytes(), task.candidate.toe)
+        if self._memo is None or self._memo[0] != key:
+            z, _, it, ev = self.gn.solve_cold(task.p, task.candidate.toe, self.bounds.lo,
+                                              self.bounds.hi, self.consistent)
+            self._memo = (key, self.judge(z, task, it, self.name, None, ev))
+        return replace(self._memo[1], extra=dict(self._memo[1].extra))
+
     def solve(self, task: Task, starts: list[np.ndarray]) -> Solution:
         iters = 0
+        if not starts:
+            sol = self.cold(task)
+            if sol is not None and sol.status == "ok":
+                return sol
+            iters = sol.iterations if sol is not None else 0
         if starts:
             z0 = np.atleast_2d(np.asarray(starts[0], dtype=float))
             if z0.shape[1] == self.gn.nz and np.isfinite(z0).all():
