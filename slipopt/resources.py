@@ -10,6 +10,7 @@ never a path.
 from __future__ import annotations
 
 import re
+from functools import cache
 from importlib import resources as _res
 from pathlib import Path
 
@@ -31,6 +32,12 @@ def folder(kind: str) -> Path:
     """The installed folder of one kind of problem file."""
     if kind not in KINDS:
         raise ValueError(f"unknown kind of problem file {kind!r}; kinds: {', '.join(KINDS)}")
+    return _folder(kind)
+
+
+@cache
+def _folder(kind: str) -> Path:
+    # the installed package does not move while it runs; finding it costs more than a solve
     return Path(str(_res.files("slipopt.problems").joinpath(kind)))
 
 

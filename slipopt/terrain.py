@@ -126,7 +126,7 @@ class Terrain:
             # a terrain is immutable: a file read once serves every later step until it changes
             # (parsing the TOML cost more than a deadbeat solve)
             st = path.stat()
-            key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+            key = (str(path), st.st_mtime_ns, st.st_size)
             if key not in _LOADED:
                 if len(_LOADED) >= 64:
                     _LOADED.pop(next(iter(_LOADED)))

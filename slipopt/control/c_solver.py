@@ -40,7 +40,7 @@ GRID_ANGLES, GRID_SECOND = 9, 3
 #: what ``slipopt_db_gn_rows`` reports per row beside ``z``
 GN_INFO = Layout("GN_INFO", ("iterations", "cost"))
 #: what ``slipopt_db_solve_rows`` reports per row beside the control and the next apex
-SOLVE_INFO = Layout("SOLVE_INFO", ("residual", "status", "iterations"))
+SOLVE_INFO = Layout("SOLVE_INFO", ("residual", "status", "iterations", "least_effort"))
 
 
 @dataclass(frozen=True)

@@ -446,6 +446,11 @@ class Deadbeat:
         ctrl = self._guide or self
         gn, lo, hi = ctrl.gauss_newton, self.bounds.lo, self.bounds.hi
         P = np.vstack([ctrl._p(apex, target, k, c.height) for c in cands])
+        if gn.compiled:
+            # the same rule in C (slipopt_db_rank); each candidate's best starts are then taken
+            # from its full grid when a solve in Python needs them (_best_start)
+            promise = gn.rank(P, np.array([c.toe for c in cands]), lo, hi)
+            return [cands[i] for i in sorted(range(len(cands)), key=lambda i: (promise[i], i))]
         box = gn.evaluate(np.zeros((len(cands), gn.nz)), P, lo, hi)  # every candidate's box at once
         grids = [ctrl._grid_in(box["lbz"][i], box["ubz"][i]) for i in range(len(cands))]
         sizes = [len(g) for g in grids]
@@ -600,7 +605,10 @@ class Deadbeat:
         allowed control by Gauss-Newton on the residual alone."""
         z0 = starts[0] if starts else None
         if z0 is None or np.size(z0) != self.gauss_newton.nz:
-            z0 = self._gauss_newton(p, [], c).z
+            first = self._gauss_newton(p, [], c)
+            if first.solver == "sqpmethod" and first.status == "ok":
+                return first  # the compiled driver's least effort (GaussNewtonSolver.cold)
+            z0 = first.z
         iters = 0
         kinds = ("sqpmethod", "ipopt") if self.solver in ("auto", "gauss_newton") else (self.solver,)
         for kind in kinds:

@@ -28,6 +28,7 @@ import numpy as np
 from ..jit import compiled, rows_driver, run_rows
 from ..layouts import APEX, CONTROL
 from .c_solver import GN_INFO, SOLVE_INFO, SolverConfig, write_solver
+from .nlp import NLP
 from .problem import Problem
 
 __all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "TOL",
@@ -221,7 +222,12 @@ class GaussNewton:
         self._problem: Problem | None = None
 
         def write(folder: Path) -> dict:
-            parts = self.parts
+            parts = dict(self.parts)
+            if self.problem.mode.least_effort and isinstance(self.problem.z, ca.SX):
+                # a map's free mode: the driver finishes with the least effort by the generated
+                # sqpmethod, as slipopt codegen's code does
+                nlp = NLP(self.problem, self.problem.consistent, name)
+                parts["nlp"] = nlp.solve_function("sqpmethod", f"{name}_nlp")
             ev, co = parts["eval"], parts["cost"]
             sources = write_solver(folder, parts, solver_config(self.problem), f"{name}.c",
                                    rows_driver(ev) + rows_driver(co))
@@ -246,6 +252,10 @@ class GaussNewton:
             fn.restype = ctypes.c_int
             fn.argtypes = [_VP] * 4 + [ctypes.c_longlong, _VP, _VP, ctypes.POINTER(_VP)]
             self._task_c = fn
+            fn = self.lib.dll.slipopt_db_rank
+            fn.restype = ctypes.c_int
+            fn.argtypes = [_VP] * 4 + [ctypes.c_longlong, _VP]
+            self._rank_c = fn
             self._eval_c, self._cost_c = (self._rows(meta[k]) for k in ("ev", "co"))
         else:
             ev = self.parts["eval"]
@@ -370,12 +380,13 @@ class GaussNewton:
         si = SOLVE_INFO.columns(info)
         return u, nxt, si["residual"], si["status"].astype(int), si["iterations"].astype(int)
 
-    def solve_cold(self, p, toe, ulo, uhi, consistent: bool) -> tuple[np.ndarray, int, int, dict]:
+    def solve_cold(self, p, toe, ulo, uhi, consistent: bool) -> tuple[np.ndarray, dict, dict]:
         """One whole deadbeat solve of the parameters ``p`` (``DB_PARAM``) by the C driver,
         cold (``slipopt_db_solve``: the grid, Gauss-Newton from its best starts in turn, the
-        second opinion off the bounds), with the toe kept in ``toe`` [m]; needs the compiled
-        library. Returns ``(z, status code, iterations, evaluation)``: the codes index
-        ``judge.STATUSES``, the evaluation is ``evaluate`` at ``z`` (from the same call)."""
+        second opinion off the bounds; in the free mode then the generated sqpmethod), with
+        the toe kept in ``toe`` [m]; needs the compiled library. Returns ``(z, info,
+        evaluation)``: ``info`` the ``SOLVE_INFO`` fields (the status code indexes
+        ``judge.STATUSES``), the evaluation ``evaluate`` at ``z`` (from the same call)."""
         p, ulo, uhi, toe = (np.ascontiguousarray(a, dtype=float) for a in (p, ulo, uhi, toe))
         z, info = np.empty(self.nz), np.empty(SOLVE_INFO.size)
         ends = self._ends
@@ -388,8 +399,21 @@ class GaussNewton:
             raise RuntimeError(f"{self.name}: the C driver's solve failed in generated code (flag {flag})")
         ev = {k: buf[a:b].reshape(1, r) for k, a, b, r in
               zip(self.name_out, ends[:-1], ends[1:], self.rows_out, strict=True)}
-        return z, int(info[SOLVE_INFO.status]), int(info[SOLVE_INFO.iterations]), ev
+        return z, {k: int(v) if k != "residual" else float(v) for k, v in SOLVE_INFO.unpack(info).items()}, ev
 
     @cached_property
     def _ends(self) -> np.ndarray:
         return np.cumsum([0] + list(self.rows_out))
+
+    def rank(self, p, toe, ulo, uhi) -> np.ndarray:
+        """The promise of each foothold candidate (``slipopt_db_rank``): for each row of ``p``
+        (``DB_PARAM``, one per candidate) with the toe kept in the row of ``toe`` [m], the
+        target residual of its grid's best point if that point is valid with the toe inside,
+        else inf. Needs the compiled library."""
+        p, toe = (np.ascontiguousarray(np.atleast_2d(a), dtype=float) for a in (p, toe))
+        ulo, uhi = (np.ascontiguousarray(a, dtype=float) for a in (ulo, uhi))
+        score = np.empty(p.shape[0])
+        if self._rank_c(p.ctypes.data, ulo.ctypes.data, uhi.ctypes.data, toe.ctypes.data,
+                        p.shape[0], score.ctypes.data):
+            raise RuntimeError(f"{self.name}: ranking the candidates failed in generated code")
+        return score

@@ -101,21 +101,23 @@ class NLP:
         return self._solvers[kind]
 
     def solve_function(self, kind: str = "sqpmethod", name: str | None = None) -> ca.Function:
-        """``(z0, p, ulo, uhi) -> z``: one solve on flat ground (no toe segment) from ``z0``,
-        bounds and all, as one MX Function: what ``slipopt codegen`` writes for the free mode
-        (``sqpmethod`` with ``qrqp`` generates libm-only C). Its solver's own flag is not
-        returned: the caller judges ``z``."""
+        """``(z0, p, ulo, uhi, toe) -> z``: one solve from ``z0`` with the toe kept in
+        ``[toe[0], toe[1]]`` [m] (``-inf, inf`` on flat ground), bounds and all, as one MX
+        Function: what the C driver calls for the free mode's least effort, in ``slipopt
+        codegen``'s code and in the Python controller's compiled library (``sqpmethod`` with
+        ``qrqp`` generates libm-only C). Its solver's own flag is not returned: the caller
+        judges ``z``."""
         pr = self.problem
-        z0 = ca.MX.sym("z0", pr.z.numel())
+        z0, toe = ca.MX.sym("z0", pr.z.numel()), ca.MX.sym("toe", 2)
         p, ulo, uhi = (ca.MX.sym(n, v.numel()) for n, v in (("p", pr.p), ("ulo", pr.ulo), ("uhi", pr.uhi)))
         lbz, ubz, glo, ghi = self.bounds(p, ulo, uhi)
         zeros = ca.MX.zeros
-        lbg = ca.vertcat(zeros(self.n_events), glo, -ca.inf, zeros(self.n_target))
-        ubg = ca.vertcat(zeros(self.n_events), ghi, ca.inf, zeros(self.n_target))
+        lbg = ca.vertcat(zeros(self.n_events), glo, toe[0], zeros(self.n_target))
+        ubg = ca.vertcat(zeros(self.n_events), ghi, toe[1], zeros(self.n_target))
         sol = self.solver(kind)(x0=ca.fmin(ca.fmax(z0, lbz), ubz), p=ca.vertcat(p, ulo, uhi),
                                 lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
-        return ca.Function(name or f"{self.name}_{kind}_solve", [z0, p, ulo, uhi], [sol["x"]],
-                           ["z0", "p", "ulo", "uhi"], ["z"])
+        return ca.Function(name or f"{self.name}_{kind}_solve", [z0, p, ulo, uhi, toe], [sol["x"]],
+                           ["z0", "p", "ulo", "uhi", "toe"], ["z"])
 
     def certify(self, z, p, ulo, uhi, lam: dict, toe=(-np.inf, np.inf), tol: float = 1e-6) -> tuple[bool, bool]:
         """Whether ``z`` is a KKT point of the NLP with the multipliers ``lam`` (``solve``) given

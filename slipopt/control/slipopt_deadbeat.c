@@ -25,6 +25,9 @@
 #endif
 #endif
 
+/* the points of the grid of starting points */
+#define DB_GRID (DB_GRID_ANGLES * DB_GRID_SECOND)
+
 /* the work memory of one call of any generated Function of the problem */
 typedef struct {
   const double* arg[DB_SZ_ARG];
@@ -256,6 +259,40 @@ static int db_grid(const double* lb, const double* ub, const double* p, double* 
   return n;
 }
 
+/* The grid of the box [lb, ub] (pts) and its points best first (best): valid ones with the toe
+   inside its segment first, then by the residual of their targets (candidates.start_order;
+   invalid and key per point). Returns the number of points, or -1 on a flag of the generated
+   code. */
+static int db_order(db_work* m, const double* p, const double* ulo, const double* uhi,
+                    const double toe[2], const double* lb, const double* ub, double* pts,
+                    int* invalid, double* key, int* best) {
+  int n = db_grid(lb, ub, p, pts);
+  for (int i = 0; i < n; ++i) {
+    double target_rnorm = NAN, rnorm = NAN, valid = 0, x_toe = NAN;
+    m->arg[0] = pts + DB_NZ * i; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
+    m->res[DB_CO_target_rnorm] = &target_rnorm; m->res[DB_CO_rnorm] = &rnorm;
+    m->res[DB_CO_valid] = &valid; m->res[DB_CO_x_toe] = &x_toe;
+    if (DB_COST(m->arg, m->res, m->iw, m->w, 0)) return -1;
+    int ok = valid > 0.5;
+    invalid[i] = !(ok && x_toe >= toe[0] && x_toe <= toe[1]);
+    key[i] = !ok || !isfinite(target_rnorm) ? INFINITY : target_rnorm;
+  }
+  /* every point in order (a stable selection: the first of equals first, as numpy's lexsort) */
+  for (int t = 0; t < n; ++t) {
+    int pick = -1;
+    for (int i = 0; i < n; ++i) {
+      int used = 0;
+      for (int s = 0; s < t; ++s) used = used || best[s] == i;
+      if (used) continue;
+      if (pick < 0 || invalid[i] < invalid[pick] ||
+          (invalid[i] == invalid[pick] && key[i] < key[pick]))
+        pick = i;
+    }
+    best[t] = pick;
+  }
+  return n;
+}
+
 /* a key better solutions sort first by (Deadbeat._Solution.key): allowed, status, residual */
 static int db_better(const db_solution* a, const db_solution* b) {
   if (a->violates != b->violates) return a->violates < b->violates;
@@ -265,7 +302,6 @@ static int db_better(const db_solution* a, const db_solution* b) {
 
 static int db_solve_p(db_work* m, const double* p, const double* ulo, const double* uhi,
                       int consistent, const double toe[2], double* z_out, slipopt_db_result* out) {
-#define DB_GRID (DB_GRID_ANGLES * DB_GRID_SECOND)
   double lb[DB_NZ], ub[DB_NZ], pts[DB_GRID * DB_NZ], key[DB_GRID];
   int invalid[DB_GRID], best[DB_GRID];
   int flag = db_box(m, p, ulo, uhi, lb, ub);
@@ -277,41 +313,19 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
       for (int i = 0; i < DB_NA; ++i) out->apex[i] = NAN;
       out->residual = NAN;
       out->iterations = 0;
+      out->least_effort = 0;
       return out->status = SLIPOPT_DB_INFEASIBLE;
     }
   }
-  int n = flag ? 0 : db_grid(lb, ub, p, pts);
-  /* the grid's points by the residual of their targets, valid ones with the toe inside its
-     segment first (candidates.start_order) */
-  for (int i = 0; i < n && !flag; ++i) {
-    double target_rnorm = NAN, rnorm = NAN, valid = 0, x_toe = NAN;
-    m->arg[0] = pts + DB_NZ * i; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
-    m->res[DB_CO_target_rnorm] = &target_rnorm; m->res[DB_CO_rnorm] = &rnorm;
-    m->res[DB_CO_valid] = &valid; m->res[DB_CO_x_toe] = &x_toe;
-    flag = DB_COST(m->arg, m->res, m->iw, m->w, 0);
-    int ok = valid > 0.5;
-    invalid[i] = !(ok && x_toe >= toe[0] && x_toe <= toe[1]);
-    key[i] = !ok || !isfinite(target_rnorm) ? INFINITY : target_rnorm;
-  }
-  int n_best = 0;
-  /* every point in order (the first DB_N_STARTS are tried; the rest only while no start has
-     reached anything but failed, as GaussNewtonSolver.solve) */
-  for (int t = 0; t < n; ++t) {
-    int pick = -1;
-    for (int i = 0; i < n; ++i) {
-      int used = 0;
-      for (int s = 0; s < n_best; ++s) used = used || best[s] == i;
-      if (used) continue;
-      if (pick < 0 || invalid[i] < invalid[pick] ||
-          (invalid[i] == invalid[pick] && key[i] < key[pick]))
-        pick = i;
-    }
-    best[n_best++] = pick;
-  }
-  /* Gauss-Newton from each start in turn: the first that reaches the target, else the best */
+  int n = flag ? 0 : db_order(m, p, ulo, uhi, toe, lb, ub, pts, invalid, key, best);
+  if (n < 0) { n = 0; flag = 1; }
+  int n_best = n;
+  /* Gauss-Newton from each start in turn: the first that reaches the target, else the best (the
+     first DB_N_STARTS are tried; the rest only while no start has reached anything but
+     failed, as GaussNewtonSolver.solve) */
   db_solution sol, top;
   memset(&top, 0, sizeof top);
-  int have = 0;
+  int have = 0, least_effort = 0;
   out->iterations = 0;
   for (int t = 0; t < n_best && !flag; ++t) {
     if (t >= DB_N_STARTS && !(top.status == SLIPOPT_DB_FAILED || top.mirror)) break;
@@ -355,13 +369,16 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   if (have && !flag) {
     double z[DB_NZ];
     int mem = DB_NLP_CHECKOUT();
-    m->arg[0] = top.z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
+    m->arg[0] = top.z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi; m->arg[4] = toe;
     m->res[0] = z;
     int f2 = mem < 0 ? 1 : DB_NLP(m->arg, m->res, m->iw, m->w, mem);
     if (mem >= 0) DB_NLP_RELEASE(mem);
     if (!f2) {
       db_judge(m, z, p, ulo, uhi, consistent, toe, &sol);
-      if (sol.status == SLIPOPT_DB_OK && !sol.violates) top = sol;
+      if (sol.status == SLIPOPT_DB_OK && !sol.violates) {
+        top = sol;
+        least_effort = 1;
+      }
     }
   }
 #endif
@@ -371,6 +388,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     for (int j = 0; j < DB_NU; ++j) out->u[j] = NAN;
     for (int j = 0; j < DB_NA; ++j) out->apex[j] = NAN;
     out->residual = NAN;
+    out->least_effort = 0;
     return out->status = SLIPOPT_DB_FAILED;
   }
   /* the best found breaks a bound the box cannot hold (TPSC's k_d): no control to offer, as
@@ -380,6 +398,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   for (int j = 0; j < DB_NU; ++j) out->u[j] = top.violates ? NAN : top.u[j];
   for (int j = 0; j < DB_NA; ++j) out->apex[j] = top.violates ? NAN : top.apex[j];
   out->residual = top.residual;
+  out->least_effort = least_effort;
   return out->status = top.status;
 }
 
@@ -438,6 +457,7 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve_rows(const slipopt_db_setup* setup, co
     info[DB_NSI * i + DB_SI_residual] = r.residual;
     info[DB_NSI * i + DB_SI_status] = (double)r.status;
     info[DB_NSI * i + DB_SI_iterations] = (double)r.iterations;
+    info[DB_NSI * i + DB_SI_least_effort] = (double)r.least_effort;
   }
   free(m);
   return 0;
@@ -460,9 +480,31 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve_one(const double* p, const double* ulo
   info[DB_SI_residual] = r.residual;
   info[DB_SI_status] = (double)r.status;
   info[DB_SI_iterations] = (double)r.iterations;
+  info[DB_SI_least_effort] = (double)r.least_effort;
   m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
   for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = j < DB_N_EV ? ev[j] : NULL;
   int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
+  free(m);
+  return flag;
+}
+
+/* The foothold candidates' promise (slipopt.control.deadbeat.Deadbeat._rank): for each of the
+   n_cand parameter rows p (DB_NP each, the candidate's ground height in it) with the toe's
+   interval toe (2 each), the target residual of the best point of its grid (db_order) if that
+   point is valid with the toe inside, else INFINITY, into score. */
+CASADI_SYMBOL_EXPORT int slipopt_db_rank(const double* p, const double* ulo, const double* uhi,
+                                         const double* toe, long long n_cand, double* score) {
+  db_work* m = malloc(sizeof(db_work));
+  if (!m) return 2;
+  double lb[DB_NZ], ub[DB_NZ], pts[DB_GRID * DB_NZ], key[DB_GRID];
+  int invalid[DB_GRID], best[DB_GRID], flag = 0;
+  for (long long c = 0; c < n_cand && !flag; ++c) {
+    const double* pc = p + DB_NP * c;
+    flag = db_box(m, pc, ulo, uhi, lb, ub);
+    int n = flag ? -1 : db_order(m, pc, ulo, uhi, toe + 2 * c, lb, ub, pts, invalid, key, best);
+    if (n < 0) flag = 1;
+    score[c] = n > 0 && !invalid[best[0]] ? key[best[0]] : INFINITY;
+  }
   free(m);
   return flag;
 }

@@ -40,6 +40,8 @@ typedef struct {
                           sqrt(g l0) */
   int status;          /* SLIPOPT_DB_OK, _CLOSEST, _INFEASIBLE or _FAILED */
   long long iterations;  /* Gauss-Newton iterations, summed over the starting points */
+  int least_effort;    /* the free mode: 1 when u is the generated sqpmethod's least effort,
+                          0 when it is Gauss-Newton's (sqpmethod did not reach the target) */
 } slipopt_db_result;
 
 /* The setup the code was generated with (its params and bounds). */

@@ -111,9 +111,10 @@ class GaussNewtonSolver:
             return None
         key = (task.p.tobytes(), task.candidate.toe)
         if self._memo is None or self._memo[0] != key:
-            z, _, it, ev = self.gn.solve_cold(task.p, task.candidate.toe, self.bounds.lo,
-                                              self.bounds.hi, self.consistent)
-            self._memo = (key, self.judge(z, task, it, self.name, None, ev))
+            z, info, ev = self.gn.solve_cold(task.p, task.candidate.toe, self.bounds.lo,
+                                             self.bounds.hi, self.consistent)
+            who = "sqpmethod" if info["least_effort"] else self.name
+            self._memo = (key, self.judge(z, task, info["iterations"], who, None, ev))
         return replace(self._memo[1], extra=dict(self._memo[1].extra))
 
     def solve(self, task: Task, starts: list[np.ndarray]) -> Solution:
