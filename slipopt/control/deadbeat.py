@@ -604,13 +604,22 @@ class Deadbeat:
         """Minimum effort: sqpmethod, then IPOPT; if neither reaches the target, the closest
         allowed control by Gauss-Newton on the residual alone."""
         z0 = starts[0] if starts else None
+        tried = False
         if z0 is None or np.size(z0) != self.gauss_newton.nz:
-            first = self._gauss_newton(p, [], c)
-            if first.solver == "sqpmethod" and first.status == "ok":
-                return first  # the compiled driver's least effort (GaussNewtonSolver.cold)
+            first = self._gn_solver.cold(Task(p, c))  # the compiled driver's, if there is one
+            if first is not None:
+                if first.solver == "sqpmethod" and first.status == "ok":
+                    return first  # its least effort
+                tried = self.gauss_newton.least_effort
+            else:
+                first = self._gauss_newton(p, [], c)
             z0 = first.z
         iters = 0
         kinds = ("sqpmethod", "ipopt") if self.solver in ("auto", "gauss_newton") else (self.solver,)
+        if tried and self.solver == "auto":
+            # the generated sqpmethod ran from this very start and did not reach the target:
+            # CasADi's would repeat its iterations
+            kinds = ("ipopt",)
         for kind in kinds:
             sol = self._with_nlp(kind, p, [z0], c, iters)
             iters = sol.iterations
@@ -689,6 +698,12 @@ class Deadbeat:
         """The status of a solution ``z`` (``judge.judge``); ``lam`` the NLP's multipliers of an
         IPOPT or sqpmethod answer, which certify it (``NLP.certify``); ``ev`` the evaluation at
         ``z`` when the solver made it already (``GaussNewton.solve_cold``)."""
+        if ev is None and self._guide is not None:
+            # the exact problem's Jacobian is the dearest part of its evaluation, and a reached
+            # target's status needs none (only a certificate reads it)
+            ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi, light=True)
+            if not float(ev["rnorm"][0, 0]) <= TOL:
+                ev = None
         if ev is None:
             ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi)
         zz = np.asarray(z, dtype=float).ravel()

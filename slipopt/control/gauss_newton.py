@@ -140,12 +140,19 @@ def gn_parts(problem: Problem, name: str) -> dict:
     evaluate = ca.Function(f"{name}_eval", [z, p, ulo, uhi], [D(v) for v in outs.values()],
                            ["z", "p", "ulo", "uhi"], list(outs))
     rc = R(zc, p)
+    # the same outputs without the Jacobian (stationarity and the bounds held are NaN): all a
+    # reached target's status needs, at a fraction of the exact problem's cost
+    nan = ca.DM.nan()
+    light = dict(outs, rnorm=ca.norm_2(rc), target_rnorm=ca.norm_2(rc[:problem.target_rows]),
+                 stationarity=nan, n_held=nan)
+    evaluate_light = ca.Function(f"{name}_eval_light", [z, p, ulo, uhi], [D(v) for v in light.values()],
+                                 ["z", "p", "ulo", "uhi"], list(light))
     cost = ca.Function(f"{name}_cost", [z, p, ulo, uhi],
                        [D(v) for v in (ca.norm_2(rc[:problem.target_rows]), ca.norm_2(rc), model[3], model[2])],
                        ["z", "p", "ulo", "uhi"], ["target_rnorm", "rnorm", "valid", "x_toe"])
     if isinstance(problem.z, ca.SX):  # a map: one SX graph each, the map evaluated once in it
-        evaluate, cost = _fused(evaluate), _fused(cost)
-    return dict(box=box, r=R, rj=RJ, update=U, eval=evaluate, cost=cost)
+        evaluate, cost, evaluate_light = _fused(evaluate), _fused(cost), _fused(evaluate_light)
+    return dict(box=box, r=R, rj=RJ, update=U, eval=evaluate, cost=cost, eval_light=evaluate_light)
 
 
 def _fused(f: ca.Function) -> ca.Function:
@@ -228,10 +235,11 @@ class GaussNewton:
                 # sqpmethod, as slipopt codegen's code does
                 nlp = NLP(self.problem, self.problem.consistent, name)
                 parts["nlp"] = nlp.solve_function("sqpmethod", f"{name}_nlp")
-            ev, co = parts["eval"], parts["cost"]
+            ev, co, evl = parts["eval"], parts["cost"], parts["eval_light"]
             sources = write_solver(folder, parts, solver_config(self.problem), f"{name}.c",
-                                   rows_driver(ev) + rows_driver(co))
-            return {"sources": sources, "ev": ev.name(), "co": co.name(), "nz": ev.size1_in(0),
+                                   rows_driver(ev) + rows_driver(co) + rows_driver(evl))
+            return {"sources": sources, "ev": ev.name(), "co": co.name(), "evl": evl.name(),
+                    "least_effort": "nlp" in parts, "nz": ev.size1_in(0),
                     "name_out": list(ev.name_out()),
                     "rows_out": [ev.size1_out(i) for i in range(ev.n_out())]}
 
@@ -256,7 +264,7 @@ class GaussNewton:
             fn.restype = ctypes.c_int
             fn.argtypes = [_VP] * 4 + [ctypes.c_longlong, _VP]
             self._rank_c = fn
-            self._eval_c, self._cost_c = (self._rows(meta[k]) for k in ("ev", "co"))
+            self._eval_c, self._cost_c, self._light_c = (self._rows(meta[k]) for k in ("ev", "co", "evl"))
         else:
             ev = self.parts["eval"]
             self.nz, self.name_out = ev.size1_in(0), list(ev.name_out())
@@ -285,14 +293,21 @@ class GaussNewton:
 
     @property
     def functions(self):
-        """``(iterate, evaluate, cost)`` (``gn_functions``)."""
+        """``(iterate, evaluate, cost, light evaluation)`` (``gn_functions``, ``gn_parts``)."""
         if self._funcs is None:
-            self._funcs = (gn_iterate(self.parts, self.name), self.parts["eval"], self.parts["cost"])
+            self._funcs = (gn_iterate(self.parts, self.name), self.parts["eval"], self.parts["cost"],
+                           self.parts["eval_light"])
         return self._funcs
 
     @cached_property
     def compiled(self) -> bool:
         return self.lib is not None
+
+    @property
+    def least_effort(self) -> bool:
+        """Whether the compiled driver ends a cold solve with the generated sqpmethod (a map's
+        free mode, ``solve_cold``)."""
+        return self.lib is not None and bool(self.lib.meta.get("least_effort"))
 
     def solve(self, z0, p, ulo, uhi, max_iter: int = MAX_ITER):
         """Solve ``n`` problems from their starting points: returns ``(z, iterations, cost)``."""
@@ -320,8 +335,12 @@ class GaussNewton:
                     break
         return z, iters, costs
 
-    def evaluate(self, z, p, ulo, uhi) -> dict:
-        """The evaluation outputs (``gn_functions``) of ``n`` solutions, one array each."""
+    def evaluate(self, z, p, ulo, uhi, light: bool = False) -> dict:
+        """The evaluation outputs (``gn_functions``) of ``n`` solutions, one array each;
+        ``light``: without the Jacobian (``stationarity`` and ``n_held`` NaN)."""
+        if light:
+            return self._call(3, self._light_c if self.lib is not None else None, self.name_out,
+                              self.rows_out, z, p, ulo, uhi)
         return self._call(1, self._eval_c if self.lib is not None else None, self.name_out,
                           self.rows_out, z, p, ulo, uhi)
 
@@ -360,8 +379,8 @@ class GaussNewton:
 
     @cached_property
     def _out_strides(self) -> dict:
-        return {1: (ctypes.c_longlong * len(self.rows_out))(*self.rows_out),
-                2: (ctypes.c_longlong * 4)(1, 1, 1, 1)}
+        full = (ctypes.c_longlong * len(self.rows_out))(*self.rows_out)
+        return {1: full, 2: (ctypes.c_longlong * 4)(1, 1, 1, 1), 3: full}
 
     def solve_deadbeat(self, apex, target, k, setup: np.ndarray):
         """``n`` deadbeat solves on flat ground by the C driver (``slipopt_db_solve``):

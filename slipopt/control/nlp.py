@@ -50,6 +50,14 @@ def _options(kind: str, verbose: bool = False) -> dict:
             "print_time": False, "calc_lam_p": False, "show_eval_warnings": False}
 
 
+#: sqpmethod's options on a stance map's problem (SX): the free mode's Lagrangian is not convex
+#: away from its minima, and with the Hessian's negative eigenvalues clipped 161 instead of 131
+#: of 236 free-mode steps on momentum_vs reached their targets from Gauss-Newton's answer
+#: (where both did, the clipped one found the lower effort in 12 of the 13 that differed), in
+#: half the time. Not on the exact problem: there its steps took 260 ms instead of 30.
+MAP_SQP = {"convexify_strategy": "eigen-clip"}
+
+
 @dataclass
 class NLP:
     """The built NLP of one problem and its solvers (built on first use)."""
@@ -96,8 +104,10 @@ class NLP:
         if kind not in SOLVERS:
             raise ValueError(f"unknown solver {kind!r}; solvers: {', '.join(SOLVERS)}")
         if kind not in self._solvers:
-            self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp,
-                                            _options(kind, self.verbose))
+            options = _options(kind, self.verbose)
+            if kind == "sqpmethod" and isinstance(self.problem.z, ca.SX):
+                options.update(MAP_SQP)
+            self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp, options)
         return self._solvers[kind]
 
     def solve_function(self, kind: str = "sqpmethod", name: str | None = None) -> ca.Function:

@@ -86,10 +86,9 @@ class GaussNewtonSolver:
     that reaches the target or the best (as the C driver's ``slipopt_db_solve``).
 
     With ``consistent`` given (a map's problem; ``Deadbeat.consistent``) and the library
-    compiled, a solve without starts is first the C driver's whole cold solve
-    (``GaussNewton.solve_cold``), whose point is judged here like any other; only an answer
-    that is not ``ok`` goes on to the starts in turn in Python (which the C driver made
-    too, and the second opinions it does not have)."""
+    compiled, a solve without starts is the C driver's whole cold solve
+    (``GaussNewton.solve_cold``: these starts in turn, then the start off the bounds of
+    ``Deadbeat._inward``), whose point is judged here like any other."""
 
     name = "gauss_newton"
 
@@ -121,9 +120,11 @@ class GaussNewtonSolver:
         iters = 0
         if not starts:
             sol = self.cold(task)
-            if sol is not None and sol.status == "ok":
+            if sol is not None:
+                # whatever its status: the driver made the starts below, in the same order, with
+                # the same generated code, and stopped where they would (its db_judge is this
+                # judge's twin); then the start off the bounds the controller makes next
                 return sol
-            iters = sol.iterations if sol is not None else 0
         if starts:
             z0 = np.atleast_2d(np.asarray(starts[0], dtype=float))
             if z0.shape[1] == self.gn.nz and np.isfinite(z0).all():
