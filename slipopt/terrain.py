@@ -190,11 +190,11 @@ class Terrain:
         entry. Returns ``None`` if the path stays clear.
         """
         cand = {0.0, float(t_max)}
-        for s in self.segments:
-            cand.update(path.crossings(1, s.height, t_max))
-        for e in self._edges:
-            if math.isfinite(e):
-                cand.update(path.crossings(0, e, t_max))
+        heights, edges = self._levels
+        for h in heights:
+            cand.update(path.crossings(1, h, t_max))
+        for e in edges:
+            cand.update(path.crossings(0, e, t_max))
         ts = sorted(cand)
         if self.is_solid(*path.at(0.0)):
             x, y = path.at(0.0)
@@ -209,6 +209,17 @@ class Terrain:
                 face = "top" if i is not None and abs(y - self.segments[i].height) <= 1e-9 else "wall"
                 return Entry(t0, x, y, i, face)
         return None
+
+    @property
+    def _levels(self) -> tuple[list[float], list[float]]:
+        """The distinct segment heights and the finite edges: where a path can enter the
+        ground (made once: every descent and ascent check asks)."""
+        levels: tuple[list[float], list[float]] | None = self.__dict__.get("_level_lists")
+        if levels is None:
+            levels = self.__dict__["_level_lists"] = (
+                sorted({s.height for s in self.segments}),
+                [float(e) for e in self._edges if math.isfinite(e)])
+        return levels
 
     def __repr__(self) -> str:
         return f"Terrain({len(self.segments)} segments)"
