@@ -2,8 +2,8 @@
 searches, on the same steps, in one run.
 
 The steps are the consecutive targets of the shipped scenarios (``problems/deadbeat/``): each
-solve goes from one target to the next, as in closed-loop tracking, warm-started from the
-previous step. Every solver is built once, before the timing. Solvers are interleaved step by
+solve goes from one target to the next, as in closed-loop tracking, and starts cold (the
+controllers keep no history). Every solver is built once, before the timing. Solvers are interleaved step by
 step, so that a slower spell of the machine hits them alike. Prints per solver the median and
 90th percentile per solve [ms], the status counts, and the ratios of medians; then the
 terrain-aware solve (stairs, up to 4 candidate segments), the exact-dynamics controller and

@@ -601,8 +601,9 @@ class Deadbeat:
         return sol
 
     def _solve_free(self, p: np.ndarray, starts: list[np.ndarray], c: Candidate) -> Solution:
-        """Minimum effort: sqpmethod, then IPOPT; if neither reaches the target, the closest
-        allowed control by Gauss-Newton on the residual alone."""
+        """Minimum effort: sqpmethod, then IPOPT, from Gauss-Newton's answer, then IPOPT from
+        the grid's best points; if none reaches the target, the closest allowed control by
+        Gauss-Newton on the residual alone."""
         z0 = starts[0] if starts else None
         tried = False
         if z0 is None or np.size(z0) != self.gauss_newton.nz:
@@ -625,13 +626,21 @@ class Deadbeat:
             iters = sol.iterations
             if sol.status == "ok":
                 return sol
+        if self.solver == "auto":
+            # Gauss-Newton's answer can be a poor start (every point of the grid left the map's
+            # domain on a soft-spring step): IPOPT from the grid's own best points
+            sol = self.solvers["ipopt"].solve(Task(p, c), [])
+            sol.iterations += iters
+            iters = sol.iterations
+            if sol.status == "ok":
+                return sol
         sol = self._gauss_newton(p, [z0], c)
         sol.iterations += iters
         return sol
 
     def _solve_exact(self, apex: Apex, target: Apex, k: float, c: Candidate, p: np.ndarray,
                      guess: np.ndarray | None) -> Solution:
-        """Warm-started from the guide map's control and its stance durations."""
+        """Started from the guide map's control and its stance durations."""
         gn, task = self.solvers["gauss_newton"], Task(p, c)
         starts = [guess] if guess is not None and np.size(guess) == self.gauss_newton.nz else []
         iters = 0
