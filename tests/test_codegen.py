@@ -1,7 +1,7 @@
 """Generated C (issue: code generation): the standalone programs built with gcc must give the
 Python map's numbers to 1e-12 and the Python controller's controls to 1e-8, report unreachable
-targets as infeasible and survive malformed lines; the batch solver must equal the single solve;
-compiled Functions must equal symbolic ones, derivatives included."""
+targets as infeasible or failed and survive malformed lines; the batch solver must equal the
+single solve; compiled Functions must equal symbolic ones, derivatives included."""
 
 import shutil
 import subprocess
@@ -346,11 +346,14 @@ def test_standalone_free_mode_is_the_least_effort(tmp_path):
 
 @pytest.mark.parametrize("model", ["momentum_vs", "gravity_vs"])
 def test_the_mirror_root_is_never_ok(model):
-    """A target at 2.5 m/s backwards cannot end this forward hop: Python and C both answer
-    infeasible, with the closest allowed control, far from it. (A slow backward drift is
-    reachable and stays ok; the guard only refuses a prediction of the other sign.)"""
+    """A target at 2.5 m/s backwards cannot end this forward hop: Python and C both refuse it,
+    far from it: on momentum_vs as infeasible (the stiffness held on its bound, the prediction
+    slowly backwards), on gravity_vs as failed (its best is a mirror root, a prediction moving
+    forwards: a root of the model, not a certificate that no other root exists). (A slow
+    backward drift is reachable and stays ok; the guard only refuses a prediction of the other
+    sign.)"""
     mirror = Apex(1.7, 1.3, -2.5)
     r = Deadbeat("LSC", model, solver="gauss_newton").make_step(A, mirror)
     b = deadbeat_batch("LSC", model, A.as_list(), mirror.as_list())
-    assert r.status == b.status[0] == "infeasible"
+    assert r.status == b.status[0] == {"momentum_vs": "infeasible", "gravity_vs": "failed"}[model]
     assert r.residual > 0.1 and b.residual[0] > 0.1  # far from it, as it must be

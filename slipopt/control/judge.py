@@ -36,7 +36,7 @@ __all__ = ["Solution", "judge", "said", "RANK", "MIRROR", "STATUSES"]
 STATUSES = ("ok", "closest", "infeasible", "failed")
 #: better statuses sort first (``Solution.key``; ``db_better`` in C compares the codes)
 RANK = {s: i for i, s in enumerate(STATUSES)}
-MIRROR = "the target's speed points the other way: no step of this hop reaches it"
+MIRROR = "the prediction's speed points the other way than the target's (a mirror root of the model)"
 
 
 @dataclass
@@ -114,7 +114,10 @@ def judge(ev: dict, z: np.ndarray, p: np.ndarray, toe: tuple[float, float], *, c
     if scalars["rnorm"] <= TOL and not mirror:
         return answer("ok")
     if mirror:
-        return answer("infeasible", MIRROR)
+        # a root of the model, not a certificate: another start can find the right one (a
+        # step of the bench's tracking was reached by IPOPT after every Gauss-Newton start of
+        # the grid found this one), so nothing is claimed about the target
+        return answer("failed", MIRROR)
     # the exact model's bottom and liftoff rows: a point that misses them is no stance
     events = math.sqrt(max(scalars["rnorm"] ** 2 - scalars["target_rnorm"] ** 2, 0.0))
     if events > TOL:

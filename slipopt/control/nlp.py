@@ -50,11 +50,12 @@ def _options(kind: str, verbose: bool = False) -> dict:
             "print_time": False, "calc_lam_p": False, "show_eval_warnings": False}
 
 
-#: sqpmethod's options on a stance map's problem (SX): the free mode's Lagrangian is not convex
+#: sqpmethod's options for the free mode on a stance map (SX): its Lagrangian is not convex
 #: away from its minima, and with the Hessian's negative eigenvalues clipped 161 instead of 131
 #: of 236 free-mode steps on momentum_vs reached their targets from Gauss-Newton's answer
 #: (where both did, the clipped one found the lower effort in 12 of the 13 that differed), in
-#: half the time. Not on the exact problem: there its steps took 260 ms instead of 30.
+#: half the time. Not on the exact problem (there its steps took 260 ms instead of 30), nor for
+#: LLC's least squares (40 of its 160 bench steps were no longer reached).
 MAP_SQP = {"convexify_strategy": "eigen-clip"}
 
 
@@ -105,7 +106,7 @@ class NLP:
             raise ValueError(f"unknown solver {kind!r}; solvers: {', '.join(SOLVERS)}")
         if kind not in self._solvers:
             options = _options(kind, self.verbose)
-            if kind == "sqpmethod" and isinstance(self.problem.z, ca.SX):
+            if kind == "sqpmethod" and self.free_mode and isinstance(self.problem.z, ca.SX):
                 options.update(MAP_SQP)
             self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp, options)
         return self._solvers[kind]

@@ -151,7 +151,7 @@ typedef struct {
   double residual;
   int status;
   int violates;  /* a constraint the box cannot hold (TPSC's k_d) is violated */
-  int mirror;    /* infeasible as a mirror root: another start can find the right root */
+  int mirror;    /* failed as a mirror root: another start can find the right root */
 } db_solution;
 
 static int db_tight(double v, double b) {
@@ -203,9 +203,9 @@ static int db_judge(db_work* m, const double* z, const double* p, const double* 
   double vt = p[DB_P_vx_target];
   int mirror = vt != 0 && s->apex[DB_APEX_vx] * vt <= 0;
   if (rnorm <= DB_TOL && !mirror) return s->status = SLIPOPT_DB_OK;
-  if (mirror) {
+  if (mirror) {  /* a root, not a certificate: failed (judge.judge) */
     s->mirror = 1;
-    return s->status = SLIPOPT_DB_INFEASIBLE;
+    return s->status = SLIPOPT_DB_FAILED;
   }
   /* the exact model's bottom and liftoff rows: a point that misses them is no stance */
   if (sqrt(fmax(rnorm * rnorm - s->residual * s->residual, 0.0)) > DB_TOL)
