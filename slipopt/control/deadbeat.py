@@ -491,9 +491,10 @@ class Deadbeat:
         if self._guide is not None:  # tries the guess first, then solves from the guide map
             sol = self._solve_exact(apex, target, k, c, p, guess)
         else:
-            # a map's solve starts cold (the compiled driver's whole solve is as fast as a warm
-            # start's polish), so that its answer does not depend on what was solved before;
-            # a guess is tried first, and an answer from it that is not ok is the cold one
+            # a map's solve starts cold (the compiled driver's whole solve costs no more than a
+            # polish from the previous answer), so that its answer does not depend on what was
+            # solved before; a guess is tried first, and an answer from it that is not ok is
+            # the cold one
             starts = [] if guess is None else [guess]
             sol = self._solve_map(p, starts, c)
             if starts and sol.status != "ok":

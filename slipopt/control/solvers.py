@@ -82,7 +82,7 @@ def _final(sol: Solution) -> bool:
 
 class GaussNewtonSolver:
     """Projected Gauss-Newton (``gauss_newton``): from the first start alone if it reaches the
-    target (a warm start), else from each of the ``N_STARTS`` best starts in turn, the first
+    target (a caller's guess), else from each of the ``N_STARTS`` best starts in turn, the first
     that reaches the target or the best (as the C driver's ``slipopt_db_solve``).
 
     With ``consistent`` given (a map's problem; ``Deadbeat.consistent``) and the library

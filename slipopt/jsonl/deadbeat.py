@@ -80,8 +80,8 @@ def parse_deadbeat(request) -> DeadbeatRequest:
 
 
 class _Controllers:
-    """The deadbeat controllers the requests have asked for, built once each; a controller
-    warm-starts each solve from its previous one."""
+    """The deadbeat controllers the requests have asked for, built once each; each solve is
+    cold, so an answer does not depend on the lines before it."""
 
     def __init__(self) -> None:
         self.built: dict[Settings, Deadbeat] = {}
