@@ -7,6 +7,7 @@ that Function (scalar or through ``Function.map``) rather than re-writing the fo
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import casadi as ca
@@ -18,38 +19,43 @@ _MAPS: dict = {}
 _PACKED: dict = {}
 
 
+def _built(store: dict, f: ca.Function, extra: tuple, make: Callable[[], Any]) -> Any:
+    """What ``make()`` builds for the Function ``f`` (and ``extra``), built once: ``store`` is
+    keyed by ``id(f)`` and keeps ``f`` beside it, so that an id reused by a new Function is not
+    taken for the old one; cleared when it holds more than 512."""
+    key = (id(f),) + extra
+    hit = store.get(key)
+    if hit is None or hit[0] is not f:
+        if len(store) > 512:
+            store.clear()
+        hit = store[key] = (f, make())
+    return hit[1]
+
+
 def _packed(f: ca.Function):
     """``f`` with its outputs stacked into one column (one conversion to numpy instead of one
     per output) and the rows of each; None for a Function that is not SX or has an output
     that is not a column."""
-    hit = _PACKED.get(id(f))
-    if hit is None or hit[0] is not f:
+
+    def make():
         rows = [f.size1_out(i) for i in range(f.n_out())]
         if (any(f.size2_out(i) != 1 for i in range(f.n_out())) or f.n_out() < 2
                 or not f.is_a("SXFunction")):
-            hit = (f, None, None)
-        else:
-            # SX calling SX inlines: the packed Function is the same expressions
-            ins = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
-            outs = f.call(ins)
-            g = ca.Function(f.name() + "_packed", ins, [ca.vertcat(*[ca.densify(o) for o in outs])],
-                            f.name_in(), ["out"], {"cse": True})
-            hit = (f, g, rows)
-        if len(_PACKED) > 512:
-            _PACKED.clear()
-        _PACKED[id(f)] = hit
-    return hit[1], hit[2]
+            return None, None
+        # SX calling SX inlines: the packed Function is the same expressions
+        ins = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+        outs = f.call(ins)
+        g = ca.Function(f.name() + "_packed", ins, [ca.vertcat(*[ca.densify(o) for o in outs])],
+                        f.name_in(), ["out"], {"cse": True})
+        return g, rows
+
+    return _built(_PACKED, f, (), make)
 
 
 def mapped(f: ca.Function, n: int) -> ca.Function:
     """``f.map(n)``, built once per ``(f, n)``: building a map costs milliseconds."""
-    key = (id(f), n)
-    hit = _MAPS.get(key)
-    if hit is None or hit[0] is not f:
-        if len(_MAPS) > 512:
-            _MAPS.clear()
-        hit = _MAPS[key] = (f, f.map(n))
-    return hit[1]
+    fm: ca.Function = _built(_MAPS, f, (n,), lambda: f.map(n))
+    return fm
 
 
 def sym(*names: str) -> list[ca.SX]:
@@ -63,11 +69,32 @@ def function(name: str, inputs: dict, outputs: dict) -> ca.Function:
                        list(inputs.keys()), list(outputs.keys()), {"cse": True})
 
 
+class _Buffered:
+    """A Function of one input column and one output column, evaluated through CasADi's buffer
+    interface (``Function.buffer``): a point costs a few microseconds instead of the tens a call
+    by name costs. One buffer per thread: it holds the addresses of one call."""
+
+    def __init__(self, g: ca.Function) -> None:
+        self.g, self.n_out = g, g.size1_out(0)
+        self._local = threading.local()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        out = np.empty(self.n_out)
+        buf = getattr(self._local, "buf", None)
+        if buf is None:
+            buf = self._local.buf = self.g.buffer()
+        b, trigger = buf
+        b.set_arg(0, x.data)
+        b.set_res(0, out.data)
+        trigger()
+        return out
+
+
 class _Flat:
     """``f`` with its inputs stacked into one column and its outputs into another, evaluated
-    through CasADi's buffer interface (``Function.buffer``): a point costs a few microseconds
-    instead of the tens a call by name costs, and the controllers' and simulators' per-step
-    checks make many. Only for Functions whose inputs and outputs are all dense columns."""
+    through the buffer interface (``_Buffered``): the controllers' and simulators' per-step
+    checks make many calls. Only for Functions whose inputs and outputs are all dense
+    columns."""
 
     def __init__(self, f: ca.Function) -> None:
         sx = f.is_a("SXFunction")
@@ -75,15 +102,14 @@ class _Flat:
         ins = [S.sym(f.name_in(i), f.size1_in(i)) for i in range(f.n_in())]
         # SX calling SX inlines (the same expressions); an MX Function is called as it is
         outs = f.call(ins)
-        self.g = ca.Function(f.name() + "_flat", [ca.vertcat(*ins)],
-                             [ca.vertcat(*[ca.densify(o) for o in outs])], {"cse": True} if sx else {})
+        self.g = _Buffered(ca.Function(f.name() + "_flat", [ca.vertcat(*ins)],
+                                       [ca.vertcat(*[ca.densify(o) for o in outs])],
+                                       {"cse": True} if sx else {}))
         self.start = dict(zip(f.name_in(), np.cumsum([0] + [f.size1_in(i) for i in range(f.n_in())]), strict=False))
         self.size_in = {f.name_in(i): f.size1_in(i) for i in range(f.n_in())}
         self.n_in = int(sum(self.size_in.values()))
         ends = np.cumsum([0] + [f.size1_out(i) for i in range(f.n_out())])
         self.out = [(f.name_out(i), int(ends[i]), int(ends[i + 1])) for i in range(f.n_out())]
-        self.n_out = int(ends[-1])
-        self._local = threading.local()
 
     def __call__(self, kwargs: dict) -> dict[str, Any] | None:
         x = np.zeros(self.n_in)  # an input not given is 0, as in a call by name
@@ -94,14 +120,7 @@ class _Flat:
                 return None  # the call by name says what is wrong
             i = self.start[k]
             x[i:i + n] = a.ravel()
-        out = np.empty(self.n_out)
-        buf = getattr(self._local, "buf", None)
-        if buf is None:  # one buffer per thread: it holds the addresses of one call
-            buf = self._local.buf = self.g.buffer()
-        b, trigger = buf
-        b.set_arg(0, x.data)
-        b.set_res(0, out.data)
-        trigger()
+        out = self.g(x)
         return {k: float(out[i]) if j - i == 1 else out[i:j] for k, i, j in self.out}
 
 
@@ -109,21 +128,18 @@ _FLAT: dict = {}
 
 
 def _flat(f: ca.Function) -> _Flat | None:
-    hit = _FLAT.get(id(f))
-    if hit is None or hit[0] is not f:
+    def make() -> _Flat | None:
         columns = (all(f.size2_in(i) == 1 for i in range(f.n_in()))
                    and all(f.size2_out(i) == 1 for i in range(f.n_out())))
-        hit = (f, _Flat(f) if columns and hasattr(f, "buffer") else None)
-        if len(_FLAT) > 512:
-            _FLAT.clear()
-        _FLAT[id(f)] = hit
-    flat: _Flat | None = hit[1]
+        return _Flat(f) if columns and hasattr(f, "buffer") else None
+
+    flat: _Flat | None = _built(_FLAT, f, (), make)
     return flat
 
 
 class _FlatMap:
     """``g.map(n)`` (``g`` a packed Function: one output column) through the buffer interface
-    (``_Flat``): every input a scalar, repeated, or one value per point; the output
+    (``_Buffered``): every input a scalar, repeated, or one value per point; the output
     ``(rows, n)``."""
 
     def __init__(self, g: ca.Function, n: int) -> None:
@@ -139,9 +155,8 @@ class _FlatMap:
         flat = ca.Function(g.name() + f"_flat{n}", [X], [ca.vec(fm(*parts))])
         # a few hundred points as one SX graph run three times faster than the map's calls;
         # more would make the graph (and its build) large
-        self.g = flat.expand() if n <= 256 and g.is_a("SXFunction") else flat
+        self.g = _Buffered(flat.expand() if n <= 256 and g.is_a("SXFunction") else flat)
         self.n_in = i
-        self._local = threading.local()
 
     def __call__(self, kwargs: dict) -> np.ndarray | None:
         x, n = np.zeros(self.n_in), self.n
@@ -158,29 +173,24 @@ class _FlatMap:
                 x[i:i + r * n] = a.ravel() if r == 1 else a.reshape(r, n).T.ravel()
             else:
                 x[i:i + r * n] = np.tile(a.ravel(), n)
-        out = np.empty(self.rows_out * n)
-        buf = getattr(self._local, "buf", None)
-        if buf is None:
-            buf = self._local.buf = self.g.buffer()
-        b, trigger = buf
-        b.set_arg(0, x.data)
-        b.set_res(0, out.data)
-        trigger()
-        return out.reshape(n, self.rows_out).T
+        return self.g(x).reshape(n, self.rows_out).T
 
 
 _FLAT_MAPS: dict = {}
 
 
 def _flat_map(g: ca.Function, n: int) -> _FlatMap:
-    key = (id(g), n)
-    hit = _FLAT_MAPS.get(key)
-    if hit is None or hit[0] is not g:
-        if len(_FLAT_MAPS) > 512:
-            _FLAT_MAPS.clear()
-        hit = _FLAT_MAPS[key] = (g, _FlatMap(g, n))
-    fm: _FlatMap = hit[1]
+    fm: _FlatMap = _built(_FLAT_MAPS, g, (n,), lambda: _FlatMap(g, n))
     return fm
+
+
+def _split(f: ca.Function, rows: list[int], a: np.ndarray) -> dict[str, np.ndarray]:
+    """The outputs of ``f`` from the rows of its packed output ``a`` (``_packed``)."""
+    res, i = {}, 0
+    for k, r in zip(f.name_out(), rows, strict=True):
+        res[k] = a[i] if r == 1 else a[i:i + r]
+        i += r
+    return res
 
 
 def evaluate(f: ca.Function, **kwargs: Any) -> dict[str, Any]:
@@ -209,11 +219,7 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     if g is not None:
         fast = _flat_map(g, n)(kwargs)
         if fast is not None:
-            a, i, res = fast, 0, {}
-            for k, r in zip(f.name_out(), rows, strict=True):
-                res[k] = a[i] if r == 1 else a[i:i + r]
-                i += r
-            return res
+            return _split(f, rows, fast)
     fm = mapped(f if g is None else g, n)
     args: dict[str, float | np.ndarray] = {}
     for k, v in kwargs.items():
@@ -225,13 +231,9 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
             a = a.reshape(1, -1)
         args[k] = a
     out = fm.call(args)
-    res = {}
     if g is not None:
-        a, i = out["out"].full(), 0
-        for k, r in zip(f.name_out(), rows, strict=True):
-            res[k] = a[i] if r == 1 else a[i:i + r]
-            i += r
-        return res
+        return _split(f, rows, out["out"].full())
+    res = {}
     for k, v in out.items():
         a = v.full()
         res[k] = a.ravel() if a.shape[0] == 1 else a

@@ -20,6 +20,7 @@ import math
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
 from itertools import pairwise
 from pathlib import Path
 from typing import Any
@@ -161,12 +162,10 @@ class Terrain:
         simulator tells "came down on a hole" from "hit the hole's far wall". Made once (a
         terrain does not change), as every descent asks for it.
         """
-        cover: Terrain | None = self.__dict__.get("_cover")
-        if cover is None:
-            cover = self.__dict__["_cover"] = self._covered()
-        return cover
+        return self._cover
 
-    def _covered(self) -> Terrain:
+    @cached_property
+    def _cover(self) -> Terrain:
         segs = list(self.segments)
         out = []
         for i, s in enumerate(segs):
@@ -210,16 +209,12 @@ class Terrain:
                 return Entry(t0, x, y, i, face)
         return None
 
-    @property
+    @cached_property
     def _levels(self) -> tuple[list[float], list[float]]:
         """The distinct segment heights and the finite edges: where a path can enter the
         ground (made once: every descent and ascent check asks)."""
-        levels: tuple[list[float], list[float]] | None = self.__dict__.get("_level_lists")
-        if levels is None:
-            levels = self.__dict__["_level_lists"] = (
-                sorted({s.height for s in self.segments}),
+        return (sorted({s.height for s in self.segments}),
                 [float(e) for e in self._edges if math.isfinite(e)])
-        return levels
 
     def __repr__(self) -> str:
         return f"Terrain({len(self.segments)} segments)"

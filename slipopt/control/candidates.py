@@ -38,16 +38,16 @@ class Candidate:
     starts: np.ndarray | None = None
 
 
-def toe_inside(x_toe: float, c: Candidate | None) -> bool:
-    return c is None or c.toe[0] <= x_toe <= c.toe[1]
+def toe_inside(x_toe, c: Candidate | None):
+    """Whether the toe at ``x_toe`` [m] (a number or an array) lands inside ``c``'s interval."""
+    return True if c is None else (c.toe[0] <= x_toe) & (x_toe <= c.toe[1])
 
 
 def start_order(cost: dict[str, np.ndarray], c: Candidate | None) -> np.ndarray:
     """Indices of the points of ``cost`` (``GaussNewton.cost``) best first: valid points with
     the toe inside ``c``'s segment, then the other valid ones, each by target residual."""
     valid = cost["valid"][:, 0] > 0.5
-    x = cost["x_toe"][:, 0]
-    inside = np.ones(x.shape, dtype=bool) if c is None else (c.toe[0] <= x) & (x <= c.toe[1])
+    inside = toe_inside(cost["x_toe"][:, 0], c)
     key = np.where(valid, cost["target_rnorm"][:, 0], np.inf)
     return np.lexsort((key, ~(valid & inside)))
 

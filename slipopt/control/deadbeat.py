@@ -343,10 +343,10 @@ class Deadbeat:
         if len(cands) > 1:
             cands = self._rank(apex, target, k or 0.0, cands)
         ctrl = self._guide or self
-        if guess is None:
+        if guess is None and ctrl.solver in ("auto", "gauss_newton"):
             # the first candidate is first solved cold on the map (the exact controller's guide)
             # by its compiled driver, which the solve below finds kept; its evaluation holds
-            # the box the next line asks for
+            # the box the next line asks for (an explicit NLP solver would not use the solve)
             p0 = ctrl._p(apex, target, k or 0.0, cands[0].height)
             first = ctrl._gn_solver.cold(Task(p0, cands[0]))
             if first is not None:

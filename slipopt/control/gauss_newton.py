@@ -207,6 +207,17 @@ def solver_config(problem: Problem, **defaults) -> SolverConfig:
 _VP = ctypes.c_void_p
 
 
+def _outputs(names, rows, n: int):
+    """Room for ``n`` rows of outputs of ``rows`` rows each, in one buffer (each output its own
+    block): ``({name: (n, rows) view}, C array of the blocks' addresses)``. A numpy array's
+    address costs a microsecond to fetch, and this is on every solve's path."""
+    ends = np.cumsum([0] + [n * r for r in rows])
+    buf = np.empty(int(ends[-1]))
+    base = buf.ctypes.data
+    views = {k: buf[a:b].reshape(n, r) for k, a, b, r in zip(names, ends[:-1], ends[1:], rows, strict=True)}
+    return views, (_VP * len(rows))(*[base + 8 * int(a) for a in ends[:-1]])
+
+
 def _n_rows(a: np.ndarray, n: int) -> np.ndarray:
     """``a`` (rows of one problem each) as ``n`` C-contiguous rows: one row repeated."""
     if a.shape[0] != n:
@@ -352,30 +363,24 @@ class GaussNewton:
     def _call(self, which, c_fn, names, rows, *inputs) -> dict:
         ins = [np.atleast_2d(np.asarray(a, dtype=float)) for a in inputs]
         n = max(a.shape[0] for a in ins)
-        # one buffer for all outputs (each its own block of n rows): a numpy array's address
-        # costs a microsecond to fetch, and this is on every solve's path
-        ends = np.cumsum([0] + [n * r for r in rows])
-        buf = np.empty(int(ends[-1]))
-        outs = [buf[a:b].reshape(n, r) for a, b, r in zip(ends[:-1], ends[1:], rows, strict=True)]
+        outs, out_p = _outputs(names, rows, n)
         if c_fn is None:
             ins = [_n_rows(a, n) for a in ins]
             f = self.functions[which]
             for i in range(n):
                 res = f(*[a[i] for a in ins])
                 res = res if isinstance(res, (list, tuple)) else [res]
-                for o, v in zip(outs, res, strict=True):
+                for o, v in zip(outs.values(), res, strict=True):
                     o[i] = np.asarray(v).ravel()
         else:
             # a one-row input is shared by every row (stride 0), not repeated: the call costs
             # more in Python than in C, and this is on every solve's path
             ins = [a if a.flags.c_contiguous else np.ascontiguousarray(a) for a in ins]
             in_p = (_VP * 4)(*[a.ctypes.data for a in ins])
-            base = buf.ctypes.data
-            out_p = (_VP * len(outs))(*[base + 8 * int(a) for a in ends[:-1]])
             in_s = (ctypes.c_longlong * 4)(*[a.shape[1] if a.shape[0] == n else 0 for a in ins])
             out_s = self._out_strides[which]
             run_rows(lambda i0, i1: c_fn(in_p, in_s, out_p, out_s, i0, i1), n, self.name)
-        return dict(zip(names, outs, strict=True))
+        return outs
 
     @cached_property
     def _out_strides(self) -> dict:
@@ -408,21 +413,12 @@ class GaussNewton:
         ``judge.STATUSES``), the evaluation ``evaluate`` at ``z`` (from the same call)."""
         p, ulo, uhi, toe = (np.ascontiguousarray(a, dtype=float) for a in (p, ulo, uhi, toe))
         z, info = np.empty(self.nz), np.empty(SOLVE_INFO.size)
-        ends = self._ends
-        buf = np.empty(int(ends[-1]))
-        base = buf.ctypes.data
-        out_p = (_VP * len(self.rows_out))(*[base + 8 * int(a) for a in ends[:-1]])
+        ev, out_p = _outputs(self.name_out, self.rows_out, 1)
         flag = self._task_c(p.ctypes.data, ulo.ctypes.data, uhi.ctypes.data, toe.ctypes.data,
                             int(consistent), z.ctypes.data, info.ctypes.data, out_p)
         if flag:
             raise RuntimeError(f"{self.name}: the C driver's solve failed in generated code (flag {flag})")
-        ev = {k: buf[a:b].reshape(1, r) for k, a, b, r in
-              zip(self.name_out, ends[:-1], ends[1:], self.rows_out, strict=True)}
         return z, {k: int(v) if k != "residual" else float(v) for k, v in SOLVE_INFO.unpack(info).items()}, ev
-
-    @cached_property
-    def _ends(self) -> np.ndarray:
-        return np.cumsum([0] + list(self.rows_out))
 
     def rank(self, p, toe, ulo, uhi) -> np.ndarray:
         """The promise of each foothold candidate (``slipopt_db_rank``): for each row of ``p``

@@ -278,17 +278,17 @@ static int db_order(db_work* m, const double* p, const double* ulo, const double
     key[i] = !ok || !isfinite(target_rnorm) ? INFINITY : target_rnorm;
   }
   /* every point in order (a stable selection: the first of equals first, as numpy's lexsort) */
+  int used[DB_GRID] = {0};
   for (int t = 0; t < n; ++t) {
     int pick = -1;
     for (int i = 0; i < n; ++i) {
-      int used = 0;
-      for (int s = 0; s < t; ++s) used = used || best[s] == i;
-      if (used) continue;
+      if (used[i]) continue;
       if (pick < 0 || invalid[i] < invalid[pick] ||
           (invalid[i] == invalid[pick] && key[i] < key[pick]))
         pick = i;
     }
     best[t] = pick;
+    used[pick] = 1;
   }
   return n;
 }
@@ -402,6 +402,14 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   return out->status = top.status;
 }
 
+/* info = (residual, status, iterations, least_effort) of one result (SOLVE_INFO) */
+static void db_info(const slipopt_db_result* r, double* info) {
+  info[DB_SI_residual] = r->residual;
+  info[DB_SI_status] = (double)r->status;
+  info[DB_SI_iterations] = (double)r->iterations;
+  info[DB_SI_least_effort] = (double)r->least_effort;
+}
+
 /* flat ground: the toe may land anywhere */
 static const double DB_FLAT[2] = {-INFINITY, INFINITY};
 
@@ -454,10 +462,7 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve_rows(const slipopt_db_setup* setup, co
     db_solve_p(m, p, setup->ulo, setup->uhi, consistent, DB_FLAT, NULL, &r);
     for (int j = 0; j < DB_NU; ++j) u[DB_NU * i + j] = r.u[j];
     for (int j = 0; j < DB_NA; ++j) apex_next[DB_NA * i + j] = r.apex[j];
-    info[DB_NSI * i + DB_SI_residual] = r.residual;
-    info[DB_NSI * i + DB_SI_status] = (double)r.status;
-    info[DB_NSI * i + DB_SI_iterations] = (double)r.iterations;
-    info[DB_NSI * i + DB_SI_least_effort] = (double)r.least_effort;
+    db_info(&r, info + DB_NSI * i);
   }
   free(m);
   return 0;
@@ -477,10 +482,7 @@ CASADI_SYMBOL_EXPORT int slipopt_db_solve_one(const double* p, const double* ulo
   if (!m) return 2;
   slipopt_db_result r;
   db_solve_p(m, p, ulo, uhi, (int)consistent, toe, z, &r);
-  info[DB_SI_residual] = r.residual;
-  info[DB_SI_status] = (double)r.status;
-  info[DB_SI_iterations] = (double)r.iterations;
-  info[DB_SI_least_effort] = (double)r.least_effort;
+  db_info(&r, info);
   m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
   for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = j < DB_N_EV ? ev[j] : NULL;
   int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
