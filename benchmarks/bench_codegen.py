@@ -1,14 +1,19 @@
-"""Generated code, side by side in one run: the apex map through the symbolic Function, through
-the compiled library from Python (``casadi.external``) and in the standalone C program's loop;
-the LSC deadbeat solve through the Python NLP (IPOPT), the Python controller (compiled
-Gauss-Newton driven from Python), the standalone C solver, and ``deadbeat_batch``.
+"""Generated code, side by side in one run: the apex map (symbolic, compiled from Python, the
+standalone C loop); the deadbeat solve through the Python NLP (IPOPT), the Python controller, the
+standalone C solver cold and warm, the standalone program per line (its own parsing and
+printing included), ``deadbeat_batch`` cold and warm; and the exact-dynamics controller in C
+beside the Python one.
 
-Problems: seeded random flat-ground steps (apex height 1.1-1.3 m, speed 2.5-3.5 m/s, target
-1.4-2.0 m ahead at height 1.1-1.3 m and speed 2.5-3.5 m/s). Each measurement is repeated
+Problems (seeded): ``independent``, 200 flat-ground steps (apex 1.1-1.3 m high at 2.5-3.5 m/s,
+target 1.4-2.0 m ahead at 1.1-1.3 m and 2.5-3.5 m/s); ``run``, 400 steps of one run, each apex
+the target before, the step length, height and speed drifting by 1 cm, 5 mm and 2 cm/s a step
+(a robot's sequence: what a warm start is for). The cold C solve is timed on both, the warm one
+on the run (each step from the cold answer of the step before). Each measurement is repeated
 ``--repeats`` times, the kinds interleaved so that a slow spell of the machine hits them alike;
-prints medians and ratios. Needs gcc and make for the standalone numbers.
+prints medians and ratios. Needs gcc and make for the C numbers.
 
-    python benchmarks/bench_codegen.py [--models geyer gravity_vs momentum_vs] [--repeats 3]
+    python benchmarks/bench_codegen.py [--models geyer gravity_vs momentum_vs] [--modes LSC ...]
+                                       [--exact-modes LLC LSC TPSC] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -29,6 +34,8 @@ from slipopt.control import Deadbeat, deadbeat_batch
 from slipopt.layouts import APEX
 from slipopt.maps.functions import functions
 
+K_LLC = 500.0
+
 
 def problems(n: int, seed: int = 0):
     rng = np.random.default_rng(seed)
@@ -38,6 +45,25 @@ def problems(n: int, seed: int = 0):
     return apex, target
 
 
+def run(n: int, seed: int = 2):
+    """One run of ``n`` steps, each apex the target before, drifting slowly (module doc)."""
+    rng = np.random.default_rng(seed)
+    rows, x, y, vx, d = [], 0.0, 1.2, 3.0, 1.7
+    for _ in range(n):
+        d = float(np.clip(d + rng.normal(0, 0.01), 1.5, 1.9))
+        y2 = float(np.clip(y + rng.normal(0, 0.005), 1.1, 1.3))
+        v2 = float(np.clip(vx + rng.normal(0, 0.02), 2.5, 3.5))
+        rows.append((x, y, vx, x + d, y2, v2))
+        x, y, vx = x + d, y2, v2
+    a = np.array(rows)
+    return a[:, :3], a[:, 3:]
+
+
+def lines(apex, target, llc: bool) -> str:
+    return "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + (f" {K_LLC!r}" if llc else "") + "\n"
+                   for a, t in zip(apex, target, strict=True))
+
+
 def per_call(f, args, n: int) -> float:
     t0 = time.perf_counter()
     for _ in range(n):
@@ -45,79 +71,178 @@ def per_call(f, args, n: int) -> float:
     return (time.perf_counter() - t0) / n
 
 
-def standalone(model: str, folder: Path, apex, target, repeat: int) -> dict:
-    generate(model, "LSC", folder)
-    subprocess.run(["make", "-s", "-j2", "-C", str(folder), "bench"], check=True, capture_output=True)
-    text = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target, strict=True))
+def build(model: str, mode: str, folder: Path) -> Path:
+    generate(model, mode, folder)
+    subprocess.run(["make", "-s", "-j2", "-C", str(folder), "bench", "deadbeat"], check=True,
+                   capture_output=True)
+    return folder
+
+
+def c_bench(folder: Path, text: str, repeat: int) -> dict:
     out = subprocess.run([str(folder / "bench"), str(repeat)], input=text, capture_output=True,
                          text=True, check=True).stdout
     return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
 
 
+def per_line(folder: Path, text: str, warm: bool, copies: int) -> float:
+    """Wall time per line of ``./deadbeat`` (``--warm``) on ``copies`` copies of ``text``, less
+    a one-line run's (the process start): parsing, solving and printing."""
+    args = [str(folder / "deadbeat")] + (["--warm"] if warm else [])
+    big, one = text * copies, text.splitlines(keepends=True)[0]
+
+    def wall(t: str) -> float:
+        t0 = time.perf_counter()
+        subprocess.run(args, input=t, capture_output=True, text=True)
+        return time.perf_counter() - t0
+
+    return (wall(big) - wall(one)) / (big.count("\n") - 1)
+
+
+def med(v) -> float:
+    return float(np.median(v)) if len(v) else float("nan")
+
+
+def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
+    pr = Params()
+    llc = mode == "LLC"
+    k = K_LLC if llc else None
+    apex, target = problems(200)
+    r_apex, r_target = run(400)
+    big_apex, big_target = problems(args.batch, seed=1)
+    b_apex, b_target = run(args.batch, seed=3)
+    print(f"\n{model}, {mode} (2-core machine; medians of {args.repeats} interleaved runs)", flush=True)
+    F = functions(model).apex_map
+    C = compiled_function(F)
+    u = [0.28, 1.0, 0.96, 450.0, 450.0 * (1.0 if model in ("geyer", "gravity", "momentum") else 1.1)]
+    margs = (next(iter(apex)), u, 0.0, pr.m, pr.l0, pr.g, pr.f_wind)
+    n_map = 20000
+    Fm, Cm = F.map(n_map), C.map(n_map)
+    big_u = np.tile(np.array(u)[:, None], (1, n_map))
+    bargs = tuple(ca.DM(v) for v in (big_apex.T, big_u, 0.0, pr.m, pr.l0, pr.g, pr.f_wind))
+    nlp = Deadbeat(mode, model, solver="ipopt").prepare()
+    gn = Deadbeat(mode, model, solver="gauss_newton")
+    deadbeat_batch(mode, model, big_apex[:10], big_target[:10], k=k)  # build outside the timing
+    folder = build(model, mode, tmp / f"{model}_{mode}") if have_cc else None
+    ind_text, run_text = lines(apex, target, llc), lines(r_apex, r_target, llc)
+    rows: dict[str, list[float]] = {k: [] for k in (
+        "map_sym", "map_ext", "map_sym_n", "map_ext_n", "map_c", "db_nlp", "db_py", "db_c",
+        "db_c_run", "db_c_warm", "line_cold", "line_warm", "batch", "batch_run", "batch_warm")}
+    ok = {}
+    for _ in range(args.repeats):
+        rows["map_sym"].append(per_call(F, margs, 2000))
+        rows["map_ext"].append(per_call(C, margs, 2000))
+        rows["map_sym_n"].append(per_call(Fm, bargs, 3) / n_map)
+        rows["map_ext_n"].append(per_call(Cm, bargs, 3) / n_map)
+        t_nlp, t_py = [], []
+        for a, t in zip(apex[:40], target[:40], strict=True):
+            for ctrl, times in ((nlp, t_nlp), (gn, t_py)):
+                t0 = time.perf_counter()
+                ctrl.make_step(Apex(*a), Apex(*t), k=k)
+                times.append(time.perf_counter() - t0)
+        rows["db_nlp"].append(med(t_nlp))
+        rows["db_py"].append(med(t_py))
+        if folder is not None:
+            s = c_bench(folder, ind_text, 50)
+            rows["map_c"].append(s["apex_map_us"] * 1e-6)
+            rows["db_c"].append(s["deadbeat_solve_us"] * 1e-6)
+            s = c_bench(folder, run_text, 50)
+            rows["db_c_run"].append(s["deadbeat_solve_us"] * 1e-6)
+            rows["db_c_warm"].append(s["deadbeat_warm_us"] * 1e-6)
+            ok = s
+            rows["line_cold"].append(per_line(folder, run_text, False, 25))
+            rows["line_warm"].append(per_line(folder, run_text, True, 25))
+        t0 = time.perf_counter()
+        b = deadbeat_batch(mode, model, big_apex, big_target, k=k)
+        rows["batch"].append((time.perf_counter() - t0) / args.batch)
+        t0 = time.perf_counter()
+        cold = deadbeat_batch(mode, model, b_apex, b_target, k=k)
+        rows["batch_run"].append((time.perf_counter() - t0) / args.batch)
+        prev = np.vstack([np.full((1, 5), np.nan), cold.control[:-1]])
+        t0 = time.perf_counter()
+        warm = deadbeat_batch(mode, model, b_apex, b_target, k=k, start=prev)
+        rows["batch_warm"].append((time.perf_counter() - t0) / args.batch)
+    m = {k: med(v) for k, v in rows.items()}
+    us = 1e6
+    print(f"  apex map, symbolic Function, one call      {m['map_sym'] * us:9.3f} us")
+    print(f"  apex map, compiled (casadi.external), one  {m['map_ext'] * us:9.3f} us"
+          f"   ({m['map_sym'] / m['map_ext']:.1f}x; Python's call dominates)")
+    print(f"  apex map, symbolic Function.map({n_map})   {m['map_sym_n'] * us:9.3f} us per point")
+    print(f"  apex map, compiled .map({n_map})           {m['map_ext_n'] * us:9.3f} us per point"
+          f"   ({m['map_sym_n'] / m['map_ext_n']:.1f}x)")
+    print(f"  apex map, standalone C loop                {m['map_c'] * us:9.3f} us")
+    print(f"  deadbeat, Python NLP (IPOPT)               {m['db_nlp'] * us:9.1f} us per solve")
+    print(f"  deadbeat, Python controller (C driver)     {m['db_py'] * us:9.1f} us"
+          f"   ({m['db_nlp'] / m['db_py']:.1f}x IPOPT)")
+    print(f"  deadbeat, standalone C, cold, independent  {m['db_c'] * us:9.1f} us"
+          f"   ({m['db_py'] / m['db_c']:.0f}x the Python controller)")
+    print(f"  deadbeat, standalone C, cold, run          {m['db_c_run'] * us:9.1f} us")
+    print(f"  deadbeat, standalone C, warm, run          {m['db_c_warm'] * us:9.1f} us"
+          f"   ({m['db_c_run'] / m['db_c_warm']:.2f}x cold; ok {int(ok.get('ok_warm', 0))}, "
+          f"agrees with cold on {int(ok.get('warm_agrees', 0))} of {int(ok.get('problems', 0))})")
+    print(f"  ./deadbeat per line, cold, run (I/O incl.) {m['line_cold'] * us:9.1f} us")
+    print(f"  ./deadbeat --warm per line, run            {m['line_warm'] * us:9.1f} us")
+    print(f"  deadbeat_batch, independent, 2 threads     {1 / m['batch']:9.0f} solves/s"
+          f"   (ok {b.counts()['ok']} of {len(b)})")
+    print(f"  deadbeat_batch, run, cold                  {1 / m['batch_run']:9.0f} solves/s")
+    print(f"  deadbeat_batch, run, warm (start=)         {1 / m['batch_warm']:9.0f} solves/s"
+          f"   (same statuses: {bool(np.array_equal(warm.status, cold.status))})", flush=True)
+
+
+def bench_exact(mode: str, tmp: Path, args, have_cc: bool) -> None:
+    llc = mode == "LLC"
+    k = K_LLC if llc else None
+    r_apex, r_target = run(60)
+    print(f"\nexact, {mode} (medians of {args.repeats} interleaved runs)", flush=True)
+    py = Deadbeat(mode, "exact").prepare()
+    folder = build("exact", mode, tmp / f"exact_{mode}") if have_cc else None
+    text = lines(r_apex, r_target, llc)
+    rows: dict[str, list[float]] = {k: [] for k in ("py", "c", "c_warm", "line")}
+    s: dict = {}
+    for _ in range(args.repeats):
+        times = []
+        for a, t in zip(r_apex, r_target, strict=True):
+            t0 = time.perf_counter()
+            py.make_step(Apex(*a), Apex(*t), k=k)
+            times.append(time.perf_counter() - t0)
+        rows["py"].append(med(times))
+        if folder is not None:
+            s = c_bench(folder, text, 5)
+            rows["c"].append(s["deadbeat_solve_us"] * 1e-6)
+            rows["c_warm"].append(s["deadbeat_warm_us"] * 1e-6)
+            rows["line"].append(per_line(folder, text, False, 2))
+    m = {k: med(v) for k, v in rows.items()}
+    us = 1e6
+    print(f"  exact controller, Python make_step         {m['py'] * us:9.1f} us per solve")
+    print(f"  exact controller, standalone C, cold       {m['c'] * us:9.1f} us"
+          f"   ({m['py'] / m['c']:.1f}x Python; ok {int(s.get('ok', 0))} of {int(s.get('problems', 0))})")
+    print(f"  exact controller, standalone C, warm       {m['c_warm'] * us:9.1f} us")
+    print(f"  ./deadbeat per line (I/O incl.)            {m['line'] * us:9.1f} us", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", nargs="+", default=["geyer", "gravity_vs", "momentum_vs"])
+    ap.add_argument("--modes", nargs="+", default=["LSC"], help="modes of every map")
+    ap.add_argument("--momentum-modes", nargs="*", default=["LLC", "TPSC"],
+                    help="further modes on momentum_vs")
+    ap.add_argument("--exact-modes", nargs="*", default=["LLC", "LSC", "TPSC"])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--batch", type=int, default=20000, help="problems per batch call")
     args = ap.parse_args()
-    pr = Params()
     have_cc = shutil.which("gcc") is not None and shutil.which("make") is not None
-    apex, target = problems(200)
-    big_apex, big_target = problems(args.batch, seed=1)
     tmp = Path(tempfile.mkdtemp(prefix="slipopt-bench-"))
-    for model in args.models:
-        print(f"\n{model}, LSC (2-core machine; medians of {args.repeats} runs)", flush=True)
-        F = functions(model).apex_map
-        C = compiled_function(F)
-        u = [0.28, 1.0, 0.96, 450.0, 450.0 * (1.0 if model in ("geyer", "gravity", "momentum") else 1.1)]
-        margs = (next(iter(apex)), u, 0.0, pr.m, pr.l0, pr.g, pr.f_wind)
-        n_map = 20000
-        Fm, Cm = F.map(n_map), C.map(n_map)
-        big_u = np.tile(np.array(u)[:, None], (1, n_map))
-        # converted once: the timing is the evaluation, not numpy's conversion
-        bargs = tuple(ca.DM(v) for v in (big_apex.T, big_u, 0.0, pr.m, pr.l0, pr.g, pr.f_wind))
-        nlp = Deadbeat("LSC", model, solver="ipopt").prepare()
-        gn = Deadbeat("LSC", model, solver="gauss_newton")
-        deadbeat_batch("LSC", model, big_apex[:10], big_target[:10])  # build outside the timing
-        rows = {k: [] for k in ("map_sym", "map_ext", "map_sym_n", "map_ext_n", "map_c", "db_nlp",
-                                "db_py", "db_c", "batch")}
-        for _ in range(args.repeats):
-            rows["map_sym"].append(per_call(F, margs, 2000))
-            rows["map_ext"].append(per_call(C, margs, 2000))
-            rows["map_sym_n"].append(per_call(Fm, bargs, 3) / n_map)
-            rows["map_ext_n"].append(per_call(Cm, bargs, 3) / n_map)
-            t_nlp, t_py = [], []
-            for a, t in zip(apex[:40], target[:40], strict=True):
-                for ctrl, times in ((nlp, t_nlp), (gn, t_py)):
-                    t0 = time.perf_counter()
-                    ctrl.make_step(Apex(*a), Apex(*t))
-                    times.append(time.perf_counter() - t0)
-            rows["db_nlp"].append(float(np.median(t_nlp)))
-            rows["db_py"].append(float(np.median(t_py)))
-            if have_cc:
-                s = standalone(model, tmp / model, apex, target, 100)
-                rows["map_c"].append(s["apex_map_us"] * 1e-6)
-                rows["db_c"].append(s["deadbeat_solve_us"] * 1e-6)
-            t0 = time.perf_counter()
-            b = deadbeat_batch("LSC", model, big_apex, big_target)
-            rows["batch"].append((time.perf_counter() - t0) / args.batch)
-        med = {k: float(np.median(v)) if v else float("nan") for k, v in rows.items()}
-        print(f"  apex map, symbolic Function, one call     {med['map_sym'] * 1e6:9.3f} us per call")
-        print(f"  apex map, compiled (casadi.external), one {med['map_ext'] * 1e6:9.3f} us per call"
-              f"   ({med['map_sym'] / med['map_ext']:.1f}x; Python's call dominates)")
-        print(f"  apex map, symbolic Function.map({n_map})  {med['map_sym_n'] * 1e6:9.3f} us per point")
-        print(f"  apex map, compiled .map({n_map})          {med['map_ext_n'] * 1e6:9.3f} us per point"
-              f"   ({med['map_sym_n'] / med['map_ext_n']:.1f}x)")
-        print(f"  apex map, standalone C loop               {med['map_c'] * 1e6:9.3f} us per call"
-              f"   ({med['map_sym_n'] / med['map_c']:.1f}x the symbolic map)")
-        print(f"  deadbeat, Python NLP (IPOPT)              {med['db_nlp'] * 1e6:9.1f} us per solve")
-        print(f"  deadbeat, Python controller (C G-N)       {med['db_py'] * 1e6:9.1f} us per solve"
-              f"   ({med['db_nlp'] / med['db_py']:.1f}x)")
-        print(f"  deadbeat, standalone C                    {med['db_c'] * 1e6:9.1f} us per solve"
-              f"   ({med['db_nlp'] / med['db_c']:.0f}x)")
-        print(f"  deadbeat_batch ({args.batch} problems, 2 threads) {1 / med['batch']:9.0f} solves/s"
-              f"   ({med['batch'] * 1e6:.1f} us each; ok {b.counts()['ok']} of {len(b)})", flush=True)
-    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        for model in args.models:
+            for mode in args.modes:
+                bench_map(model, mode, tmp, args, have_cc)
+        if "momentum_vs" in args.models:
+            for mode in args.momentum_modes:
+                if mode not in args.modes:
+                    bench_map("momentum_vs", mode, tmp, args, have_cc)
+        for mode in args.exact_modes:
+            bench_exact(mode, tmp, args, have_cc)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

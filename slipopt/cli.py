@@ -327,8 +327,8 @@ def _cmd_codegen(args) -> int:
         written = generate(args.model, args.mode, args.out, params, bounds)
     except OSError as e:
         raise _os_error(e, "write the generated code into") from None
-    print(f"wrote {len(written)} files into {args.out}: the {args.model} map and its "
-          f"{args.mode} deadbeat solver in C")
+    what = ("the exact-dynamics controller" if args.model == "exact" else f"the {args.model} map and its")
+    print(f"wrote {len(written)} files into {args.out}: {what} {args.mode} deadbeat solver in C")
     print(f"build and run:  make -C {args.out} && echo '0 1.2 3 1.7 1.3 2.5"
           f"{' 500' if args.mode == 'LLC' else ''}' | {os.path.join(args.out, 'deadbeat')}")
     return 0
@@ -438,8 +438,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="run a study larger than the size limit (docs/accuracy.md)")
     p.set_defaults(func=_cmd_accuracy,
                    interrupt="slipopt accuracy: interrupted; run again to resume from the cached chunks")
-    p = sub.add_parser("codegen", help="write a map and its deadbeat solver as standalone C")
-    p.add_argument("--model", required=True, help="a stance map (slipopt models)")
+    p = sub.add_parser("codegen", help="write a map and its deadbeat solver (or the exact-dynamics "
+                       "controller) as standalone C")
+    p.add_argument("--model", required=True, help="a stance map (slipopt models), or exact")
     p.add_argument("--mode", default="LSC", help="LLC, LSC, TPSC or free (default LSC)")
     p.add_argument("--out", required=True, help="folder to write into (created if needed)")
     p.add_argument("--params", help='physical parameters compiled in, JSON: {"m": 1, "l0": 1, ...}')

@@ -253,7 +253,6 @@ def _cli(*args, **kw):
 
 @pytest.mark.parametrize("args,why", [
     (["--model", "momentum_vs", "--mode", "FREE"], "unknown mode"),
-    (["--model", "exact"], "exact"),
     (["--model", "nope"], "nope"),
     (["--model", "geyer", "--mode", "TPSC"], "two-phase"),
     (["--model", "geyer", "--params", "[1]"], "JSON object"),

@@ -1,26 +1,34 @@
 """Standalone C for robots (``slipopt codegen``): one stance map's Functions with their Jacobians,
-one mode's deadbeat solver, two programs, a benchmark, a Makefile and a README.
+one mode's deadbeat solver, the exact simulator's step, programs, a benchmark, a Makefile and a
+README; or, with ``--model exact``, the exact-dynamics controller.
 
 What is written into the output folder:
 
-====================  =========================================================================
-``slipopt_map.c/h``   the apex return map (eq. 5.1), its stance parts (``td_to_bottom``,
-                      ``bottom_to_lo``, ``td_to_lo``) and flight parts (``apex_to_touchdown``,
-                      ``liftoff_to_apex``), each with ``NAME_jac``
-``slipopt_db.c/h``    the deadbeat problem's Functions (``gn_parts``)
-``slipopt_db_config.h``  their names, sizes and layouts for the driver (``c_solver``)
-``slipopt_deadbeat.c/h``  the driver: ``slipopt_db_solve`` (the same code the Python
-                      controllers and ``deadbeat_batch`` run)
-``main.c``            ``./deadbeat``: lines of numbers in, controls and statuses out
-``apex_map_main.c``   ``./apex_map``: the map as a program
-``bench.c``           ``./bench``: medians per call of the map and the solver
-``Makefile``, ``README.md``
-====================  =========================================================================
+=========================  ====================================================================
+``slipopt_map.c/h``        the apex return map (eq. 5.1), its stance parts (``td_to_bottom``,
+                           ``bottom_to_lo``, ``td_to_lo``) and flight parts
+                           (``apex_to_touchdown``, ``liftoff_to_apex``), each with ``NAME_jac``
+                           (not for ``exact``)
+``slipopt_db.c/h``         the deadbeat problem's Functions (``gn_parts``): on ``exact`` the
+                           multiple-shooting problem (fixed RK8 steps, the bottom and liftoff
+                           conditions, the physical stance rows)
+``slipopt_db_config.h``    their names, sizes and layouts for the driver (``c_solver``)
+``slipopt_deadbeat.c/h``   the driver: ``slipopt_db_solve``, ``slipopt_db_solve_warm`` (the same
+                           code the Python controllers and ``deadbeat_batch`` run)
+``slipopt_guideN*``        the guides (``control.guides``): a cheaper problem's Functions,
+                           configuration and driver, whose answer starts the solve
+``slipopt_step.c/h``       the exact simulator's step (``slipopt_db_simulate``; on ``exact`` the
+                           check of every ok)
+``main.c``                 ``./deadbeat [--warm]``: lines of numbers in, controls and statuses out
+``apex_map_main.c``        ``./apex_map``: the map as a program (not for ``exact``)
+``bench.c``                ``./bench``: medians per call of the solver cold and warm (and the map)
+``Makefile``, ``README.md``  (``make lib``: ``libslipopt_db.a`` to embed)
+=========================  ====================================================================
 
-Which CasADi solvers generate self-contained C (docs/codegen.md): SX Functions and slipopt's
-Gauss-Newton driver (every mode); ``nlpsol("sqpmethod")`` with ``qrqp`` generates libm-only C as
-well, and gives the free mode its least effort, judged by the driver (its own success flag is
-not a status); IPOPT's generated code calls libipopt and cannot run without it.
+Which CasADi solvers generate self-contained C (docs/codegen.md): SX and MX Functions and
+slipopt's Gauss-Newton driver (every mode); ``nlpsol("sqpmethod")`` with ``qrqp`` generates
+libm-only C as well, and gives a map's free mode its least effort, judged by the driver (its own
+success flag is not a status); IPOPT's generated code calls libipopt and cannot run without it.
 """
 
 from __future__ import annotations
@@ -32,9 +40,10 @@ from pathlib import Path
 import casadi as ca
 
 from ..control.bounds import Bounds
-from ..control.c_solver import GRID_ANGLES, GRID_SECOND, write_solver
+from ..control.c_solver import GRID_ANGLES, GRID_SECOND, GuideParts, write_solver
 from ..control.deadbeat import Deadbeat
-from ..control.gauss_newton import gn_parts, solver_config
+from ..control.gauss_newton import Guide, gn_parts, solver_config
+from ..control.guides import guide_of
 from ..control.modes import DB_PARAM
 from ..control.modes import MODES as _MODES
 from ..dynamics import flight
@@ -99,18 +108,59 @@ def _table(fns: list[ca.Function]) -> str:
     return "\n".join(f"| `{f.name()}` | {io(f, 'in')} | {io(f, 'out')} |" for f in fns)
 
 
+_MAP_BENCH = r"""  {  /* the apex map at each cold answer, as often */
+    double* t_map = malloc(sizeof(double) * n);
+    casadi_int sz_arg, sz_res, sz_iw, sz_w;
+    NAME_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 7 ? sz_arg : 7));
+    casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 7 ? sz_res : 7));
+    casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
+    casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
+    double y_ground = 0, next[3], valid, sink = 0;
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < 7; ++j) res[j] = NULL;
+      arg[0] = in + N_IN * i; arg[1] = cold[i].u; arg[2] = &y_ground; arg[3] = &s.m;
+      arg[4] = &s.l0; arg[5] = &s.g; arg[6] = &s.f_wind;
+      res[0] = next; res[6] = &valid;
+      double t0 = now();
+      for (int rep = 0; rep < repeat; ++rep) { NAME(arg, res, iw, w, 0); sink += next[0]; }
+      t_map[i] = (now() - t0) / repeat * 1e6;
+    }
+    qsort(t_map, n, sizeof(double), cmp);
+    printf("apex_map_us %.4f\n", t_map[n / 2]);
+    if (sink == 12345.678) printf("%g\n", sink);  /* keeps the loop */
+  }
+"""
+
+
+def _guides(mode: str, model: str, ctrl: Deadbeat) -> tuple[GuideParts | None, list[str]]:
+    """The guide chain of ``mode`` on ``model`` as the standalone code names it
+    (``slipopt_db_MODE_MAP``), and the names of its maps."""
+    def rename(g: Guide | None) -> Guide | None:
+        if g is None:
+            return None
+        model_name = g.key[2]
+        return Guide(f"slipopt_db_{mode}_{model_name}", g.key, g.build, rename(g.guide), g.full)
+    chain = rename(guide_of(ctrl.mode, model))
+    names = []
+    g = chain
+    while g is not None:
+        names.append(str(g.key[2]))
+        g = g.guide
+    return (None if chain is None else chain.parts()), names
+
+
 def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), bounds=None,
              k_nom: float | None = None, **options) -> list[Path]:
-    """Write the standalone C of ``mode`` on the stance map ``model`` into ``out`` (module
-    docstring); ``params``, ``bounds`` (``Bounds.from_dict``) and ``k_nom`` are the defaults
-    compiled in (``slipopt_db_default_setup``). Returns the written paths."""
-    if model == "exact":
-        raise ValueError("codegen writes the stance maps' controllers; the exact model's "
-                         "controller starts from a map's solution and is not generated")
+    """Write the standalone C of ``mode`` on ``model`` (a stance map, or ``"exact"`` for the
+    exact-dynamics controller) into ``out`` (module docstring); ``params``, ``bounds``
+    (``Bounds.from_dict``) and ``k_nom`` are the defaults compiled in
+    (``slipopt_db_default_setup``). Returns the written paths."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; codegen covers the modes {', '.join(MODES)}")
+    exact = model == "exact"
     bounds = bounds if isinstance(bounds, Bounds) else Bounds.from_dict(bounds, params)
-    # the controller checks the mode against the map and the bounds against the mode
+    # the controller checks the model, the mode against it and the bounds against the mode
     ctrl = Deadbeat(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, **options)
     if not str(out):
         raise ValueError("--out is empty: name the folder to write into")
@@ -125,39 +175,63 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     if foreign:
         raise ValueError(f"--out {str(out)!r} holds {', '.join(foreign)}, which slipopt did not "
                          "write: choose another folder, or remove them")
-    maps = map_entries(model, **options)
-    written = write_c([CEntry(f, "slipopt_map") for f in maps], out)
+    for stale in out.glob("slipopt_guide*"):  # an earlier codegen's guides, if this has fewer
+        if _ours(stale):
+            stale.unlink()
+    maps = [] if exact else map_entries(model, **options)
+    written = write_c([CEntry(f, "slipopt_map") for f in maps], out) if maps else []
     problem = ctrl.gauss_newton.problem
     prefix = f"slipopt_db_{mode}_{model}"
     parts = gn_parts(problem, prefix)
     least_effort = ctrl.mode.least_effort
-    if least_effort:  # the least effort: sqpmethod with qrqp, generated (libm only)
+    if least_effort and not exact:  # the least effort: sqpmethod with qrqp, generated (libm only)
         parts["nlp"] = ctrl.nlp.solve_function("sqpmethod", f"{prefix}_nlp")
     cfg = solver_config(problem, params=params, bounds=bounds, k_nom=ctrl.k_nom)
-    write_solver(out, parts, cfg, "slipopt_db.c")
-    written += [out / n for n in ("slipopt_db.c", "slipopt_db.h", "slipopt_db_config.h",
-                                  "slipopt_deadbeat.c", "slipopt_deadbeat.h")]
+    guide, guide_maps = _guides(mode, model, ctrl) if not options else (None, [])
+    sources = write_solver(out, parts, cfg, "slipopt_db.c", guide=guide, simulator=True)
+    written += [out / n for n in sources] + [out / n for n in ("slipopt_db.h", "slipopt_db_config.h",
+                                                               "slipopt_deadbeat.h")]
+    written += [out / f"slipopt_guide{i}{x}" for i in range(1, len(guide_maps) + 1)
+                for x in (".h", "_config.h")]
+    written.append(out / "slipopt_step.h")
+    generated = [n for n in sources if n != "slipopt_deadbeat.c" and not n.endswith("_driver.c")]
+    drivers = [n for n in sources if n == "slipopt_deadbeat.c" or n.endswith("_driver.c")]
     llc = ctrl.mode.takes_k
     # a line of the program: the apex and the target (and LLC's stiffness), as DB_PARAM begins
     fields = DB_PARAM.fields[:DB_PARAM.k + (1 if llc else 0)]
     sw = max(f.sz_w() for f in parts.values())
+    o = lambda names: " ".join(n[:-2] + ".o" for n in names)  # noqa: E731 - a one-line local formula, named for its use
     values = dict(model=model, mode=mode, n_in=len(fields), in_fields=" ".join(fields),
-                  apex_map=maps[0].name(), version=_version(), casadi=ca.__version__,
+                  apex_map=maps[0].name() if maps else "", version=_version(), casadi=ca.__version__,
                   example="0 1.2 3 1.7 1.3 2.5" + (" 500" if llc else ""),
                   m=params.m, l0=params.l0, g=params.g, f_wind=params.f_wind,
                   k_arg="500.0" if llc else "0.0", max_iter=cfg.max_iter, tol=cfg.tol,
                   grid=GRID_ANGLES * GRID_SECOND,
                   free_step=("then the least effort by the generated sqpmethod from there,"
-                             if least_effort else ""),
+                             if least_effort and not exact else ""),
                   reentrant=("it is not re-entrant: the generated sqpmethod keeps its memory in a "
                              "static pool, so one solve runs at a time" if least_effort else
                              "it is re-entrant"),
                   stack_kb=max(1, round(8 * (sw + 64) / 1024)),
                   bounds_table="\n".join(f"| `{f}` | {bounds.lo[i]:g} | {bounds.hi[i]:g} |"
                                          for i, f in enumerate(CONTROL.fields)),
-                  functions_table=_table(maps))
+                  functions_table=_table(maps),
+                  solver_objs=o(sources), generated_objs=o(generated + (["slipopt_map.c"] if maps else [])),
+                  driver_objs=o(drivers), programs="deadbeat" if exact else "deadbeat apex_map",
+                  bench_objs="" if exact else "slipopt_map.o",
+                  map_what="" if exact else " and the apex map",
+                  map_how="" if exact else ", and the apex map is evaluated at each cold answer as often",
+                  map_include="" if exact else '#include "slipopt_map.h"',
+                  map_bench="" if exact else _MAP_BENCH.replace("NAME", maps[0].name()),
+                  apex_map_rule="" if exact else (
+                      "apex_map: apex_map_main.o slipopt_map.o $(SOLVER)\n\t$(CC) $(CFLAGS) -o $@ $^ $(LDLIBS)\n\n"
+                      "apex_map_main.o bench.o: slipopt_map.h\n\n"),
+                  guides=", ".join(f"`{g}`" for g in guide_maps) or "none")
     for name in FILES:
-        text = string.Template((_TEMPLATES / name).read_text()).substitute(values)
+        if exact and name == "apex_map_main.c":
+            continue
+        template = "README_exact.md" if exact and name == "README.md" else name
+        text = string.Template((_TEMPLATES / template).read_text()).substitute(values)
         (out / name).write_text(text)
         written.append(out / name)
     return written

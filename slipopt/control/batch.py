@@ -5,7 +5,9 @@ Each row is solved by the C driver of ``slipopt.control.c_solver``, the same cod
 controller's Gauss-Newton runs and ``slipopt codegen`` ships: the three best points of the
 controller's grid, projected Gauss-Newton from each in turn until one reaches the target, and
 the status from the solution (``Deadbeat._judge`` on flat ground). The rows are spread over the
-machine's cores. What the batch does not do, the single solve can: terrains (the ground is flat
+machine's cores; ``start`` warm-starts each row from a control (the previous step's, say), the
+cold solve following only where that does not reach the target. What the batch does not do,
+the single solve can: terrains (the ground is flat
 at height 0), the exact model, the free mode's least effort (sqpmethod, one solve at a time),
 and IPOPT's rescue of a solve Gauss-Newton cannot finish (a row the controller's ``auto`` solver
 would hand to IPOPT is ``failed`` here). Where both report ``ok`` their controls agree to 1e-8.
@@ -16,8 +18,10 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -26,7 +30,7 @@ from ..model import Apex, Params, check_positive
 from .bounds import Bounds
 from .c_solver import pack_setup
 from .deadbeat import Deadbeat
-from .modes import get_mode
+from .modes import DB_PARAM, get_mode
 
 __all__ = ["deadbeat_batch", "DeadbeatBatch", "STATUSES"]
 
@@ -100,13 +104,46 @@ def _controller(mode: str, model: str, params: Params, bounds: Bounds | dict[str
     return ctrl
 
 
+@cache
+def _free_of(mode_name: str) -> ca.Function:
+    """``(u, p) -> z``: a mode's free controls of full controls (``Mode.free_of``)."""
+    mode = get_mode(mode_name)
+    u, p = CONTROL.sym("u"), DB_PARAM.sym("p")
+    return ca.Function(f"free_of_{mode_name}", [u, p], [mode.free_of(CONTROL.unpack(u), p)])
+
+
+def _starts(ctrl: Deadbeat, start: Any, n: int, kk: np.ndarray) -> np.ndarray:
+    """The warm starts ``(n, nz)`` of the controls ``start`` (``(n, 5)``, ``CONTROL`` layout,
+    or a ``DeadbeatBatch``: its controls); a row with NaN is solved cold."""
+    u = start.control if isinstance(start, DeadbeatBatch) else np.asarray(start, dtype=float)
+    if u.ndim == 1 and u.size == CONTROL.size:
+        u = u[None, :]
+    if u.ndim != 2 or u.shape[1] != CONTROL.size or u.shape[0] not in (1, n):
+        raise ValueError(f"start must be an ({n}, 5) array of controls (theta_td, r_td, r_lo, k_c, k_d) "
+                         f"or a DeadbeatBatch of {n} rows, got shape {u.shape}")
+    u = np.broadcast_to(u, (n, CONTROL.size))
+    pr = ctrl.params
+    p = DB_PARAM.stack(x=np.zeros(n), y=np.ones(n), vx=np.zeros(n), x_target=np.zeros(n),
+                       y_target=np.ones(n), vx_target=np.zeros(n), k=kk, y_ground=np.zeros(n),
+                       m=np.full(n, pr.m), l0=np.full(n, pr.l0), g=np.full(n, pr.g),
+                       f_wind=np.full(n, pr.f_wind), k_nom=np.full(n, ctrl.k_nom))
+    z = np.asarray(_free_of(ctrl.mode.name).map(n)(u.T, p.T)).T
+    return np.ascontiguousarray(z)
+
+
 def deadbeat_batch(mode: str, model: str, apex: ArrayLike, target: ArrayLike, k: ArrayLike | None = None,
                    params: Params = Params(), bounds: Bounds | dict[str, Any] | None = None,
-                   k_nom: float | None = None, **options: Any) -> DeadbeatBatch:
+                   k_nom: float | None = None, start: Any = None, **options: Any) -> DeadbeatBatch:
     """Solve ``n`` deadbeat problems of ``mode`` on the stance map ``model`` on flat ground:
     from ``apex[i]`` to ``target[i]`` (``(n, 3)`` arrays, ``APEX`` layout; one row is broadcast
     against the other). ``k`` is LLC's fixed stiffness [N/m], a number or ``(n,)``; ``params``,
     ``bounds``, ``k_nom`` and the map's ``options`` are those of ``Deadbeat``.
+
+    ``start``: warm starts, one control per row (``(n, 5)``, ``CONTROL`` layout, or the
+    ``DeadbeatBatch`` of a batch before, e.g. the previous step of ``n`` runs): each row is
+    solved first from its start, and cold only if that does not reach the target with an
+    allowed control (``slipopt_db_solve_warm``); a row with NaN is solved cold. Where the
+    solution is unique the answers are the cold ones (to 1e-8).
 
     Without a C compiler the rows are solved one by one by ``Deadbeat.make_step`` (after the
     compiler's warning), with the same statuses and much more slowly."""
@@ -137,21 +174,23 @@ def deadbeat_batch(mode: str, model: str, apex: ArrayLike, target: ArrayLike, k:
     if low.any():
         i = int(np.argmax(low))
         raise ValueError(f"target[{i}].y = {t[i, APEX.y]!r} is not above the ground (height 0)")
+    z0 = None if start is None else _starts(ctrl, start, n, kk)
     if not ctrl.gauss_newton.compiled:
         warnings.warn("slipopt: deadbeat_batch without compiled code solves row by row in Python",
                       RuntimeWarning, stacklevel=2)
-        return _loop(ctrl, a, t, kk)
+        return _loop(ctrl, a, t, kk, z0)
     u, nxt, res, st, it = ctrl.gauss_newton.solve_deadbeat(a, t, kk, pack_setup(ctrl.params, ctrl.bounds,
-                                                                       ctrl.k_nom))
+                                                                       ctrl.k_nom), z0)
     return DeadbeatBatch(np.array(STATUSES, dtype=object)[st].astype(str), u, nxt, res, it)
 
 
-def _loop(ctrl: Deadbeat, a: np.ndarray, t: np.ndarray, kk: np.ndarray) -> DeadbeatBatch:
+def _loop(ctrl: Deadbeat, a: np.ndarray, t: np.ndarray, kk: np.ndarray, z0: np.ndarray | None) -> DeadbeatBatch:
     n = len(a)
     status, u, nxt = np.empty(n, dtype="<U10"), np.full((n, CONTROL.size), np.nan), np.full((n, APEX.size), np.nan)
     res, it = np.full(n, np.nan), np.zeros(n, dtype=int)
     for i in range(n):
-        r = ctrl.make_step(Apex(*a[i]), Apex(*t[i]), k=float(kk[i]) if ctrl.mode.takes_k else None)
+        guess = None if z0 is None or not np.isfinite(z0[i]).all() else z0[i]
+        r = ctrl.make_step(Apex(*a[i]), Apex(*t[i]), k=float(kk[i]) if ctrl.mode.takes_k else None, guess=guess)
         status[i], res[i], it[i] = r.status, r.residual if math.isfinite(r.residual) else np.nan, r.iterations
         if r.control is not None:
             u[i] = r.control.as_list()

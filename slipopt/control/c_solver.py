@@ -21,12 +21,13 @@ import casadi as ca
 import numpy as np
 
 from ..jit import C_OPTIONS
-from ..layouts import APEX, CONTROL, Layout
+from ..layouts import APEX, CONTROL, EVENT, PARAMS, Layout
 from ..model import Params
 from .bounds import Bounds, nominal_stiffness
 from .modes import DB_PARAM, Mode
 
-__all__ = ["SolverConfig", "write_solver", "config_header", "pack_setup", "SETUP", "DRIVER",
+__all__ = ["SolverConfig", "GuideParts", "GUESS_ITER", "GUESS_GRID", "EXACT_WARM_MAX",
+           "write_solver", "config_header", "pack_setup", "SETUP", "DRIVER",
            "HEADER", "N_STARTS", "GRID_ANGLES", "GRID_SECOND", "GN_INFO", "SOLVE_INFO"]
 
 _HERE = Path(__file__).resolve().parent
@@ -37,6 +38,15 @@ N_STARTS = 3
 #: the grid of starting points (``Deadbeat._grid``): touchdown angles inside the box, by values
 #: of the mode's second control (stiffnesses geometrically)
 GRID_ANGLES, GRID_SECOND = 9, 3
+#: a guide map's start for a dearer map (``DB_API(guess)``): Gauss-Newton from the best point
+#: of a coarse grid (angles by second controls) for at most ``GUESS_ITER`` iterations, a start
+#: and not a solution (on 200 steps of ``bench_codegen``: 3 by 3 and 4 iterations took the
+#: cold momentum_vs LSC solve from 20 to 14 us; the full grid and more iterations gave nothing)
+GUESS_GRID, GUESS_ITER = (3, 3), 4
+#: the exact problem takes a warm start only when its weighted residual is below this: the
+#: guide map's answer starts it at 4e-4 to 1e-3 (its prediction error), two Jacobians (80 us
+#: each in C) from the target, and a start no closer saves none of them
+EXACT_WARM_MAX = 1e-4
 #: what ``slipopt_db_gn_rows`` reports per row beside ``z``
 GN_INFO = Layout("GN_INFO", ("iterations", "cost"))
 #: what ``slipopt_db_solve_rows`` reports per row beside the control and the next apex
@@ -62,16 +72,36 @@ class SolverConfig:
     params: Params = Params()
     bounds: Bounds | None = None
     k_nom: float | None = None
+    #: the exact model: the cold solve starts from the guide map's answer with its stance
+    #: durations, and every ok is flown by the exact simulator (``slipopt_step.c``) first
+    exact: bool = False
+
+
+@dataclass(frozen=True)
+class GuideParts:
+    """A guide compiled beside a problem: the generated Functions of a cheaper problem
+    (``gn_parts``), its configuration, and the prefix of its names (the Functions' and its
+    driver's exports, ``{name}_driver_guess``, ...); ``guide`` its own guide."""
+
+    name: str
+    fns: dict
+    cfg: SolverConfig
+    guide: GuideParts | None = None
 
 
 def _c(x: float) -> str:
     return repr(float(x)) if x == x and abs(x) != float("inf") else ("INFINITY" if x > 0 else "-INFINITY")
 
 
-def config_header(cfg: SolverConfig, fns: dict) -> str:
+def config_header(cfg: SolverConfig, fns: dict, api: str | None = None,
+                  guide: GuideParts | None = None, simulator: bool = False) -> str:
     """``slipopt_db_config.h`` for the Functions ``fns`` (``gn_parts``: ``box``, ``r``,
-    ``rj``, ``update``, ``eval``, ``cost``; and ``nlp``, ``NLP.solve_function``, for the free
-    mode's minimum effort)."""
+    ``rj``, ``update``, ``eval``, ``cost``, ``eval_light``; and ``nlp``,
+    ``NLP.solve_function``, for the free mode's minimum effort). ``api``: the prefix of the
+    driver's exported names when it is a guide's (``slipopt_db_`` otherwise); ``guide``: the
+    guide this problem's driver starts from; ``simulator``: the exact simulator's step is
+    compiled beside it (``slipopt_db_simulate``; the exact model's check of its every ok)."""
+    simulator = simulator or cfg.exact
     ev = fns["eval"]
     sizes = {k: max(getattr(f, k)() for f in fns.values()) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
     pr, b = cfg.params, cfg.bounds or Bounds.default(cfg.params)
@@ -79,6 +109,10 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
     lines = ["/* slipopt_db_config.h: written by slipopt.control.c_solver for mode "
              f"{cfg.mode.name}; do not edit */", "#ifndef SLIPOPT_DB_CONFIG_H",
              "#define SLIPOPT_DB_CONFIG_H", ""]
+    if api is not None:
+        lines.append(f"#define DB_API(name) {api}_##name")
+    if guide is not None:
+        lines.append(f"#define DB_GUIDE(name) {guide.name}_driver_##name")
     for key, f in fns.items():
         lines.append(f"int {f.name()}(const double** arg, double** res, long long int* iw, "
                      f"double* w, int mem);")
@@ -100,7 +134,19 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
                            ("SI", SOLVE_INFO)):
         lines += [f"#define DB_{prefix}_{f} {i}" for i, f in enumerate(layout.fields)]
     mode = cfg.mode
+    if simulator:  # the exact simulator's step: a plant, and the check of every exact ok
+        from ..exact.batch import STEP_OK
+        from .settings import EXACT_VERIFY
+
+        lines += [f"#define DB_VERIFY_TOL {_c(EXACT_VERIFY)}", f"#define DB_STEP_OK {STEP_OK}",
+                  f"#define DB_EVENT_SIZE {EVENT.size}", f"#define DB_NPAR {PARAMS.size}"]
+        lines += [f"#define DB_PAR_{f} {i}" for i, f in enumerate(PARAMS.fields)]
     lines += ["", f"#define DB_FREE_MODE {int(mode.least_effort)}",
+              f"#define DB_HAS_GUIDE {int(guide is not None)}", f"#define DB_EXACT {int(cfg.exact)}",
+              f"#define DB_VERIFY {int(cfg.exact)}", f"#define DB_HAS_STEP {int(simulator)}",
+              f"#define DB_GUESS_ITER {GUESS_ITER}",
+              f"#define DB_WARM_MAX {_c(EXACT_WARM_MAX if cfg.exact else float('inf'))}",
+              f"#define DB_GUESS_ANGLES {GUESS_GRID[0]}", f"#define DB_GUESS_SECOND {GUESS_GRID[1]}",
               f"#define DB_HAS_NLP {int('nlp' in fns)}",
               f"#define DB_SECOND_IS_STIFFNESS {int(mode.second_is_stiffness)}",
               f"#define DB_CONSISTENT {int(cfg.consistent)}", f"#define DB_TOL {_c(cfg.tol)}",
@@ -118,12 +164,7 @@ def config_header(cfg: SolverConfig, fns: dict) -> str:
     return "\n".join(lines)
 
 
-def write_solver(folder: Path, fns: dict, cfg: SolverConfig, file: str,
-                 extra_c: str = "") -> list[str]:
-    """Write the Functions ``fns`` into ``folder / file`` (``jit.C_OPTIONS`` for the code
-    generator, ``extra_c`` appended), the configuration header, and a copy of the driver and its
-    header; returns the C sources to compile."""
-    folder = Path(folder)
+def _generate(folder: Path, fns: dict, file: str, extra_c: str = "") -> None:
     cg = ca.CodeGenerator(file, dict(C_OPTIONS))
     for f in fns.values():
         cg.add(f)
@@ -134,10 +175,42 @@ def write_solver(folder: Path, fns: dict, cfg: SolverConfig, file: str,
                 with open(src, "a") as fh:
                     fh.write(extra_c)
             os.replace(src, folder / src.name)
-    (folder / "slipopt_db_config.h").write_text(config_header(cfg, fns))
+
+
+def write_solver(folder: Path, fns: dict, cfg: SolverConfig, file: str,
+                 extra_c: str = "", guide: GuideParts | None = None,
+                 simulator: bool = False) -> list[str]:
+    """Write the Functions ``fns`` into ``folder / file`` (``jit.C_OPTIONS`` for the code
+    generator, ``extra_c`` appended), the configuration header, and a copy of the driver and its
+    header; each guide of the chain ``guide`` as ``slipopt_guideN.c`` (its Functions),
+    ``slipopt_guideN_config.h`` and ``slipopt_guideN_driver.c`` (the driver compiled with that
+    configuration); with ``simulator`` (always for the exact model, ``cfg.exact``) the exact
+    simulator's step as ``slipopt_step.c``. Returns the C sources to compile."""
+    folder = Path(folder)
+    _generate(folder, fns, file, extra_c)
+    simulator = simulator or cfg.exact
+    (folder / "slipopt_db_config.h").write_text(config_header(cfg, fns, guide=guide, simulator=simulator))
     for f in (DRIVER, HEADER):
         shutil.copyfile(f, folder / f.name)
-    return [file, DRIVER.name]
+    sources = [file, DRIVER.name]
+    n = 0
+    while guide is not None:
+        n += 1
+        stem = f"slipopt_guide{n}"
+        _generate(folder, guide.fns, f"{stem}.c")
+        (folder / f"{stem}_config.h").write_text(
+            config_header(guide.cfg, guide.fns, api=f"{guide.name}_driver", guide=guide.guide)
+            .replace("SLIPOPT_DB_CONFIG_H", f"SLIPOPT_{stem.upper()}_CONFIG_H"))
+        (folder / f"{stem}_driver.c").write_text(
+            f"/* the deadbeat driver of guide {n} ({guide.name}): written by slipopt; do not edit */\n"
+            f'#define DB_CONFIG_HEADER "{stem}_config.h"\n#include "{DRIVER.name}"\n')
+        sources += [f"{stem}.c", f"{stem}_driver.c"]
+        guide = guide.guide
+    if simulator:
+        from ..exact.batch import write_step_library
+
+        sources += write_step_library(folder)
+    return sources
 
 
 #: ``slipopt_db_setup`` as a vector (the struct's fields in order): the physical parameters,

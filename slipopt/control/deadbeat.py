@@ -53,6 +53,7 @@ from .bounds import Bounds
 from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .candidates import Candidate, flight_blocked, foothold_candidates, start_order, toe_inside
 from .gauss_newton import STATIONARY, TOL, GaussNewton
+from .guides import EXACT_GUIDE, guide_of
 from .judge import Solution, judge
 from .modes import DB_PARAM, energy_change, get_mode
 from .nlp import NLP
@@ -62,9 +63,6 @@ from .solvers import GaussNewtonSolver, NlpSolver, Solver, Task, in_turn
 
 __all__ = ["Deadbeat", "DeadbeatResult", "TOL", "STATIONARY", "SOLVER_NAMES", "EXACT_GUIDE",
            "EXACT_VERIFY", "Settings"]
-
-#: the map whose solution starts the exact-dynamics controller
-EXACT_GUIDE = "momentum_vs"
 
 
 @dataclass(frozen=True)
@@ -203,13 +201,14 @@ class Deadbeat:
         self.consistent = self.consistent and s.params.f_wind == 0
         name = "slipopt_db_" + "_".join(str(k) for k in key)
         self._build, self._name = build, name
-        self.gauss_newton = GaussNewton(name, key, build)
+        self.gauss_newton = GaussNewton(name, key, build, None if options else guide_of(self.mode, s.model),
+                                        exact=s.model == "exact")
         self._labels = constraint_labels(self.mode, s.exact_steps if s.model == "exact" else None)
         self._nlp: NLP | None = None
         self._box_memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self._forward: Any = None
         self._gn_solver = GaussNewtonSolver(self.gauss_newton, self.bounds, self._judge_task, self._best_for,
-                                            None if s.model == "exact" else self.consistent)
+                                            self.consistent)
         self.solvers: dict[str, Solver] = {"gauss_newton": self._gn_solver}
         for kind in ("ipopt", "sqpmethod"):
             self.solvers[kind] = NlpSolver(kind, lambda: self.nlp, self.bounds, self._judge_task, self._best_for)
@@ -651,6 +650,15 @@ class Deadbeat:
             if sol.status == "ok":
                 return sol
         assert self._guide is not None  # the exact controller always has its guide map
+        if not starts and not self.mode.least_effort and self.solver in ("auto", "gauss_newton"):
+            # the C driver's whole exact solve (slipopt_deadbeat.c, db_exact_stage): the guide's
+            # answer, then the same further starts as below, every ok flown by the exact
+            # simulator; what it does not reach is tried again here, with IPOPT after
+            first = self._gn_solver.cold(task)
+            if first is not None:
+                if first.status == "ok":
+                    return first
+                iters += first.iterations
         g = self._guide._solve_at(apex, target, k, c, None, fallback=False)
         z0 = _with_durations(g)
         if self.mode.least_effort or self.solver in ("ipopt", "sqpmethod"):

@@ -19,6 +19,8 @@ robots.
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
@@ -27,12 +29,13 @@ import numpy as np
 
 from ..jit import compiled, rows_driver, run_rows
 from ..layouts import APEX, CONTROL
-from .c_solver import GN_INFO, SOLVE_INFO, SolverConfig, write_solver
+from .c_solver import GN_INFO, SOLVE_INFO, GuideParts, SolverConfig, write_solver
 from .nlp import NLP
 from .problem import Problem
 
-__all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "TOL",
-           "STATIONARY", "stationarity", "STEP_TOL", "COST_TOL", "MAX_ITER", "ALPHAS", "NO_DECREASE"]
+__all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "Guide", "TOL",
+           "STATIONARY", "stationarity", "STEP_TOL", "COST_TOL", "EXACT_COST_TOL", "MAX_ITER", "ALPHAS",
+           "NO_DECREASE", "cost_tol"]
 
 #: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
 TOL = 1e-9
@@ -41,10 +44,12 @@ TOL = 1e-9
 STATIONARY = 1e-6
 #: stop when no control moved by more than this share of its range
 STEP_TOL = 1e-15
-#: or when the cost |r|^2 / 2 is below this: a residual of 1e-13, four decades inside TOL and
-#: below what the exact model's integration resolves (its next iterations only shuffle the last
-#: digits: on the exact dynamics they were half of a solve's time)
+#: or when the cost |r|^2 / 2 is below this: a residual of 1e-13, four decades inside TOL
 COST_TOL = 0.5 * 1e-13**2
+#: the exact problem's: a residual of 1e-11, what its RK8 integration resolves (``EXACT_STEPS``),
+#: a hundredth of TOL: the iterations after it only shuffle digits below the integration's
+#: error, at 80 us a Jacobian in C
+EXACT_COST_TOL = 0.5 * 1e-11**2
 #: iterations at most
 MAX_ITER = 40
 #: the step lengths tried, longest first
@@ -139,16 +144,20 @@ def gn_parts(problem: Problem, name: str) -> dict:
                 n_at_bound=ca.sum1(at_bound), lbz=lb, ubz=ub)
     evaluate = ca.Function(f"{name}_eval", [z, p, ulo, uhi], [D(v) for v in outs.values()],
                            ["z", "p", "ulo", "uhi"], list(outs))
-    rc = R(zc, p)
+    # the model's outputs and the residual from one graph: the exact problem's stance is then
+    # integrated once for both
+    both = ca.Function(f"{name}_both", ins, list(said.values()) + [D(res)], ["z", "p", "ulo", "uhi"],
+                       list(said) + ["r"])
+    *model_l, rc = both(zc, p, ulo, uhi)
     # the same outputs without the Jacobian (stationarity and the bounds held are NaN): all a
     # reached target's status needs, at a fraction of the exact problem's cost
     nan = ca.DM.nan()
-    light = dict(outs, rnorm=ca.norm_2(rc), target_rnorm=ca.norm_2(rc[:problem.target_rows]),
-                 stationarity=nan, n_held=nan)
+    light = dict(outs, **dict(zip(said, model_l, strict=True)), rnorm=ca.norm_2(rc),
+                 target_rnorm=ca.norm_2(rc[:problem.target_rows]), stationarity=nan, n_held=nan)
     evaluate_light = ca.Function(f"{name}_eval_light", [z, p, ulo, uhi], [D(v) for v in light.values()],
                                  ["z", "p", "ulo", "uhi"], list(light))
     cost = ca.Function(f"{name}_cost", [z, p, ulo, uhi],
-                       [D(v) for v in (ca.norm_2(rc[:problem.target_rows]), ca.norm_2(rc), model[3], model[2])],
+                       [D(v) for v in (ca.norm_2(rc[:problem.target_rows]), ca.norm_2(rc), model_l[3], model_l[2])],
                        ["z", "p", "ulo", "uhi"], ["target_rnorm", "rnorm", "valid", "x_toe"])
     if isinstance(problem.z, ca.SX):  # a map: one SX graph each, the map evaluated once in it
         evaluate, cost, evaluate_light = _fused(evaluate), _fused(cost), _fused(evaluate_light)
@@ -197,11 +206,48 @@ def gn_functions(problem: Problem, name: str):
     return gn_iterate(parts, name), parts["eval"], parts["cost"]
 
 
+def cost_tol(exact: bool) -> float:
+    """Where Gauss-Newton stops on the cost: ``EXACT_COST_TOL`` on the exact problem, else
+    ``COST_TOL``."""
+    return EXACT_COST_TOL if exact else COST_TOL
+
+
 def solver_config(problem: Problem, **defaults) -> SolverConfig:
     """The C driver's configuration for ``problem`` with this module's constants;
     ``defaults`` are the standalone code's ``params``, ``bounds`` and ``k_nom``."""
     return SolverConfig(problem.mode, problem.consistent, problem.target_rows, TOL, STATIONARY,
-                        MAX_ITER, STEP_TOL, COST_TOL, len(ALPHAS), NO_DECREASE, **defaults)
+                        MAX_ITER, STEP_TOL, cost_tol(problem.exact), len(ALPHAS), NO_DECREASE,
+                        exact=problem.exact, **defaults)
+
+
+@dataclass(frozen=True)
+class Guide:
+    """A cheaper problem whose solution starts a deadbeat problem's cold solve in C (its driver
+    is ``slipopt_deadbeat.c`` compiled again with its own configuration, ``c_solver.write_solver``):
+    ``name`` the prefix of its names, ``key`` what identifies its definition (in the cache key
+    of the library that holds it), ``build`` its ``Problem`` (called only when C is written),
+    ``guide`` its own guide; ``full``: the guide's whole solve is used (the exact problem's
+    guide), the free mode's least effort included. ``control.guides`` says which problem guides
+    which."""
+
+    name: str
+    key: tuple
+    build: Callable[[], Problem]
+    guide: Guide | None = None
+    full: bool = False
+
+    def chain(self) -> tuple:
+        """The keys of this guide and of the guides below it."""
+        return (self.key, self.full) + (self.guide.chain() if self.guide is not None else ())
+
+    def parts(self) -> GuideParts:
+        """The generated Functions and configuration of the chain, for ``write_solver``."""
+        problem = self.build()
+        fns = gn_parts(problem, self.name)
+        if self.full and problem.mode.least_effort:
+            fns["nlp"] = NLP(problem, problem.consistent, self.name).solve_function("sqpmethod", f"{self.name}_nlp")
+        return GuideParts(self.name, fns, solver_config(problem),
+                          None if self.guide is None else self.guide.parts())
 
 
 _VP = ctypes.c_void_p
@@ -230,11 +276,15 @@ class GaussNewton:
     deadbeat solves over rows (``solve_deadbeat``).
 
     ``build()`` returns the ``Problem``; it is called only when the library is compiled (or
-    without a compiler). ``options`` name the problem in the cache key.
+    without a compiler). ``options`` name the problem in the cache key; ``guide`` the cheaper
+    problem compiled beside it, whose solution starts the driver's cold solve (``Guide``);
+    ``exact``: the exact model's problem (``cost_tol``).
     """
 
-    def __init__(self, name: str, options: tuple, build):
-        self.name, self._build = name, build
+    def __init__(self, name: str, options: tuple, build, guide: Guide | None = None,
+                 exact: bool = False):
+        self.name, self._build, self.guide = name, build, guide
+        self.cost_tol = cost_tol(exact)
         self._funcs: tuple | None = None
         self._parts: dict | None = None
         self._problem: Problem | None = None
@@ -248,13 +298,14 @@ class GaussNewton:
                 parts["nlp"] = nlp.solve_function("sqpmethod", f"{name}_nlp")
             ev, co, evl = parts["eval"], parts["cost"], parts["eval_light"]
             sources = write_solver(folder, parts, solver_config(self.problem), f"{name}.c",
-                                   rows_driver(ev) + rows_driver(co) + rows_driver(evl))
+                                   rows_driver(ev) + rows_driver(co) + rows_driver(evl),
+                                   None if guide is None else guide.parts())
             return {"sources": sources, "ev": ev.name(), "co": co.name(), "evl": evl.name(),
                     "least_effort": "nlp" in parts, "nz": ev.size1_in(0),
                     "name_out": list(ev.name_out()),
                     "rows_out": [ev.size1_out(i) for i in range(ev.n_out())]}
 
-        self.lib = compiled(name, options, write)
+        self.lib = compiled(name, options + (("guides",) + guide.chain() if guide else ()), write)
         if self.lib is not None:
             meta = self.lib.meta
             self.nz, self.name_out, self.rows_out = meta["nz"], meta["name_out"], meta["rows_out"]
@@ -265,16 +316,17 @@ class GaussNewton:
             self._solve_c = fn
             fn = self.lib.dll.slipopt_db_solve_rows
             fn.restype = ctypes.c_int
-            fn.argtypes = [_VP] * 7 + [ctypes.c_longlong, ctypes.c_longlong]
+            fn.argtypes = [_VP] * 8 + [ctypes.c_longlong, ctypes.c_longlong]
             self._deadbeat_c = fn
             fn = self.lib.dll.slipopt_db_solve_one
             fn.restype = ctypes.c_int
             fn.argtypes = [_VP] * 4 + [ctypes.c_longlong, _VP, _VP, ctypes.POINTER(_VP)]
             self._task_c = fn
-            fn = self.lib.dll.slipopt_db_rank
-            fn.restype = ctypes.c_int
-            fn.argtypes = [_VP] * 4 + [ctypes.c_longlong, _VP]
-            self._rank_c = fn
+            rank = getattr(self.lib.dll, "slipopt_db_rank", None)  # none on the exact problem
+            if rank is not None:
+                rank.restype = ctypes.c_int
+                rank.argtypes = [_VP] * 4 + [ctypes.c_longlong, _VP]
+            self._rank_c = rank
             self._eval_c, self._cost_c, self._light_c = (self._rows(meta[k]) for k in ("ev", "co", "evl"))
         else:
             ev = self.parts["eval"]
@@ -329,7 +381,8 @@ class GaussNewton:
         if self.lib is None:
             return self._solve_vm(z0, p, ulo, uhi, max_iter)
         ptrs = [a.ctypes.data for a in (z0, p, ulo, uhi, z, info)]
-        run_rows(lambda i0, i1: self._solve_c(*ptrs, max_iter, STEP_TOL, COST_TOL, i0, i1), n,
+        tol = self.cost_tol
+        run_rows(lambda i0, i1: self._solve_c(*ptrs, max_iter, STEP_TOL, tol, i0, i1), n,
                  self.name)
         return z, info[:, GN_INFO.iterations].astype(int), info[:, GN_INFO.cost]
 
@@ -342,7 +395,7 @@ class GaussNewton:
                 zn, c, s, _ = it(z[i], p[i], ulo[i], uhi[i])
                 z[i] = np.asarray(zn).ravel()
                 iters[i], costs[i] = k + 1, float(c)
-                if float(s) <= STEP_TOL or float(c) <= COST_TOL:
+                if float(s) <= STEP_TOL or float(c) <= self.cost_tol:
                     break
         return z, iters, costs
 
@@ -387,10 +440,11 @@ class GaussNewton:
         full = (ctypes.c_longlong * len(self.rows_out))(*self.rows_out)
         return {1: full, 2: (ctypes.c_longlong * 4)(1, 1, 1, 1), 3: full}
 
-    def solve_deadbeat(self, apex, target, k, setup: np.ndarray):
+    def solve_deadbeat(self, apex, target, k, setup: np.ndarray, start=None):
         """``n`` deadbeat solves on flat ground by the C driver (``slipopt_db_solve``):
         ``apex``, ``target`` ``(n, 3)``, ``k`` ``(n,)``, ``setup`` the packed
-        ``slipopt_db_setup`` (``SETUP`` layout). Returns ``(u (n, 5), apex_next (n, 3),
+        ``slipopt_db_setup`` (``SETUP`` layout); ``start`` ``(n, nz)`` warm starts of the free
+        variables (a row with NaN: cold) or None. Returns ``(u (n, 5), apex_next (n, 3),
         residual (n,), status (n,) int, iterations (n,) int)``."""
         apex, target = (np.ascontiguousarray(a, dtype=float).reshape(-1, APEX.size)
                         for a in (apex, target))
@@ -399,7 +453,10 @@ class GaussNewton:
         setup = np.ascontiguousarray(setup, dtype=float)
         u, nxt = np.empty((n, CONTROL.size)), np.empty((n, APEX.size))
         info = np.empty((n, SOLVE_INFO.size))
-        ptrs = [a.ctypes.data for a in (setup, apex, target, k, u, nxt, info)]
+        if start is not None:
+            start = np.ascontiguousarray(start, dtype=float).reshape(n, self.nz)
+        ptrs = [a.ctypes.data for a in (setup, apex, target, k)] + [
+            None if start is None else start.ctypes.data] + [a.ctypes.data for a in (u, nxt, info)]
         run_rows(lambda i0, i1: self._deadbeat_c(*ptrs, i0, i1), n, self.name)
         si = SOLVE_INFO.columns(info)
         return u, nxt, si["residual"], si["status"].astype(int), si["iterations"].astype(int)

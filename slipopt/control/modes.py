@@ -103,6 +103,11 @@ class Mode:
         [m]."""
         return dict(self.layout.unpack(z))
 
+    def free_of(self, u: dict, p) -> ca.SX:
+        """The free controls ``z`` of the full control ``u`` (``CONTROL`` fields; the inverse
+        of ``control`` on the controls the mode reaches): a warm start from a control."""
+        return ca.vertcat(*[u[f] for f in self.free])
+
     def box(self, p, ulo, uhi):
         """``(lbz, ubz)``: the bounds of ``z`` implied by the bounds ``ulo``, ``uhi`` of every
         control (``CONTROL`` layout) through the mode's relation."""
@@ -131,6 +136,10 @@ class LLC(Mode):
         q = c / ca.fmax(s, 1e-150 * l0)
         return dict(theta_td=Z["theta_td"], r_td=l0 - (s + q) / 2, r_lo=l0 - (s - q) / 2,
                     k_c=k, k_d=k)
+
+    def free_of(self, u: dict, p) -> ca.SX:
+        l0 = DB_PARAM.unpack(p)["l0"]
+        return ca.vertcat(u["theta_td"], (l0 - u["r_td"]) + (l0 - u["r_lo"]))
 
     def box(self, p, ulo, uhi):
         P, lo, hi = DB_PARAM.unpack(p), CONTROL.unpack(ulo), CONTROL.unpack(uhi)
@@ -165,6 +174,9 @@ class LSC(Mode):
         d = ca.sqrt(ca.fmax(2 * ca.fabs(dE), 1e-300)) / ca.sqrt(k)
         return dict(theta_td=Z["theta_td"], r_td=ca.if_else(dE > 0, l0 - d, l0),
                     r_lo=ca.if_else(dE > 0, l0, l0 - d), k_c=k, k_d=k)
+
+    def free_of(self, u: dict, p) -> ca.SX:
+        return ca.vertcat(u["theta_td"], u["k_c"])
 
     def box(self, p, ulo, uhi):
         P, lo, hi = DB_PARAM.unpack(p), CONTROL.unpack(ulo), CONTROL.unpack(uhi)

@@ -63,6 +63,7 @@ class Problem:
     ubz: Sym
     constraints: list = field(default_factory=list)  # (expression, low, high)
     extra: dict = field(default_factory=dict)         # model-specific outputs (durations)
+    exact: bool = False      # the exact model's (multiple shooting), not a map's
 
     @property
     def inputs(self) -> dict:
@@ -233,4 +234,4 @@ def exact_problem(mode: Mode, steps: int = EXACT_STEPS) -> Problem:
                    residual, 3, lbz, ubz,
                    mode.constraints(u, ulo, uhi) + physical_stance(nodes_c, nodes_d, u, Z, m, l0, g),
                    dict(liftoff=BODY.pack({f: lo[f] for f in BODY.fields}), q_b=q_b, q_lo=q_lo,
-                        events=events))
+                        events=events), exact=True)

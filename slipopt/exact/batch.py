@@ -33,7 +33,7 @@ from ..steps import STATUS_CODE, STATUSES, EventState, Status, StepResult
 from ..symbolic import evaluate_batch, mapped
 from .kernels import MAX_STEPS, STEP_SIZE, stance_chunk, stance_event, stance_setup
 
-__all__ = ["BatchResult", "step_batch", "STATUSES", "EVENT_FIELDS", "STEP_SIZE"]
+__all__ = ["write_step_library", "STEP_OK", "BatchResult", "step_batch", "STATUSES", "EVENT_FIELDS", "STEP_SIZE"]
 
 #: Columns of the ``touchdown``, ``bottom`` and ``liftoff`` arrays (the ``EVENT`` layout).
 EVENT_FIELDS = EVENT.fields
@@ -187,12 +187,23 @@ def _signatures(fs: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_step_library(folder: Path) -> dict:
+#: the status code of a step that reached its next apex (``slipopt_step_rows``)
+STEP_OK = _OK
+
+
+def write_step_library(folder: Path) -> list[str]:
+    """Write the whole exact step as C (``slipopt_step.c`` with its header, exporting
+    ``slipopt_step_rows``) into ``folder``: the batch simulator's library, and the check of
+    the exact-dynamics controller's every ok (``control.c_solver``). Returns the sources."""
     driver = (Path(__file__).with_name("step_rows.c")).read_text()
     fs = _step_functions()
     write_function(list(fs.values()), folder, "slipopt_step.c",
                    "\n" + _constants() + _signatures(fs) + driver)
-    return {"sources": ["slipopt_step.c"]}
+    return ["slipopt_step.c"]
+
+
+def _write_step_library(folder: Path) -> dict:
+    return {"sources": write_step_library(folder)}
 
 
 class _StepKernel:

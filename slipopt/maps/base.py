@@ -30,6 +30,10 @@ class StanceMap:
     #: changes by exactly the spring energies of eqs. 5.3 and 3.14 (no wind): for such a map a
     #: deadbeat target's height and speed are one condition
     energy_consistent = False
+    #: a cheaper map whose deadbeat solution starts this map's (``control.guides``; None: the
+    #: grid of starting points alone). Worth it only for a map several times dearer to evaluate
+    #: than its guide: the guide's own grid then costs a fraction of this map's.
+    guide: str | None = None
 
     def td_to_bottom(self, guard: Guard, q_td, u, par):
         raise NotImplementedError

@@ -142,6 +142,7 @@ class MomentumVS(StanceMap):
     """slipopt's mean-momentum, energy-consistent map with two-phase stiffness (module doc)."""
 
     name = "momentum_vs"
+    guide = "simple_vs"  # the two-phase Geyer map: a fifth of the cost
     description = ("slipopt: torque-integrated mean momentum, exact-in-rho sweep, energy-consistent "
                    "liftoff; two-phase (k_c, k_d)")
     two_phase = True
@@ -186,6 +187,7 @@ class Momentum(MomentumVS):
     """The single-stiffness form (``k = k_c``) of slipopt's map."""
 
     name = "momentum"
+    guide = "geyer"
     description = ("slipopt: torque-integrated mean momentum, exact-in-rho sweep, energy-consistent "
                    "liftoff; single stiffness")
     two_phase = False

@@ -1,20 +1,26 @@
-# Written by slipopt codegen ($model map, $mode deadbeat). `make` builds ./deadbeat and
-# ./apex_map; `make bench` the timing program. Only libc and libm are linked.
+# Written by slipopt codegen ($model model, $mode deadbeat). `make` builds $programs;
+# `make bench` the timing program. Only libc and libm are linked.
 CC ?= cc
 CFLAGS ?= -O2
 LDLIBS = -lm
 
-SOLVER = slipopt_deadbeat.o slipopt_db.o
+# the deadbeat solver: its generated Functions, the driver (and its guides' drivers)
+SOLVER = $solver_objs
+GENERATED = $generated_objs
+DRIVERS = $driver_objs
 
-all: deadbeat apex_map
+all: $programs
+
+# the solver as a library, to embed in your own program: cc ... -L. -lslipopt_db -lm
+lib: libslipopt_db.a
+
+libslipopt_db.a: $$(SOLVER)
+	$$(AR) rcs $$@ $$^
 
 deadbeat: main.o $$(SOLVER)
 	$$(CC) $$(CFLAGS) -o $$@ $$^ $$(LDLIBS)
 
-apex_map: apex_map_main.o slipopt_map.o $$(SOLVER)
-	$$(CC) $$(CFLAGS) -o $$@ $$^ $$(LDLIBS)
-
-bench: bench.o slipopt_map.o $$(SOLVER)
+${apex_map_rule}bench: bench.o $bench_objs $$(SOLVER)
 	$$(CC) $$(CFLAGS) -o $$@ $$^ $$(LDLIBS)
 
 # CasADi's generated functions take (arg, res, iw, w, mem) whether they use them or not: their
@@ -22,16 +28,13 @@ bench: bench.o slipopt_map.o $$(SOLVER)
 # `make CFLAGS="-Wall -Wextra -Werror"` holds every other line to them)
 CASADI_CFLAGS = -Wno-unused-parameter
 
-slipopt_db.o: slipopt_db.c
+$$(GENERATED): %.o: %.c
 	$$(CC) $$(CFLAGS) $$(CASADI_CFLAGS) -c -o $$@ $$<
 
-slipopt_map.o: slipopt_map.c
-	$$(CC) $$(CFLAGS) $$(CASADI_CFLAGS) -c -o $$@ $$<
-
-main.o bench.o apex_map_main.o slipopt_deadbeat.o: slipopt_deadbeat.h slipopt_db_config.h
-apex_map_main.o bench.o: slipopt_map.h
+main.o bench.o apex_map_main.o $$(DRIVERS): slipopt_deadbeat.h slipopt_db_config.h
+$$(DRIVERS): slipopt_deadbeat.c $$(wildcard slipopt_guide*_config.h)
 
 clean:
-	rm -f deadbeat apex_map bench *.o
+	rm -f deadbeat apex_map bench libslipopt_db.a *.o
 
-.PHONY: all clean
+.PHONY: all lib clean

@@ -1,8 +1,12 @@
-/* bench: times the generated $model apex map and the $mode deadbeat solver in a loop.
+/* bench: times the generated $mode deadbeat solver on the $model model in a loop$map_what.
 
-   Reads deadbeat problems in the format of ./deadbeat ($in_fields) on stdin, solves each
-   `repeat` times (argument 1, default 200) and evaluates the apex map at each answer as often;
-   prints the median over the problems of the time per call [us]. Written by slipopt codegen. */
+   Reads deadbeat problems in the format of ./deadbeat ($in_fields) on stdin, as a sequence of
+   steps. Each problem is solved `repeat` times (argument 1, default 200) cold
+   (slipopt_db_solve) and `repeat` times warm from the cold answer of the problem before it
+   (slipopt_db_solve_warm, as ./deadbeat --warm)$map_how. Prints the number of problems, how
+   many were ok cold and warm, how many rows warm and cold agree on (the status, and the
+   control to 1e-8 relative), and the median over the problems of the time per call [us].
+   Written by slipopt codegen. */
 #define _POSIX_C_SOURCE 200809L /* clock_gettime */
 #include <math.h>
 #include <stdio.h>
@@ -10,8 +14,7 @@
 #include <time.h>
 
 #include "slipopt_deadbeat.h"
-#include "slipopt_map.h"
-
+$map_include
 #define N_IN $n_in
 
 static double now(void) {
@@ -23,6 +26,16 @@ static double now(void) {
 static int cmp(const void* a, const void* b) {
   double x = *(const double*)a, y = *(const double*)b;
   return (x > y) - (x < y);
+}
+
+static int same(const slipopt_db_result* a, const slipopt_db_result* b) {
+  if (a->status != b->status) return 0;
+  for (int j = 0; j < 5; ++j) {
+    double x = a->u[j], y = b->u[j];
+    if (isnan(x) && isnan(y)) continue;
+    if (!(fabs(x - y) <= 1e-8 * fmax(1.0, fabs(y)))) return 0;
+  }
+  return 1;
 }
 
 int main(int argc, char** argv) {
@@ -39,35 +52,32 @@ int main(int argc, char** argv) {
   slipopt_db_setup s;
   slipopt_db_default_setup(&s);
   double* t_db = malloc(sizeof(double) * n);
-  double* t_map = malloc(sizeof(double) * n);
-  casadi_int sz_arg, sz_res, sz_iw, sz_w;
-  ${apex_map}_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg > 7 ? sz_arg : 7));
-  casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res > 7 ? sz_res : 7));
-  casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw > 0 ? sz_iw : 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (sz_w > 0 ? sz_w : 1));
-  double y_ground = 0, next[3], valid, sink = 0;
-  int ok = 0;
+  double* t_warm = malloc(sizeof(double) * n);
+  slipopt_db_result* cold = malloc(sizeof(slipopt_db_result) * n);
+  int ok = 0, ok_warm = 0, agree = 0;
+  for (int i = 0; i < n; ++i) {
+    const double* v = in + N_IN * i;
+    double k = N_IN == 7 ? v[6] : 0;
+    double t0 = now();
+    for (int rep = 0; rep < repeat; ++rep) slipopt_db_solve(&s, v, v + 3, k, cold + i);
+    t_db[i] = (now() - t0) / repeat * 1e6;
+    ok += cold[i].status == SLIPOPT_DB_OK;
+  }
   for (int i = 0; i < n; ++i) {
     const double* v = in + N_IN * i;
     double k = N_IN == 7 ? v[6] : 0;
     slipopt_db_result r;
     double t0 = now();
-    for (int rep = 0; rep < repeat; ++rep) slipopt_db_solve(&s, v, v + 3, k, &r);
-    t_db[i] = (now() - t0) / repeat * 1e6;
-    ok += r.status == SLIPOPT_DB_OK;
-    for (int j = 0; j < 7; ++j) res[j] = NULL;
-    arg[0] = v; arg[1] = r.u; arg[2] = &y_ground; arg[3] = &s.m; arg[4] = &s.l0; arg[5] = &s.g;
-    arg[6] = &s.f_wind;
-    res[0] = next; res[6] = &valid;
-    t0 = now();
-    for (int rep = 0; rep < repeat; ++rep) { ${apex_map}(arg, res, iw, w, 0); sink += next[0]; }
-    t_map[i] = (now() - t0) / repeat * 1e6;
+    for (int rep = 0; rep < repeat; ++rep)
+      slipopt_db_solve_warm(&s, v, v + 3, k, i > 0 ? cold + i - 1 : NULL, &r);
+    t_warm[i] = (now() - t0) / repeat * 1e6;
+    ok_warm += r.status == SLIPOPT_DB_OK;
+    agree += same(&r, cold + i);
   }
+$map_bench
   qsort(t_db, n, sizeof(double), cmp);
-  qsort(t_map, n, sizeof(double), cmp);
-  printf("problems %d\nok %d\ndeadbeat_solve_us %.3f\napex_map_us %.4f\n", n, ok, t_db[n / 2],
-         t_map[n / 2]);
-  if (sink == 12345.678) printf("%g\n", sink);  /* keeps the loop */
+  qsort(t_warm, n, sizeof(double), cmp);
+  printf("problems %d\nok %d\nok_warm %d\nwarm_agrees %d\ndeadbeat_solve_us %.3f\n"
+         "deadbeat_warm_us %.3f\n", n, ok, ok_warm, agree, t_db[n / 2], t_warm[n / 2]);
   return 0;
 }

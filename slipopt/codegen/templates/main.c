@@ -1,11 +1,14 @@
 /* deadbeat: slipopt's $mode deadbeat controller on the $model map, as a program.
 
-   Reads lines of $n_in numbers on stdin: $in_fields
+   Usage: ./deadbeat [--warm]. Reads lines of $n_in numbers on stdin: $in_fields
    and prints per line: theta_td r_td r_lo k_c k_d x_pred y_pred vx_pred status
    (status ok, closest, infeasible or failed; units m, m/s, rad, N/m). A malformed line prints
    "line N: error: why" on stderr and a line of nan fields with status "error" on stdout, so that
    output line i always answers input line i; blank lines are skipped. Exit status 1 if any line
-   was malformed, else 0. A NUL byte makes its line malformed (the line is still answered).
+   was malformed, else 0 (2 for an unknown argument). A NUL byte makes its line malformed (the
+   line is still answered). With --warm each line starts from the answer of the line before it
+   when that was ok (slipopt_db_solve_warm: a robot's steps, one after another), and is solved
+   cold when that does not reach the target; a malformed line leaves the start as it was.
    Written by slipopt codegen; do not edit. */
 #define _POSIX_C_SOURCE 200809L /* getline */
 #include <ctype.h>
@@ -36,9 +39,17 @@ static int parse(const char* s, double* v, const char** why) {
   return k;
 }
 
-int main(void) {
+int main(int argc, char** argv) {
+  int warm = 0;
+  for (int i = 1; i < argc; ++i) {
+    if (strcmp(argv[i], "--warm") == 0) { warm = 1; continue; }
+    fprintf(stderr, "deadbeat: unknown argument %s (usage: deadbeat [--warm] < lines)\n", argv[i]);
+    return 2;
+  }
   slipopt_db_setup setup;
   slipopt_db_default_setup(&setup);
+  slipopt_db_result prev;
+  int have_prev = 0;
   char* line = NULL;
   size_t cap = 0;
   long long lineno = 0;
@@ -62,7 +73,9 @@ int main(void) {
       continue;
     }
     slipopt_db_result r;
-    slipopt_db_solve(&setup, v, v + 3, k, &r);
+    slipopt_db_solve_warm(&setup, v, v + 3, k, warm && have_prev ? &prev : NULL, &r);
+    prev = r;
+    have_prev = 1;
     for (int j = 0; j < 5; ++j) printf("%.17g ", r.u[j]);
     for (int j = 0; j < 3; ++j) printf("%.17g ", r.apex[j]);
     printf("%s\n", slipopt_db_status_name(r.status));
