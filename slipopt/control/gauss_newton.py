@@ -485,6 +485,9 @@ class GaussNewton:
         p, toe = (np.ascontiguousarray(np.atleast_2d(a), dtype=float) for a in (p, toe))
         ulo, uhi = (np.ascontiguousarray(a, dtype=float) for a in (ulo, uhi))
         score = np.empty(p.shape[0])
+        if self._rank_c is None:
+            raise ValueError(f"{self.name}: the exact problem has no grid to rank candidates by "
+                             "(its guide map ranks them)")
         if self._rank_c(p.ctypes.data, ulo.ctypes.data, uhi.ctypes.data, toe.ctypes.data,
                         p.shape[0], score.ctypes.data):
             raise RuntimeError(f"{self.name}: ranking the candidates failed in generated code")
