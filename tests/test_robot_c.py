@@ -59,7 +59,7 @@ def _exact_targets(mode: str, n: int, seed: int):
              "LLC": (th, leg, rng.uniform(0.95, 0.99), 500.0, 500.0),
              "free": (th, leg, rng.uniform(0.95, 0.99), k, k * rng.uniform(0.95, 1.1))}[mode]
         b = step_batch(a[None, :], np.array([u]), P)
-        nxt = b.apex[0]
+        (nxt,) = b.apex
         if not b.ok[0] or not (1.05 < nxt[APEX.y] < 1.4 and 2.3 < nxt[APEX.vx] < 3.7):
             continue
         apexes.append(a)
@@ -91,7 +91,7 @@ def test_warm_and_cold_c_equal_python(mode, lsc, tpsc):
     n = 16
     apex = APEX.stack(x=np.cumsum(np.r_[0, rng.uniform(1.6, 1.8, n - 1)]), y=1.2 + 0.02 * rng.standard_normal(n),
                       vx=3.0 + 0.05 * rng.standard_normal(n))
-    target = np.vstack([apex[1:], apex[-1] + [1.7, 0.0, 0.0]])
+    target = np.vstack([apex[1:], apex[-1] + APEX.pack(x=1.7, y=0.0, vx=0.0)])
     text = _lines(apex, target)
     cold, warm = _rows(_run(program, text)), _rows(_run(program, text, "--warm"))
     assert len(cold) == len(warm) == n

@@ -38,6 +38,9 @@ def guide_of(mode: Mode, model: str) -> Guide | None:
     if model == "exact":
         return map_guide(mode, EXACT_GUIDE, full=True)
     name = get_map(model).guide
-    if name is None or (mode.two_phase and not get_map(name).two_phase):
+    # the free mode's least effort is a local minimum of sqpmethod from Gauss-Newton's answer:
+    # from a guide's point it found a worse one (legs 9 cm short where the grid's rest-length
+    # starts keep them at l0), so the free mode starts from the grid alone
+    if name is None or mode.least_effort or (mode.two_phase and not get_map(name).two_phase):
         return None
     return map_guide(mode, name)

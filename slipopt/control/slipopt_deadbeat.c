@@ -69,15 +69,45 @@ static void db_clip(double* z, const double* lb, const double* ub) {
   for (int j = 0; j < DB_NZ; ++j) z[j] = fmin(fmax(z[j], lb[j]), ub[j]);
 }
 
+/* what the judge reads of a solution's evaluation (DB_EVAL, or DB_EVAL_LIGHT without the
+   Jacobian: stationarity and n_held NaN) */
+typedef struct {
+  double u[DB_NU], apex[DB_NA], g[DB_NG], g_lo[DB_NG], g_hi[DB_NG];
+  double valid, rnorm, target_rnorm, stationarity, n_held, n_at_bound, x_toe;
+  int flag;  /* the generated code's */
+} db_eval_out;
+
+static int db_evaluate(db_work* m, int light, const double* z, const double* p,
+                       const double* ulo, const double* uhi, db_eval_out* e) {
+  e->valid = 0; e->rnorm = NAN; e->target_rnorm = NAN; e->stationarity = NAN; e->n_held = 0;
+  e->n_at_bound = 0; e->x_toe = NAN;
+  for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = NULL;
+  m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
+  m->res[DB_EV_u] = e->u;
+  m->res[DB_EV_apex_next] = e->apex;
+  m->res[DB_EV_valid] = &e->valid;
+  m->res[DB_EV_g] = e->g;
+  m->res[DB_EV_g_lo] = e->g_lo;
+  m->res[DB_EV_g_hi] = e->g_hi;
+  m->res[DB_EV_rnorm] = &e->rnorm;
+  m->res[DB_EV_target_rnorm] = &e->target_rnorm;
+  m->res[DB_EV_stationarity] = &e->stationarity;
+  m->res[DB_EV_n_held] = &e->n_held;
+  m->res[DB_EV_n_at_bound] = &e->n_at_bound;
+  m->res[DB_EV_x_toe] = &e->x_toe;
+  return e->flag = (light ? DB_EVAL_LIGHT : DB_EVAL)(m->arg, m->res, m->iw, m->w, 0);
+}
+
 /* Gauss-Newton from z (overwritten with the solution); returns the flag of the generated code
    (0 on success). The full step is tried with the Jacobian: taken (the usual case near a
    solution), its residual and Jacobian start the next iteration. Where the residual falls
    quadratically and the next full step is expected to end the solve, the step is tried
    without its Jacobian, which is evaluated only if the solve goes on: the iterates are the
-   same either way. */
+   same either way. With `last` given, that step is tried by the light evaluation, which the
+   judge then reads (*last_at_z: it is the evaluation at the returned z). */
 static int db_gn(db_work* m, double* z, const double* p, const double* ulo, const double* uhi,
                  long long max_iter, double step_tol, double cost_tol, long long* iters,
-                 double* cost) {
+                 double* cost, db_eval_out* last, int* last_at_z) {
   double lb[DB_NZ], ub[DB_NZ], span[DB_NZ], r[DB_NR], J[DB_NR * DB_NZ], dz[DB_NZ], zt[DB_NZ],
       rt[DB_NR], Jt[DB_NR * DB_NZ], held[DB_NZ], pgrad = 0, r_prev = INFINITY;
   int flag = db_box(m, p, ulo, uhi, lb, ub);
@@ -89,6 +119,7 @@ static int db_gn(db_work* m, double* z, const double* p, const double* ulo, cons
   m->arg[0] = z; m->arg[1] = p;
   m->res[0] = r; m->res[1] = J;
   if ((flag = DB_RJ(m->arg, m->res, m->iw, m->w, 0))) return flag;
+  if (last_at_z) *last_at_z = 0;
   if (db_half_sumsqr(r) <= cost_tol) {  /* the start solves the problem already */
     *cost = db_half_sumsqr(r);
     return 0;
@@ -112,21 +143,30 @@ static int db_gn(db_work* m, double* z, const double* p, const double* ulo, cons
       pred -= r[i] * jd + 0.5 * jd * jd;
     }
     int worth = pred > DB_NO_DECREASE * c0;
+    int light = 0;
     for (int t = 0; worth && t < DB_N_ALPHAS && !taken; ++t, a *= 0.5) {
       int with_j = t == 0 && !lazy;
+      double ct;
       for (int j = 0; j < DB_NZ; ++j) zt[j] = z[j] + a * dz[j];
       db_clip(zt, lb, ub);
-      m->arg[0] = zt; m->arg[1] = p;
-      m->res[0] = rt; m->res[1] = with_j ? Jt : NULL;
-      if ((flag = (with_j ? DB_RJ : DB_R)(m->arg, m->res, m->iw, m->w, 0))) return flag;
-      double ct = db_half_sumsqr(rt);
+      light = t == 0 && lazy && last != NULL;
+      if (light) {  /* the judge's evaluation at once: its residual norm is the step's */
+        if ((flag = db_evaluate(m, 1, zt, p, ulo, uhi, last))) return flag;
+        ct = 0.5 * last->rnorm * last->rnorm;
+      } else {
+        m->arg[0] = zt; m->arg[1] = p;
+        m->res[0] = rt; m->res[1] = with_j ? Jt : NULL;
+        if ((flag = (with_j ? DB_RJ : DB_R)(m->arg, m->res, m->iw, m->w, 0))) return flag;
+        ct = db_half_sumsqr(rt);
+      }
       if (ct < c0) {  /* false for NaN: a step out of the map's domain is never taken */
         for (int j = 0; j < DB_NZ; ++j) {
           double d = fabs(zt[j] - z[j]) / span[j];
           if (d > step) step = d;
           z[j] = zt[j];
         }
-        for (int i = 0; i < DB_NR; ++i) r[i] = rt[i];
+        if (!light)
+          for (int i = 0; i < DB_NR; ++i) r[i] = rt[i];
         have_j = with_j;
         if (have_j)
           for (int i = 0; i < DB_NR * DB_NZ; ++i) J[i] = Jt[i];
@@ -137,7 +177,9 @@ static int db_gn(db_work* m, double* z, const double* p, const double* ulo, cons
     ++*iters;
     *cost = c_new;
     r_prev = rn;
+    if (last_at_z) *last_at_z = taken && light;
     if (step <= step_tol || c_new <= cost_tol) break;
+    if (last_at_z) *last_at_z = 0;
     if (taken && !have_j) {  /* a shortened or lazy step: its Jacobian is still to come */
       m->arg[0] = z; m->arg[1] = p;
       m->res[0] = r; m->res[1] = J;
@@ -162,7 +204,7 @@ CASADI_SYMBOL_EXPORT int DB_API(gn_rows)(const double* z0, const double* p, cons
     double cost = 0;
     for (int j = 0; j < DB_NZ; ++j) z[j] = z0[i * DB_NZ + j];
     flag = db_gn(m, z, p + i * DB_NP, ulo + i * DB_NU, uhi + i * DB_NU, max_iter, step_tol,
-                 cost_tol, &it, &cost);
+                 cost_tol, &it, &cost, NULL, NULL);
     info[DB_NGI * i + DB_GNI_iterations] = (double)it;
     info[DB_NGI * i + DB_GNI_cost] = cost;
   }
@@ -240,51 +282,38 @@ static int db_verified(const double* p, const double* u, const double toe[2]) {
 }
 #endif
 
-/* The status of the solution z from the evaluation fn (DB_EVAL, or DB_EVAL_LIGHT without the
+/* The status of the solution z from its evaluation e (light: DB_EVAL_LIGHT's, without the
    Jacobian: -1 where that cannot decide, anything but ok); slipopt.control.judge.judge. */
-static int db_judge_by(db_work* m, int light, const double* z, const double* p,
-                       const double* ulo, const double* uhi, int consistent,
-                       const double toe[2], db_solution* s) {
-  double valid = 0, rnorm = NAN, stationarity = NAN, n_held = 0, n_at_bound = 0, x_toe = NAN;
-  double g[DB_NG], g_lo[DB_NG], g_hi[DB_NG];
-  for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = NULL;
-  m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
-  m->res[DB_EV_u] = s->u;
-  m->res[DB_EV_apex_next] = s->apex;
-  m->res[DB_EV_valid] = &valid;
-  m->res[DB_EV_g] = g;
-  m->res[DB_EV_g_lo] = g_lo;
-  m->res[DB_EV_g_hi] = g_hi;
-  m->res[DB_EV_rnorm] = &rnorm;
-  m->res[DB_EV_target_rnorm] = &s->residual;
-  m->res[DB_EV_stationarity] = &stationarity;
-  m->res[DB_EV_n_held] = &n_held;
-  m->res[DB_EV_n_at_bound] = &n_at_bound;
-  m->res[DB_EV_x_toe] = &x_toe;
-  int flag = (light ? DB_EVAL_LIGHT : DB_EVAL)(m->arg, m->res, m->iw, m->w, 0);
+static int db_decide(const db_eval_out* e, int light, const double* z, const double* p,
+                     int consistent, const double toe[2], db_solution* s) {
+  for (int j = 0; j < DB_NU; ++j) s->u[j] = e->u[j];
+  for (int j = 0; j < DB_NA; ++j) s->apex[j] = e->apex[j];
   for (int j = 0; j < DB_NZ; ++j) s->z[j] = z[j];
-  int finite = isfinite(rnorm) && isfinite(s->residual);
+  s->residual = e->target_rnorm;
+  int flag = e->flag;
+  int finite = isfinite(e->rnorm) && isfinite(s->residual);
   for (int j = 0; j < DB_NU; ++j) finite = finite && isfinite(s->u[j]);
   for (int j = 0; j < DB_NA; ++j) finite = finite && isfinite(s->apex[j]);
   int g_ok = 1, g_active = 0, g_finite = !flag;
   for (int j = 0; j < DB_NG && !flag; ++j) {
-    g_ok = g_ok && g[j] >= g_lo[j] - 1e-9 * fabs(g_lo[j]) - 1e-12 &&
-           g[j] <= g_hi[j] + 1e-9 * fabs(g_hi[j]) + 1e-12;
-    g_active = g_active || db_tight(g[j], g_lo[j]) || db_tight(g[j], g_hi[j]);
-    g_finite = g_finite && isfinite(g[j]);
+    const double g = e->g[j], lo = e->g_lo[j], hi = e->g_hi[j];
+    g_ok = g_ok && g >= lo - 1e-9 * fabs(lo) - 1e-12 && g <= hi + 1e-9 * fabs(hi) + 1e-12;
+    g_active = g_active || db_tight(g, lo) || db_tight(g, hi);
+    g_finite = g_finite && isfinite(g);
   }
   /* a violated constraint marks the control as not allowed, whatever the status (as
      judge.judge); the toe's segment [toe[0], toe[1]] is one on a terrain */
   s->violates = g_finite && !g_ok;
   s->mirror = 0;
-  if (flag || !finite || valid < 0.5 || !g_ok) return s->status = SLIPOPT_DB_FAILED;
+  if (flag || !finite || e->valid < 0.5 || !g_ok) return s->status = SLIPOPT_DB_FAILED;
+  double x_toe = e->x_toe;
   if (!(x_toe >= toe[0] - 1e-12 && x_toe <= toe[1] + 1e-12)) {
     s->violates = 1;
     return s->status = SLIPOPT_DB_FAILED;
   }
   g_active = g_active || db_tight(x_toe, toe[0]) || db_tight(x_toe, toe[1]);
   /* the mirror root: a predicted apex moving against the target's speed is never reached */
-  double vt = p[DB_P_vx_target];
+  double vt = p[DB_P_vx_target], rnorm = e->rnorm;
   int mirror = vt != 0 && s->apex[DB_APEX_vx] * vt <= 0;
   if (rnorm <= DB_TOL && !mirror) return s->status = SLIPOPT_DB_OK;
   if (light) return -1;
@@ -297,18 +326,27 @@ static int db_judge_by(db_work* m, int light, const double* z, const double* p,
     return s->status = SLIPOPT_DB_FAILED;
   /* a constraint on its bound (TPSC's k_d, the toe's segment): only an NLP's multipliers
      could certify the answer, and this solver has none */
-  if (g_active || !(stationarity <= DB_STATIONARY)) return s->status = SLIPOPT_DB_FAILED;
-  if (consistent || DB_FREE_MODE || n_held > 0) return s->status = SLIPOPT_DB_INFEASIBLE;
+  if (g_active || !(e->stationarity <= DB_STATIONARY)) return s->status = SLIPOPT_DB_FAILED;
+  if (consistent || DB_FREE_MODE || e->n_held > 0) return s->status = SLIPOPT_DB_INFEASIBLE;
   return s->status = SLIPOPT_DB_CLOSEST;
 }
 
 /* The status of the solution z: a reached target is told by the light evaluation (no
-   Jacobian); anything else by the full one. On the exact model an ok is flown by the exact
-   simulator first, and is failed if it misses. */
+   Jacobian; `known` when Gauss-Newton made it at z already, else NULL); anything else by the
+   full one. On the exact model an ok is flown by the exact simulator first, and is failed if it
+   misses. */
 static int db_judge(db_work* m, const double* z, const double* p, const double* ulo,
-                    const double* uhi, int consistent, const double toe[2], db_solution* s) {
-  if (db_judge_by(m, 1, z, p, ulo, uhi, consistent, toe, s) < 0)
-    db_judge_by(m, 0, z, p, ulo, uhi, consistent, toe, s);
+                    const double* uhi, int consistent, const double toe[2], db_solution* s,
+                    const db_eval_out* known) {
+  db_eval_out e;
+  if (!known) {
+    db_evaluate(m, 1, z, p, ulo, uhi, &e);
+    known = &e;
+  }
+  if (db_decide(known, 1, z, p, consistent, toe, s) < 0) {
+    db_evaluate(m, 0, z, p, ulo, uhi, &e);
+    db_decide(&e, 0, z, p, consistent, toe, s);
+  }
 #if DB_VERIFY
   if (s->status == SLIPOPT_DB_OK && !s->violates && !db_verified(p, s->u, toe))
     s->status = SLIPOPT_DB_FAILED;
@@ -347,10 +385,13 @@ static int db_try(db_work* m, const double* z0, const double* p, const double* u
   long long it = 0;
   db_solution sol;
   for (int j = 0; j < DB_NZ; ++j) z[j] = z0[j];
-  int flag = db_gn(m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost);
+  db_eval_out last;
+  int at_z = 0;
+  int flag = db_gn(m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost, &last,
+                   &at_z);
   b->iterations += it;
   if (flag) return flag;
-  db_judge(m, z, p, ulo, uhi, consistent, toe, &sol);
+  db_judge(m, z, p, ulo, uhi, consistent, toe, &sol, at_z ? &last : NULL);
   if (!b->have || db_better(&sol, &b->top)) b->top = sol;
   b->have = 1;
   if (z_end)
@@ -565,9 +606,10 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   int usable = z_start != NULL;
   for (int j = 0; usable && j < DB_NZ; ++j) usable = isfinite(z_start[j]);
   if (usable && !flag) {
-    /* the warm start's residual first (no Jacobian): a start that solves the problem already
-       is judged as it is; on the exact model, one farther than DB_WARM_MAX is no better than
-       the guide map's answer, and the cold solve starts from that instead */
+#if DB_EXACT
+    /* on the exact model the warm start's residual first (no Jacobian, a tenth of its cost): a
+       start that solves the problem already is judged as it is, and one farther than
+       DB_WARM_MAX is no better than the guide map's answer, which the cold solve starts from */
     double zc[DB_NZ], r[DB_NR];
     for (int j = 0; j < DB_NZ; ++j) zc[j] = fmin(fmax(z_start[j], lb[j]), ub[j]);
     m->arg[0] = zc; m->arg[1] = p;
@@ -575,11 +617,14 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     flag = DB_R(m->arg, m->res, m->iw, m->w, 0);
     double rs = sqrt(2 * db_half_sumsqr(r));
     if (!flag && rs <= sqrt(2 * DB_COST_TOL)) {
-      db_judge(m, zc, p, ulo, uhi, consistent, toe, &b.top);
+      db_judge(m, zc, p, ulo, uhi, consistent, toe, &b.top, NULL);
       b.have = 1;
     } else if (!flag && rs <= DB_WARM_MAX) {
       flag = db_try(m, zc, p, ulo, uhi, consistent, toe, &b, NULL);
     }
+#else
+    flag = db_try(m, z_start, p, ulo, uhi, consistent, toe, &b, NULL);
+#endif
   }
   int reached = b.have && !b.top.violates && b.top.status == SLIPOPT_DB_OK;
 #if DB_HAS_GUIDE && !DB_EXACT
@@ -611,7 +656,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
     int f2 = mem < 0 ? 1 : DB_NLP(m->arg, m->res, m->iw, m->w, mem);
     if (mem >= 0) DB_NLP_RELEASE(mem);
     if (!f2) {
-      db_judge(m, z, p, ulo, uhi, consistent, toe, &sol);
+      db_judge(m, z, p, ulo, uhi, consistent, toe, &sol, NULL);
       if (sol.status == SLIPOPT_DB_OK && !sol.violates) {
         top = sol;
         least_effort = 1;
@@ -787,7 +832,8 @@ CASADI_SYMBOL_EXPORT int DB_API(guess)(const double* p, const double* ulo, const
   if (n < 0) return 1;
   if (n == 0 || invalid[best[0]]) return 0;
   for (int j = 0; j < DB_NZ; ++j) z_out[j] = pts[DB_NZ * best[0] + j];
-  return db_gn(&m, z_out, p, ulo, uhi, DB_GUESS_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost);
+  return db_gn(&m, z_out, p, ulo, uhi, DB_GUESS_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost, NULL,
+               NULL);
 }
 
 #ifdef DB_EV_t_b
@@ -836,7 +882,7 @@ CASADI_SYMBOL_EXPORT int DB_API(polished)(const double* p, const double* ulo, co
   for (int t = 0; t < n; ++t) {
     double z[DB_NZ];
     for (int j = 0; j < DB_NZ; ++j) z[j] = pts[DB_NZ * best[t] + j];
-    if (db_gn(&m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost) ||
+    if (db_gn(&m, z, p, ulo, uhi, DB_MAX_ITER, DB_STEP_TOL, DB_COST_TOL, &it, &cost, NULL, NULL) ||
         db_timed(&m, z, p, ulo, uhi, z_out + (DB_NZ + 2) * t))
       return -1;
   }
