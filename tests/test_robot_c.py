@@ -91,7 +91,8 @@ def test_warm_and_cold_c_equal_python(mode, lsc, tpsc):
     n = 16
     apex = APEX.stack(x=np.cumsum(np.r_[0, rng.uniform(1.6, 1.8, n - 1)]), y=1.2 + 0.02 * rng.standard_normal(n),
                       vx=3.0 + 0.05 * rng.standard_normal(n))
-    target = np.vstack([apex[1:], apex[-1] + APEX.pack(x=1.7, y=0.0, vx=0.0)])
+    after = apex.take([n - 1], axis=0) + APEX.pack(x=1.7, y=0.0, vx=0.0)
+    target = np.vstack([apex[1:], after])
     text = _lines(apex, target)
     cold, warm = _rows(_run(program, text)), _rows(_run(program, text, "--warm"))
     assert len(cold) == len(warm) == n
