@@ -6,8 +6,9 @@ beside the Python one.
 
 Problems (seeded): ``independent``, 200 flat-ground steps (apex 1.1-1.3 m high at 2.5-3.5 m/s,
 target 1.4-2.0 m ahead at 1.1-1.3 m and 2.5-3.5 m/s); ``run``, 400 steps of one run, each apex
-the target before, the step length, height and speed drifting by 1 cm, 5 mm and 2 cm/s a step
-(a robot's sequence: what a warm start is for). The cold C solve is timed on both, the warm one
+the target before, along slow profiles of speed, height and step length (a robot's sequence:
+what a warm start is for), and ``walk``, the same with a random walk of 1 cm, 5 mm and 2 cm/s a
+step. The cold C solve is timed on both, the warm one
 on the run (each step from the cold answer of the step before). Each measurement is repeated
 ``--repeats`` times, the kinds interleaved so that a slow spell of the machine hits them alike;
 prints medians and ratios. Needs gcc and make for the C numbers.
@@ -45,18 +46,29 @@ def problems(n: int, seed: int = 0):
     return apex, target
 
 
-def run(n: int, seed: int = 2):
-    """One run of ``n`` steps, each apex the target before, drifting slowly (module doc)."""
+def run(n: int, seed: int = 2, smooth: bool = True):
+    """One run of ``n`` steps, each apex the target before (module doc): ``smooth``, along slow
+    profiles (speed 2.6 to 3.4 m/s and back over the run, height 1.2 +- 0.05 m with a period of
+    80 steps, step length 1.7 +- 0.1 m with a period of 60); else a random walk (1 cm, 5 mm,
+    2 cm/s a step)."""
+    if smooth:
+        i = np.arange(n + 1)
+        vx = 3.0 - 0.4 * np.cos(2 * np.pi * i / n)
+        y = 1.2 + 0.05 * np.sin(2 * np.pi * i / 80)
+        d = 1.7 + 0.1 * np.sin(2 * np.pi * i / 60)
+        x = np.r_[0.0, np.cumsum(d[:-1])]
+        a = APEX.stack(x=x, y=y, vx=vx)
+        return a[:-1], a[1:]
     rng = np.random.default_rng(seed)
-    rows, x, y, vx, d = [], 0.0, 1.2, 3.0, 1.7
+    rows, xx, yy, v, dd = [], 0.0, 1.2, 3.0, 1.7
     for _ in range(n):
-        d = float(np.clip(d + rng.normal(0, 0.01), 1.5, 1.9))
-        y2 = float(np.clip(y + rng.normal(0, 0.005), 1.1, 1.3))
-        v2 = float(np.clip(vx + rng.normal(0, 0.02), 2.5, 3.5))
-        rows.append((x, y, vx, x + d, y2, v2))
-        x, y, vx = x + d, y2, v2
-    a = np.array(rows)
-    return a[:, :3], a[:, 3:]
+        dd = float(np.clip(dd + rng.normal(0, 0.01), 1.5, 1.9))
+        y2 = float(np.clip(yy + rng.normal(0, 0.005), 1.1, 1.3))
+        v2 = float(np.clip(v + rng.normal(0, 0.02), 2.5, 3.5))
+        rows.append((xx, yy, v, xx + dd, y2, v2))
+        xx, yy, v = xx + dd, y2, v2
+    r = np.array(rows)
+    return r[:, :3], r[:, 3:]
 
 
 def lines(apex, target, llc: bool) -> str:
@@ -108,8 +120,9 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
     k = K_LLC if llc else None
     apex, target = problems(200)
     r_apex, r_target = run(400)
+    w_apex, w_target = run(400, smooth=False)
     big_apex, big_target = problems(args.batch, seed=1)
-    b_apex, b_target = run(args.batch, seed=3)
+    b_apex, b_target = run(args.batch)
     print(f"\n{model}, {mode} (2-core machine; medians of {args.repeats} interleaved runs)", flush=True)
     F = functions(model).apex_map
     C = compiled_function(F)
@@ -124,9 +137,11 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
     deadbeat_batch(mode, model, big_apex[:10], big_target[:10], k=k)  # build outside the timing
     folder = build(model, mode, tmp / f"{model}_{mode}") if have_cc else None
     ind_text, run_text = lines(apex, target, llc), lines(r_apex, r_target, llc)
+    walk_text = lines(w_apex, w_target, llc)
     rows: dict[str, list[float]] = {k: [] for k in (
         "map_sym", "map_ext", "map_sym_n", "map_ext_n", "map_c", "db_nlp", "db_py", "db_c",
-        "db_c_run", "db_c_warm", "line_cold", "line_warm", "batch", "batch_run", "batch_warm")}
+        "db_c_run", "db_c_warm", "db_c_walk", "db_c_walk_warm", "line_cold", "line_warm", "batch",
+        "batch_run", "batch_warm")}
     ok = {}
     for _ in range(args.repeats):
         rows["map_sym"].append(per_call(F, margs, 2000))
@@ -149,6 +164,9 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
             rows["db_c_run"].append(s["deadbeat_solve_us"] * 1e-6)
             rows["db_c_warm"].append(s["deadbeat_warm_us"] * 1e-6)
             ok = s
+            s = c_bench(folder, walk_text, 50)
+            rows["db_c_walk"].append(s["deadbeat_solve_us"] * 1e-6)
+            rows["db_c_walk_warm"].append(s["deadbeat_warm_us"] * 1e-6)
             rows["line_cold"].append(per_line(folder, run_text, False, 25))
             rows["line_warm"].append(per_line(folder, run_text, True, 25))
         t0 = time.perf_counter()
@@ -179,6 +197,8 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
     print(f"  deadbeat, standalone C, warm, run          {m['db_c_warm'] * us:9.1f} us"
           f"   ({m['db_c_run'] / m['db_c_warm']:.2f}x cold; ok {int(ok.get('ok_warm', 0))}, "
           f"agrees with cold on {int(ok.get('warm_agrees', 0))} of {int(ok.get('problems', 0))})")
+    print(f"  deadbeat, standalone C, cold / warm, walk  {m['db_c_walk'] * us:5.1f} / {m['db_c_walk_warm'] * us:.1f} us"
+          "   (the random walk)")
     print(f"  ./deadbeat per line, cold, run (I/O incl.) {m['line_cold'] * us:9.1f} us")
     print(f"  ./deadbeat --warm per line, run            {m['line_warm'] * us:9.1f} us")
     print(f"  deadbeat_batch, independent, 2 threads     {1 / m['batch']:9.0f} solves/s"
@@ -191,7 +211,8 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
 def bench_exact(mode: str, tmp: Path, args, have_cc: bool) -> None:
     llc = mode == "LLC"
     k = K_LLC if llc else None
-    r_apex, r_target = run(60)
+    r_apex, r_target = run(400)
+    r_apex, r_target = r_apex[:60], r_target[:60]  # the run's first 60 steps
     print(f"\nexact, {mode} (medians of {args.repeats} interleaved runs)", flush=True)
     py = Deadbeat(mode, "exact").prepare()
     folder = build("exact", mode, tmp / f"exact_{mode}") if have_cc else None

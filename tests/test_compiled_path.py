@@ -47,15 +47,16 @@ def _requests(mode: str, n: int, seed: int):
 @pytest.mark.parametrize("mode", ["LSC", "TPSC", "free"])
 def test_the_c_drivers_cold_solve_gives_the_python_paths_answers(mode, monkeypatch):
     """With and without the C driver's cold solve first, every request gets the same status,
-    segment and control: to 1e-12 relative for Gauss-Newton (the same grid, starts and
-    iterations, in the same generated code), to 1e-8 for the free mode's least effort (the
-    generated sqpmethod against CasADi's nlpsol running the same algorithm)."""
+    segment and control: to 1e-9 relative for Gauss-Newton (the C path starts from the guide
+    map's point, the Python path from the grid: the same root, each stopped within a residual of
+    1e-12), to 1e-8 for the free mode's least effort (the generated sqpmethod against CasADi's
+    nlpsol running the same algorithm, from the same grid)."""
     reqs = _requests(mode, 12, 3)
     fast = Deadbeat(mode, "momentum_vs")
     answers = [fast.make_step(a, t, terrain=terr) for a, t, terr in reqs]
     monkeypatch.setattr(GaussNewtonSolver, "cold", lambda self, task: None)
     slow = Deadbeat(mode, "momentum_vs")
-    tol = 1e-8 if mode == "free" else 1e-12
+    tol = 1e-8 if mode == "free" else 1e-9
     for (a, t, terr), got in zip(reqs, answers, strict=True):
         ref = slow.make_step(a, t, terrain=terr)
         assert (got.status, got.segment) == (ref.status, ref.segment), (a, t, terr)

@@ -44,8 +44,9 @@ TOL = 1e-9
 STATIONARY = 1e-6
 #: stop when no control moved by more than this share of its range
 STEP_TOL = 1e-15
-#: or when the cost |r|^2 / 2 is below this: a residual of 1e-13, four decades inside TOL
-COST_TOL = 0.5 * 1e-13**2
+#: or when the cost |r|^2 / 2 is below this: a residual of 1e-12, three decades inside TOL (a
+#: picometre; from 1e-13 it saved one Jacobian in three on the cold momentum_vs solve)
+COST_TOL = 0.5 * 1e-12**2
 #: the exact problem's: a residual of 1e-11, what its RK8 integration resolves (``EXACT_STEPS``),
 #: a hundredth of TOL: the iterations after it only shuffle digits below the integration's
 #: error, at 80 us a Jacobian in C

@@ -774,7 +774,8 @@ CASADI_SYMBOL_EXPORT int DB_API(solve_rows)(const slipopt_db_setup* setup, const
    and the toe kept in [toe[0], toe[1]]: the Python controllers' cold solve of one foothold
    candidate (slipopt.control.solvers.GaussNewtonSolver.cold). Writes the solution z (DB_NZ;
    NaN without one), info as slipopt_db_solve_rows, and the outputs of the generated eval at z
-   into ev[0 .. DB_N_EV - 1], for the caller's own judge. Returns 0, or the flag of the
+   into ev[0 .. DB_N_EV - 1], for the caller's own judge: of the light eval (stationarity and
+   n_held NaN) when the status is ok, which needs no Jacobian. Returns 0, or the flag of the
    generated code. */
 CASADI_SYMBOL_EXPORT int DB_API(solve_one)(const double* p, const double* ulo, const double* uhi,
                                            const double* toe, long long consistent, double* z,
@@ -786,7 +787,7 @@ CASADI_SYMBOL_EXPORT int DB_API(solve_one)(const double* p, const double* ulo, c
   db_info(&r, info);
   m->arg[0] = z; m->arg[1] = p; m->arg[2] = ulo; m->arg[3] = uhi;
   for (int j = 0; j < DB_SZ_RES; ++j) m->res[j] = j < DB_N_EV ? ev[j] : NULL;
-  int flag = DB_EVAL(m->arg, m->res, m->iw, m->w, 0);
+  int flag = (r.status == SLIPOPT_DB_OK ? DB_EVAL_LIGHT : DB_EVAL)(m->arg, m->res, m->iw, m->w, 0);
   free(m);
   return flag;
 }
