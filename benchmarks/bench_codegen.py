@@ -32,7 +32,7 @@ import numpy as np
 from slipopt import Apex, Params
 from slipopt.codegen import compiled_function, generate
 from slipopt.control import Deadbeat, deadbeat_batch
-from slipopt.layouts import APEX
+from slipopt.layouts import APEX, CONTROL
 from slipopt.maps.functions import functions
 
 K_LLC = 500.0
@@ -71,9 +71,19 @@ def run(n: int, seed: int = 2, smooth: bool = True):
     return r[:, :3], r[:, 3:]
 
 
-def lines(apex, target, llc: bool) -> str:
-    return "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + (f" {K_LLC!r}" if llc else "") + "\n"
-                   for a, t in zip(apex, target, strict=True))
+def stiffness(model: str, apex, target) -> np.ndarray:
+    """LLC's fixed stiffness per row: the one LSC's answer uses on ``model`` (an LSC control is
+    an LLC control, so the target is within LLC's reach), ``K_LLC`` where LSC has none."""
+    b = deadbeat_batch("LSC", "momentum_vs" if model == "exact" else model, apex, target)
+    k = b.control[:, CONTROL.k_c].copy()
+    k[~b.ok] = K_LLC
+    return k
+
+
+def lines(apex, target, k=None) -> str:
+    ks = [None] * len(apex) if k is None else list(k)
+    return "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + (f" {kk!r}" if kk is not None else "") + "\n"
+                   for a, t, kk in zip(apex, target, ks, strict=True))
 
 
 def per_call(f, args, n: int) -> float:
@@ -114,16 +124,25 @@ def med(v) -> float:
     return float(np.median(v)) if len(v) else float("nan")
 
 
+def best(v) -> float:
+    """The fastest of the repeats' medians: the machine at its quiet speed (a shared virtual
+    machine here ran at half speed for seconds at a time)."""
+    return float(np.min(v)) if len(v) else float("nan")
+
+
 def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
     pr = Params()
     llc = mode == "LLC"
-    k = K_LLC if llc else None
     apex, target = problems(200)
     r_apex, r_target = run(400)
     w_apex, w_target = run(400, smooth=False)
     big_apex, big_target = problems(args.batch, seed=1)
     b_apex, b_target = run(args.batch)
-    print(f"\n{model}, {mode} (2-core machine; medians of {args.repeats} interleaved runs)", flush=True)
+    # LLC's stiffness per row (LSC's answer's): None for the other modes
+    ks = {name: stiffness(model, a, t) if llc else None for name, (a, t) in dict(
+        ind=(apex, target), run=(r_apex, r_target), walk=(w_apex, w_target), big=(big_apex, big_target),
+        b=(b_apex, b_target)).items()}
+    print(f"\n{model}, {mode} (2-core machine; medians of {args.repeats} interleaved runs, and the best run's)", flush=True)
     F = functions(model).apex_map
     C = compiled_function(F)
     u = [0.28, 1.0, 0.96, 450.0, 450.0 * (1.0 if model in ("geyer", "gravity", "momentum") else 1.1)]
@@ -134,10 +153,11 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
     bargs = tuple(ca.DM(v) for v in (big_apex.T, big_u, 0.0, pr.m, pr.l0, pr.g, pr.f_wind))
     nlp = Deadbeat(mode, model, solver="ipopt").prepare()
     gn = Deadbeat(mode, model, solver="gauss_newton")
-    deadbeat_batch(mode, model, big_apex[:10], big_target[:10], k=k)  # build outside the timing
+    deadbeat_batch(mode, model, big_apex[:10], big_target[:10],
+                   k=None if ks["big"] is None else ks["big"][:10])  # build outside the timing
     folder = build(model, mode, tmp / f"{model}_{mode}") if have_cc else None
-    ind_text, run_text = lines(apex, target, llc), lines(r_apex, r_target, llc)
-    walk_text = lines(w_apex, w_target, llc)
+    ind_text, run_text = lines(apex, target, ks["ind"]), lines(r_apex, r_target, ks["run"])
+    walk_text = lines(w_apex, w_target, ks["walk"])
     rows: dict[str, list[float]] = {k: [] for k in (
         "map_sym", "map_ext", "map_sym_n", "map_ext_n", "map_c", "db_nlp", "db_py", "db_c",
         "db_c_run", "db_c_warm", "db_c_walk", "db_c_walk_warm", "line_cold", "line_warm", "batch",
@@ -149,7 +169,8 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
         rows["map_sym_n"].append(per_call(Fm, bargs, 3) / n_map)
         rows["map_ext_n"].append(per_call(Cm, bargs, 3) / n_map)
         t_nlp, t_py = [], []
-        for a, t in zip(apex[:40], target[:40], strict=True):
+        for i, (a, t) in enumerate(zip(apex[:40], target[:40], strict=True)):
+            k = None if ks["ind"] is None else float(ks["ind"][i])
             for ctrl, times in ((nlp, t_nlp), (gn, t_py)):
                 t0 = time.perf_counter()
                 ctrl.make_step(Apex(*a), Apex(*t), k=k)
@@ -170,16 +191,17 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
             rows["line_cold"].append(per_line(folder, run_text, False, 25))
             rows["line_warm"].append(per_line(folder, run_text, True, 25))
         t0 = time.perf_counter()
-        b = deadbeat_batch(mode, model, big_apex, big_target, k=k)
+        b = deadbeat_batch(mode, model, big_apex, big_target, k=ks["big"])
         rows["batch"].append((time.perf_counter() - t0) / args.batch)
         t0 = time.perf_counter()
-        cold = deadbeat_batch(mode, model, b_apex, b_target, k=k)
+        cold = deadbeat_batch(mode, model, b_apex, b_target, k=ks["b"])
         rows["batch_run"].append((time.perf_counter() - t0) / args.batch)
         prev = np.vstack([np.full((1, 5), np.nan), cold.control[:-1]])
         t0 = time.perf_counter()
-        warm = deadbeat_batch(mode, model, b_apex, b_target, k=k, start=prev)
+        warm = deadbeat_batch(mode, model, b_apex, b_target, k=ks["b"], start=prev)
         rows["batch_warm"].append((time.perf_counter() - t0) / args.batch)
     m = {k: med(v) for k, v in rows.items()}
+    q = {k: best(v) for k, v in rows.items()}
     us = 1e6
     print(f"  apex map, symbolic Function, one call      {m['map_sym'] * us:9.3f} us")
     print(f"  apex map, compiled (casadi.external), one  {m['map_ext'] * us:9.3f} us"
@@ -191,37 +213,37 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
     print(f"  deadbeat, Python NLP (IPOPT)               {m['db_nlp'] * us:9.1f} us per solve")
     print(f"  deadbeat, Python controller (C driver)     {m['db_py'] * us:9.1f} us"
           f"   ({m['db_nlp'] / m['db_py']:.1f}x IPOPT)")
-    print(f"  deadbeat, standalone C, cold, independent  {m['db_c'] * us:9.1f} us"
+    print(f"  deadbeat, standalone C, cold, independent  {m['db_c'] * us:9.1f} us (best {q['db_c'] * us:.1f})"
           f"   ({m['db_py'] / m['db_c']:.0f}x the Python controller)")
-    print(f"  deadbeat, standalone C, cold, run          {m['db_c_run'] * us:9.1f} us")
-    print(f"  deadbeat, standalone C, warm, run          {m['db_c_warm'] * us:9.1f} us"
+    print(f"  deadbeat, standalone C, cold, run          {m['db_c_run'] * us:9.1f} us (best {q['db_c_run'] * us:.1f})")
+    print(f"  deadbeat, standalone C, warm, run          {m['db_c_warm'] * us:9.1f} us (best {q['db_c_warm'] * us:.1f})"
           f"   ({m['db_c_run'] / m['db_c_warm']:.2f}x cold; ok {int(ok.get('ok_warm', 0))}, "
           f"agrees with cold on {int(ok.get('warm_agrees', 0))} of {int(ok.get('problems', 0))})")
     print(f"  deadbeat, standalone C, cold / warm, walk  {m['db_c_walk'] * us:5.1f} / {m['db_c_walk_warm'] * us:.1f} us"
           "   (the random walk)")
-    print(f"  ./deadbeat per line, cold, run (I/O incl.) {m['line_cold'] * us:9.1f} us")
-    print(f"  ./deadbeat --warm per line, run            {m['line_warm'] * us:9.1f} us")
-    print(f"  deadbeat_batch, independent, 2 threads     {1 / m['batch']:9.0f} solves/s"
+    print(f"  ./deadbeat per line, cold, run (I/O incl.) {m['line_cold'] * us:9.1f} us (best {q['line_cold'] * us:.1f})")
+    print(f"  ./deadbeat --warm per line, run            {m['line_warm'] * us:9.1f} us (best {q['line_warm'] * us:.1f})")
+    print(f"  deadbeat_batch, independent, 2 threads     {1 / m['batch']:9.0f} solves/s (best {1 / q['batch']:.0f})"
           f"   (ok {b.counts()['ok']} of {len(b)})")
-    print(f"  deadbeat_batch, run, cold                  {1 / m['batch_run']:9.0f} solves/s")
-    print(f"  deadbeat_batch, run, warm (start=)         {1 / m['batch_warm']:9.0f} solves/s"
+    print(f"  deadbeat_batch, run, cold                  {1 / m['batch_run']:9.0f} solves/s (best {1 / q['batch_run']:.0f})")
+    print(f"  deadbeat_batch, run, warm (start=)         {1 / m['batch_warm']:9.0f} solves/s (best {1 / q['batch_warm']:.0f})"
           f"   (same statuses: {bool(np.array_equal(warm.status, cold.status))})", flush=True)
 
 
 def bench_exact(mode: str, tmp: Path, args, have_cc: bool) -> None:
-    llc = mode == "LLC"
-    k = K_LLC if llc else None
     r_apex, r_target = run(400)
     r_apex, r_target = r_apex[:60], r_target[:60]  # the run's first 60 steps
+    ks = stiffness("exact", r_apex, r_target) if mode == "LLC" else None
     print(f"\nexact, {mode} (medians of {args.repeats} interleaved runs)", flush=True)
     py = Deadbeat(mode, "exact").prepare()
     folder = build("exact", mode, tmp / f"exact_{mode}") if have_cc else None
-    text = lines(r_apex, r_target, llc)
+    text = lines(r_apex, r_target, ks)
     rows: dict[str, list[float]] = {k: [] for k in ("py", "c", "c_warm", "line")}
     s: dict = {}
     for _ in range(args.repeats):
         times = []
-        for a, t in zip(r_apex, r_target, strict=True):
+        for i, (a, t) in enumerate(zip(r_apex, r_target, strict=True)):
+            k = None if ks is None else float(ks[i])
             t0 = time.perf_counter()
             py.make_step(Apex(*a), Apex(*t), k=k)
             times.append(time.perf_counter() - t0)
@@ -232,12 +254,14 @@ def bench_exact(mode: str, tmp: Path, args, have_cc: bool) -> None:
             rows["c_warm"].append(s["deadbeat_warm_us"] * 1e-6)
             rows["line"].append(per_line(folder, text, False, 2))
     m = {k: med(v) for k, v in rows.items()}
+    q = {k: best(v) for k, v in rows.items()}
     us = 1e6
     print(f"  exact controller, Python make_step         {m['py'] * us:9.1f} us per solve")
-    print(f"  exact controller, standalone C, cold       {m['c'] * us:9.1f} us"
+    print(f"  exact controller, standalone C, cold       {m['c'] * us:9.1f} us (best {q['c'] * us:.1f})"
           f"   ({m['py'] / m['c']:.1f}x Python; ok {int(s.get('ok', 0))} of {int(s.get('problems', 0))})")
-    print(f"  exact controller, standalone C, warm       {m['c_warm'] * us:9.1f} us")
-    print(f"  ./deadbeat per line (I/O incl.)            {m['line'] * us:9.1f} us", flush=True)
+    print(f"  exact controller, standalone C, warm       {m['c_warm'] * us:9.1f} us (best {q['c_warm'] * us:.1f})")
+    print(f"  ./deadbeat per line (I/O incl.)            {m['line'] * us:9.1f} us (best {q['line'] * us:.1f})",
+          flush=True)
 
 
 def main():
@@ -247,7 +271,7 @@ def main():
     ap.add_argument("--momentum-modes", nargs="*", default=["LLC", "TPSC"],
                     help="further modes on momentum_vs")
     ap.add_argument("--exact-modes", nargs="*", default=["LLC", "LSC", "TPSC"])
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--batch", type=int, default=20000, help="problems per batch call")
     args = ap.parse_args()
     have_cc = shutil.which("gcc") is not None and shutil.which("make") is not None

@@ -8,6 +8,7 @@ one-answer-per-line rule with ``--warm``; ``deadbeat_batch(start=)`` gives the c
 the robot loop example reaches a scenario's targets on the exact simulator.
 """
 
+import select
 import shutil
 import subprocess
 import sys
@@ -207,3 +208,26 @@ def test_the_robot_loop_example_tracks_a_scenario(tmp_path):
     assert len(steps) == 8 and all(s[1] == "ok" for s in steps)
     errors = np.array([[float(v) for v in s[4:7]] for s in steps])
     assert np.max(np.abs(errors)) <= 1e-9
+
+
+@needs_cc
+def test_the_program_answers_a_line_before_the_next_is_written(lsc, tmp_path):
+    """The program writes its answers in bulk only while more input is waiting: a caller that
+    writes one line and waits for its answer (a robot's controller process) gets it at once."""
+    folder = tmp_path / "lsc"
+    shutil.copytree(lsc, folder)
+    subprocess.run(["make", "-s", "-C", str(folder), "deadbeat"], check=True, capture_output=True)
+    p = subprocess.Popen([str(folder / "deadbeat"), "--warm"], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True, bufsize=1)
+    try:
+        for line in ("0 1.2 3 1.7 1.3 2.5", "0 1.2 x 1.7 1.3 2.5", "1.7 1.3 2.5 3.4 1.3 2.5"):
+            assert p.stdin is not None and p.stdout is not None
+            p.stdin.write(line + "\n")
+            p.stdin.flush()
+            # the answer within 30 s, or the program is holding it back
+            assert select.select([p.stdout], [], [], 30)[0], f"no answer to {line!r}"
+            answer = p.stdout.readline().split()
+            assert len(answer) == 9 and answer[-1] in ("ok", "error")
+    finally:
+        p.kill()
+        p.wait()

@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..jit import RowKernel
 from ..layouts import APEX, CONTROL
 from ..model import Apex, Params, check_positive
 from .bounds import Bounds
@@ -105,11 +106,15 @@ def _controller(mode: str, model: str, params: Params, bounds: Bounds | dict[str
 
 
 @cache
-def _free_of(mode_name: str) -> ca.Function:
-    """``(u, p) -> z``: a mode's free controls of full controls (``Mode.free_of``)."""
-    mode = get_mode(mode_name)
-    u, p = CONTROL.sym("u"), DB_PARAM.sym("p")
-    return ca.Function(f"free_of_{mode_name}", [u, p], [mode.free_of(CONTROL.unpack(u), p)])
+def _free_of(mode_name: str) -> RowKernel:
+    """``(u, p) -> z``: a mode's free controls of full controls (``Mode.free_of``), compiled
+    over rows (a warm start per row of a batch)."""
+    def build() -> ca.Function:
+        mode = get_mode(mode_name)
+        u, p = CONTROL.sym("u"), DB_PARAM.sym("p")
+        return ca.Function(f"slipopt_free_of_{mode_name}", [u, p], [mode.free_of(CONTROL.unpack(u), p)],
+                           ["u", "p"], ["z"])
+    return RowKernel(f"slipopt_free_of_{mode_name}", ("free_of", mode_name), build)
 
 
 def _starts(ctrl: Deadbeat, start: Any, n: int, kk: np.ndarray) -> np.ndarray:
@@ -127,7 +132,7 @@ def _starts(ctrl: Deadbeat, start: Any, n: int, kk: np.ndarray) -> np.ndarray:
                        y_target=np.ones(n), vx_target=np.zeros(n), k=kk, y_ground=np.zeros(n),
                        m=np.full(n, pr.m), l0=np.full(n, pr.l0), g=np.full(n, pr.g),
                        f_wind=np.full(n, pr.f_wind), k_nom=np.full(n, ctrl.k_nom))
-    z = np.asarray(_free_of(ctrl.mode.name).map(n)(u.T, p.T)).T
+    (z,) = _free_of(ctrl.mode.name)(np.ascontiguousarray(u), p)
     return np.ascontiguousarray(z)
 
 

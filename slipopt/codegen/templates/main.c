@@ -10,9 +10,10 @@
    when that was ok (slipopt_db_solve_warm: a robot's steps, one after another), and is solved
    cold when that does not reach the target; a malformed line leaves the start as it was.
    Written by slipopt codegen; do not edit. */
-#define _POSIX_C_SOURCE 200809L /* getline */
+#define _POSIX_C_SOURCE 200809L /* getline, poll */
 #include <ctype.h>
 #include <math.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -37,6 +38,14 @@ static int parse(const char* s, double* v, const char** why) {
   }
   if (k > 0 && k < N_IN) { *why = "too few numbers"; return -1; }
   return k;
+}
+
+/* the answers so far go out now unless more input is already waiting: a program that writes
+   a line and waits for its answer gets it at once, and a file or a pipe full of lines is not
+   answered by one write per line */
+static void flush_unless_more(void) {
+  struct pollfd in = {0, POLLIN, 0};
+  if (poll(&in, 1, 0) != 1 || !(in.revents & POLLIN)) fflush(stdout);
 }
 
 int main(int argc, char** argv) {
@@ -68,7 +77,7 @@ int main(int argc, char** argv) {
       fprintf(stderr, "line %lld: error: %s (expected %d numbers: %s)\n", lineno, why, N_IN,
               "$in_fields");
       printf("nan nan nan nan nan nan nan nan error\n");
-      fflush(stdout);
+      flush_unless_more();
       bad = 1;
       continue;
     }
@@ -76,11 +85,11 @@ int main(int argc, char** argv) {
     slipopt_db_solve_warm(&setup, v, v + 3, k, warm && have_prev ? &prev : NULL, &r);
     prev = r;
     have_prev = 1;
-    for (int j = 0; j < 5; ++j) printf("%.17g ", r.u[j]);
-    for (int j = 0; j < 3; ++j) printf("%.17g ", r.apex[j]);
-    printf("%s\n", slipopt_db_status_name(r.status));
-    fflush(stdout);
+    printf("%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %s\n", r.u[0], r.u[1], r.u[2], r.u[3],
+           r.u[4], r.apex[0], r.apex[1], r.apex[2], slipopt_db_status_name(r.status));
+    flush_unless_more();
   }
+  fflush(stdout);
   free(line);
   return bad;
 }
