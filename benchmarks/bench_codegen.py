@@ -142,7 +142,8 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
     ks = {name: stiffness(model, a, t) if llc else None for name, (a, t) in dict(
         ind=(apex, target), run=(r_apex, r_target), walk=(w_apex, w_target), big=(big_apex, big_target),
         b=(b_apex, b_target)).items()}
-    print(f"\n{model}, {mode} (2-core machine; medians of {args.repeats} interleaved runs, and the best run's)", flush=True)
+    print(f"\n{model}, {mode} (2-core machine; medians of {args.repeats} interleaved runs, and the "
+          "best run's)", flush=True)
     F = functions(model).apex_map
     C = compiled_function(F)
     u = [0.28, 1.0, 0.96, 450.0, 450.0 * (1.0 if model in ("geyer", "gravity", "momentum") else 1.1)]
@@ -221,12 +222,16 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
           f"agrees with cold on {int(ok.get('warm_agrees', 0))} of {int(ok.get('problems', 0))})")
     print(f"  deadbeat, standalone C, cold / warm, walk  {m['db_c_walk'] * us:5.1f} / {m['db_c_walk_warm'] * us:.1f} us"
           "   (the random walk)")
-    print(f"  ./deadbeat per line, cold, run (I/O incl.) {m['line_cold'] * us:9.1f} us (best {q['line_cold'] * us:.1f})")
-    print(f"  ./deadbeat --warm per line, run            {m['line_warm'] * us:9.1f} us (best {q['line_warm'] * us:.1f})")
+    print(f"  ./deadbeat per line, cold, run (I/O incl.) {m['line_cold'] * us:9.1f} us"
+          f" (best {q['line_cold'] * us:.1f})")
+    print(f"  ./deadbeat --warm per line, run            {m['line_warm'] * us:9.1f} us"
+          f" (best {q['line_warm'] * us:.1f})")
     print(f"  deadbeat_batch, independent, 2 threads     {1 / m['batch']:9.0f} solves/s (best {1 / q['batch']:.0f})"
           f"   (ok {b.counts()['ok']} of {len(b)})")
-    print(f"  deadbeat_batch, run, cold                  {1 / m['batch_run']:9.0f} solves/s (best {1 / q['batch_run']:.0f})")
-    print(f"  deadbeat_batch, run, warm (start=)         {1 / m['batch_warm']:9.0f} solves/s (best {1 / q['batch_warm']:.0f})"
+    print(f"  deadbeat_batch, run, cold                  {1 / m['batch_run']:9.0f} solves/s"
+          f" (best {1 / q['batch_run']:.0f})")
+    print(f"  deadbeat_batch, run, warm (start=)         {1 / m['batch_warm']:9.0f} solves/s"
+          f" (best {1 / q['batch_warm']:.0f})"
           f"   (same statuses: {bool(np.array_equal(warm.status, cold.status))})", flush=True)
 
 
