@@ -82,7 +82,7 @@ def stiffness(model: str, apex, target) -> np.ndarray:
 
 def lines(apex, target, k=None) -> str:
     ks = [None] * len(apex) if k is None else list(k)
-    return "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + (f" {kk!r}" if kk is not None else "") + "\n"
+    return "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + (f" {kk:.17g}" if kk is not None else "") + "\n"
                    for a, t, kk in zip(apex, target, ks, strict=True))
 
 

@@ -20,6 +20,7 @@ What is written into the output folder:
 ``slipopt_step.c/h``       the exact simulator's step (``slipopt_db_simulate``; on ``exact`` the
                            check of every ok)
 ``main.c``                 ``./deadbeat [--warm]``: lines of numbers in, controls and statuses out
+``slipopt_lines.h``        a line's parsing and its answer's printing (``main.c``, ``bench.c``)
 ``apex_map_main.c``        ``./apex_map``: the map as a program (not for ``exact``)
 ``bench.c``                ``./bench``: medians per call of the solver cold and warm (and the map)
 ``Makefile``, ``README.md``  (``make lib``: ``libslipopt_db.a`` to embed)
@@ -58,7 +59,7 @@ __all__ = ["generate", "map_entries", "FILES", "MODES"]
 MODES = tuple(_MODES)
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: the files ``generate`` writes, apart from the generated C and headers
-FILES = ("main.c", "apex_map_main.c", "bench.c", "Makefile", "README.md")
+FILES = ("slipopt_lines.h", "main.c", "apex_map_main.c", "bench.c", "Makefile", "README.md")
 
 
 def _ours(path: Path) -> bool:

@@ -32,6 +32,7 @@ $$(GENERATED): %.o: %.c
 	$$(CC) $$(CFLAGS) $$(CASADI_CFLAGS) -c -o $$@ $$<
 
 main.o bench.o apex_map_main.o $$(DRIVERS): slipopt_deadbeat.h slipopt_db_config.h
+main.o bench.o: slipopt_lines.h
 $$(DRIVERS): slipopt_deadbeat.c $$(wildcard slipopt_guide*_config.h)
 
 clean:

@@ -11,34 +11,10 @@
    cold when that does not reach the target; a malformed line leaves the start as it was.
    Written by slipopt codegen; do not edit. */
 #define _POSIX_C_SOURCE 200809L /* getline, poll */
-#include <ctype.h>
-#include <math.h>
 #include <poll.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
-#include "slipopt_deadbeat.h"
-
-#define N_IN $n_in
-
-/* the numbers of one line: their count, 0 for a blank line, -1 (with why) if malformed */
-static int parse(const char* s, double* v, const char** why) {
-  int k = 0;
-  for (;;) {
-    while (isspace((unsigned char)*s)) ++s;
-    if (!*s) break;
-    if (k == N_IN) { *why = "too many numbers"; return -1; }
-    char* end;
-    double x = strtod(s, &end);
-    if (end == s || (*end && !isspace((unsigned char)*end))) { *why = "not a number"; return -1; }
-    if (!isfinite(x)) { *why = "not a finite number"; return -1; }
-    v[k++] = x;
-    s = end;
-  }
-  if (k > 0 && k < N_IN) { *why = "too few numbers"; return -1; }
-  return k;
-}
+#include "slipopt_lines.h"
 
 /* the answers so far go out now unless more input is already waiting: a program that writes
    a line and waits for its answer gets it at once, and a file or a pipe full of lines is not
@@ -71,8 +47,8 @@ int main(int argc, char** argv) {
     /* a NUL inside the line would end it for the parser: the line is malformed, not blank */
     int n = strlen(line) != (size_t)len ? (why = "a NUL byte in the line", -1) : parse(line, v, &why);
     if (n == 0) continue;
-    if (n > 0 && (v[1] <= 0 || v[4] <= 0)) { why = "the apex heights y and y_target must be above the ground (0)"; n = -1; }
-    if (n > 0 && N_IN == 7 && !((k = v[6]) > 0)) { why = "the stiffness k must be positive"; n = -1; }
+    if (n > 0 && invalid(v, &why)) n = -1;
+    if (n > 0 && N_IN == 7) k = v[N_IN - 1];
     if (n < 0) {
       fprintf(stderr, "line %lld: error: %s (expected %d numbers: %s)\n", lineno, why, N_IN,
               "$in_fields");
@@ -85,8 +61,9 @@ int main(int argc, char** argv) {
     slipopt_db_solve_warm(&setup, v, v + 3, k, warm && have_prev ? &prev : NULL, &r);
     prev = r;
     have_prev = 1;
-    printf("%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %s\n", r.u[0], r.u[1], r.u[2], r.u[3],
-           r.u[4], r.apex[0], r.apex[1], r.apex[2], slipopt_db_status_name(r.status));
+    char out[512];
+    answer(out, sizeof out, &r);
+    fputs(out, stdout);
     flush_unless_more();
   }
   fflush(stdout);
