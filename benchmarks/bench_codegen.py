@@ -1,7 +1,7 @@
 """Generated code, side by side in one run: the apex map (symbolic, compiled from Python, the
 standalone C loop); the deadbeat solve through the Python NLP (IPOPT), the Python controller, the
-standalone C solver cold and warm, the standalone program per line (its own parsing and
-printing included), ``deadbeat_batch`` cold and warm; and the exact-dynamics controller in C
+standalone C solver cold and warm, a line of the standalone program (its own parsing and
+printing included, timed by its ``bench``), ``deadbeat_batch`` cold and warm; and the exact-dynamics controller in C
 beside the Python one.
 
 Problems (seeded): ``independent``, 200 flat-ground steps (apex 1.1-1.3 m high at 2.5-3.5 m/s,
@@ -106,20 +106,6 @@ def c_bench(folder: Path, text: str, repeat: int) -> dict:
     return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
 
 
-def per_line(folder: Path, text: str, warm: bool, copies: int) -> float:
-    """Wall time per line of ``./deadbeat`` (``--warm``) on ``copies`` copies of ``text``, less
-    a one-line run's (the process start): parsing, solving and printing."""
-    args = [str(folder / "deadbeat")] + (["--warm"] if warm else [])
-    big, one = text * copies, text.splitlines(keepends=True)[0]
-
-    def wall(t: str) -> float:
-        t0 = time.perf_counter()
-        subprocess.run(args, input=t, capture_output=True, text=True)
-        return time.perf_counter() - t0
-
-    return (wall(big) - wall(one)) / (big.count("\n") - 1)
-
-
 def med(v) -> float:
     return float(np.median(v)) if len(v) else float("nan")
 
@@ -185,12 +171,12 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
             s = c_bench(folder, run_text, 50)
             rows["db_c_run"].append(s["deadbeat_solve_us"] * 1e-6)
             rows["db_c_warm"].append(s["deadbeat_warm_us"] * 1e-6)
-            ok = s
+            ok = dict(s)
             s = c_bench(folder, walk_text, 50)
             rows["db_c_walk"].append(s["deadbeat_solve_us"] * 1e-6)
             rows["db_c_walk_warm"].append(s["deadbeat_warm_us"] * 1e-6)
-            rows["line_cold"].append(per_line(folder, run_text, False, 25))
-            rows["line_warm"].append(per_line(folder, run_text, True, 25))
+            rows["line_cold"].append(ok["line_us"] * 1e-6)
+            rows["line_warm"].append(ok["line_warm_us"] * 1e-6)
         t0 = time.perf_counter()
         b = deadbeat_batch(mode, model, big_apex, big_target, k=ks["big"])
         rows["batch"].append((time.perf_counter() - t0) / args.batch)
@@ -222,9 +208,9 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
           f"agrees with cold on {int(ok.get('warm_agrees', 0))} of {int(ok.get('problems', 0))})")
     print(f"  deadbeat, standalone C, cold / warm, walk  {m['db_c_walk'] * us:5.1f} / {m['db_c_walk_warm'] * us:.1f} us"
           "   (the random walk)")
-    print(f"  ./deadbeat per line, cold, run (I/O incl.) {m['line_cold'] * us:9.1f} us"
+    print(f"  a line of ./deadbeat, run (parse, solve, print) {m['line_cold'] * us:5.1f} us"
           f" (best {q['line_cold'] * us:.1f})")
-    print(f"  ./deadbeat --warm per line, run            {m['line_warm'] * us:9.1f} us"
+    print(f"  a line of ./deadbeat --warm, run                {m['line_warm'] * us:5.1f} us"
           f" (best {q['line_warm'] * us:.1f})")
     print(f"  deadbeat_batch, independent, 2 threads     {1 / m['batch']:9.0f} solves/s (best {1 / q['batch']:.0f})"
           f"   (ok {b.counts()['ok']} of {len(b)})")
@@ -257,7 +243,7 @@ def bench_exact(mode: str, tmp: Path, args, have_cc: bool) -> None:
             s = c_bench(folder, text, 5)
             rows["c"].append(s["deadbeat_solve_us"] * 1e-6)
             rows["c_warm"].append(s["deadbeat_warm_us"] * 1e-6)
-            rows["line"].append(per_line(folder, text, False, 2))
+            rows["line"].append(s["line_us"] * 1e-6)
     m = {k: med(v) for k, v in rows.items()}
     q = {k: best(v) for k, v in rows.items()}
     us = 1e6
@@ -265,8 +251,8 @@ def bench_exact(mode: str, tmp: Path, args, have_cc: bool) -> None:
     print(f"  exact controller, standalone C, cold       {m['c'] * us:9.1f} us (best {q['c'] * us:.1f})"
           f"   ({m['py'] / m['c']:.1f}x Python; ok {int(s.get('ok', 0))} of {int(s.get('problems', 0))})")
     print(f"  exact controller, standalone C, warm       {m['c_warm'] * us:9.1f} us (best {q['c_warm'] * us:.1f})")
-    print(f"  ./deadbeat per line (I/O incl.)            {m['line'] * us:9.1f} us (best {q['line'] * us:.1f})",
-          flush=True)
+    print(f"  a line of ./deadbeat (parse, solve, print) {m['line'] * us:9.1f} us"
+          f" (best {q['line'] * us:.1f})", flush=True)
 
 
 def main():
@@ -275,7 +261,9 @@ def main():
     ap.add_argument("--modes", nargs="+", default=["LSC"], help="modes of every map")
     ap.add_argument("--momentum-modes", nargs="*", default=["LLC", "TPSC"],
                     help="further modes on momentum_vs")
-    ap.add_argument("--exact-modes", nargs="*", default=["LLC", "LSC", "TPSC"])
+    # LLC is left out by default: its problems here take LLC's stiffness from LSC's answers, whose
+    # leg is at l0, the edge of LLC's box where its exact problem stalls (docs/codegen.md)
+    ap.add_argument("--exact-modes", nargs="*", default=["LSC", "TPSC"])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--batch", type=int, default=20000, help="problems per batch call")
     args = ap.parse_args()
