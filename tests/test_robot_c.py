@@ -148,13 +148,16 @@ def test_batch_warm_start_gives_the_cold_answers():
 @pytest.fixture(scope="module")
 def exact_programs(tmp_path_factory):
     """The exact controller's program of every mode, the four built at once at -O1 (the same
-    IEEE arithmetic as -O2, in half the compile time of the 20,000-line problem)."""
+    IEEE arithmetic as -O2, in half the compile time of the 20,000-line problem), with every
+    warning an error."""
     if not HAVE_CC:
         pytest.skip("gcc and make are needed to build generated C")
     folders = {m: tmp_path_factory.mktemp(f"exact_{m}") for m in ("LLC", "LSC", "TPSC", "free")}
     for m, f in folders.items():
         generate("exact", m, f)
-    makes = [subprocess.Popen(["make", "-s", "-C", str(f), "deadbeat", "CFLAGS=-O1"],
+    # warning-free as the maps' are (slipopt's own C held to -Werror, CasADi's by CASADI_CFLAGS)
+    makes = [subprocess.Popen(["make", "-s", "-C", str(f), "deadbeat",
+                               "CFLAGS=-std=c99 -Wall -Wextra -pedantic -Werror -O1"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for f in folders.values()]
     assert all(p.wait(timeout=600) == 0 for p in makes)
     return {m: f / "deadbeat" for m, f in folders.items()}

@@ -23,10 +23,12 @@ deadbeat: main.o $$(SOLVER)
 ${apex_map_rule}bench: bench.o $bench_objs $$(SOLVER)
 	$$(CC) $$(CFLAGS) -o $$@ $$^ $$(LDLIBS)
 
-# CasADi's generated functions take (arg, res, iw, w, mem) whether they use them or not: their
-# unused parameters are CasADi's, not warnings about this code (kept apart from CFLAGS, so that
-# `make CFLAGS="-Wall -Wextra -Werror"` holds every other line to them)
-CASADI_CFLAGS = -Wno-unused-parameter
+# CasADi's generated functions take (arg, res, iw, w, mem) whether they use them or not, and in
+# the exact model's multiple-shooting code gcc cannot see that every scalar of a conditional is
+# set before its use: their unused parameters and maybe-uninitialised scalars are CasADi's, not
+# warnings about this code (kept apart from CFLAGS, so that `make CFLAGS="-Wall -Wextra -Werror"`
+# holds every other line to them)
+CASADI_CFLAGS = -Wno-unused-parameter -Wno-uninitialized
 
 $$(GENERATED): %.o: %.c
 	$$(CC) $$(CFLAGS) $$(CASADI_CFLAGS) -c -o $$@ $$<
