@@ -327,8 +327,9 @@ def _cmd_codegen(args) -> int:
         written = generate(args.model, args.mode, args.out, params, bounds)
     except OSError as e:
         raise _os_error(e, "write the generated code into") from None
-    what = ("the exact-dynamics controller" if args.model == "exact" else f"the {args.model} map and its")
-    print(f"wrote {len(written)} files into {args.out}: {what} {args.mode} deadbeat solver in C")
+    what = (f"the exact-dynamics {args.mode} deadbeat controller" if args.model == "exact"
+            else f"the {args.model} map and its {args.mode} deadbeat solver")
+    print(f"wrote {len(written)} files into {args.out}: {what} in C")
     print(f"build and run:  make -C {args.out} && echo '0 1.2 3 1.7 1.3 2.5"
           f"{' 500' if args.mode == 'LLC' else ''}' | {os.path.join(args.out, 'deadbeat')}")
     return 0
