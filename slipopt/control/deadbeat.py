@@ -652,13 +652,12 @@ class Deadbeat:
         assert self._guide is not None  # the exact controller always has its guide map
         if not starts and not self.mode.least_effort and self.solver in ("auto", "gauss_newton"):
             # the C driver's whole exact solve (slipopt_deadbeat.c, db_exact_stage): the guide's
-            # answer, then the same further starts as below, every ok flown by the exact
-            # simulator; what it does not reach is tried again here, with IPOPT after
+            # answer, then the same further starts as below, in the same order, every ok flown
+            # by the exact simulator; its answer stands, and one that is not ok goes on to IPOPT
+            # (_finish) as the sequence below would hand over its own
             first = self._gn_solver.cold(task)
             if first is not None:
-                if first.status == "ok":
-                    return first
-                iters += first.iterations
+                return first
         g = self._guide._solve_at(apex, target, k, c, None, fallback=False)
         z0 = _with_durations(g)
         if self.mode.least_effort or self.solver in ("ipopt", "sqpmethod"):
