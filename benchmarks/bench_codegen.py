@@ -106,6 +106,19 @@ def c_bench(folder: Path, text: str, repeat: int) -> dict:
     return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
 
 
+def step_times(ctrls, apex, target, ks) -> list[float]:
+    """The median time of ``make_step`` per controller over the problems (``ks``: LLC's
+    stiffness per row, or None), the controllers interleaved problem by problem."""
+    times: list[list[float]] = [[] for _ in ctrls]
+    for i, (a, t) in enumerate(zip(apex, target, strict=True)):
+        k = None if ks is None else float(ks[i])
+        for ctrl, ts in zip(ctrls, times, strict=True):
+            t0 = time.perf_counter()
+            ctrl.make_step(Apex(*a), Apex(*t), k=k)
+            ts.append(time.perf_counter() - t0)
+    return [med(ts) for ts in times]
+
+
 def med(v) -> float:
     return float(np.median(v)) if len(v) else float("nan")
 
@@ -155,15 +168,9 @@ def bench_map(model: str, mode: str, tmp: Path, args, have_cc: bool) -> None:
         rows["map_ext"].append(per_call(C, margs, 2000))
         rows["map_sym_n"].append(per_call(Fm, bargs, 3) / n_map)
         rows["map_ext_n"].append(per_call(Cm, bargs, 3) / n_map)
-        t_nlp, t_py = [], []
-        for i, (a, t) in enumerate(zip(apex[:40], target[:40], strict=True)):
-            k = None if ks["ind"] is None else float(ks["ind"][i])
-            for ctrl, times in ((nlp, t_nlp), (gn, t_py)):
-                t0 = time.perf_counter()
-                ctrl.make_step(Apex(*a), Apex(*t), k=k)
-                times.append(time.perf_counter() - t0)
-        rows["db_nlp"].append(med(t_nlp))
-        rows["db_py"].append(med(t_py))
+        t_nlp, t_py = step_times((nlp, gn), apex[:40], target[:40], ks["ind"])
+        rows["db_nlp"].append(t_nlp)
+        rows["db_py"].append(t_py)
         if folder is not None:
             s = c_bench(folder, ind_text, 50)
             rows["map_c"].append(s["apex_map_us"] * 1e-6)
@@ -232,13 +239,7 @@ def bench_exact(mode: str, tmp: Path, args, have_cc: bool) -> None:
     rows: dict[str, list[float]] = {k: [] for k in ("py", "c", "c_warm", "line")}
     s: dict = {}
     for _ in range(args.repeats):
-        times = []
-        for i, (a, t) in enumerate(zip(r_apex, r_target, strict=True)):
-            k = None if ks is None else float(ks[i])
-            t0 = time.perf_counter()
-            py.make_step(Apex(*a), Apex(*t), k=k)
-            times.append(time.perf_counter() - t0)
-        rows["py"].append(med(times))
+        rows["py"].append(step_times((py,), r_apex, r_target, ks)[0])
         if folder is not None:
             s = c_bench(folder, text, 5)
             rows["c"].append(s["deadbeat_solve_us"] * 1e-6)

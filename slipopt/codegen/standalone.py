@@ -43,7 +43,7 @@ import casadi as ca
 from ..control.bounds import Bounds
 from ..control.c_solver import GRID_ANGLES, GRID_SECOND, GuideParts, write_solver
 from ..control.deadbeat import Deadbeat
-from ..control.gauss_newton import Guide, gn_parts, solver_config
+from ..control.gauss_newton import Guide, gn_parts, least_effort_solver, solver_config
 from ..control.guides import guide_of
 from ..control.modes import DB_PARAM
 from ..control.modes import MODES as _MODES
@@ -186,7 +186,7 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     parts = gn_parts(problem, prefix)
     least_effort = ctrl.mode.least_effort
     if least_effort and not exact:  # the least effort: sqpmethod with qrqp, generated (libm only)
-        parts["nlp"] = ctrl.nlp.solve_function("sqpmethod", f"{prefix}_nlp")
+        parts["nlp"] = least_effort_solver(problem, prefix)
     cfg = solver_config(problem, params=params, bounds=bounds, k_nom=ctrl.k_nom)
     guide, guide_maps = _guides(mode, model, ctrl) if not options else (None, [])
     sources = write_solver(out, parts, cfg, "slipopt_db.c", guide=guide, simulator=True)

@@ -35,7 +35,7 @@ from .problem import Problem
 
 __all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "Guide", "TOL",
            "STATIONARY", "stationarity", "STEP_TOL", "COST_TOL", "EXACT_COST_TOL", "MAX_ITER", "ALPHAS",
-           "NO_DECREASE", "cost_tol"]
+           "NO_DECREASE", "cost_tol", "least_effort_solver"]
 
 #: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
 TOL = 1e-9
@@ -207,6 +207,12 @@ def gn_functions(problem: Problem, name: str):
     return gn_iterate(parts, name), parts["eval"], parts["cost"]
 
 
+def least_effort_solver(problem: Problem, name: str) -> ca.Function:
+    """The free mode's least effort on ``problem`` as one generated Function: ``sqpmethod`` with
+    ``qrqp`` (``NLP.solve_function``), libm only, for the C driver to finish a solve with."""
+    return NLP(problem, problem.consistent, name).solve_function("sqpmethod", f"{name}_nlp")
+
+
 def cost_tol(exact: bool) -> float:
     """Where Gauss-Newton stops on the cost: ``EXACT_COST_TOL`` on the exact problem, else
     ``COST_TOL``."""
@@ -246,7 +252,7 @@ class Guide:
         problem = self.build()
         fns = gn_parts(problem, self.name)
         if self.full and problem.mode.least_effort:
-            fns["nlp"] = NLP(problem, problem.consistent, self.name).solve_function("sqpmethod", f"{self.name}_nlp")
+            fns["nlp"] = least_effort_solver(problem, self.name)
         return GuideParts(self.name, fns, solver_config(problem),
                           None if self.guide is None else self.guide.parts())
 
@@ -284,7 +290,7 @@ class GaussNewton:
 
     def __init__(self, name: str, options: tuple, build, guide: Guide | None = None,
                  exact: bool = False):
-        self.name, self._build, self.guide = name, build, guide
+        self.name, self._build = name, build
         self.cost_tol = cost_tol(exact)
         self._funcs: tuple | None = None
         self._parts: dict | None = None
@@ -295,8 +301,7 @@ class GaussNewton:
             if self.problem.mode.least_effort and isinstance(self.problem.z, ca.SX):
                 # a map's free mode: the driver finishes with the least effort by the generated
                 # sqpmethod, as slipopt codegen's code does
-                nlp = NLP(self.problem, self.problem.consistent, name)
-                parts["nlp"] = nlp.solve_function("sqpmethod", f"{name}_nlp")
+                parts["nlp"] = least_effort_solver(self.problem, name)
             ev, co, evl = parts["eval"], parts["cost"], parts["eval_light"]
             sources = write_solver(folder, parts, solver_config(self.problem), f"{name}.c",
                                    rows_driver(ev) + rows_driver(co) + rows_driver(evl),
