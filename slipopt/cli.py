@@ -351,6 +351,12 @@ def _cmd_plan(args) -> int:
     start = parse_state("--start", args.start)
     goal = parse_state("--goal", args.goal)
     from .model import Params
+    from .planning.hoppers import hopper
+
+    try:
+        hopper(args.hopper)
+    except ValueError as e:
+        raise CommandError(f"--hopper: {e}") from None
 
     if args.wind is not None:
         try:
@@ -366,7 +372,7 @@ def _cmd_plan(args) -> int:
         _writable("the animation (--animate)", args.animate)
     actual = Terrain.load(args.terrain)
     sensed = Terrain.load(args.sensed) if args.sensed else actual
-    planner = Planner(sensed)
+    planner = Planner(sensed, hopper=args.hopper)
     order = planner.order(goal)
     out = _out_folder(args.out)  # made once the input is known to be good
     run = planner.run(order, start, actual, wind=args.wind or 0.0, open_loop=args.open_loop,
@@ -391,6 +397,12 @@ def _cmd_plan(args) -> int:
 
 
 # --- the command line ---------------------------------------------------------------------
+
+def _hoppers() -> list[str]:
+    from .planning.hoppers import HOPPERS
+
+    return sorted(HOPPERS)
+
 
 def _whole(low: int):
     """An argparse type: a whole number of at least ``low``."""
@@ -453,6 +465,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--start", required=True, help="start apex X,Y,VX [m, m, m/s]")
     p.add_argument("--goal", required=True, help="goal apex X,Y,VX [m, m, m/s]")
     p.add_argument("--sensed", help="the ground as the planner sees it (default: the actual)")
+    p.add_argument("--hopper", default="ball",
+                   help="the hopper whose policies plan and whose world runs (default ball; "
+                        "known: " + ", ".join(_hoppers()) + ")")
     p.add_argument("--wind", type=float, help="constant horizontal force on the body [N]")
     p.add_argument("--open-loop", action="store_true",
                    help="replay the controls planned for the ideal model instead of reacting")

@@ -208,6 +208,28 @@ def evaluate(f: ca.Function, **kwargs: Any) -> dict[str, Any]:
     return res
 
 
+#: batches up to this size are mapped at their own size; larger ones are padded to a power of
+#: two, and past ``_BUCKET_MAX`` to a multiple of it
+_BUCKET_MIN, _BUCKET_MAX = 64, 8192
+
+
+def _bucket(n: int) -> int:
+    if n <= _BUCKET_MIN:
+        return n
+    if n <= _BUCKET_MAX:
+        return 1 << (n - 1).bit_length()
+    return -(-n // _BUCKET_MAX) * _BUCKET_MAX
+
+
+def _pad(v: Any, n: int, m: int) -> Any:
+    """An input of ``evaluate_batch`` for ``n`` points padded to ``m`` by its last point (a
+    scalar, or anything whose last axis is not the points', is passed on as it is)."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0 or a.shape[-1] != n:
+        return v
+    return np.concatenate([a, np.repeat(a[..., -1:], m - n, axis=-1)], axis=-1)
+
+
 def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     """Evaluate ``f`` at ``n`` points at once through ``Function.map``.
 
@@ -215,6 +237,13 @@ def evaluate_batch(f: ca.Function, n: int, **kwargs) -> dict[str, np.ndarray]:
     length ``n`` (one column per point). Outputs have shape ``(n,)`` for scalars and
     ``(rows, n)`` otherwise.
     """
+    m = _bucket(n)
+    if m != n:
+        # one map per size bucket, not per n: building a map costs milliseconds, and callers
+        # such as the planner's graph ask for many different n (the padding repeats the last
+        # point and is cut off again)
+        padded = {k: _pad(v, n, m) for k, v in kwargs.items()}
+        return {k: v[..., :n] for k, v in evaluate_batch(f, m, **padded).items()}
     g, rows = _packed(f)
     if g is not None:
         fast = _flat_map(g, n)(kwargs)

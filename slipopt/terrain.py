@@ -144,6 +144,22 @@ class Terrain:
             return self
         return Terrain([Segment(s.x0 - dx, s.x1 - dx, s.height, s.foothold) for s in self.segments])
 
+    def merged(self) -> Terrain:
+        """The same ground with every run of contiguous segments of equal height and foothold
+        flag joined into one segment: what the ground *is*, however its file cuts it."""
+        return self._merged
+
+    @cached_property
+    def _merged(self) -> Terrain:
+        out: list[Segment] = []
+        for s in self.segments:
+            last = out[-1] if out else None
+            if last is not None and last.height == s.height and last.foothold == s.foothold:
+                out[-1] = Segment(last.x0, s.x1, s.height, s.foothold)
+            else:
+                out.append(s)
+        return self if len(out) == len(self.segments) else Terrain(out)
+
     # queries --------------------------------------------------------------------------------
     def segment_index(self, x: float) -> int | None:
         """Index of the segment with ``x0 <= x < x1``, or ``None`` beyond the ends."""

@@ -16,27 +16,19 @@ from slipopt.cli import parse_state
 from slipopt.layouts import APEX, BALL_CONTROL
 from slipopt.model import Params
 from slipopt.planning import ball
-from slipopt.planning.executor import BallWorld, run_reactive
+from slipopt.planning.ball_policies import BallFamilies, BallPolicies
+from slipopt.planning.ball_world import BallWorld
+from slipopt.planning.cells import cells_of
+from slipopt.planning.executor import run_reactive
 from slipopt.planning.geometry import Ground, raised
 from slipopt.planning.montecarlo import sample_starts, wilson
 from slipopt.planning.planner import Planner
-from slipopt.planning.policies import BallPolicies, Families, cells_of
 from slipopt.symbolic import evaluate, evaluate_batch
 from slipopt.terrain import QuadraticPath, Terrain
 
 GOAL = (10.6, 1.7, 0.0)
 START = (0.2, 2.2, 0.0)
 PR = dict(m=1.0, g=9.81, f_wind=0.0)
-
-
-@pytest.fixture(scope="module")
-def rough():
-    return Planner("rough")
-
-
-@pytest.fixture(scope="module")
-def rough_order(rough):
-    return rough.order(GOAL)
 
 
 @pytest.fixture(scope="module")
@@ -186,19 +178,19 @@ def test_domains_hold_exactly_the_states_that_land_on_their_cell(rough):
         landed = hit is not None and hit.face == "top" and hit.segment is not None and \
             world.virtual.segments[hit.segment].foothold
         for p in claimed.get(i, ()):
-            cell = pol.cells[int(pol.cell[p])]
+            cell = pol.cells[int(pol.cell_of[p])]
             assert landed, (X[i], pol.names[p])
             assert cell.x0 - 1e-9 <= hit.x <= cell.x1 + 1e-9
-            assert hit.segment == cell.segment
+            assert world.virtual.segments[hit.segment].height == cell.height + 1.0
             z = a["y"] - cell.height - 1.0
             assert pol.z_lo[p % pol.per_cell] - 1e-9 <= z <= pol.z_hi[p % pol.per_cell] + 1e-9
         if landed:
             seg = world.virtual.segments[hit.segment]
-            cell = [c for c in pol.cells if c.segment == hit.segment and
+            cell = [c for c in pol.cells if c.height + 1.0 == seg.height and
                     c.x0 + 1e-3 < hit.x < c.x1 - 1e-3]
             z = a["y"] - seg.height
             if cell and 0.21 < z < 2.99 and abs(a["vx"]) > 1e-3:
-                assert i in claimed and any(int(pol.cell[p]) == cell[0].index
+                assert i in claimed and any(int(pol.cell_of[p]) == cell[0].index
                                             for p in claimed[i]), X[i]
                 checked += 1
     assert checked > 100
@@ -212,8 +204,10 @@ def test_goal_sets_are_inner_approximations(rough):
     rng = np.random.default_rng(2)
     tested = 0
     for cell in rng.choice(len(pol.cells), 12, replace=False):
-        G, mask, _, _ = pol.goal_candidates(int(cell))
-        box = APEX.stack(x=rng.uniform(pol.cell_x0[cell] - 2.5, pol.cell_x1[cell] + 2.5, 4000),
+        cand = pol.goal_candidates(int(cell))
+        G, mask = cand.points, cand.mask
+        cl = pol.cells[int(cell)]
+        box = APEX.stack(x=rng.uniform(cl.x0 - 2.5, cl.x1 + 2.5, 4000),
                          y=rng.uniform(1.3, 5.0, 4000), vx=rng.uniform(-2.5, 2.5, 4000))
         m = pol.domain(box)
         for q in rng.choice(pol.per_cell, 6, replace=False):
@@ -226,8 +220,8 @@ def test_goal_sets_are_inner_approximations(rough):
             X0 = starts[rng.choice(len(starts), k, replace=False)]
             X1 = goals[rng.choice(len(goals), k)]
             ctl = pol.control(X0, X1, np.full(k, p))
-            assert ctl["ok"].all(), pol.names[p]
-            for x0, x1, u in zip(X0, X1, ctl["u"], strict=True):
+            assert ctl.ok.all(), pol.names[p]
+            for x0, x1, u in zip(X0, X1, ctl.u, strict=True):
                 f = world.stride(x0, u)
                 assert f.status == "ok", (pol.names[p], x0, x1, f.reason)
                 assert np.abs(f.apex - x1).max() < 1e-9
@@ -240,13 +234,13 @@ def test_bad_families_are_refused():
          "theta": [-1.5, 1.5], "level": [{"name": "a", "z": [0.2, 1]}],
          "kind": [{"name": "ff", "v_in": [0, 1], "v_out": [0, 1], "dx": [0, 0.5]}]}
     with pytest.raises(ValueError, match="k must be positive"):
-        Families.from_dict(d)
+        BallFamilies.from_dict(d)
     with pytest.raises(ValueError, match="unknown field"):
-        Families.from_dict(dict(d, k=[0.5, 2], colour=1))
+        BallFamilies.from_dict(dict(d, k=[0.5, 2], colour=1))
     with pytest.raises(ValueError, match="low <= high"):
-        Families.from_dict(dict(d, k=[2, 0.5]))
+        BallFamilies.from_dict(dict(d, k=[2, 0.5]))
     with pytest.raises(ValueError, match="planning"):
-        Families.load("no_such_families")
+        BallFamilies.load("no_such_families")
 
 
 # -- the prepares graph and the planner ----------------------------------------------------
@@ -259,9 +253,9 @@ def test_every_edge_has_a_witness(rough):
     m = pol.domain(g.witness)
     hits = set(zip(m.point.tolist(), m.policy.tolist(), strict=True))
     assert all((e, int(t)) in hits for e, t in enumerate(g.target))
-    fam = pol.families
-    assert (g.depth >= fam.min_depth - 1e-12).all()
-    assert (g.cost >= fam.cost_step).all()
+    st = pol.settings
+    assert (g.depth >= st.min_depth - 1e-12).all()
+    assert (g.cost >= st.cost_step).all()
 
 
 def test_the_order_is_a_valid_backchain(rough, rough_order):
@@ -400,8 +394,10 @@ def test_plan_command_json_and_figure(tmp_path):
               "0.02", "--out", str(tmp_path / "o"), "--json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
-    assert set(obj) == {"status", "reason", "apexes", "footholds", "policies", "steps",
-                        "plan_time_s", "mean_decision_time_s"}
+    assert set(obj) == {"status", "reason", "hopper", "apexes", "footholds", "policies",
+                        "controls", "fallbacks", "steps", "plan_time_s", "mean_decision_time_s"}
+    assert obj["hopper"] == "ball" and len(obj["controls"]) == obj["steps"]
+    assert set(obj["controls"][0]) == {"dx", "theta", "k"}
     assert obj["status"] == "reached" and obj["steps"] == len(obj["footholds"])
     assert len(obj["apexes"]) == obj["steps"] + 1 and set(obj["apexes"][0]) == {"x", "y", "vx"}
     assert abs(obj["apexes"][-1]["x"] - 10.6) <= 0.05

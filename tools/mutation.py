@@ -29,7 +29,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the fast tests every mutant runs against (docs/testing.md)
-FAST = ["tests/test_planning.py", "tests/test_flight.py",
+FAST = ["tests/test_planning.py", "tests/test_planning_core.py", "tests/test_flight.py",
         "tests/test_terrain.py", "tests/test_maps.py", "tests/test_neutral.py",
         "tests/test_exact.py", "tests/test_batch.py",
         "tests/test_accuracy.py", "tests/test_interfaces.py", "tests/test_cli.py",

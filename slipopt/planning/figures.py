@@ -17,7 +17,7 @@ from ..layouts import APEX
 from ..terrain import Terrain
 from .executor import Run
 from .graph import Order
-from .policies import BallPolicies
+from .protocols import PolicySet
 
 __all__ = ["run_figure", "coverage_figure", "animate_run", "cross_section"]
 
@@ -52,14 +52,14 @@ def _ground(ax, terrain: Terrain, l0: float, style="-", label="ground", fill=Tru
         ax.plot(xs, np.array(ys) + l0, ":", color="0.5", lw=0.8, label="virtual ground (+l0)")
 
 
-def cross_section(policies: BallPolicies, policy: int, vx: float, which: str = "domain",
+def cross_section(policies: PolicySet, policy: int, vx: float, which: str = "domain",
                   goal=None, nx: int = 90, ny: int = 60):
     """``(xs, ys, mask)``: the slice at apex speed ``vx`` of one policy's domain or goal set
     (``which``) over the positions and heights near its cell."""
-    cell = policies.cells[int(policies.cell[policy])]
-    fam, pr = policies.families, policies.params
+    cell = policies.cells[int(policies.cell_of[policy])]
+    box = policies.state_box()
     xs = np.linspace(cell.x0 - 3.0, cell.x1 + 3.0, nx)
-    ys = np.linspace(cell.height + pr.l0, cell.height + pr.l0 + fam.height_range[1] + 0.2, ny)
+    ys = np.linspace(cell.height + box.height[0] - 0.2, cell.height + box.height[1] + 0.2, ny)
     gx, gy = np.meshgrid(xs, ys)
     X = APEX.stack(x=gx.ravel(), y=gy.ravel(), vx=np.full(gx.size, vx))
     if which == "domain":
@@ -71,7 +71,7 @@ def cross_section(policies: BallPolicies, policy: int, vx: float, which: str = "
     return xs, ys, mask.reshape(gx.shape)
 
 
-def run_figure(path, policies: BallPolicies, order: Order, run: Run, actual: Terrain,
+def run_figure(path, policies: PolicySet, order: Order, run: Run, actual: Terrain,
                title: str = "", sections: bool = True) -> Path:
     """The run over the ground (Fig. 6.7): the actual ground (and the planner's, dashed, when
     it differs), the body's path, apexes and footholds, the goal, and at each apex the slice
@@ -122,16 +122,16 @@ def run_figure(path, policies: BallPolicies, order: Order, run: Run, actual: Ter
     return _save(fig, path, plt)
 
 
-def coverage_figure(path, policies: BallPolicies, order: Order, speeds=(-1.0, 0.0, 1.0),
+def coverage_figure(path, policies: PolicySet, order: Order, speeds=(-1.0, 0.0, 1.0),
                     n: int = 120) -> Path:
     """Global domain ``D_g`` (the union of the ordered policies' domains, Figs. 6.4, 6.5) and
     global goal coverage ``G_g = D_g & union of their goal sets`` (Fig. 6.6), as slices at
     the given apex speeds over the whole ground."""
     plt = _plt()
-    fam, pr = policies.families, policies.params
-    x0, x1 = policies.cell_x0.min(), policies.cell_x1.max()
-    y0 = policies.cell_h.min() + pr.l0
-    y1 = policies.cell_h.max() + pr.l0 + fam.height_range[1]
+    pr, box = policies.params, policies.state_box()
+    x0, x1 = box.x
+    y0 = min(c.height for c in policies.cells) + box.height[0] - 0.2
+    y1 = max(c.height for c in policies.cells) + box.height[1]
     xs, ys = np.linspace(x0, x1, 2 * n), np.linspace(y0, y1, n)
     gx, gy = np.meshgrid(xs, ys)
     ordered = np.zeros(policies.size, dtype=bool)
@@ -146,14 +146,16 @@ def coverage_figure(path, policies: BallPolicies, order: Order, speeds=(-1.0, 0.
         # goal coverage: in the domain and in the goal set of some ordered policy of a
         # cell within reach
         goal = np.zeros(len(X), dtype=bool)
-        for cell in range(len(policies.cells)):
-            near = np.abs(gx.ravel() - policies.cell_x0[cell]) < 2.5
+        for cell in policies.cells:
+            near = np.abs(gx.ravel() - cell.x0) < 2.5
             idx = np.flatnonzero(near & dom & ~goal)
-            if idx.size == 0:
+            ps = policies.policies_of(cell.index)
+            ps = ps[ordered[ps]]
+            if idx.size == 0 or ps.size == 0:
                 continue
-            mask = policies.goal_mask(X[idx], cell).mask
-            mask &= ordered[cell * policies.per_cell + np.arange(policies.per_cell)][None, :]
-            goal[idx[mask.any(axis=1)]] = True
+            # every point against every ordered policy of the cell, in one inclusion test
+            hit = policies.in_goal(np.repeat(X[idx], ps.size, axis=0), np.tile(ps, idx.size))
+            goal[idx[hit.reshape(idx.size, ps.size).any(axis=1)]] = True
         _ground(ax, policies.terrain, pr.l0)
         ax.contourf(xs, ys, dom.reshape(gx.shape).astype(float), levels=[0.5, 1.5],
                     colors=["tab:green"], alpha=0.35)
@@ -169,7 +171,7 @@ def coverage_figure(path, policies: BallPolicies, order: Order, speeds=(-1.0, 0.
     return _save(fig, path, plt)
 
 
-def animate_run(path, policies: BallPolicies, run: Run, actual: Terrain,
+def animate_run(path, policies: PolicySet, run: Run, actual: Terrain,
                 frames: int = 150, fps: int = 20) -> Path:
     """A GIF of the run (matplotlib's animation with Pillow): the body and its leg over the
     ground, the path so far, and the active policy's domain slice at each apex."""

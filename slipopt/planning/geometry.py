@@ -6,7 +6,11 @@ A path is a point moving as ``c0 + c1 t + c2 t^2`` in each coordinate (its coeff
 from ``flight.path_coefficients``). On a rising or falling path, the lowest point over a flat
 segment is where the path enters or leaves it, so a path from ``t = 0`` to ``t_end`` stays
 above the ground exactly when it is above both neighbours at every segment edge it crosses
-and above the segment it starts over. The margins here are those heights, in metres.
+and above the segment it starts over. The margins here are those heights, in metres; every
+edge a path sweeps is looked at, however many (a path is never dropped for being long).
+
+A ``Ground`` is made from the terrain's ``merged`` segments: an edge between two segments of
+one height is no edge.
 """
 
 from __future__ import annotations
@@ -15,19 +19,25 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..terrain import Terrain
+from ..terrain import Segment, Terrain
 
-__all__ = ["Ground", "EdgeMargin", "raised"]
-
-#: edges a path may cross: 16 edges of 0.25 m is 4 m, more than a hop of the policies
-_WINDOW = 16
-
+__all__ = ["Ground", "EdgeMargin", "raised", "span_shifted"]
 
 def raised(terrain: Terrain, lift: float) -> Terrain:
     """The virtual ground of section 6.2.1: every segment raised by ``lift`` [m] (``l0``)."""
-    from ..terrain import Segment
-
     return Terrain([Segment(s.x0, s.x1, s.height + lift, s.foothold) for s in terrain.segments])
+
+
+def span_shifted(terrain: Terrain, x0: float, x1: float, dh: float) -> Terrain:
+    """The terrain with the ground over ``[x0, x1)`` ``dh`` [m] higher: the world where one
+    cell's height is wrong in the map."""
+    out = []
+    for s in terrain.segments:
+        for a, b, d in ((s.x0, min(s.x1, x0), 0.0), (max(s.x0, x0), min(s.x1, x1), dh),
+                        (max(s.x0, x1), s.x1, 0.0)):
+            if a < b:
+                out.append(Segment(a, b, s.height + d, s.foothold))
+    return Terrain(out)
 
 
 class EdgeMargin(NamedTuple):
@@ -45,6 +55,7 @@ class Ground:
     ends, which is a bottomless hole)."""
 
     def __init__(self, terrain: Terrain):
+        terrain = terrain.merged()
         segs = terrain.segments
         self.terrain = terrain
         self._x0 = np.array([s.x0 for s in segs])
@@ -95,8 +106,10 @@ class Ground:
         cx, cy = np.atleast_2d(cx), np.atleast_2d(cy)
         t_end = np.broadcast_to(np.asarray(t_end, dtype=float), cx.shape[:1])
         n = cx.shape[0]
+        margin, side = np.full(n, np.inf), np.full(n, np.inf)
         if self.edges.size == 0 or n == 0:
-            return EdgeMargin(np.full(n, np.inf), np.full(n, np.inf))
+            return EdgeMargin(margin, side)
+        # the x-range each path sweeps: its ends and, with wind, where it turns
         x_start = cx[:, 0]
         x_stop = cx[:, 0] + t_end * (cx[:, 1] + t_end * cx[:, 2])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -105,37 +118,34 @@ class Ground:
         t_turn = np.where(turns, t_turn, 0.0)
         x_turn = np.where(turns, cx[:, 0] + t_turn * (cx[:, 1] + t_turn * cx[:, 2]), x_start)
         x_lo = np.minimum(np.minimum(x_start, x_stop), x_turn)
+        x_hi = np.maximum(np.maximum(x_start, x_stop), x_turn)
+        # every (path, edge) pair the path can meet, however many edges it sweeps
         first = np.searchsorted(self.edges, x_lo, side="left")
-        idx = first[:, None] + np.arange(_WINDOW)[None, :]
-        ok = idx < self.edges.size
-        idx = np.minimum(idx, self.edges.size - 1)
+        count = np.searchsorted(self.edges, x_hi, side="right") - first
+        path = np.repeat(np.arange(n), count)
+        if path.size == 0:
+            return EdgeMargin(margin, side)
+        idx = first[path] + np.arange(path.size) - np.repeat(np.cumsum(count) - count, count)
         e = self.edges[idx]
-        c0 = cx[:, :1] - e
-        c1 = np.broadcast_to(cx[:, 1:2], e.shape)
-        c2 = np.broadcast_to(cx[:, 2:3], e.shape)
-        margin = np.full(n, np.inf)
-        side = np.full(n, np.inf)
+        a0, a1, a2 = cx[path, 0] - e, cx[path, 1], cx[path, 2]
+        b0, b1, b2 = cy[path, 0], cy[path, 1], cy[path, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             if not cx[:, 2].any():  # no wind: x is linear in t, one crossing per edge
-                roots = [-c0 / c1]
+                roots = [-a0 / a1]
             else:
-                lin = np.abs(c2) < 1e-300
-                disc = c1 * c1 - 4 * c2 * c0
+                lin = np.abs(a2) < 1e-300
+                disc = a1 * a1 - 4 * a2 * a0
                 sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
-                roots = [np.where(lin, -c0 / c1, (-c1 - sq) / (2 * c2)),
-                         np.where(lin, np.nan, (-c1 + sq) / (2 * c2))]
+                roots = [np.where(lin, -a0 / a1, (-a1 - sq) / (2 * a2)),
+                         np.where(lin, np.nan, (-a1 + sq) / (2 * a2))]
         for t in roots:
-            hit = ok & (t > 0) & (t < t_end[:, None]) & np.isfinite(t)
-            y = cy[:, :1] + t * (cy[:, 1:2] + t * cy[:, 2:3])
+            hit = (t > 0) & (t < t_end[path]) & np.isfinite(t)
+            y = b0 + t * (b1 + t * b2)
             m = np.where(hit, y - self.top[idx], np.inf)
-            margin = np.minimum(margin, m.min(axis=1))
+            np.minimum.at(margin, path, m)
             if sideways:
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    slope = np.abs((cy[:, 1:2] + 2 * cy[:, 2:3] * t)
-                                   / (cx[:, 1:2] + 2 * cx[:, 2:3] * t))
+                    slope = np.abs((b1 + 2 * b2 * t) / (a1 + 2 * a2 * t))
                     h = np.where(hit, m / slope, np.inf)
-                side = np.minimum(side, np.where(np.isnan(h), np.inf, h).min(axis=1))
-        # a path longer than the window is refused rather than half checked
-        far = ok[:, -1] & (self.edges[idx[:, -1]] < np.maximum(np.maximum(x_start, x_stop),
-                                                                x_turn))
-        return EdgeMargin(np.where(far, -np.inf, margin), np.where(far, -np.inf, side))
+                np.minimum.at(side, path, np.where(np.isnan(h), np.inf, h))
+        return EdgeMargin(margin, side)

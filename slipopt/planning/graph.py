@@ -1,27 +1,28 @@
-"""The prepares graph (Definition 2) and the order-based planner of Table 6.2.
+"""The prepares graph (Definition 2) and the order-based planner of Table 6.2, for any
+hopper's ``PolicySet`` (``protocols``).
 
 ``PreparesGraph.build(policies)`` runs once per terrain: policy ``j`` can prepare policy ``i``
 when a goal point of ``j`` lies in the domain of ``i``; every edge keeps its witness, the
-candidate goal point (``PolicySet.goal_candidates``) deepest inside the domain of ``i``, and
-the cost of instantiating ``j`` with it.
+candidate goal point (``PolicySet.goal_candidates``) of least cost, and that cost.
 
 The cost (Table 6.2's ``CostFunction``), documented in ``docs/planning.md``::
 
-    C(j -> i) = cost.step + cost.depth * (1 - depth) + cost.liftoff * risk,
-    depth >= cost.min_depth
+    C(j -> i) = cost.step + cost.depth * (1 - depth) + extra,     depth >= cost.min_depth
+    depth = min(depth of the witness in i's domain, the candidate's own bound,
+                PolicySet.robustness of j aimed at it)
 
 charges one step for every policy run and penalises goal points near the edge of the next
-domain or reached by a risky ascent. ``depth`` in [0, 1] is the least of the witness's
-normalised margins inside the domain of ``i`` (``BallPolicies.domain``) and its ascent's
-clearance over walls (``climb``); ``risk`` in [0, 1] is how level the lift-off is with a
-neighbouring segment it lifts off over (``BallPolicies.goal_candidates``). Each edge keeps
-the candidate of least cost. Goal-independent, so it is computed with the graph.
+domain, or whose step ends near an edge when the world is not as the map says; ``extra`` is
+the hopper's own cost of the instance (``Candidates.cost``; the ball's lift-off risk).
+Goal-independent, so it is computed with the graph.
 
 ``plan(graph, goal)`` is Table 6.2: the policies whose goal sets hold the global goal get
 priority 0 and that goal; backchaining over the edges gives each other policy the priority
 ``C(j -> i) + P(i)`` of its best successor and that edge's witness as its goal. The FIFO of
 Table 6.2 is replaced by a priority queue, which settles each policy once with the same
-final priorities (all costs are positive).
+final priorities (all costs are positive). A goal is accepted only where the hopper can stay:
+in some policy's goal set, and in some policy's domain (from there it comes down on a
+foothold, clear of walls).
 """
 
 from __future__ import annotations
@@ -33,7 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layouts import APEX
-from .policies import PolicySet
+from ..model import Apex
+from .protocols import PolicySet, as_apex
 
 __all__ = ["PreparesGraph", "Order", "plan"]
 
@@ -56,31 +58,41 @@ class PreparesGraph:
     def build(cls, policies: PolicySet) -> PreparesGraph:
         """Try every candidate goal point of every cell's policies against every domain."""
         t0 = time.perf_counter()
-        fam = policies.families
-        per = policies.per_cell
+        st = policies.settings
         src, tgt, wit, dep, cst = [], [], [], [], []
         for cell in range(len(policies.cells)):
-            X, goal, climb, risk = policies.goal_candidates(cell)
-            useful = np.flatnonzero(goal.any(axis=1))
+            cand = policies.goal_candidates(cell)
+            useful = np.flatnonzero(cand.mask.any(axis=1))
             if useful.size == 0:
                 continue
-            X, goal, climb, risk = X[useful], goal[useful], climb[useful], risk[useful]
+            X, mask = cand.points[useful], cand.mask[useful]
+            cap, extra = cand.depth[useful], cand.cost[useful]
+            k = cand.policies.size
             m = policies.domain(X)
             # every (candidate, source policy of this cell, target policy) it links
-            pair, q = np.nonzero(goal[m.point])
-            s = cell * per + q
-            t = m.policy[pair]
-            d = np.minimum(m.depth[pair], climb[m.point[pair]])
+            pair, j = np.nonzero(mask[m.point])
+            pt = m.point[pair]
+            d = np.minimum(m.depth[pair], cap[pt, j])
             # a goal this close to an edge is not safe enough to be planned for
-            keep = d >= fam.min_depth
-            pair, s, t, d = pair[keep], s[keep], t[keep], d[keep]
-            c = fam.cost_step + fam.cost_depth * (1.0 - d) + fam.cost_liftoff * risk[m.point[pair]]
+            keep = d >= st.min_depth
+            pair, j, pt, d = pair[keep], j[keep], pt[keep], d[keep]
+            if pair.size == 0:
+                continue
+            # the hopper's robustness, once per (candidate, source) that is still in play
+            key, inv = np.unique(pt * k + j, return_inverse=True)
+            rob = policies.robustness(X[key // k], cand.policies[key % k])
+            d = np.minimum(d, rob[inv])
+            keep = st.min_depth <= d
+            pair, j, pt, d = pair[keep], j[keep], pt[keep], d[keep]
+            s = cand.policies[j]
+            t = m.policy[pair]
+            c = st.cost_step + st.cost_depth * (1.0 - d) + extra[pt, j]
             key = s.astype(np.int64) * policies.size + t
             order = np.lexsort((c, key))
-            first = order[np.r_[True, key[order][1:] != key[order][:-1]]]
+            first = order[np.r_[True, key[order][1:] != key[order][:-1]]] if key.size else order
             src.append(s[first])
             tgt.append(t[first])
-            wit.append(X[m.point[pair[first]]])
+            wit.append(X[pt[first]])
             dep.append(d[first])
             cst.append(c[first])
         if src:
@@ -131,28 +143,44 @@ class Order:
     def __len__(self) -> int:
         return int(self.policy.size)
 
+    def ranks(self, members: np.ndarray) -> np.ndarray:
+        """Positions in the order of the policies among ``members`` that it holds, first
+        first (the reactive executor's candidates, best first)."""
+        r = np.unique(self.rank[np.asarray(members, dtype=int)])
+        return r[r < self.policy.size]
+
     def choose(self, members: np.ndarray) -> int:
         """Position in the order of the first policy among ``members`` (-1 if none)."""
-        if members.size == 0:
-            return -1
-        r = int(self.rank[members].min())
-        return r if r < self.policy.size else -1
+        r = self.ranks(members)
+        return int(r[0]) if r.size else -1
+
+    @property
+    def goal_apex(self) -> Apex:
+        """The global goal as an ``Apex``."""
+        return Apex.from_array(self.global_goal)
 
 
 def plan(graph: PreparesGraph, goal) -> Order:
     """Table 6.2, the order-based policy priority planner, for the global goal apex ``goal``
-    (``x, y, vx``). ``ValueError`` when the goal is in no policy's goal set."""
+    (an ``Apex`` or ``x, y, vx``). ``ValueError`` naming why when the hopper cannot stay at
+    the goal (in no policy's goal set, or in no policy's domain)."""
     t0 = time.perf_counter()
     pol = graph.policies
-    goal = np.asarray(goal, dtype=float).reshape(APEX.size)
-    if not np.isfinite(goal).all():
-        raise ValueError(f"goal must be finite, got {goal.tolist()}")
+    goal = as_apex("goal", goal)
     n = pol.size
+    named = dict(zip(APEX.fields, goal.tolist(), strict=True))
     # FindGoalPolicies: every policy whose feasible goal set holds the goal
     hits = np.flatnonzero(pol.in_goal(np.repeat(goal[None, :], n, axis=0), np.arange(n)))
     if hits.size == 0:
-        raise ValueError(f"goal {dict(zip(APEX.fields, goal.tolist(), strict=True))} is in no policy's "
-                         f"feasible goal set: no policy can stop there")
+        raise ValueError(f"goal {named} is in no policy's feasible goal set: no policy can "
+                         f"stop there")
+    # and the hopper must be able to stay: some policy can act from the goal, coming down on
+    # a foothold clear of walls
+    if pol.domain(goal[None, :], depth=False).policy.size == 0:
+        raise ValueError(f"goal {named} is in no policy's domain: from there the hopper comes "
+                         f"down on no foothold (over a hole, past the terrain's ends or into a "
+                         f"wall), so it cannot stay there")
+    cost = graph.cost + pol.settings.cost_away * _away(pol, graph, goal)
     prio = np.full(n, np.inf)
     succ = np.full(n, -1)
     edge = np.full(n, -1)
@@ -172,7 +200,7 @@ def plan(graph: PreparesGraph, goal) -> Order:
         if es.size == 0:
             continue
         js = graph.source[es]
-        c = graph.cost[es] + p_i
+        c = cost[es] + p_i
         better = c < prio[js]
         for e, j, cj in zip(es[better], js[better], c[better], strict=True):
             if cj < prio[j]:
@@ -186,3 +214,34 @@ def plan(graph: PreparesGraph, goal) -> Order:
     rank[ranked] = np.arange(len(ranked))
     return Order(goal, ranked, prio[ranked], goals, succ[ranked], rank,
                  time.perf_counter() - t0)
+
+
+def _away(pol: PolicySet, graph: PreparesGraph, goal: np.ndarray) -> np.ndarray:
+    """How far [m] each edge's hop moves away from the goal: from the cell its source lands
+    on to the cell its target lands on, against the direction of the goal (0 for a hop
+    towards it, or from a cell the goal is over)."""
+    mid = np.array([0.5 * (c.x0 + c.x1) for c in pol.cells])[pol.cell_of]
+    a, b = mid[graph.source], mid[graph.target]
+    side = np.where(np.abs(goal[APEX.x] - a) > pol.settings.tolerance[0],
+                    np.sign(goal[APEX.x] - a), 0.0)
+    return np.maximum(0.0, -(b - a) * side)
+
+
+def shortest_strides(graph: PreparesGraph, order: Order) -> np.ndarray:
+    """``(size,)``: the fewest strides from each policy to the global goal along the prepares
+    graph's edges (1 for a goal policy, which steps to the goal; -1 where there is no path),
+    by breadth-first search back from the goal policies of ``order``."""
+    n = graph.policies.size
+    out = np.full(n, -1)
+    goal = order.policy[order.successor < 0]
+    out[goal] = 1
+    by_target = np.argsort(graph.target, kind="stable")
+    starts = np.searchsorted(graph.target[by_target], np.arange(n + 1))
+    frontier, level = goal, 1
+    while frontier.size:
+        level += 1
+        es = np.concatenate([by_target[starts[i]:starts[i + 1]] for i in frontier])
+        src = np.unique(graph.source[es]) if es.size else es
+        frontier = src[out[src] < 0]
+        out[frontier] = level
+    return out

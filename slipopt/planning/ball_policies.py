@@ -1,24 +1,20 @@
-"""Single-step policies (sections 6.1, 6.2.2): for every ground cell, one policy per kind
-(ff, bb, fb, bf, fs, bs) and energy level, with its domain (eq. 6.1), its feasible goal set
-(eq. 6.2) and its deadbeat controller.
+"""The ball hopper's single-step policies (sections 6.1, 6.2.2): for every ground cell, one
+policy per kind (ff, bb, fb, bf, fs, bs) and energy level, with its domain (eq. 6.1), its
+feasible goal set (eq. 6.2) and its deadbeat controller; the planning core's ``PolicySet``.
 
-``PolicySet`` is the interface the graph, the planner and the executor use; it is vectorised
-over apex states ``X (n, 3)`` in the ``APEX`` layout. ``BallPolicies`` implements it for the
-ball hopper: every inclusion test is analytic (the thesis's domain bounds, section 6.2.1,
-and the goal set's gain condition, ``ball.goal_gain``) plus an exact check of the flight
-against the ground (``geometry.Ground``), so a state claimed in a set truly is in it.
+Every inclusion test is analytic (the thesis's domain bounds, section 6.2.1, and the goal
+set's gain condition, ``ball.goal_gain``) plus an exact check of the flight against the ground
+(``geometry.Ground``), so a state claimed in a set truly is in it. Vectorised over apex states
+``X (n, 3)`` in the ``APEX`` layout.
 
-The families (levels, kinds, control limits, the planner's cost) are data:
-``problems/planning/ball_hopper.toml``.
+The families (levels, kinds, control limits, candidates, robustness) are data:
+``problems/planning/ball_hopper.toml``, beside the planner's own settings.
 """
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
-from itertools import pairwise
-from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -28,10 +24,12 @@ from ..model import Params, check_fields, check_finite, check_positive, read_tom
 from ..symbolic import evaluate_batch
 from ..terrain import Terrain
 from . import ball
-from .geometry import Ground, raised
+from .cells import cells_of
+from .geometry import Ground, raised, span_shifted
+from .protocols import Candidates, Controls, Membership, StateBox
+from .settings import PLANNER_TABLES, PlannerSettings
 
-__all__ = ["Level", "Kind", "GoalMask", "DepthScale", "Families", "Cell", "cells_of", "PolicySet", "BallPolicies",
-           "Membership"]
+__all__ = ["Level", "Kind", "BallFamilies", "BallPolicies", "GoalMask"]
 
 #: how far past a bound an inclusion still counts [m, m/s]: floating-point rounding of an
 #: exact deadbeat step, far below any disturbance the executor is tested with
@@ -66,27 +64,27 @@ class Kind:
     dx: tuple[float, float]
 
 
-class GoalMask(NamedTuple):
-    """Goal-set membership of states for one cell's policies (``BallPolicies.goal_mask``)."""
+@dataclass(frozen=True)
+class GoalMask:
+    """Goal-set membership of states for one cell's policies (``BallPolicies.goal_mask``):
+    ``mask (n, per_cell)``; and about the ascent to each state, ``climb (n,)`` in [0, 1] (its
+    least clearance over walls, in depth units) and ``risk (n,)`` in [0, 1] (how level the
+    lift-off is with a neighbouring cell it lifts off over)."""
 
-    mask: np.ndarray    # (n, per_cell) bool
-    climb: np.ndarray   # (n,) in [0, 1]
-    risk: np.ndarray    # (n,) in [0, 1]
+    mask: np.ndarray
+    climb: np.ndarray
+    risk: np.ndarray
 
 
-class DepthScale(NamedTuple):
-    """The distances [m, m, m/s, m] that count as one unit of depth (``[depth]`` of a
-    planning file): along the ground, in apex height, in apex speed, and of clearance."""
-
-    x: float
-    height: float
-    speed: float
-    clearance: float
+#: the ball's own top-level fields of a planning file (the rest are ``PLANNER_TABLES``)
+_FIELDS = ("cell_length", "height_range", "h_min", "k", "theta", "level", "kind", "candidates",
+           "robust")
 
 
 @dataclass(frozen=True)
-class Families:
-    """The policy families of one hopper (``problems/planning/*.toml``); fields as there."""
+class BallFamilies:
+    """The ball hopper's policy families (``problems/planning/ball_hopper.toml``); fields as
+    there. ``settings`` are the planner's own tables of the same file."""
 
     cell_length: float
     height_range: tuple[float, float]
@@ -95,19 +93,15 @@ class Families:
     theta: tuple[float, float]
     levels: tuple[Level, ...]
     kinds: tuple[Kind, ...]
-    cost_step: float
-    cost_depth: float
-    min_depth: float
-    cost_liftoff: float
-    depth_scale: DepthScale
     liftoff: int
     heights: tuple[float, ...]
     speeds: tuple[float, ...]
-    tolerance: tuple[float, float, float]
-    max_steps: int
+    cost_liftoff: float
+    ground_error: float
+    settings: PlannerSettings
 
     @classmethod
-    def load(cls, spec: str | os.PathLike[str] = "ball_hopper") -> Families:
+    def load(cls, spec: str | os.PathLike[str] = "ball_hopper") -> BallFamilies:
         """From a file path or the name of a shipped file (``problems/planning/``)."""
         from ..resources import resolve
 
@@ -119,9 +113,8 @@ class Families:
             raise ValueError(f"planning file {str(path)!r}: {e}") from None
 
     @classmethod
-    def from_dict(cls, d: dict) -> Families:
-        check_fields("planning", d, ("cell_length", "height_range", "h_min", "k", "theta", "level",
-                                     "kind", "cost", "depth", "candidates", "run"),
+    def from_dict(cls, d: dict) -> BallFamilies:
+        check_fields("planning", d, _FIELDS + PLANNER_TABLES,
                      ("cell_length", "height_range", "h_min", "k", "theta", "level", "kind"))
         levels = tuple(Level(str(v["name"]), _pair(f"level {v['name']} z", v["z"]))
                        for v in d["level"])
@@ -131,115 +124,44 @@ class Families:
         k = _pair("k", d["k"])
         if k[0] <= 0:
             raise ValueError(f"k must be positive (the goal set's corner test needs it), got {k}")
-        cost = check_fields("cost", d.get("cost", {}), ("step", "depth", "min_depth", "liftoff"))
-        scale = check_fields("depth", d.get("depth", {}), ("x", "height", "speed", "clearance"))
         cand = check_fields("candidates", d.get("candidates", {}), ("liftoff", "height", "speed"))
-        run = check_fields("run", d.get("run", {}), ("tolerance", "max_steps"))
-        tol = tuple(check_positive("run tolerance", t) for t in run.get("tolerance",
-                                                                         [0.05, 0.05, 0.05]))
-        if len(tol) != 3:
-            raise ValueError(f"run tolerance must be [x, y, vx], got {run['tolerance']!r}")
-        n_lift = int(cand.get("liftoff", 9))
-        if n_lift < 2:
-            raise ValueError(f"candidates liftoff must be at least 2, got {n_lift}")
+        robust = check_fields("robust", d.get("robust", {}), ("liftoff", "ground"))
+        n_lift = cand.get("liftoff", 9)
+        if not isinstance(n_lift, int) or isinstance(n_lift, bool) or n_lift < 2:
+            raise ValueError(f"candidates liftoff must be a whole number of at least 2, got "
+                             f"{n_lift!r}")
+        ground = check_finite("robust ground", robust.get("ground", 0.0))
+        if ground < 0:
+            raise ValueError(f"robust ground must be at least 0 m, got {ground}")
         return cls(
             cell_length=check_positive("cell_length", d["cell_length"]),
             height_range=_pair("height_range", d["height_range"]),
             h_min=check_positive("h_min", d["h_min"]), k=k, theta=_pair("theta", d["theta"]),
-            levels=levels, kinds=kinds,
-            cost_step=check_positive("cost step", cost.get("step", 1.0)),
-            cost_depth=check_finite("cost depth", cost.get("depth", 2.0)),
-            min_depth=check_finite("cost min_depth", cost.get("min_depth", 0.0)),
-            cost_liftoff=check_finite("cost liftoff", cost.get("liftoff", 0.0)),
-            depth_scale=DepthScale(*(check_positive(f"depth {k}", scale.get(k, v)) for k, v in
-                                     (("x", 0.05), ("height", 0.1), ("speed", 0.25),
-                                      ("clearance", 0.1)))),
-            liftoff=n_lift,
+            levels=levels, kinds=kinds, liftoff=n_lift,
             heights=tuple(check_positive("candidate height", h)
                           for h in cand.get("height", [0.5, 1.0, 1.5, 2.0, 2.5])),
             speeds=tuple(check_finite("candidate speed", v)
                          for v in cand.get("speed", [-1.5, -0.5, 0.0, 0.5, 1.5])),
-            tolerance=tol, max_steps=int(run.get("max_steps", 200)))
-
-
-@dataclass(frozen=True)
-class Cell:
-    """A ground cell ``R_g``: ``[x0, x1)`` at ``height`` [m], inside terrain segment
-    ``segment``."""
-
-    index: int
-    x0: float
-    x1: float
-    height: float
-    segment: int
-
-
-def cells_of(terrain: Terrain, length: float) -> tuple[Cell, ...]:
-    """The terrain's footholds cut into cells of about ``length`` [m] (section 6.2.2): each
-    foothold segment into ``round(len / length)`` equal cells (at least one)."""
-    out: list[Cell] = []
-    for j, s in enumerate(terrain.segments):
-        if not s.foothold:
-            continue
-        if not (math.isfinite(s.x0) and math.isfinite(s.x1)):
-            raise ValueError(f"terrain segment {j} is endless ([{s.x0}, {s.x1})): the planner "
-                             f"needs a terrain with finite ends")
-        n = max(1, round((s.x1 - s.x0) / length))
-        edges = np.linspace(s.x0, s.x1, n + 1)
-        out += [Cell(len(out) + i, float(a), float(b), s.height, j)
-                for i, (a, b) in enumerate(pairwise(edges))]
-    if not out:
-        raise ValueError("terrain has no foothold to plan on")
-    return tuple(out)
-
-
-@dataclass(frozen=True)
-class Membership:
-    """Which policies' domains hold which states: parallel arrays ``point`` (row of ``X``),
-    ``policy`` and ``depth`` (in [0, 1], how deep inside, see ``BallPolicies.depth``)."""
-
-    point: np.ndarray
-    policy: np.ndarray
-    depth: np.ndarray
-
-
-class PolicySet(Protocol):
-    """What the graph, the planner and the executors need of a hopper's policies; the ball
-    hopper's ``BallPolicies`` is one, a SLIP hopper's policies will be another.
-
-    ``families`` carries the cost weights and the run's tolerance; policy ``p`` belongs to
-    cell ``p // per_cell`` of ``cells``; ``names[p]`` is its label; ``terrain`` and ``params``
-    are the planner's model (the open loop plans in it).
-    """
-
-    size: int
-    names: list[str]
-    per_cell: int
-    cells: tuple
-    families: Families
-    terrain: Terrain
-    params: Params
-
-    def domain(self, X: np.ndarray, depth: bool = True) -> Membership: ...
-
-    def goal_candidates(self, cell: int) -> tuple[np.ndarray, ...]: ...
-
-    def in_goal(self, X: np.ndarray, policy: np.ndarray) -> np.ndarray: ...
-
-    def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> dict: ...
+            cost_liftoff=check_finite("robust liftoff", robust.get("liftoff", 0.0)),
+            ground_error=ground, settings=PlannerSettings.from_dict(d))
 
 
 class BallPolicies:
-    """The ball hopper's policies on one terrain (the planner's, i.e. the sensed one).
+    """The ball hopper's policies on one terrain (the planner's, i.e. the sensed one): a
+    ``PolicySet``.
 
-    Policy ``p`` lands on cell ``cell[p]`` with kind ``kind[p]`` and level ``level[p]``;
-    ``p = (cell * n_kinds + kind) * n_levels + level``.
+    Policy ``p`` lands on cell ``cell_of[p]`` with kind ``kind[p]`` and level ``level[p]``;
+    ``p = (cell * n_kinds + kind) * n_levels + level``, ``per_cell`` of them per cell.
     """
 
-    def __init__(self, terrain: Terrain, families: Families | None = None,
+    control_layout = BALL_CONTROL
+
+    def __init__(self, terrain: Terrain | str, families: BallFamilies | str | None = None,
                  params: Params | None = None):
         self.terrain = Terrain.load(terrain)
-        self.families = fam = families or Families.load()
+        self.families = fam = (families if isinstance(families, BallFamilies)
+                               else BallFamilies.load(families or "ball_hopper"))
+        self.settings = fam.settings
         self.params = params or Params()
         self.cells = cells_of(self.terrain, fam.cell_length)
         self.ground = Ground(raised(self.terrain, self.params.l0))
@@ -247,13 +169,13 @@ class BallPolicies:
         self.per_cell = nk * nl
         c, k, lv = np.meshgrid(np.arange(len(self.cells)), np.arange(nk), np.arange(nl),
                                indexing="ij")
-        self.cell, self.kind, self.level = c.ravel(), k.ravel(), lv.ravel()
-        self.size = self.cell.size
+        self.cell_of, self.kind, self.level = c.ravel(), k.ravel(), lv.ravel()
+        self.size = self.cell_of.size
         self.names = [f"{fam.kinds[k].name}/{fam.levels[lv].name}@{c}"
-                      for c, k, lv in zip(self.cell, self.kind, self.level, strict=True)]
-        self.cell_x0 = np.array([c.x0 for c in self.cells])
-        self.cell_x1 = np.array([c.x1 for c in self.cells])
-        self.cell_h = np.array([c.height for c in self.cells])
+                      for c, k, lv in zip(self.cell_of, self.kind, self.level, strict=True)]
+        self._x0 = np.array([c.x0 for c in self.cells])
+        self._x1 = np.array([c.x1 for c in self.cells])
+        self._h = np.array([c.height for c in self.cells])
         # per (kind, level) of a cell: domain ranges, and the touchdown-velocity box of eq. 6.2
         z = np.array([lv.z for lv in fam.levels])
         self.z_lo = np.maximum(z[:, 0], fam.h_min)[None, :].repeat(nk, 0).ravel()
@@ -264,9 +186,9 @@ class BallPolicies:
         self.v_out = rep([kd.v_out for kd in kinds])
         self.dx = rep([kd.dx for kd in kinds])
         self._box = self._touchdown_box()
-        # per terrain segment, for _cell_at: its first cell, height, start, cell width and
-        # number of cells (-1 and 1 where it has none)
-        segs = self.terrain.segments
+        # per merged terrain segment, for _cell_at: its first cell, height, start, cell width
+        # and number of cells (-1 and 1 where it has none)
+        segs = self.terrain.merged().segments
         first = np.full(len(segs), -1)
         count = np.zeros(len(segs), dtype=int)
         for cl in reversed(self.cells):
@@ -277,7 +199,23 @@ class BallPolicies:
             self._seg_table = np.column_stack([
                 first, [sg.height for sg in segs], [sg.x0 for sg in segs],
                 np.array([sg.x1 - sg.x0 for sg in segs]) / count, count])
-        self._heights = np.unique(self.cell_h)
+        self._heights = np.unique(self._h)
+
+    def policies_of(self, cell: int) -> np.ndarray:
+        return np.arange(cell * self.per_cell, (cell + 1) * self.per_cell)
+
+    def state_box(self) -> StateBox:
+        fam = self.families
+        v = np.array([k.v_in for k in fam.kinds])
+        return StateBox((float(self._x0.min()), float(self._x1.max())),
+                        (self.params.l0 + max(fam.height_range[0], fam.h_min),
+                         self.params.l0 + fam.height_range[1]),
+                        (float(v[:, 0].min()), float(v[:, 1].max())))
+
+    def model_world(self):
+        from .ball_world import BallWorld
+
+        return BallWorld(self.terrain, self.params)
 
     # -- the model's formulas, vectorised ----------------------------------------------------
     def _pr(self):
@@ -307,7 +245,6 @@ class BallPolicies:
                             r_td=0.0, y_ground=0.0, **self._pr())
         a, b = td["vx_td"].reshape(-1, 4), td["vy_td"].reshape(-1, 4)
         return np.column_stack([a.min(axis=1), a.max(axis=1), b.min(axis=1), b.max(axis=1)])
-
     # -- eq. 6.1: domains --------------------------------------------------------------------
     def domain(self, X: np.ndarray, depth: bool = True) -> Membership:
         """Every (state, policy) with the state in the policy's domain (eq. 6.1 with the
@@ -349,8 +286,8 @@ class BallPolicies:
         if not depth:
             return Membership(pt[r], cell[r] * self.per_cell + q, np.zeros(r.size))
         clear, side = clear[keep], side[keep]
-        sx, sz, sv, sc = self.families.depth_scale
-        x0, x1 = self.cell_x0[cell], self.cell_x1[cell]
+        sx, sz, sv, sc = self.settings.depth_scale
+        x0, x1 = self._x0[cell], self._x1[cell]
         mx = np.minimum(x_td - x0, x1 - x_td) / sx
         mc = np.minimum(clear / sc, side / sx)
         # the margins of the cell's policies: their levels and speeds
@@ -400,18 +337,19 @@ class BallPolicies:
 
         * ``climb``: its least height above the walls it passes, over the depth scale
           ``clearance`` (1 from that many metres up);
-        * ``risk``: when the ball lifts off over another segment than the one it landed on,
-          ``1 - (its height above that segment's virtual ground) / clearance`` (0 from
-          that high up, and 0 over its own segment): a lift-off level with a
-          neighbour crashes if the neighbour is a little higher than the map says.
+        * ``risk``: when the ball lifts off over another cell than the one it landed on,
+          ``1 - (its height above that cell's virtual ground) / clearance`` (0 from that
+          high up, and 0 over its own cell): a lift-off level with a neighbour crashes if
+          the neighbour is a little higher than the map says, even where the map gives both
+          one height.
         """
         n = len(X)
         out = np.zeros((n, self.per_cell), dtype=bool)
         climb, risk = np.zeros(n), np.ones(n)
         if n == 0:
             return GoalMask(out, climb, risk)
-        fam, pr = self.families, self.params
-        h = self.cell_h[cell]
+        fam, pr, ds = self.families, self.params, self.settings.depth_scale
+        h = self._h[cell]
         c = APEX.columns(X)
         # per point: the lift-off that rises to it, and the ascent T_A clear of the ground
         lo = evaluate_batch(ball.liftoff_for_goal(), n, x_g=c["x"], y_g=c["y"], vx_g=c["vx"],
@@ -426,15 +364,14 @@ class BallPolicies:
             cx, cy = self._path(x_lo[i], y_lo[i], lo["vx_lo"][i], lo["vy_lo"][i])
             margin, side = self.ground.edge_margin(cx, cy, lo["t_rise"][i], sideways=True)
             ok[i] = margin >= -TOL
-            ds = fam.depth_scale
             climb[i] = np.clip(np.minimum(margin / ds.clearance, side / ds.x), 0.0, 1.0)
-            other = self.ground.segment(x_lo[i]) != self.cells[cell].segment
+            other = (x_lo[i] < self.cells[cell].x0) | (x_lo[i] >= self.cells[cell].x1)
             risk[i] = np.where(other, 1.0 - np.clip(lift[i] / ds.clearance, 0.0, 1.0), 0.0)
         # per policy: its outgoing speeds, and a lift-off within dx of all of the cell
         vx = c["vx"][:, None]
         m = ok[:, None] & (vx >= self.v_out[None, :, 0] - TOL) & (vx <= self.v_out[None, :, 1] + TOL)
-        m &= x_lo[:, None] >= self.cell_x1[cell] + self.dx[None, :, 0] - TOL
-        m &= x_lo[:, None] <= self.cell_x0[cell] + self.dx[None, :, 1] + TOL
+        m &= x_lo[:, None] >= self._x1[cell] + self.dx[None, :, 0] - TOL
+        m &= x_lo[:, None] <= self._x0[cell] + self.dx[None, :, 1] + TOL
         r, q = np.nonzero(m)
         if r.size:
             box = self._box[q]
@@ -445,12 +382,12 @@ class BallPolicies:
             out[r, q] = (gg["low"] >= 0) & (gg["high"] >= 0) & (gg["approach"] > 0)
         return GoalMask(out, climb, risk)
 
-    def goal_candidates(self, cell: int) -> tuple[np.ndarray, ...]:
-        """Goal points to try for cell ``cell``'s policies: apexes rising from lift-off points
-        over the cell and half a cell either side, at the candidate heights and speeds
-        (``[candidates]``). Returns the points ``(n, 3)``, their ``(n, per_cell)`` goal-set
-        membership for the cell's policies, and their ascent's ``climb`` and lift-off
-        ``risk`` (``(n,)`` each, ``goal_mask``)."""
+    def goal_candidates(self, cell: int) -> Candidates:
+        """Goal points to try for cell ``cell``'s policies: apexes rising from ``liftoff``
+        lift-off points spread over the cell and half a cell either side, at the candidate
+        heights and speeds (``[candidates]``). Their ``depth`` bound is the ascent's
+        ``climb``, their extra ``cost`` the lift-off ``risk`` times ``[robust] liftoff``
+        (``goal_mask``)."""
         fam, pr = self.families, self.params
         cl = self.cells[cell]
         half = fam.cell_length / 2
@@ -464,10 +401,68 @@ class BallPolicies:
                                y_ground=cl.height, l0=pr.l0, **self._pr())["x_lo"]
         X = APEX.stack(x=(xs[:, None] - shift[None, :]).ravel(), y=np.tile(y, xs.size),
                        vx=np.tile(vv, xs.size))
-        return (X, *self.goal_mask(X, cell))
+        g = self.goal_mask(X, cell)
+        k = self.per_cell
+        return Candidates(X, self.policies_of(cell), g.mask,
+                          np.repeat(g.climb[:, None], k, axis=1),
+                          np.repeat(fam.cost_liftoff * g.risk[:, None], k, axis=1))
+
+    def robustness(self, X: np.ndarray, policy: np.ndarray) -> np.ndarray:
+        """How well the step of ``policy[i]`` to goal ``X[i]`` absorbs a wrong map of the
+        ground it lands on: the ground ``[robust] ground`` [m] higher and lower than the map
+        says, the least depth in some policy's domain of where the step then ends.
+
+        The step is taken from the domain's middle: a touchdown at the cell's centre with the
+        middle of the domain's touchdown-velocity box (``_touchdown_box``), its deadbeat
+        control to ``X[i]`` (``ball.inverse``) and the bounce on the shifted ground
+        (``ball.apex_map``). The shifted step's lift-off point must also be clear of the
+        mapped ground and its ascent too (its clearance over the depth scale caps the
+        depth). 1 everywhere when ``ground`` is 0.
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        n = len(X)
+        p = np.broadcast_to(np.asarray(policy), (n,))
+        delta = self.families.ground_error
+        out = np.ones(n)
+        if delta == 0 or n == 0:
+            return out
+        pr = self.params
+        cell, q = p // self.per_cell, p % self.per_cell
+        h = self._h[cell]
+        box = self._box[q]
+        ax, ay = 0.5 * (box[:, 0] + box[:, 1]), 0.5 * (box[:, 2] + box[:, 3])
+        x_td = 0.5 * (self._x0[cell] + self._x1[cell])
+        # the apex that comes down there with that velocity, by the flight run back
+        back = evaluate_batch(flight.ballistic(), n, x0=x_td, y0=h + pr.l0, vx0=ax, vy0=ay,
+                              t=ay / pr.g, **self._pr())
+        start = dict(x=back["x"], y=back["y"], vx=back["vx"])
+        gl = APEX.columns(X)
+        u = evaluate_batch(ball.inverse(), n, **start, x_g=gl["x"], y_g=gl["y"], vx_g=gl["vx"],
+                           y_ground=h, l0=pr.l0, **self._pr())
+        sc = self.settings.depth_scale.clearance
+        for c in np.unique(cell):
+            rows = np.flatnonzero(cell == c)
+            cl, r = self.cells[c], len(rows)
+            at = {k: v[rows] for k, v in start.items()}
+            for d in (delta, -delta):
+                f = evaluate_batch(ball.apex_map(), r, **at, dx=u["dx"][rows],
+                                   theta=u["theta"][rows], k=u["k"][rows], y_ground=h[rows] + d,
+                                   l0=pr.l0, **self._pr())
+                m = self.domain(APEX.stack(x=f["x_apex"], y=f["y_apex"], vx=f["vx_apex"]))
+                best = np.zeros(r)
+                np.maximum.at(best, m.point, m.depth)
+                # in the world where the cell is d off: the lift-off point clear of its ground
+                # and the ascent clear of its walls
+                g = Ground(raised(span_shifted(self.terrain, cl.x0, cl.x1, d), pr.l0))
+                inside = f["y_lo"] < g.height(f["x_lo"]) - TOL
+                cx, cy = self._path(f["x_lo"], f["y_lo"], f["vx_lo"], f["vy_lo"])
+                up = np.clip(g.edge_margin(cx, cy, f["t_rise"]).height / sc, 0.0, 1.0)
+                ok = (f["valid"] > 0) & ~inside
+                out[rows] = np.minimum(out[rows], np.where(ok, np.minimum(best, up), 0.0))
+        return out
 
     # -- the deadbeat controller -------------------------------------------------------------
-    def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> dict:
+    def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> Controls:
         """The deadbeat control ``u = F_a^-1(X, goal)`` of each policy (section 6.2.1):
         ``u`` ``(n, 3)`` in ``BALL_CONTROL``, the planned touchdown ``x_td``, and ``ok``:
         the control is within the policy's ``U`` (``dx`` of its kind, ``k`` and ``theta`` of
@@ -475,7 +470,7 @@ class BallPolicies:
         X, goal = np.atleast_2d(X), np.atleast_2d(goal)
         n = len(X)
         p = np.broadcast_to(np.asarray(policy), (n,))
-        h = self.cell_h[p // self.per_cell]
+        h = self._h[p // self.per_cell]
         q = p % self.per_cell
         c, gl = APEX.columns(X), APEX.columns(goal)
         fam = self.families
@@ -487,4 +482,4 @@ class BallPolicies:
         ok &= (r["theta"] >= fam.theta[0]) & (r["theta"] <= fam.theta[1])
         ok &= (r["dx"] >= self.dx[q, 0] - TOL) & (r["dx"] <= self.dx[q, 1] + TOL)
         u = BALL_CONTROL.stack(dx=r["dx"], theta=r["theta"], k=r["k"])
-        return dict(u=u, x_td=r["x_td"], ok=ok)
+        return Controls(u, ok, r["x_td"])

@@ -1,0 +1,49 @@
+"""Ground cells ``R_g`` (section 6.2.2): the terrain's footholds cut into pieces of about one
+cell length, from the ground's geometry rather than from how its file is written."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import pairwise
+
+import numpy as np
+
+from ..terrain import Terrain
+
+__all__ = ["Cell", "cells_of"]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """A ground cell ``R_g``: ``[x0, x1)`` at ``height`` [m], inside segment ``segment`` of
+    the terrain's ``merged`` form (a run of equal-height footholds)."""
+
+    index: int
+    x0: float
+    x1: float
+    height: float
+    segment: int
+
+
+def cells_of(terrain: Terrain, length: float) -> tuple[Cell, ...]:
+    """The terrain's footholds cut into cells of about ``length`` [m] (section 6.2.2).
+
+    Contiguous foothold segments of one height are merged first (``Terrain.merged``), then
+    each into ``round(len / length)`` equal cells (at least one): the same ground gives the
+    same cells however its file is segmented.
+    """
+    out: list[Cell] = []
+    for j, s in enumerate(terrain.merged().segments):
+        if not s.foothold:
+            continue
+        if not (math.isfinite(s.x0) and math.isfinite(s.x1)):
+            raise ValueError(f"terrain segment [{s.x0}, {s.x1}) is endless: the planner needs a "
+                             f"terrain with finite ends")
+        n = max(1, round((s.x1 - s.x0) / length))
+        edges = np.linspace(s.x0, s.x1, n + 1)
+        out += [Cell(len(out) + i, float(a), float(b), s.height, j)
+                for i, (a, b) in enumerate(pairwise(edges))]
+    if not out:
+        raise ValueError("terrain has no foothold to plan on")
+    return tuple(out)

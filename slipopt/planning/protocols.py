@@ -1,0 +1,187 @@
+"""What the planning core needs of a hopper: its policy set and its world, as
+``typing.Protocol``s, and the small results they return. The prepares graph, the order, the
+executors, the Monte-Carlo and the figures use these and nothing else; the ball hopper
+(``ball_policies.BallPolicies``, ``ball_world.BallWorld``) is one implementation, the toy
+hoppers of ``tests/test_planning_core.py`` are others.
+
+States are apexes ``X (n, 3)`` in the ``APEX`` layout (``x, y, vx`` [m, m, m/s], absolute
+heights); controls are rows of the policy set's own ``control_layout`` (any width). Policies
+are numbered ``0 .. size - 1``; ``cell_of[p]`` is the cell policy ``p`` lands on, and a cell
+may have any number of policies (``policies_of``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from ..layouts import APEX, Layout
+from ..model import Apex, Params
+from ..terrain import Terrain
+from .cells import Cell
+from .settings import PlannerSettings
+
+__all__ = ["as_apex", "Membership", "Candidates", "Controls", "Flight", "StateBox", "PolicySet", "World"]
+
+
+def as_apex(what: str, value: object) -> np.ndarray:
+    """An ``Apex`` or three numbers ``x, y, vx`` as an ``APEX`` array, inside ``Apex``'s
+    documented ranges: the planning API's edge. ``ValueError`` naming ``what`` otherwise."""
+    if isinstance(value, Apex):
+        a = value
+    else:
+        try:
+            v = np.asarray(value, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            v = np.zeros(0)
+        if v.size != APEX.size or not np.isfinite(v).all():
+            raise ValueError(f"{what} must be an Apex or three finite numbers x, y, vx; got "
+                             f"{value!r}")
+        try:
+            a = Apex.from_array(v)
+        except ValueError as e:
+            raise ValueError(f"{what}: {str(e).replace('apex.', '')}") from None
+    return np.array(a.as_list())
+
+
+@dataclass(frozen=True)
+class Membership:
+    """Which policies' domains hold which states (``PolicySet.domain``): parallel ``(m,)``
+    arrays ``point`` (row of ``X``), ``policy`` and ``depth`` (in [0, 1]: how deep inside,
+    1 from one ``depth_scale`` unit in; 0 when not asked for)."""
+
+    point: np.ndarray
+    policy: np.ndarray
+    depth: np.ndarray
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Goal points the prepares graph tries for one cell's policies
+    (``PolicySet.goal_candidates``).
+
+    ``points (n, 3)`` (``APEX``); ``policies (k,)``: the cell's policies, the columns of the
+    rest; ``mask (n, k)``: point ``i`` is in the feasible goal set of ``policies[j]``;
+    ``depth (n, k)`` in [0, 1]: the hopper's own bound on how safe aiming ``policies[j]`` at
+    point ``i`` is (the ball's: its ascent's clearance over walls), which caps the point's
+    depth in the next domain; ``cost (n, k) >= 0``: the hopper's own extra cost of that
+    instance (the ball's: the risk of lifting off over a neighbouring cell).
+    """
+
+    points: np.ndarray
+    policies: np.ndarray
+    mask: np.ndarray
+    depth: np.ndarray
+    cost: np.ndarray
+
+
+@dataclass(frozen=True)
+class Controls:
+    """Deadbeat controls (``PolicySet.control``): ``u (n, width)`` in the policy set's
+    ``control_layout``; ``ok (n,)``: the control is valid (in the policy's ``U``, and for a
+    numerical solver, solved); ``x_td (n,)``: the planned touchdown [m] (``nan`` if not
+    known)."""
+
+    u: np.ndarray
+    ok: np.ndarray
+    x_td: np.ndarray
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One stride of a world from an apex (``World.stride``): ``status`` ``ok`` with the next
+    ``apex`` (``APEX``), or ``crashed`` with its ``reason``; the touchdown ``x_td`` and the
+    lift-off ``x_lo`` [m] (``nan`` when not reached); ``path`` the body's positions for
+    figures ``(n, 2)``."""
+
+    status: str
+    reason: str
+    x_td: float = math.nan
+    y_td: float = math.nan
+    x_lo: float = math.nan
+    apex: np.ndarray | None = None
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+
+class StateBox(NamedTuple):
+    """Bounds that hold every domain of a policy set (``PolicySet.state_box``): ``x`` [m],
+    ``height`` (the apex height above the ground of the cell it lands on) [m] and ``vx``
+    [m/s], each ``(low, high)``."""
+
+    x: tuple[float, float]
+    height: tuple[float, float]
+    vx: tuple[float, float]
+
+
+class PolicySet(Protocol):
+    """A hopper's single-step policies on one terrain (the planner's: the sensed one).
+
+    ``names[p]`` labels policy ``p``; ``settings`` are the planner's (cost, depth scale, run
+    tolerance); ``terrain`` and ``params`` are the planner's model of the world.
+    """
+
+    size: int
+    names: list[str]
+    cells: tuple[Cell, ...]
+    cell_of: np.ndarray
+    settings: PlannerSettings
+    terrain: Terrain
+    params: Params
+    control_layout: Layout
+
+    def policies_of(self, cell: int) -> np.ndarray:
+        """The policies of ``cell``, ``(k,)`` int, increasing."""
+        ...
+
+    def domain(self, X: np.ndarray, depth: bool = True) -> Membership:
+        """Every (state, policy) with the state in the policy's domain (eq. 6.1)."""
+        ...
+
+    def in_goal(self, X: np.ndarray, policy: np.ndarray) -> np.ndarray:
+        """``(n,)`` bool: ``X[i]`` in the feasible goal set (eq. 6.2) of ``policy[i]``."""
+        ...
+
+    def goal_candidates(self, cell: int) -> Candidates:
+        """Goal points to try for the cell's policies."""
+        ...
+
+    def robustness(self, X: np.ndarray, policy: np.ndarray) -> np.ndarray:
+        """``(n,)`` in [0, 1]: the least depth, over the disturbances the policies are built
+        to absorb, in some policy's domain of where the step of ``policy[i]`` aimed at goal
+        ``X[i]`` may end (1 when the hopper models none)."""
+        ...
+
+    def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> Controls:
+        """The deadbeat control of ``policy[i]`` from ``X[i]`` to ``goal[i]``."""
+        ...
+
+    def state_box(self) -> StateBox:
+        """Bounds of every domain, for the samplers and the figures."""
+        ...
+
+    def model_world(self) -> World:
+        """The hopper's world on the planner's own ground, undisturbed: what the open loop
+        plans in."""
+        ...
+
+
+class World(Protocol):
+    """A hopper's true motion over the actual ground (with its disturbances)."""
+
+    terrain: Terrain
+
+    def stride(self, apex: np.ndarray, u: np.ndarray) -> Flight:
+        """One stride from ``apex`` with control ``u`` (the policy set's layout)."""
+        ...
+
+    def check_start(self, apex: object) -> np.ndarray:
+        """``apex`` as an ``APEX`` array; ``ValueError`` naming why when the hopper cannot be
+        there (not three finite numbers, out of range, inside the ground)."""
+        ...
+
+    def free(self, X: np.ndarray) -> np.ndarray:
+        """``(n,)`` bool: the hopper can be at apex ``X[i]`` (not inside the ground)."""
+        ...
