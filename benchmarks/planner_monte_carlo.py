@@ -112,7 +112,8 @@ def main():
                     cells.append(f"{_rate(k, m)} n={m}{mark}")
                 bands.append(f"| {name} | " + " | ".join(cells) + " |")
             else:
-                cells = [f"{k / m:.0%} ({m})" if m else "-"
+                cells = [f"{k / m:.0%} ({wilson(k, m)[0]:.0%}-{wilson(k, m)[1]:.0%}) n={m}"
+                         if m else "-"
                          for k, m in (r.subset((xs >= b) & (xs < b + 1)) for b in range(11))]
                 gbands.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += bands + gbands + [""] + [f"- {d}" for d in drops]

@@ -230,7 +230,9 @@ def test_cells_and_domains_do_not_depend_on_how_the_file_is_segmented():
         fine = _resegmented(t, 0.05)
         assert len(fine.segments) == 5 * len(t.segments)
         a, b = cells_of(t, 0.25), cells_of(fine, 0.25)
-        assert [(c.x0, c.x1, c.height) for c in a] == pytest.approx([(c.x0, c.x1, c.height) for c in b])
+        assert len(a) == len(b)
+        assert np.allclose([(c.x0, c.x1, c.height) for c in a], [(c.x0, c.x1, c.height) for c in b],
+                           rtol=0, atol=1e-12)
     assert len(cells_of(_resegmented(Terrain.load("flat_run"), 0.05), 0.25)) == 44
     coarse, fine = BallPolicies("flat_run"), BallPolicies(_resegmented(Terrain.load("flat_run"), 0.05))
     rng = np.random.default_rng(8)
