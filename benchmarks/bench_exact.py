@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from slipopt import Apex, Control, Params, jit, step, step_batch
+from slipopt.dynamics.tableau import A as TA
+from slipopt.dynamics.tableau import B as TB
 from slipopt.exact import batch as B
-from slipopt.exact.tableau import A as TA
-from slipopt.exact.tableau import B as TB
 from slipopt.layouts import APEX, CONTROL
 
 HERE = Path(__file__).resolve().parent

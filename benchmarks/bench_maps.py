@@ -16,7 +16,7 @@ import numpy as np
 
 from slipopt import step_batch
 from slipopt.layouts import APEX, CONTROL
-from slipopt.maps import ITERATIVE, METHODS, apex_map_batch
+from slipopt.maps import ITERATIVE, MAPS, apex_map_batch
 
 
 def points(n, seed=0):
@@ -47,7 +47,7 @@ def main():
     n_ex = min(args.n, 20000)
     exact = median_rate(lambda: step_batch(apex[:n_ex], ctrl[:n_ex], clearance=0.0), n_ex, args.repeats)
     print(f"{'exact (step_batch)':24s} {exact:>12,.0f} steps/s")
-    for name in METHODS:
+    for name in MAPS:
         opts = {"iterations": 10} if name in ITERATIVE else {}
         rate = median_rate(lambda name=name, opts=opts: apex_map_batch(name, apex, ctrl, **opts), args.n,
                            args.repeats)

@@ -6,6 +6,18 @@ over the valid samples, over those with |relative angle| <= 0.2 rad (Table 3.1),
 of each thesis method's mean PE_ap to slipopt's map.
 
     python benchmarks/map_accuracy.py [--quick]
+    python benchmarks/map_accuracy.py --box [--n 20000] [--seed 24]
+
+``--box`` draws steps over the default control box ``U`` instead (issue: maps over the whole
+control box): apex 0.9-2 m, speed 0.5-6 m/s, touchdown angle -0.1-0.6 rad, ``k_c``
+log-uniform over [100, 3000] N/m, ``k_d / k_c`` within a factor e^0.4, both legs 0.8-1.0 m;
+steps whose exact next apex is below 1 m are dropped. Ground truth is the exact batch
+simulator (``step_batch``); the near-exact map is also held against the reference simulator
+(DOP853 at 1e-13) on a subsample, since there the batch simulator's own error shows. Prints per
+map the mean and max PE_ap (the predicted apex position's error over the exact apex's
+distance from the start, %), the 99th percentiles of the height and speed errors, the share of
+steps the map calls valid, per band of stiffness and of compression, and each map's cost per
+evaluation beside the others (medians of three runs, side by side).
 """
 
 import argparse
@@ -37,10 +49,92 @@ def report(path, ours):
               f"{np.nanmean(lo[near]):8.3f} {np.nanmean(a[v]) / ref:16.1f}")
 
 
+def box_steps(n, seed):
+    """Steps over the control box U (module docstring) whose exact step completes above 1 m."""
+    from slipopt import step_batch
+    from slipopt.layouts import APEX, CONTROL
+
+    rng = np.random.default_rng(seed)
+    y, vx, th = rng.uniform(0.9, 2.0, n), rng.uniform(0.5, 6.0, n), rng.uniform(-0.1, 0.6, n)
+    kc = np.exp(rng.uniform(np.log(100), np.log(3000), n))
+    kd = kc * np.exp(rng.uniform(-0.4, 0.4, n))
+    rtd, rlo = rng.uniform(0.8, 1.0, n), rng.uniform(0.8, 1.0, n)
+    keep = y > rtd * np.cos(th) + 1e-3
+    A = APEX.stack(x=np.zeros(keep.sum()), y=y[keep], vx=vx[keep])
+    U = CONTROL.stack(theta_td=th[keep], r_td=rtd[keep], r_lo=rlo[keep], k_c=kc[keep], k_d=kd[keep])
+    ex = step_batch(A, U)
+    ok = (ex.status == 0) & (ex.apex[:, APEX.y] >= 1.0)
+    return A[ok], U[ok], ex, ok
+
+
+def report_box(n, seed):
+    from slipopt.exact import reference
+    from slipopt.layouts import APEX, CONTROL, EVENT
+    from slipopt.maps import MAPS, apex_map_batch
+    from slipopt.model import Apex, Control
+
+    A, U, ex, ok = box_steps(n, seed)
+    truth = ex.apex[ok]
+    comp = 1 - ex.bottom[ok][:, EVENT.r] / 1.0
+    k = U[:, CONTROL.k_c]
+    dist = np.linalg.norm((truth - A)[:, [APEX.x, APEX.y]], axis=1)
+    bands = [("k < 500", k < 500), ("k >= 500", k >= 500), ("compression <= 25 %", comp <= 0.25),
+             ("25-40 %", (comp > 0.25) & (comp <= 0.4)), ("> 40 %", comp > 0.4)]
+    print(f"\ncontrol box U: {len(A)} steps of {n} drawn (seed {seed}) complete above 1 m; "
+          + ", ".join(f"{b} {int(m.sum())}" for b, m in bands))
+    head = (f"{'map':14s} {'valid':>7s} {'mean PE_ap':>10s} {'max':>8s} {'p99 |dy|':>9s} "
+            f"{'p99 |dvx|':>9s} " + " ".join(f"{b:>20s}" for b, _ in bands))
+    print(head)
+    opts = {"schwind": {"iterations": 10}, "iterative_vs": {"iterations": 10}}
+    for name, cls in MAPS.items():
+        if not cls.two_phase:
+            continue  # the box has k_d != k_c
+        mb = apex_map_batch(name, A, U, **opts.get(name, {}))
+        v = mb.valid
+        pe = 100 * np.linalg.norm((mb.apex - truth)[:, [APEX.x, APEX.y]], axis=1) / dist
+        dy = np.abs(mb.apex - truth)[:, APEX.y]
+        dv = np.abs(mb.apex - truth)[:, APEX.vx]
+        per = " ".join(f"{np.nanmean(pe[v & m]):9.4f} / {np.nanmax(pe[v & m]):8.3f}"
+                       if (v & m).any() else f"{'-':>20s}" for _, m in bands)
+        print(f"{name:14s} {v.mean():7.1%} {np.nanmean(pe[v]):10.4f} {np.nanmax(pe[v]):8.3f} "
+              f"{np.nanpercentile(dy[v], 99) * 100:7.3f}cm {np.nanpercentile(dv[v], 99) * 100:6.3f}cm/s {per}")
+    # the near-exact map against the reference simulator, where the batch one's error shows
+    mb = apex_map_batch("near_exact", A, U)
+    rng = np.random.default_rng(seed)
+    worst = worst_batch = 0.0
+    pick = rng.choice(len(A), min(300, len(A)), replace=False)
+    for i in pick:
+        r = reference.step(Apex.from_array(A[i]), Control.from_array(U[i]), rtol=1e-13, atol=1e-13)
+        ref = np.array(r.apex.as_list())
+        worst = max(worst, float(np.abs(mb.apex[i] - ref).max()))
+        worst_batch = max(worst_batch, float(np.abs(truth[i] - ref).max()))
+    print(f"near_exact against the reference simulator on {len(pick)} of them: max apex error "
+          f"{worst:.1e} (the batch simulator's own: {worst_batch:.1e})")
+    # cost per evaluation, side by side
+    reps = {}
+    for name in ("momentum_vs", "gravity_vs", "simple_vs", "near_exact"):
+        apex_map_batch(name, A, U)
+        ts = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            apex_map_batch(name, A, U)
+            ts.append(time.perf_counter() - t0)
+        reps[name] = float(np.median(ts)) / len(A)
+    print("cost per evaluation (compiled, 2 threads, median of 3): " + ", ".join(
+        f"{k} {v * 1e6:.2f} us" for k, v in reps.items())
+        + f"; near_exact / momentum_vs {reps['near_exact'] / reps['momentum_vs']:.1f}x")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--box", action="store_true", help="steps over the control box U instead")
+    ap.add_argument("--n", type=int, default=20000, help="steps drawn over U (--box)")
+    ap.add_argument("--seed", type=int, default=24)
     args = ap.parse_args()
+    if args.box:
+        report_box(args.n, args.seed)
+        return
     sfx = "_quick" if args.quick else ""
     report(ROOT / f"problems/studies/table3_1{sfx}.toml", "momentum")
     report(ROOT / f"problems/studies/table3_2{sfx}.toml", "momentum_vs")

@@ -24,7 +24,7 @@ import casadi as ca
 from ..dynamics import flight
 from ..dynamics.coordinates import polar_to_cartesian
 from ..dynamics.stance import stance_expressions
-from ..exact.tableau import rk8_step
+from ..dynamics.tableau import rk8_step
 from ..layouts import APEX, BODY, CONTROL, POLAR, Layout
 from ..maps.base import StanceMap
 from ..maps.functions import functions_of

@@ -20,9 +20,9 @@ import casadi as ca
 
 from ..dynamics.events import MAX_PERIODS, event_surfaces
 from ..dynamics.stance import stance_expressions
+from ..dynamics.tableau import rk8_step
 from ..layouts import POLAR, STANCE_PARAM, STANCE_STATE
 from ..symbolic import function, sym
-from .tableau import rk8_step
 
 __all__ = ["stance_setup", "stance_chunk", "stance_event", "STEP_SIZE", "MAX_STEPS"]
 

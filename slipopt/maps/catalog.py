@@ -6,13 +6,14 @@ from .base import StanceMap
 from .geyer import Geyer, SimpleVS
 from .gravity import Gravity, GravityVS
 from .momentum import Momentum, MomentumVS
+from .near_exact import NearExact
 from .schwind import IterativeVS, Schwind
 
 __all__ = ["MAPS", "ITERATIVE", "get_map"]
 
 #: every stance map by model name, in the order ``slipopt models`` lists them
 MAPS: dict[str, type[StanceMap]] = {cls.name: cls for cls in (
-    Geyer, Schwind, Gravity, SimpleVS, IterativeVS, GravityVS, Momentum, MomentumVS)}
+    Geyer, Schwind, Gravity, SimpleVS, IterativeVS, GravityVS, Momentum, MomentumVS, NearExact)}
 #: maps that take options (``iterations``, ``bottom``, ``xi_touchdown``, ``zeroth``)
 ITERATIVE = ("schwind", "iterative_vs")
 
