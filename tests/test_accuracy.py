@@ -296,3 +296,57 @@ def test_the_size_limit_is_five_million_samples(tmp_path):
     assert over.size == 5_005_000
     with pytest.raises(ValueError, match="more than the limit of 5,000,000"):
         check_size(over)
+
+
+# -- table_u: the whole control box -----------------------------------------------------------
+
+def test_table_u_draws_the_control_box_and_the_older_draws_stay():
+    st = load_study(ROOT / "problems/studies/table_u_quick.toml")
+    s = st.samples()
+    k = s["k_c"]
+    assert 100 <= k.min() and k.max() <= 3000
+    # log-uniform: the median is the geometric mean of the bounds, sqrt(100 * 3000) = 548
+    assert abs(np.median(k) / np.sqrt(100 * 3000) - 1) < 0.1
+    assert abs(np.median(np.log(s["k_ratio"]))) < 0.05
+    for a, (lo, hi) in (("r_td", (0.8, 1.0)), ("r_lo", (0.8, 1.0)), ("rel_angle", (-0.1, 0.6))):
+        assert lo <= s[a].min() and s[a].max() <= hi and np.ptp(s[a]) > 0.9 * (hi - lo)
+    # the older random studies draw what they drew before the leg axes: five uniform calls
+    old = load_study(ROOT / "problems/studies/table3_2_random_quick.toml")
+    rng = np.random.default_rng(old.seed)
+    got = old.samples()
+    for a in ("apex_height", "speed", "k_c", "k_ratio", "rel_angle"):
+        assert np.array_equal(got[a], rng.uniform(*old.box(a), old.count)), a
+    assert (got["r_td"] == 1.0).all() and (got["r_lo"] == 1.0).all()
+
+
+def test_table_u_runs_on_the_exact_inputs_it_draws():
+    st = load_study(ROOT / "problems/studies/table_u_quick.toml")
+    r = run_study(st, progress=False)
+    s, v = r.samples, r.valid
+    assert np.array_equal(s["theta_td"], s["rel_angle"])  # no neutral angle: the angle itself
+    assert 0.4 * st.size < v.sum() < 0.8 * st.size
+    # the ground truth is the exact simulator on the drawn controls, legs included
+    i = int(np.flatnonzero(v)[7])
+    ex = step(Apex(0.0, s["apex_height"][i], s["speed"][i]),
+              Control(s["theta_td"][i], s["r_td"][i], s["r_lo"][i], s["k_c"][i],
+                      s["k_c"][i] * s["k_ratio"][i]))
+    assert np.allclose(ex.apex.as_list(), r.exact["apex"][i], atol=1e-6)
+    # the near-exact map is the truth's twin; the closed form fails on the soft springs
+    assert np.nanmax(r.pe_ap["near_exact"][v]) < 1e-3
+    soft = v & (s["k_c"] < 500)
+    mv = r.pe_ap["momentum_vs"]
+    assert np.nanmean(mv[soft]) > 5 * np.nanmean(mv[v & ~soft])
+
+
+def test_legs_other_than_l0_need_the_touchdown_angle_itself(tmp_path):
+    text = (ROOT / "problems/studies/table_u_quick.toml").read_text()
+    f = tmp_path / "u.toml"
+    f.write_text(text.replace('neutral = "none"', 'neutral = "vertical_bottom"'))
+    with pytest.raises(ValueError, match='neutral = "none"'):
+        load_study(f)
+    f.write_text(text.replace("k_c = [100.0, 3000.0]", "k_c = [0.0, 3000.0]"))
+    with pytest.raises(ValueError, match="k_c"):
+        load_study(f)
+    f.write_text(text.replace('log = ["k_c", "k_ratio"]', 'log = ["stiffness"]'))
+    with pytest.raises(ValueError, match="sampling.log"):
+        load_study(f)

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..atomic_write import atomic_path
 from .run import StudyResult
+from .study import NO_NEUTRAL
 
 __all__ = ["write_figures", "cell_means"]
 
@@ -87,9 +88,15 @@ def write_figures(result: StudyResult, out) -> list[Path]:
     sh = _Sheet(_plt(), result, Path(out),
                 (("pe_ap", "PE_ap [%]", result.pe_ap), ("pe_lov", "PE_lov [%]", result.pe_lov)),
                 {m: f"C{i}" for i, m in enumerate(methods)}, _thesis_best(methods))
+    # without a neutral angle (table_u) the rel_angle axis is the touchdown angle itself
+    angle = "touchdown angle" if st.neutral == NO_NEUTRAL else "relative touchdown angle"
     paths = [_errors_bar(sh),  # Figs 3.3 / 3.10
              _against(sh.plt, result, sh.metrics, sh.colors, sh.thesis_best, "rel_angle",
-                      "relative touchdown angle", sh.out / "error_vs_rel_angle.png")]  # 3.4, 3.5, 3.11
+                      angle, sh.out / "error_vs_rel_angle.png")]  # 3.4, 3.5, 3.11
+    if st.neutral == NO_NEUTRAL and len(np.unique(st.axes["k_c"])) > 1:
+        # the control box's soft end is where the closed forms fail
+        paths.append(_against(sh.plt, result, sh.metrics, sh.colors, sh.thesis_best, "k_c",
+                              "stiffness k_c", sh.out / "error_vs_k_c.png"))
     if len(np.unique(st.axes["k_c"])) > 1:
         paths.append(_best_method(sh))  # Figs 3.6, 3.7
     two_phase = len(np.unique(st.axes["k_ratio"])) > 1

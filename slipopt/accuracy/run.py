@@ -27,7 +27,7 @@ from ..model import Params
 from ..steps import STATUS_CODE, Status
 from .metrics import pe_ap, pe_lov
 from .runner import Runner, progress_bar
-from .study import STATE_AXES, Study
+from .study import LEG_AXES, NO_NEUTRAL, STATE_AXES, Study
 
 __all__ = ["StudyResult", "run_study", "truth_chunk", "neutral_chunk", "check_size", "MAX_SAMPLES",
            "BYTES_PER_SAMPLE"]
@@ -90,10 +90,15 @@ class StudyResult:
 
 
 def _fingerprint(study: Study) -> str:
-    d = {"axes": {k: v.tolist() for k, v in study.axes.items()}, "neutral": study.neutral,
-         "params": study.params.as_dict(), "chunk": study.chunk}
+    # legs at l0 are the studies written before the leg axes, whose caches stay good
+    axes = {k: v.tolist() for k, v in study.axes.items()
+            if not (k in LEG_AXES and v.tolist() == [study.params.l0])}
+    d = {"axes": axes, "neutral": study.neutral, "params": study.params.as_dict(),
+         "chunk": study.chunk}
     if study.random:
         d.update(sampling=study.sampling, count=study.count, seed=study.seed)
+        if study.log:
+            d.update(log=list(study.log))
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -199,12 +204,12 @@ def _inputs(study: Study, s: dict):
     """Apex and control rows of every sample, and the mask of those that can be simulated:
     a neutral angle was found, the touchdown angle lies in (-pi/2, pi/2) and the leg reaches
     the ground from the apex."""
-    n, l0 = study.size, study.params.l0
+    n = study.size
     apex = APEX.stack(x=np.zeros(n), y=s["apex_height"], vx=s["speed"])
-    ctrl = CONTROL.stack(theta_td=s["theta_td"], r_td=np.full(n, l0), r_lo=np.full(n, l0),
-                         k_c=s["k_c"], k_d=s["k_c"] * s["k_ratio"])
+    ctrl = CONTROL.stack(theta_td=s["theta_td"], r_td=s["r_td"] + np.zeros(n),
+                         r_lo=s["r_lo"] + np.zeros(n), k_c=s["k_c"], k_d=s["k_c"] * s["k_ratio"])
     runnable = np.isfinite(s["theta_td"]) & (np.abs(s["theta_td"]) < np.pi / 2)
-    runnable &= s["apex_height"] >= l0 * np.cos(np.where(runnable, s["theta_td"], 0.0))
+    runnable &= s["apex_height"] >= s["r_td"] * np.cos(np.where(runnable, s["theta_td"], 0.0))
     return apex, ctrl, runnable
 
 
@@ -263,7 +268,8 @@ def run_study(study: Study, out: Path | str | None = None, workers: int = 1,
     try:
         cache = _open_cache(out, study)
         s = study.samples()
-        s["theta_neutral"] = _neutral_angles(study, runner, cache, progress)[study.combo_of_sample()]
+        s["theta_neutral"] = (np.zeros(study.size) if study.neutral == NO_NEUTRAL else
+                              _neutral_angles(study, runner, cache, progress)[study.combo_of_sample()])
         s["theta_td"] = s["theta_neutral"] + s["rel_angle"]
         apex, ctrl, runnable = _inputs(study, s)
         truth = _ground_truth(study, apex, ctrl, runnable, runner, cache, progress, stop_after)

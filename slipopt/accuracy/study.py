@@ -50,7 +50,13 @@ study replaces ``[grid]`` by a box and a seeded sample count::
     k_ratio = [1.0]
 
 Each sample then has its own neutral angle. The draws are ``numpy.random.default_rng(seed)``'s
-``uniform(low, high, count)``, one call per axis in the order of ``AXES``.
+``uniform(low, high, count)``, one call per axis in the order of ``AXES``; an axis listed in
+``[sampling] log = [...]`` is drawn uniformly in its logarithm instead.
+
+Two more axes, ``r_td`` and ``r_lo`` (the leg lengths at touchdown and lift-off [m]), default
+to ``l0``. Other lengths need ``neutral = "none"``: the ``rel_angle`` axis is then the
+touchdown angle itself, from the vertical (no neutral angle is sought). This is how
+``table_u`` draws the whole control box ``U``.
 """
 
 from __future__ import annotations
@@ -68,12 +74,16 @@ from ..model import Params, read_toml
 
 __all__ = ["Study", "AXES", "load_study"]
 
-AXES = ("apex_height", "speed", "k_c", "k_ratio", "rel_angle")
-#: axes that fix a neutral angle (every axis but the relative angle)
-STATE_AXES = AXES[:-1]
+AXES = ("apex_height", "speed", "k_c", "k_ratio", "rel_angle", "r_td", "r_lo")
+#: axes that fix a neutral angle (the apex, the speed and the stiffnesses)
+STATE_AXES = AXES[:4]
+#: the axes after the relative angle: the leg lengths (m), l0 unless given
+LEG_AXES = AXES[5:]
+#: the neutral "definition" of a study whose rel_angle axis is the touchdown angle itself
+NO_NEUTRAL = "none"
 _TOP = {"name", "description", "neutral", "chunk", "params", "grid", "sampling", "box",
         "validity", "models", "methods", "bins", "thesis"}
-_POSITIVE = {"apex_height", "k_c", "k_ratio"}
+_POSITIVE = {"apex_height", "k_c", "k_ratio", "r_td", "r_lo"}
 #: equal-width cells per axis of a random study, where it gives no bins
 RANDOM_CELLS = 8
 
@@ -109,6 +119,7 @@ class Study:
     sampling: str = "grid"
     count: int | None = None
     seed: int | None = None
+    log: tuple = ()
 
     @property
     def random(self) -> bool:
@@ -122,10 +133,16 @@ class Study:
         return int(np.prod([len(v) for v in self.axes.values()]))
 
     def samples(self) -> dict[str, np.ndarray]:
-        """Every sample: one array per axis, ``size`` entries each."""
+        """Every sample: one array per axis, ``size`` entries each (the axes of ``log``
+        drawn uniformly in their logarithm)."""
         if self.random:
             rng = np.random.default_rng(self.seed)
-            return {a: rng.uniform(*self.box(a), self.count) for a in AXES}
+            out = {}
+            for a in AXES:
+                lo, hi = self.box(a)
+                out[a] = (np.exp(rng.uniform(np.log(lo), np.log(hi), self.count)) if a in self.log
+                          else rng.uniform(lo, hi, self.count))
+            return out
         cols = np.array(list(itertools.product(*[self.axes[a] for a in AXES])), dtype=float)
         return {a: cols[:, i] for i, a in enumerate(AXES)}
 
@@ -142,7 +159,7 @@ class Study:
         """Index into ``combos()`` of every sample."""
         if self.random:
             return np.arange(self.size)
-        n_rel = len(self.axes["rel_angle"])
+        n_rel = int(np.prod([len(self.axes[a]) for a in AXES[4:]]))
         return np.repeat(np.arange(self.size // n_rel), n_rel)
 
     def cells(self, axis: str, values: np.ndarray):
@@ -226,7 +243,7 @@ def _table(path, data, key) -> dict:
     unknown = sorted(set(t) - set(AXES))
     if unknown:
         _fail(path, key, f"unknown axis/axes {unknown}; axes are {list(AXES)}")
-    missing = [a for a in AXES if a not in t and a != "k_ratio"]
+    missing = [a for a in AXES if a not in t and a != "k_ratio" and a not in LEG_AXES]
     if missing:
         _fail(path, key, f"missing axis/axes {missing}")
     return t
@@ -234,13 +251,16 @@ def _table(path, data, key) -> dict:
 
 def _grid(path, data) -> dict:
     grid = _table(path, data, "grid")
-    return {a: _axis(path, a, grid.get(a, {"values": [1.0]})) for a in AXES}
+    return {a: _axis(path, a, grid.get(a, {"values": [1.0]})) for a in AXES if a in grid
+            or a not in LEG_AXES}
 
 
 def _box(path, data) -> dict:
     box = _table(path, data, "box")
     out = {}
     for a in AXES:
+        if a in LEG_AXES and a not in box:
+            continue  # l0, filled in once the parameters are known
         v = box.get(a, [1.0])
         if (not isinstance(v, list) or len(v) not in (1, 2) or not all(_is_number(x) for x in v)
                 or (len(v) == 2 and not v[0] <= v[1])):
@@ -257,14 +277,22 @@ def _sampling(path, data) -> dict:
         if set(s) - {"kind"} or "box" in data:
             _fail(path, "sampling", "a grid study takes [grid] and no count, seed or [box]")
         return dict(sampling="grid", axes=_grid(path, data))
-    if sorted(set(s) - {"kind", "count", "seed"}) or "grid" in data:
-        _fail(path, "sampling", "a random study takes count, seed and a [box], no [grid]")
+    if sorted(set(s) - {"kind", "count", "seed", "log"}) or "grid" in data:
+        _fail(path, "sampling", "a random study takes count, seed, log and a [box], no [grid]")
+    log = s.get("log", [])
+    if not isinstance(log, list) or not all(isinstance(a, str) and a in AXES for a in log):
+        _fail(path, "sampling.log", f"must be a list of axes drawn log-uniformly, from "
+                                    f"{list(AXES)}; got {log!r}")
     for key in ("count", "seed"):
         v = s.get(key)
         if not isinstance(v, int) or isinstance(v, bool) or v < (1 if key == "count" else 0):
             _fail(path, f"sampling.{key}", f"must be a {'positive' if key == 'count' else 'non-negative'} "
                                            f"integer, got {v!r}")
-    return dict(sampling="random", count=s["count"], seed=s["seed"], axes=_box(path, data))
+    axes = _box(path, data)
+    for a in log:
+        if a in axes and (axes[a] <= 0).any():
+            _fail(path, f"box.{a}", "a log-uniform axis needs positive bounds")
+    return dict(sampling="random", count=s["count"], seed=s["seed"], axes=axes, log=tuple(log))
 
 
 def _validity(path, data, params: Params):
@@ -347,12 +375,18 @@ def load_study(path) -> Study:
         _fail(path, "name", "must be a non-empty string")
     samp = _sampling(path, data)
     neutral = data.get("neutral", "symmetric")
-    if neutral not in DEFINITIONS:
-        _fail(path, "neutral", f"must be one of {list(DEFINITIONS)}, got {neutral!r}")
+    if neutral not in (*DEFINITIONS, NO_NEUTRAL):
+        _fail(path, "neutral", f"must be one of {[*DEFINITIONS, NO_NEUTRAL]}, got {neutral!r}")
     try:
         params = Params.from_dict(data.get("params"))
     except ValueError as e:
         _fail(path, "params", str(e))
+    for a in LEG_AXES:
+        if a not in samp["axes"]:
+            samp["axes"][a] = np.array([params.l0])
+        elif neutral != NO_NEUTRAL and samp["axes"][a].tolist() != [params.l0]:
+            _fail(path, a, f'legs other than l0 need neutral = "{NO_NEUTRAL}" (a neutral angle '
+                           f"is defined for legs of length l0)")
     min_h, max_c = _validity(path, data, params)
     names, options = _models(path, data, samp["axes"]["k_ratio"].tolist() != [1.0])
     thesis = data.get("thesis", {})
