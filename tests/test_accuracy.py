@@ -350,3 +350,19 @@ def test_legs_other_than_l0_need_the_touchdown_angle_itself(tmp_path):
     f.write_text(text.replace('log = ["k_c", "k_ratio"]', 'log = ["stiffness"]'))
     with pytest.raises(ValueError, match="sampling.log"):
         load_study(f)
+
+
+def test_a_study_with_legs_at_l0_keeps_its_cache_fingerprint():
+    # the fingerprint of the studies written before the leg axes, by its old formula: their
+    # cached ground truth stays good
+    import hashlib
+
+    from slipopt.accuracy.run import _fingerprint
+
+    st = load_study(ROOT / "problems/studies/table3_2_random_quick.toml")
+    old = {"axes": {k: v.tolist() for k, v in st.axes.items() if k not in ("r_td", "r_lo")},
+           "neutral": st.neutral, "params": st.params.as_dict(), "chunk": st.chunk,
+           "sampling": st.sampling, "count": st.count, "seed": st.seed}
+    assert _fingerprint(st) == hashlib.sha256(json.dumps(old, sort_keys=True).encode()).hexdigest()[:16]
+    u = load_study(ROOT / "problems/studies/table_u_quick.toml")
+    assert _fingerprint(u) != _fingerprint(st)
