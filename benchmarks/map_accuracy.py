@@ -6,12 +6,12 @@ over the valid samples, over those with |relative angle| <= 0.2 rad (Table 3.1),
 of each thesis method's mean PE_ap to slipopt's map.
 
     python benchmarks/map_accuracy.py [--quick]
-    python benchmarks/map_accuracy.py --box [--n 20000] [--seed 24]
+    python benchmarks/map_accuracy.py --box [--quick]
 
-``--box`` draws steps over the default control box ``U`` instead (issue: maps over the whole
-control box): apex 0.9-2 m, speed 0.5-6 m/s, touchdown angle -0.1-0.6 rad, ``k_c``
-log-uniform over [100, 3000] N/m, ``k_d / k_c`` within a factor e^0.4, both legs 0.8-1.0 m;
-steps whose exact next apex is below 1 m are dropped. Ground truth is the exact batch
+``--box`` takes the steps of the study ``table_u`` instead (``problems/studies/table_u.toml``:
+the default control box ``U``, apex 0.9-2 m, speed 0.5-6 m/s, touchdown angle -0.1-0.6 rad,
+``k_c`` log-uniform over [100, 3000] N/m, ``k_d / k_c`` within a factor e^0.4, both legs
+0.8-1.0 m); steps whose exact next apex is below 1 m are dropped. Ground truth is the exact batch
 simulator (``step_batch``); the near-exact map is also held against the reference simulator
 (DOP853 at 1e-13) on a subsample, since there the batch simulator's own error shows. Prints per
 map the mean and max PE_ap (the predicted apex position's error over the exact apex's
@@ -49,38 +49,35 @@ def report(path, ours):
               f"{np.nanmean(lo[near]):8.3f} {np.nanmean(a[v]) / ref:16.1f}")
 
 
-def box_steps(n, seed):
-    """Steps over the control box U (module docstring) whose exact step completes above 1 m."""
+def box_steps(path):
+    """The steps of the control-box study at ``path`` whose exact step completes above 1 m."""
     from slipopt import step_batch
-    from slipopt.layouts import APEX, CONTROL
+    from slipopt.accuracy.run import study_inputs
+    from slipopt.layouts import APEX
 
-    rng = np.random.default_rng(seed)
-    y, vx, th = rng.uniform(0.9, 2.0, n), rng.uniform(0.5, 6.0, n), rng.uniform(-0.1, 0.6, n)
-    kc = np.exp(rng.uniform(np.log(100), np.log(3000), n))
-    kd = kc * np.exp(rng.uniform(-0.4, 0.4, n))
-    rtd, rlo = rng.uniform(0.8, 1.0, n), rng.uniform(0.8, 1.0, n)
-    keep = y > rtd * np.cos(th) + 1e-3
-    A = APEX.stack(x=np.zeros(keep.sum()), y=y[keep], vx=vx[keep])
-    U = CONTROL.stack(theta_td=th[keep], r_td=rtd[keep], r_lo=rlo[keep], k_c=kc[keep], k_d=kd[keep])
-    ex = step_batch(A, U)
-    ok = (ex.status == 0) & (ex.apex[:, APEX.y] >= 1.0)
-    return A[ok], U[ok], ex, ok
+    study = load_study(path)
+    A, U, runnable = study_inputs(study)
+    A, U = A[runnable], U[runnable]
+    ex = step_batch(A, U, study.params)
+    ok = (ex.status == 0) & (ex.apex[:, APEX.y] >= study.min_apex_height)
+    return study, A[ok], U[ok], ex, ok
 
 
-def report_box(n, seed):
+def report_box(path):
     from slipopt.exact import reference
     from slipopt.layouts import APEX, CONTROL, EVENT
     from slipopt.maps import MAPS, apex_map_batch
     from slipopt.model import Apex, Control
 
-    A, U, ex, ok = box_steps(n, seed)
+    study, A, U, ex, ok = box_steps(path)
     truth = ex.apex[ok]
     comp = 1 - ex.bottom[ok][:, EVENT.r] / 1.0
     k = U[:, CONTROL.k_c]
     dist = np.linalg.norm((truth - A)[:, [APEX.x, APEX.y]], axis=1)
     bands = [("k < 500", k < 500), ("k >= 500", k >= 500), ("compression <= 25 %", comp <= 0.25),
              ("25-40 %", (comp > 0.25) & (comp <= 0.4)), ("> 40 %", comp > 0.4)]
-    print(f"\ncontrol box U: {len(A)} steps of {n} drawn (seed {seed}) complete above 1 m; "
+    print(f"\n{study.name}: {len(A)} steps of {study.size} drawn (seed {study.seed}) complete "
+          "above 1 m; "
           + ", ".join(f"{b} {int(m.sum())}" for b, m in bands))
     head = (f"{'map':14s} {'valid':>7s} {'mean PE_ap':>10s} {'max':>8s} {'p99 |dy|':>9s} "
             f"{'p99 |dvx|':>9s} " + " ".join(f"{b:>20s}" for b, _ in bands))
@@ -100,7 +97,7 @@ def report_box(n, seed):
               f"{np.nanpercentile(dy[v], 99) * 100:7.3f}cm {np.nanpercentile(dv[v], 99) * 100:6.3f}cm/s {per}")
     # the near-exact map against the reference simulator, where the batch one's error shows
     mb = apex_map_batch("near_exact", A, U)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(study.seed)
     worst = worst_batch = 0.0
     pick = rng.choice(len(A), min(300, len(A)), replace=False)
     for i in pick:
@@ -128,14 +125,12 @@ def report_box(n, seed):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--box", action="store_true", help="steps over the control box U instead")
-    ap.add_argument("--n", type=int, default=20000, help="steps drawn over U (--box)")
-    ap.add_argument("--seed", type=int, default=24)
+    ap.add_argument("--box", action="store_true", help="the steps of table_u, over the control box U")
     args = ap.parse_args()
-    if args.box:
-        report_box(args.n, args.seed)
-        return
     sfx = "_quick" if args.quick else ""
+    if args.box:
+        report_box(ROOT / f"problems/studies/table_u{sfx}.toml")
+        return
     report(ROOT / f"problems/studies/table3_1{sfx}.toml", "momentum")
     report(ROOT / f"problems/studies/table3_2{sfx}.toml", "momentum_vs")
 

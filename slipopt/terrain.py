@@ -29,10 +29,10 @@ import numpy as np
 
 from .model import check_fields, check_finite, check_number, excerpt, read_toml
 
-__all__ = ["Segment", "Terrain", "Entry", "QuadraticPath"]
+__all__ = ["Segment", "Terrain", "Entry", "QuadraticPath", "SOLID_TOL"]
 
-# Geometry tolerance [m, s]: touching a face within this is contact, not penetration.
-_TOL = 1e-12
+#: geometry tolerance [m, s]: touching a face within this is contact, not penetration
+SOLID_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,7 @@ class Terrain:
             out.append(Segment(s.x0, s.x1, rim, False))
         return Terrain(out)
 
-    def is_solid(self, x: float, y: float, tol: float = _TOL) -> bool:
+    def is_solid(self, x: float, y: float, tol: float = SOLID_TOL) -> bool:
         """Whether the point ``(x, y)`` lies strictly inside the ground."""
         return y < self.height_at(x) - tol
 

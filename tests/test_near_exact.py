@@ -2,33 +2,32 @@
 reference simulator (scipy's DOP853 at 1e-13) over the whole control box, where the closed
 forms are weakest; energy conservation; and a deadbeat solve on it reaching an exact target."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from helpers import apex_energy
+from slipopt.accuracy.run import study_inputs
+from slipopt.accuracy.study import load_study
 from slipopt.exact import reference
-from slipopt.layouts import APEX, CONTROL
+from slipopt.layouts import CONTROL
 from slipopt.maps import apex_map_batch, map_step
 from slipopt.model import Apex, Control, Params
 
+ROOT = Path(__file__).resolve().parents[1]
 
-def _box(n, seed):
-    """Steps drawn over the default box U: apex 0.9-2 m, speed 0.5-6 m/s, touchdown angle
-    -0.1-0.6 rad, k_c log-uniform over [100, 3000] N/m, k_d / k_c within e^0.4, legs
-    0.8-1.0 m (the touchdown above the ground)."""
-    rng = np.random.default_rng(seed)
-    y, vx, th = rng.uniform(0.9, 2.0, n), rng.uniform(0.5, 6.0, n), rng.uniform(-0.1, 0.6, n)
-    kc = np.exp(rng.uniform(np.log(100), np.log(3000), n))
-    kd = kc * np.exp(rng.uniform(-0.4, 0.4, n))
-    rtd, rlo = rng.uniform(0.8, 1.0, n), rng.uniform(0.8, 1.0, n)
-    keep = y > rtd * np.cos(th) + 1e-3
-    A = APEX.stack(x=np.zeros(keep.sum()), y=y[keep], vx=vx[keep])
-    U = CONTROL.stack(theta_td=th[keep], r_td=rtd[keep], r_lo=rlo[keep], k_c=kc[keep], k_d=kd[keep])
-    return A, U
+
+def _box(n):
+    """The first ``n`` steps of ``table_u_quick``, drawn over the default box U (apex 0.9-2 m,
+    speed 0.5-6 m/s, touchdown angle -0.1-0.6 rad, k_c log-uniform over [100, 3000] N/m,
+    k_d / k_c within e^0.4, legs 0.8-1.0 m) with the touchdown above the ground."""
+    A, U, runnable = study_inputs(load_study(ROOT / "problems/studies/table_u_quick.toml"))
+    return A[runnable][:n], U[runnable][:n]
 
 
 def test_near_exact_matches_the_reference_over_the_control_box():
-    A, U = _box(400, 7)
+    A, U = _box(400)
     ne = apex_map_batch("near_exact", A, U)
     mv = apex_map_batch("momentum_vs", A, U)
     rng = np.random.default_rng(1)

@@ -29,7 +29,7 @@ from .metrics import pe_ap, pe_lov
 from .runner import Runner, progress_bar
 from .study import LEG_AXES, NO_NEUTRAL, STATE_AXES, Study
 
-__all__ = ["StudyResult", "run_study", "truth_chunk", "neutral_chunk", "check_size", "MAX_SAMPLES",
+__all__ = ["StudyResult", "run_study", "study_inputs", "truth_chunk", "neutral_chunk", "check_size", "MAX_SAMPLES",
            "BYTES_PER_SAMPLE"]
 
 _OK = STATUS_CODE[Status.OK]
@@ -211,6 +211,18 @@ def _inputs(study: Study, s: dict):
     runnable = np.isfinite(s["theta_td"]) & (np.abs(s["theta_td"]) < np.pi / 2)
     runnable &= s["apex_height"] >= s["r_td"] * np.cos(np.where(runnable, s["theta_td"], 0.0))
     return apex, ctrl, runnable
+
+
+def study_inputs(study: Study) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The apex rows (``APEX``), control rows (``CONTROL``) and the runnable mask of every
+    sample of a study that draws its touchdown angles itself (``neutral = "none"``, as
+    ``table_u``): its steps without running it, for benchmarks and tests."""
+    if study.neutral != NO_NEUTRAL:
+        raise ValueError(f"study {study.name!r} measures angles from a neutral angle "
+                         f"({study.neutral!r}); its inputs come from run_study")
+    s = study.samples()
+    s["theta_td"] = s["rel_angle"]
+    return _inputs(study, s)
 
 
 def _ground_truth(study: Study, apex, ctrl, runnable, runner, cache, progress, stop_after):

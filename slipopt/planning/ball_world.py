@@ -10,9 +10,9 @@ from ..dynamics import flight
 from ..layouts import APEX, BALL_CONTROL
 from ..model import Params
 from ..symbolic import evaluate
-from ..terrain import QuadraticPath, Terrain
+from ..terrain import SOLID_TOL, QuadraticPath, Terrain
 from . import ball
-from .geometry import raised
+from .geometry import Ground, raised
 from .protocols import Flight, as_apex
 
 __all__ = ["BallWorld"]
@@ -31,6 +31,7 @@ class BallWorld:
         self.params = params or Params()
         self.wind = self.params.f_wind if wind is None else float(wind)
         self.virtual = raised(self.terrain, self.params.l0)
+        self._ground = Ground(self.virtual)
 
     def _pr(self):
         p = self.params
@@ -46,8 +47,8 @@ class BallWorld:
     def free(self, X: np.ndarray) -> np.ndarray:
         """Whether the ball can be at each apex: at least ``l0`` above the ground under it."""
         c = APEX.columns(np.atleast_2d(X))
-        return np.array([not self.virtual.is_solid(x, y) for x, y in zip(c["x"], c["y"],
-                                                                         strict=True)], dtype=bool)
+        # Terrain.is_solid for many points at once (the same tolerance)
+        return ~(c["y"] < self._ground.height(c["x"]) - SOLID_TOL)
 
     def check_start(self, apex: object) -> np.ndarray:
         """``apex`` (an ``Apex`` or three numbers ``x, y, vx``) as an ``APEX`` array."""

@@ -16,12 +16,11 @@ __all__ = ["Hopper", "HOPPERS", "hopper"]
 
 @dataclass(frozen=True)
 class Hopper:
-    """``policies(terrain, families, params)`` builds the policy set (``families``: a file
-    path, a shipped name or ``None`` for ``families``, the default); ``world(terrain,
+    """``policies(terrain, families, params)`` builds the policy set (``families``: the
+    hopper's families, a file path, a shipped name or ``None`` for its default); ``world(terrain,
     params, wind)`` its true motion."""
 
     name: str
-    families: str
     policies: Callable[[Terrain, object, Params], PolicySet]
     world: Callable[[Terrain, Params, float], World]
 
@@ -29,8 +28,7 @@ class Hopper:
 def _ball_policies(terrain: Terrain, families: object, params: Params) -> PolicySet:
     from .ball_policies import BallFamilies, BallPolicies
 
-    fam = families if isinstance(families, BallFamilies) else BallFamilies.load(
-        str(families) if families is not None else "ball_hopper")
+    fam = families if families is None or isinstance(families, BallFamilies) else str(families)
     return BallPolicies(terrain, fam, params)
 
 
@@ -41,7 +39,7 @@ def _ball_world(terrain: Terrain, params: Params, wind: float) -> World:
 
 
 HOPPERS: dict[str, Hopper] = {
-    "ball": Hopper("ball", "ball_hopper", _ball_policies, _ball_world),
+    "ball": Hopper("ball", _ball_policies, _ball_world),
 }
 
 
