@@ -5,7 +5,8 @@ reachable within the control limits. This script plays that planner without usin
 controller of slipopt: each target is the exact SLIP's next apex (``slipopt.step``, DOP853
 at 1e-12) from the previous target under a known control, so every scenario is reachable by
 construction. The known control is a leg length control (LLC, section 5.1.1) with
-``k = 500`` N/m and the touchdown leg at ``R_TD = 0.92 l0``: the liftoff leg from eq. 5.3 for
+``k = 500`` N/m and the touchdown leg at ``R_TD = 0.92 l0`` (150 N/m and 0.88 ``l0`` for
+``soft``): the liftoff leg from eq. 5.3 for
 the wanted energy change, and the touchdown angle that gives the wanted apex speed, found by
 Brent's method on the exact step. Its legs are inside the default bounds, so no mode's
 solution is forced onto a bound by the way the targets were made. Each target records that
@@ -28,7 +29,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from slipopt import Apex, Control, Params, Terrain, step
-from slipopt.control.modes import DB_PARAM, get_mode
+from slipopt.control.modes import DB_PARAM, energy_change, get_mode
 
 K = 500.0  # N/m, the stiffness of the planning control and LLC's fixed stiffness
 R_TD = 0.92  # l0, the planning control's touchdown leg (eq. 5.3 keeps r_lo in [0.8, 1] l0)
@@ -51,21 +52,36 @@ SCENARIOS = {
     "stairs": ("Stairs up and down (Figs. 5.7 to 5.9): three 0.1 m steps up and three down, "
                "one hop a tread, the apex following the ground at 2.5 m/s.", "stairs",
                (0.7, 1.2, 2.5), [(y, 2.5) for y in (1.3, 1.4, 1.5, 1.5, 1.4, 1.3, 1.2, 1.2)]),
+    "soft": ("A soft leg (k = 150 N/m, compressions of 30-45 %, where a single-arc map is "
+             "weakest): speeding up from 1.5 to 2.7 m/s at a 1.3 m apex, up to 1.4 m and back.",
+             "flat", (0.0, 1.3, 1.5),
+             [(1.3, 1.8), (1.3, 2.1), (1.3, 2.4), (1.3, 2.7), (1.4, 2.7), (1.4, 2.4), (1.3, 2.1),
+              (1.3, 1.8)]),
 }
+#: LLC's stiffness [N/m] and the touchdown leg [l0] where a scenario is not at ``K``,
+#: ``R_TD`` (a soft leg needs a shorter touchdown leg for the same energy change, eq. 5.3)
+STIFFNESS = {"soft": (150.0, 0.88)}
 
 
 def planned_control(start: Apex, y: float, vx: float, terrain: Terrain,
-                    params: Params = Params()) -> Control:
-    """The LLC control (``k = K``, ``r_td = R_TD l0``) whose exact step from ``start`` ends at
-    height ``y`` with speed ``vx``: ``r_lo`` by eq. 5.3 (slipopt's LLC relation, evaluated
-    numerically), the touchdown angle by Brent."""
+                    params: Params = Params(), k: float = K, r_td: float = R_TD) -> Control:
+    """The LLC control (stiffness ``k``, touchdown leg ``r_td l0``) whose exact step from
+    ``start`` ends at height ``y`` with speed ``vx``: ``r_lo`` by eq. 5.3 (slipopt's LLC
+    relation, evaluated numerically), the touchdown angle by Brent."""
     p = DB_PARAM.pack(x=start.x, y=start.y, vx=start.vx, x_target=start.x, y_target=y,
-                      vx_target=vx, k=K, y_ground=0.0, m=params.m, l0=params.l0, g=params.g,
-                      f_wind=params.f_wind, k_nom=K)
+                      vx_target=vx, k=k, y_ground=0.0, m=params.m, l0=params.l0, g=params.g,
+                      f_wind=params.f_wind, k_nom=k)
     llc = get_mode("LLC")
+    # LLC's free leg control is the total shortening s (slipopt.control.modes): the s whose
+    # touchdown shortening is a = (1 - r_td) l0, the larger root of s^2 - 2 a s + c = 0
+    a = (1 - r_td) * params.l0
+    c = 2 * float(energy_change(p)) / k
+    if a**2 < c:
+        raise RuntimeError(f"a touchdown leg of {r_td} l0 cannot gain {c * k / 2:.3f} J at k = {k}")
+    s = a + math.sqrt(a**2 - c)
 
     def control(theta):
-        u = llc.control(ca.DM([theta, R_TD * params.l0]), p)
+        u = llc.control(ca.DM([theta, s]), p)
         return Control(**{name: float(value) for name, value in u.items()})
 
     def speed_error(theta):
@@ -84,14 +100,15 @@ def scenario_toml(name: str) -> str:
     """The TOML text of one scenario."""
     description, terrain_name, start, wanted = SCENARIOS[name]
     terrain = Terrain.load(terrain_name)
+    k, r_td = STIFFNESS.get(name, (K, R_TD))
     lines = ["# Written by examples/deadbeat_scenarios.py: each target is the exact next apex from",
-             "# the previous one under the control beside it (LLC, k = 500 N/m).", "",
+             f"# the previous one under the control beside it (LLC, k = {k:g} N/m).", "",
              f'name = "{name}"', f'description = "{description}"', f'terrain = "{terrain_name}"',
-             f"k = {K!r}  # N/m, LLC's fixed stiffness", "",
+             f"k = {k!r}  # N/m, LLC's fixed stiffness", "",
              "[start]", f"x = {start[0]!r}", f"y = {start[1]!r}", f"vx = {start[2]!r}"]
     apex = Apex(*start)
     for y, vx in wanted:
-        u = planned_control(apex, y, vx, terrain)
+        u = planned_control(apex, y, vx, terrain, k=k, r_td=r_td)
         apex = step(apex, u, terrain=terrain).apex
         ctl = ", ".join(f"{k} = {v!r}" for k, v in u.as_dict().items())
         lines += ["", "[[target]]", f"x = {apex.x!r}", f"y = {apex.y!r}", f"vx = {apex.vx!r}",

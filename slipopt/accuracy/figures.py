@@ -28,7 +28,7 @@ __all__ = ["write_figures", "cell_means"]
 
 _LABEL = {"rel_angle": "relative touchdown angle [rad]", "k_c": "k_c [N/m]",
           "k_ratio": "k_d / k_c", "apex_height": "apex height [m]", "speed": "apex speed [m/s]"}
-_OURS = ("momentum", "momentum_vs")
+_OURS = ("momentum", "momentum_vs", "split", "split_vs")
 
 
 def _plt():

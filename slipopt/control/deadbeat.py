@@ -45,6 +45,7 @@ import numpy as np
 
 from ..jit import RowKernel
 from ..layouts import APEX, CONTROL
+from ..maps.batch import TRUST, MapBatch, apex_map_batch
 from ..maps.catalog import get_map
 from ..model import Apex, Control, Params, check_stiffness
 from ..steps import Status
@@ -279,6 +280,23 @@ class Deadbeat:
     @property
     def _verify_tol(self) -> float:
         return self.settings.exact_verify if self._guide is not None else TOL
+
+    def map_error(self, apex: Apex, res: DeadbeatResult, terrain: Terrain | str | list[Any] | None = None,
+                  tolerance: float = TRUST) -> MapBatch:
+        """The map's error estimate for the step ``res`` answered from ``apex`` (one row of
+        ``apex_map_batch(..., error=True)``: ``error_position`` [m], ``error_speed`` [m/s],
+        ``trusted`` at ``tolerance`` of the step): where a map cannot predict the step it
+        solved, the caller refuses it (docs/maps.md, "Error estimates"). Raises ``ValueError``
+        for the exact model, whose answers are the simulator's, and for a result without a
+        control."""
+        if self._guide is not None:
+            raise ValueError("the exact model has no map error: its ok is the exact simulator's")
+        if res.control is None:
+            raise ValueError(f"a {res.status!r} result without a control has no step to estimate")
+        seg = Terrain.load(terrain).segments[res.segment if res.segment is not None else 0]
+        return apex_map_batch(self.model, [apex.as_list()], [res.control.as_list()], self.params,
+                              y_ground=seg.height, error=True, tolerance=tolerance,
+                              **dict(self.settings.options))
 
     def _miss(self, apex: Apex, res: DeadbeatResult, terrain: Terrain, target: Apex, k: float | None) -> float:
         """How far the model's own forward step of ``res.control`` lands from ``target``

@@ -28,7 +28,7 @@ from .tracking import Scenario, TrackingRun
 
 __all__ = ["write_tracking", "tracking_table", "overview_table", "scenario_figure", "errors_figure"]
 
-_COLOURS = {"gravity_vs": "tab:orange", "momentum_vs": "tab:blue", "exact": "tab:green"}
+_COLOURS = {"gravity_vs": "tab:orange", "momentum_vs": "tab:blue", "split_vs": "tab:red", "exact": "tab:green"}
 _MARKERS = {"LLC": "o", "LSC": "s", "TPSC": "^", "free": "D"}
 _ERRORS = (("x", "position |Δx| [m]"), ("y", "height |Δy| [m]"), ("vx", "speed |Δvx| [m/s]"))
 # an error of 0 (exactly on target) is drawn at this floor of the log axes

@@ -27,9 +27,9 @@ from .deadbeat import Deadbeat, DeadbeatResult
 
 __all__ = ["Scenario", "TrackedStep", "TrackingRun", "track", "TRACKING_MODELS"]
 
-#: the models of the section 5.3 runs: the thesis's approximate map, slipopt's best, the exact
+#: the models of the section 5.3 runs: the thesis's approximate map, slipopt's two closed forms, the exact
 #: controller (the thesis's "ground truth")
-TRACKING_MODELS = ("gravity_vs", "momentum_vs", "exact")
+TRACKING_MODELS = ("gravity_vs", "momentum_vs", "split_vs", "exact")
 
 
 @dataclass(frozen=True)

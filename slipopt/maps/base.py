@@ -59,6 +59,17 @@ class StanceMap:
         k_d = self.k_decompression(u)
         return energy(q_td, u["k_c"], m, l0, g) + (k_d - u["k_c"]) * (l0 - q_b[POLAR.r]) ** 2 / 2
 
+    def error_chain(self) -> list[StanceMap]:
+        """Ever more accurate maps whose successive disagreements bound this map's error
+        (``functions.apex_error``): ``|M - C1| + |C1 - C2| + ...`` by the triangle inequality,
+        the last map's own error taken as at most its disagreement with the one before (each
+        link is several times more accurate than the last; docs/maps.md, "Error estimates").
+        By default ``split_vs`` and its own chain."""
+        from .catalog import get_map  # the catalogue imports every map, this module among them
+
+        checker = get_map("split_vs")
+        return [checker, *checker.error_chain()]
+
     def key(self) -> tuple:
         """Identifies the symbolic definition (for caching compiled code)."""
         return (self.name,)

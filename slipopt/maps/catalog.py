@@ -8,12 +8,14 @@ from .gravity import Gravity, GravityVS
 from .momentum import Momentum, MomentumVS
 from .near_exact import NearExact
 from .schwind import IterativeVS, Schwind
+from .split import Split, SplitVS
 
 __all__ = ["MAPS", "ITERATIVE", "get_map"]
 
 #: every stance map by model name, in the order ``slipopt models`` lists them
 MAPS: dict[str, type[StanceMap]] = {cls.name: cls for cls in (
-    Geyer, Schwind, Gravity, SimpleVS, IterativeVS, GravityVS, Momentum, MomentumVS, NearExact)}
+    Geyer, Schwind, Gravity, SimpleVS, IterativeVS, GravityVS, Momentum, MomentumVS, Split, SplitVS,
+    NearExact)}
 #: maps that take options (``iterations``, ``bottom``, ``xi_touchdown``, ``zeroth``)
 ITERATIVE = ("schwind", "iterative_vs")
 

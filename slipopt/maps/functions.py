@@ -10,6 +10,12 @@ For each map of ``MAPS``, ``functions(name, **options)`` returns named Functions
 ``apex_detail``: the apex map plus ``q_td``, ``q_b``, ``t_b``, ``q_lo``, ``t_td``,
 ``valid_bottom`` (for ``map_step`` and the JSON interface)
 
+and, built on first use by ``error_function_of(method)``,
+``apex_error(apex, u, y_ground, m, l0, g, f_wind) -> (error_position, error_speed, valid)``:
+the estimated error of ``apex_next``'s position [m] and speed [m/s], the summed disagreements
+along the map's ``error_chain`` (``StanceMap.error_chain``); ``valid`` where the map and every
+map of the chain are.
+
 with ``q`` in the ``POLAR`` layout about the toe, ``u`` in the ``CONTROL`` layout, ``apex`` and
 ``apex_next`` in the ``APEX`` layout (absolute), ``liftoff`` and ``touchdown`` in the ``BODY``
 layout (absolute); see ``slipopt.layouts``. The stance part ignores the wind; the flight parts
@@ -21,6 +27,7 @@ meaningless.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import casadi as ca
 
@@ -31,7 +38,7 @@ from .base import StanceMap
 from .catalog import get_map
 from .common import Guard
 
-__all__ = ["MapFunctions", "functions", "functions_of"]
+__all__ = ["MapFunctions", "functions", "functions_of", "error_function_of"]
 
 
 @dataclass(frozen=True)
@@ -56,9 +63,15 @@ def _stance_function(name, method_fn, in_name, out_name):
                        [in_name, "u", "m", "l0", "g"], [out_name, "t", "valid"], {"cse": True})
 
 
-def _apex_expressions(method: StanceMap, detail: bool):
+def _apex_inputs():
     apex, u = APEX.sym("apex"), CONTROL.sym("u")
     yg, m, l0, g, fw = (ca.SX.sym(n) for n in ("y_ground", "m", "l0", "g", "f_wind"))
+    return dict(apex=apex, u=u, y_ground=yg, m=m, l0=l0, g=g, f_wind=fw)
+
+
+def _apex_expressions(method: StanceMap, detail: bool, ins=None):
+    ins = _apex_inputs() if ins is None else ins
+    apex, u, yg, m, l0, g, fw = (ins[n] for n in ("apex", "u", "y_ground", "m", "l0", "g", "f_wind"))
     ud = CONTROL.unpack(u)
     a = APEX.unpack(apex)
     par = dict(m=m, l0=l0, g=g)
@@ -82,8 +95,22 @@ def _apex_expressions(method: StanceMap, detail: bool):
         g2 = Guard()
         q_b, t_b = method.td_to_bottom(g2, q_td, ud, par)
         outs.update(q_td=q_td, q_b=q_b, t_b=t_b, q_lo=q_lo, t_td=td["t_fall"], valid_bottom=g2.valid)
-    ins = dict(apex=apex, u=u, y_ground=yg, m=m, l0=l0, g=g, f_wind=fw)
     return ins, outs
+
+
+def _error_expressions(method: StanceMap):
+    """``apex_error``'s inputs and outputs: ``sum_i |A_i - A_{i+1}|`` over the apexes of
+    ``method`` and its error chain, in position (x, y) and in speed."""
+    ins = _apex_inputs()
+    outs = [_apex_expressions(mp, False, ins)[1] for mp in [method, *method.error_chain()]]
+    own, *_ = outs
+    pos, speed, valid = ca.SX(0), ca.SX(0), own["valid"]
+    for a, b in pairwise(outs):
+        d = APEX.unpack(a["apex_next"] - b["apex_next"])
+        pos = pos + ca.sqrt(d["x"] ** 2 + d["y"] ** 2)
+        speed = speed + ca.fabs(d["vx"])
+        valid = ca.logic_and(valid, b["valid"])
+    return ins, dict(error_position=pos, error_speed=speed, valid=valid)
 
 
 _FUNCTIONS: dict[tuple, MapFunctions] = {}
@@ -104,10 +131,25 @@ def _build(key: tuple, method: StanceMap) -> MapFunctions:
               bottom_to_lo=_stance_function(f"{base}_bottom_to_lo", method.bottom_to_lo, "q_b", "q_lo"),
               td_to_lo=_stance_function(f"{base}_td_to_lo", method.td_to_lo, "q_td", "q_lo"))
     for name, detail in (("apex_map", False), ("apex_detail", True)):
-        ins, outs = _apex_expressions(method, detail)
-        fs[name] = ca.Function(f"{base}_{name}", list(ins.values()), [ca.densify(o) for o in outs.values()],
-                               list(ins), list(outs), {"cse": True})
+        fs[name] = _function(f"{base}_{name}", *_apex_expressions(method, detail))
     return MapFunctions(**fs, method=method)
+
+
+def _function(name, ins, outs):
+    return ca.Function(name, list(ins.values()), [ca.densify(o) for o in outs.values()],
+                       list(ins), list(outs), {"cse": True})
+
+
+_ERRORS: dict[tuple, ca.Function] = {}
+
+
+def error_function_of(method: StanceMap) -> ca.Function:
+    """``apex_error`` of the stance map object ``method`` (module docstring), built once per
+    definition."""
+    key = method.key()
+    if key not in _ERRORS:
+        _ERRORS[key] = _function("_".join(str(k) for k in key) + "_apex_error", *_error_expressions(method))
+    return _ERRORS[key]
 
 
 def functions(name: str, **options) -> MapFunctions:

@@ -42,7 +42,6 @@ from .common import (
     mean_radius,
     momentum,
     phase_liftoff,
-    phase_touchdown,
     sweep_cos,
 )
 
@@ -72,31 +71,45 @@ def _trap_cum(f, t):
 
 
 class _Subphase:
-    """One pass over a subphase: arc, nodes, torque, momentum profile."""
+    """One pass over a subphase, or over its share ``frac`` from the current state (a piece of
+    ``SplitVS``): arc, nodes, torque, momentum profile.
+
+    The arc passes through the starting state; its phase from the bottom ``x`` (``rho = a -
+    b cos(x)``, ``rho_dot = b w_hat sin(x)``) runs from the state's phase to ``x0 + frac (x_end -
+    x0)``, ``x_end`` the bottom (``x = 0``) or the lift-off (``rho = rho_end``, rising)."""
 
     def __init__(self, guard, th0, p0, rho0, rhod0, k, kind, rho_end, par, omega, g_eff,
-                 r_lin=None, nodes=None):
+                 r_lin=None, nodes=None, frac=1.0):
         nodes = NODES if nodes is None else nodes
         m, l0 = par["m"], par["l0"]
         self.arc = a_ = arc_through(guard, omega, rho0, rhod0, k, m, l0, g_eff, r_lin)
+        x0 = ca.atan2(rhod0 / a_.w_hat, a_.a - rho0)
         if kind == "c":
-            phi0, phi1 = phase_touchdown(guard, a_, rho0), PHASE_BOTTOM
+            x_end = 0
+        elif frac == 1:
+            x_end = phase_liftoff(guard, a_, rho_end) - PHASE_BOTTOM
         else:
-            phi0, phi1 = PHASE_BOTTOM, phase_liftoff(guard, a_, rho_end)
+            # a piece short of the lift-off: the arc need not reach rho_end yet (the last one
+            # must, and is guarded); clipped, it ends at the arc's top
+            z = (rho_end - a_.a) / a_.b
+            x_end = 0.5 * math.pi + ca.asin(ca.fmin(ca.fmax(z, -1), 1))
         guard.conditions.append(1 + a_.a - a_.b > 0)  # the arc stays at positive leg length
         eps = 1e-9
-        # phase from the bottom, kept inside (-pi, pi) where _j2 is continuous
-        x0 = ca.fmin(ca.fmax(phi0 - PHASE_BOTTOM, -math.pi + eps), math.pi - eps)
-        x1 = ca.fmin(ca.fmax(phi1 - PHASE_BOTTOM, -math.pi + eps), math.pi - eps)
+        # kept inside (-pi, pi) where _j2 is continuous
+        x0 = ca.fmin(ca.fmax(x0, -math.pi + eps), math.pi - eps)
+        x1 = ca.fmin(ca.fmax(x0 + frac * (x_end - x0), -math.pi + eps), math.pi - eps)
         self.x0, self.x1 = x0, x1
         # node sines and cosines by rotation: equally spaced phases need only two trig pairs
         dx = (x1 - x0) / nodes
         cd, sd = ca.cos(dx), ca.sin(dx)
-        c, s = [ca.cos(x0)], [ca.sin(x0)]
+        # the start's own phase, without trigonometry: the arc passes through it
+        c, s = [(a_.a - rho0) / a_.b], [rhod0 / (a_.w_hat * a_.b)]
         for _ in range(nodes):
             c, s = c + [c[-1] * cd - s[-1] * sd], s + [s[-1] * cd + c[-1] * sd]
         self.t = [j * dx / a_.w_hat for j in range(nodes + 1)]
         self.r = [l0 * (1 + a_.a - a_.b * cj) for cj in c]
+        #: leg length rate at the end [m/s]
+        self.r_dot = l0 * a_.b * a_.w_hat * s[-1]
         self.sin_x, self.cos_x = s, c
         self.th0, self.p0, self.par = th0, p0, par
 
@@ -148,39 +161,56 @@ class MomentumVS(StanceMap):
     two_phase = True
     energy_consistent = True
 
-    def _subphase(self, guard, q0, p0, k, kind, rho_end, par):
-        m, l0, g = par["m"], par["l0"], par["g"]
-        rho0, rhod0 = q0[POLAR.r] / l0 - 1, q0[POLAR.r_dot] / l0
-        first = _Subphase(guard, q0[POLAR.theta], p0, rho0, rhod0, k, kind, rho_end, par,
-                          p0 / (m * l0**2), g, nodes=FIRST_NODES)
-        _, p_mean, cos_mean = first.momentum(first.nodes_theta_linear(p0))
-        final = _Subphase(guard, q0[POLAR.theta], p0, rho0, rhod0, k, kind, rho_end, par,
-                          p_mean / (m * l0**2), g * cos_mean, first.mean_length())
-        p, p_mean, _ = final.momentum(final.nodes_theta(p_mean))
-        return final, q0[POLAR.theta] + final.sweep(p_mean), p[-1]
+    #: pieces per subphase (``SplitVS`` splits), nodes of the final and of the first pass
+    pieces = 1
+    nodes = NODES
+    first_nodes = FIRST_NODES
 
-    def td_to_bottom(self, guard, q_td, u, par):
+    def _piece(self, guard, th0, p0, rho0, rhod0, k, kind, rho_end, par, frac):
+        m, l0, g = par["m"], par["l0"], par["g"]
+        first = _Subphase(guard, th0, p0, rho0, rhod0, k, kind, rho_end, par, p0 / (m * l0**2), g,
+                          nodes=self.first_nodes, frac=frac)
+        _, p_mean, cos_mean = first.momentum(first.nodes_theta_linear(p0))
+        final = _Subphase(guard, th0, p0, rho0, rhod0, k, kind, rho_end, par,
+                          p_mean / (m * l0**2), g * cos_mean, first.mean_length(),
+                          nodes=self.nodes, frac=frac)
+        p, p_mean, _ = final.momentum(final.nodes_theta(p_mean))
+        return final, th0 + final.sweep(p_mean), p[-1]
+
+    def _subphase(self, guard, q0, k, kind, rho_end, par, pieces=None):
+        """The subphase from polar state ``q0`` in ``pieces`` pieces, each over an equal share
+        of the phase left on its own arc (``1/pieces``, ``1/(pieces - 1)``, ..., 1): the end's
+        ``(theta, p_theta, r, r_dot)`` and the duration [s]."""
+        m, l0 = par["m"], par["l0"]
+        pieces = self.pieces if pieces is None else pieces
+        th, p, r, rd, t = q0[POLAR.theta], momentum(q0, m), q0[POLAR.r], q0[POLAR.r_dot], 0
+        for j in range(pieces):
+            sub, th, p = self._piece(guard, th, p, r / l0 - 1, rd / l0, k, kind, rho_end, par,
+                                     1.0 / (pieces - j))
+            r, rd, t = sub.r[-1], sub.r_dot, t + sub.t[-1]
+        return th, p, r, rd, t
+
+    def td_to_bottom(self, guard, q_td, u, par, pieces=None):
         m, l0, g = par["m"], par["l0"], par["g"]
         k = u["k_c"]
-        sub, th_b, p_b = self._subphase(guard, q_td, momentum(q_td, m), k, "c", None, par)
-        r = sub.r[-1]
+        th_b, p_b, r, _, t = self._subphase(guard, q_td, k, "c", None, par, pieces)
         E = energy(q_td, k, m, l0, g)
         # one Newton step on the energy at the bottom (r_dot = 0) refines the arc's bottom
         f, df = bottom_energy_residual(r, p_b, ca.cos(th_b), E, k, m, l0, g)
         r_b = ca.if_else(df < 0, r - f / ca.fmin(df, -1e-300), r)
         r_b = guard.positive(ca.fmin(r_b, q_td[POLAR.r]))
-        return self.state(th_b, p_b / (m * r_b**2), r_b, 0), sub.t[-1]
+        return self.state(th_b, p_b / (m * r_b**2), r_b, 0), t
 
-    def bottom_to_lo(self, guard, q_b, u, par, E=None):
+    def bottom_to_lo(self, guard, q_b, u, par, E=None, pieces=None):
         m, l0, g = par["m"], par["l0"], par["g"]
         k = self.k_decompression(u)
         r_lo = u["r_lo"]
         if E is None:
             E = energy(q_b, k, m, l0, g)
         guard.conditions.append(r_lo > q_b[POLAR.r])
-        sub, th_lo, p_lo = self._subphase(guard, q_b, momentum(q_b, m), k, "d", r_lo / l0 - 1, par)
+        th_lo, p_lo, _, _, t = self._subphase(guard, q_b, k, "d", r_lo / l0 - 1, par, pieces)
         rd = h_dagger(guard, r_lo, th_lo, p_lo, E, k, m, l0, g) / m
-        return self.state(th_lo, p_lo / (m * r_lo**2), r_lo, rd), sub.t[-1]
+        return self.state(th_lo, p_lo / (m * r_lo**2), r_lo, rd), t
 
 
 class Momentum(MomentumVS):

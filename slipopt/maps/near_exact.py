@@ -88,6 +88,13 @@ class NearExact(StanceMap):
     def key(self) -> tuple:
         return (self.name, self.steps, self.newton, self.coarse)
 
+    def error_chain(self) -> list[StanceMap]:
+        """Half the steps in both passes: its disagreement bounds this map's error (RK8's
+        error falls as ``h^8``); none below one step."""
+        if self.steps < 2:
+            return []
+        return [NearExact(self.steps // 2, self.newton, max(1, self.coarse // 2))]
+
     def td_to_bottom(self, guard: Guard, q_td, u, par):
         k, m, l0, g = u["k_c"], par["m"], par["l0"], par["g"]
         omega = ca.sqrt(k / m)
