@@ -25,18 +25,30 @@ ROOT = Path(__file__).resolve().parents[1]
 XY = [APEX.x, APEX.y]
 
 
-@pytest.fixture(scope="module")
-def box():
-    """The exact steps of ``table_u_quick``: apexes, controls, exact next apexes, compression,
-    and each step's length (PE_ap's denominator)."""
+def _box(single: bool):
     study = load_study(ROOT / "problems/studies/table_u_quick.toml")
     A, U, runnable = study_inputs(study)
     A, U = A[runnable], U[runnable]
+    if single:  # one stiffness, for the single-stiffness maps
+        U[:, CONTROL.k_d] = U[:, CONTROL.k_c]
     ex = step_batch(A, U, study.params)
     ok = (ex.status == 0) & (ex.apex[:, APEX.y] >= study.min_apex_height)
     A, U, truth = A[ok], U[ok], ex.apex[ok]
     return dict(A=A, U=U, truth=truth, comp=1 - ex.bottom[ok][:, EVENT.r],
                 dist=np.linalg.norm((truth - A)[:, XY], axis=1))
+
+
+@pytest.fixture(scope="module")
+def box():
+    """The exact steps of ``table_u_quick``: apexes, controls, exact next apexes, compression,
+    and each step's length (PE_ap's denominator)."""
+    return _box(False)
+
+
+@pytest.fixture(scope="module")
+def box_single():
+    """The same draws with ``k_d = k_c``."""
+    return _box(True)
 
 
 def _pe(apex, box):
@@ -109,12 +121,15 @@ def test_split_vs_levels_are_checked():
     assert SplitVS((1, 2)).error_chain() == []
 
 
-@pytest.mark.parametrize("name", [n for n, cls in MAPS.items() if cls.two_phase])
-def test_no_step_off_by_more_than_1_percent_is_trusted(box, name):
+@pytest.mark.parametrize("name", list(MAPS))
+def test_no_step_off_by_more_than_1_percent_is_trusted(box, box_single, name):
     # the validity flag's misses, counted: a step whose PE_ap exceeds 1 % must not be trusted.
     # Measured on table_u (61,720 steps): no misses for any map; trusted: split_vs 99.96 %,
-    # momentum_vs 93.4 %, gravity_vs 23.6 %
-    opts = {"iterations": 10} if name == "iterative_vs" else {}
+    # momentum_vs 93.4 %, gravity_vs 23.6 %. Single-stiffness maps on the same draws with
+    # k_d = k_c (no misses either; split trusted on 99.9 %, momentum 93 %)
+    if not MAPS[name].two_phase:
+        box = box_single
+    opts = {"iterations": 10} if name in ("iterative_vs", "schwind") else {}
     mb = apex_map_batch(name, box["A"], box["U"], error=True, **opts)
     pe = _pe(mb.apex, box)
     assert mb.trusted is not None
@@ -122,7 +137,7 @@ def test_no_step_off_by_more_than_1_percent_is_trusted(box, name):
     assert int((bad & mb.trusted).sum()) == 0
     # and it is no blanket refusal: most good steps are trusted by the good maps
     good = mb.valid & (pe < 0.5)
-    if name in ("split_vs", "momentum_vs", "near_exact"):
+    if name in ("split", "split_vs", "momentum", "momentum_vs", "near_exact"):
         assert mb.trusted[good].mean() > 0.95
     # the estimate is an upper bound in the median (not merely a flag)
     err = np.linalg.norm((mb.apex - box["truth"])[:, XY], axis=1)

@@ -10,7 +10,7 @@ from ..dynamics import flight
 from ..layouts import APEX, BALL_CONTROL
 from ..model import Params
 from ..symbolic import evaluate
-from ..terrain import SOLID_TOL, QuadraticPath, Terrain
+from ..terrain import QuadraticPath, Terrain
 from . import ball
 from .geometry import Ground, raised
 from .protocols import Flight, as_apex
@@ -46,9 +46,7 @@ class BallWorld:
 
     def free(self, X: np.ndarray) -> np.ndarray:
         """Whether the ball can be at each apex: at least ``l0`` above the ground under it."""
-        c = APEX.columns(np.atleast_2d(X))
-        # Terrain.is_solid for many points at once (the same tolerance)
-        return ~(c["y"] < self._ground.height(c["x"]) - SOLID_TOL)
+        return self._ground.clear(X, 0.0)
 
     def check_start(self, apex: object) -> np.ndarray:
         """``apex`` (an ``Apex`` or three numbers ``x, y, vx``) as an ``APEX`` array."""

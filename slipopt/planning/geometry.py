@@ -19,7 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..terrain import Segment, Terrain
+from ..layouts import APEX
+from ..terrain import SOLID_TOL, Segment, Terrain
 
 __all__ = ["Ground", "EdgeMargin", "raised", "span_shifted"]
 
@@ -88,6 +89,12 @@ class Ground:
         """Ground height under each ``x`` [m]; ``-inf`` beyond the ends."""
         i = self.segment(x)
         return np.where(i >= 0, self._h[np.maximum(i, 0)], -np.inf)
+
+    def clear(self, X: np.ndarray, clearance: float) -> np.ndarray:
+        """``(n,)`` bool: apex ``X[i]`` (``APEX``) at least ``clearance`` [m] above the ground
+        under it, to ``Terrain.is_solid``'s tolerance: where a hopper can be at an apex."""
+        c = APEX.columns(np.atleast_2d(X))
+        return ~(c["y"] - clearance < self.height(c["x"]) - SOLID_TOL)
 
     def foothold(self, x) -> np.ndarray:
         """Whether each ``x`` is over a foothold segment."""
