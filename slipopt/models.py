@@ -45,11 +45,26 @@ class Model:
     description: str
     step: Callable[..., StepResult]
     options: tuple[str, ...] = ()
+    #: a stance map's error estimate of a step, ``(apex, control, params, y_ground, options)
+    #: -> {"position", "speed", "trusted"}`` (``"error": true`` in a request); None for exact
+    estimate: Callable[..., dict[str, Any]] | None = None
 
     def run(self, apex: Apex, control: Control, params: Params, terrain: Terrain,
             options: dict[str, Any]) -> dict[str, Any]:
-        """One step as the JSON-ready dict of ``StepResult.as_dict``."""
-        return self.step(apex, control, params, terrain, **options).as_dict()
+        """One step as the JSON-ready dict of ``StepResult.as_dict``; with the option
+        ``error`` true, a map's answer gains ``"error"``: its estimated position [m] and speed
+        [m/s] errors of the next apex and whether it is ``trusted`` (docs/maps.md, "Error
+        estimates"; null when the step has no next apex)."""
+        opts = dict(options)
+        want = opts.pop("error", False)
+        if not isinstance(want, bool):
+            raise ValueError(f"error must be true or false, got {want!r}")
+        res = self.step(apex, control, params, terrain, **opts)
+        out = res.as_dict()
+        if want and self.estimate is not None:
+            ok = res.apex is not None and res.y_ground is not None
+            out["error"] = self.estimate(apex, control, params, res.y_ground, opts) if ok else None
+        return out
 
 
 #: every model, by name, in the order ``slipopt models`` lists them
@@ -91,6 +106,22 @@ register(Model("exact", "exact hybrid SLIP dynamics: analytic flight, DOP853 sta
                "(rtol 1e-12) with exact events, on any piecewise-flat terrain",
                _exact_step, ("clearance",)))
 
+def _map_estimate(name: str) -> Callable[..., dict[str, Any]]:
+    def estimate(apex: Apex, control: Control, params: Params, y_ground: float,
+                 options: dict[str, Any]) -> dict[str, Any]:
+        from .maps.batch import apex_map_batch
+
+        map_options = {k: v for k, v in options.items() if k != "clearance"}
+        b = apex_map_batch(name, [apex.as_list()], [control.as_list()], params, y_ground=y_ground,
+                           error=True, **map_options)
+        assert b.error_position is not None and b.error_speed is not None and b.trusted is not None
+        pos, speed = float(b.error_position[0]), float(b.error_speed[0])
+        return {"position": pos if pos == pos else None, "speed": speed if speed == speed else None,
+                "trusted": bool(b.trusted[0])}
+    return estimate
+
+
 for _name, _cls in MAPS.items():
     register(Model(_name, _cls.description, _map_stepper(_name),
-                   ("clearance", "iterations", "bottom") if _name in ITERATIVE else ("clearance",)))
+                   ("clearance", "error", "iterations", "bottom") if _name in ITERATIVE
+                   else ("clearance", "error"), _map_estimate(_name)))

@@ -215,3 +215,22 @@ def test_a_controller_can_refuse_a_step_its_map_cannot_predict():
 
     with pytest.raises(ValueError, match="without a control"):
         ctrl.map_error(sc.start, DeadbeatResult("failed", None, None, float("inf")))
+
+
+def test_a_json_step_on_a_map_reports_its_error_estimate():
+    from slipopt.jsonl.step import handle
+
+    req = {"model": "momentum_vs", "apex": {"x": 0, "y": 1.3, "vx": 1.5}, "error": True,
+           "control": {"theta_td": 0.19, "r_td": 0.9, "r_lo": 1.0, "k_c": 150, "k_d": 150}}
+    out = handle(req)
+    a = out["apex"]
+    exact = step(Apex(0.0, 1.3, 1.5), Control(0.19, 0.9, 1.0, 150.0, 150.0)).apex
+    miss = np.hypot(a["x"] - exact.x, a["y"] - exact.y)
+    # measured: estimate 5.9e-4 m against a true error of 3.4e-4 m
+    assert miss <= out["error"]["position"] < 10 * miss
+    assert out["error"]["trusted"] is True
+    assert "error" not in handle({k: v for k, v in req.items() if k != "error"})
+    with pytest.raises(ValueError, match="true or false"):
+        handle(dict(req, error=1))
+    with pytest.raises(ValueError, match="unknown field"):
+        handle(dict(req, model="exact"))

@@ -10,7 +10,9 @@ A step request::
 ``model`` defaults to ``"exact"``, ``params`` to Tables 3.1/3.2, ``terrain`` to flat ground at 0
 (a shipped terrain's name, a TOML path or an inline list of segments); ``r_td``, ``r_lo``
 default to ``l0`` and ``k_d`` to ``k_c``. Lines that arrive together are answered together:
-exact steps on flat ground run in one ``step_batch`` call.
+exact steps on flat ground run in one ``step_batch`` call. For a stance map, ``"error": true``
+adds ``"error": {"position", "speed", "trusted"}``, the map's estimated errors of the next apex
+[m, m/s] and whether it may be trusted (docs/maps.md, "Error estimates").
 """
 
 from __future__ import annotations
