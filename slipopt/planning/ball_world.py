@@ -13,7 +13,7 @@ from ..symbolic import evaluate
 from ..terrain import QuadraticPath, Terrain
 from . import ball
 from .geometry import Ground, raised
-from .protocols import Flight, as_apex
+from .protocols import Flight, as_start
 
 __all__ = ["BallWorld"]
 
@@ -50,11 +50,7 @@ class BallWorld:
 
     def check_start(self, apex: object) -> np.ndarray:
         """``apex`` (an ``Apex`` or three numbers ``x, y, vx``) as an ``APEX`` array."""
-        s = as_apex("start", apex)
-        if not self.free(s[None, :])[0]:
-            raise ValueError(f"start {dict(zip(APEX.fields, s.tolist(), strict=True))} is less "
-                             f"than l0 above the ground under it")
-        return s
+        return as_start(apex, self.free)
 
     def stride(self, apex, u) -> Flight:
         """One stride from ``apex`` with the control ``u`` (``BALL_CONTROL``)."""

@@ -13,6 +13,7 @@ may have any number of policies (``policies_of``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
@@ -24,7 +25,7 @@ from ..terrain import Terrain
 from .cells import Cell
 from .settings import PlannerSettings
 
-__all__ = ["as_apex", "Membership", "Candidates", "Controls", "Flight", "StateBox", "PolicySet", "World"]
+__all__ = ["as_apex", "as_start", "Membership", "Candidates", "Controls", "Flight", "StateBox", "PolicySet", "World"]
 
 
 def as_apex(what: str, value: object) -> np.ndarray:
@@ -45,6 +46,17 @@ def as_apex(what: str, value: object) -> np.ndarray:
         except ValueError as e:
             raise ValueError(f"{what}: {str(e).replace('apex.', '')}") from None
     return np.array(a.as_list())
+
+
+def as_start(apex: object, free: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """``apex`` as an ``APEX`` array (``as_apex``), refused with ``ValueError`` when the
+    world's ``free`` (``World.free``: at least ``l0`` above the ground) says the hopper cannot
+    be there: ``World.check_start`` of the ball and of the SLIP."""
+    s = as_apex("start", apex)
+    if not free(s[None, :])[0]:
+        raise ValueError(f"start {dict(zip(APEX.fields, s.tolist(), strict=True))} is less "
+                         f"than l0 above the ground under it")
+    return s
 
 
 @dataclass(frozen=True)

@@ -12,12 +12,11 @@ import math
 import numpy as np
 
 from ..exact.reference import step
-from ..layouts import APEX
 from ..model import Apex, Control, Params
 from ..steps import Status
 from ..terrain import Terrain
 from .geometry import Ground
-from .protocols import Flight, as_apex
+from .protocols import Flight, as_start
 
 __all__ = ["SlipWorld"]
 
@@ -42,11 +41,7 @@ class SlipWorld:
 
     def check_start(self, apex: object) -> np.ndarray:
         """``apex`` (an ``Apex`` or three numbers ``x, y, vx``) as an ``APEX`` array."""
-        s = as_apex("start", apex)
-        if not self.free(s[None, :])[0]:
-            raise ValueError(f"start {dict(zip(APEX.fields, s.tolist(), strict=True))} is less "
-                             f"than l0 above the ground under it")
-        return s
+        return as_start(apex, self.free)
 
     def stride(self, apex, u) -> Flight:
         """One exact step from ``apex`` (``APEX``) with the control ``u`` (``CONTROL``);
