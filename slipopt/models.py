@@ -14,6 +14,7 @@ terrain is exact in all of them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -106,6 +107,7 @@ register(Model("exact", "exact hybrid SLIP dynamics: analytic flight, DOP853 sta
                "(rtol 1e-12) with exact events, on any piecewise-flat terrain",
                _exact_step, ("clearance",)))
 
+
 def _map_estimate(name: str) -> Callable[..., dict[str, Any]]:
     def estimate(apex: Apex, control: Control, params: Params, y_ground: float,
                  options: dict[str, Any]) -> dict[str, Any]:
@@ -115,9 +117,10 @@ def _map_estimate(name: str) -> Callable[..., dict[str, Any]]:
         b = apex_map_batch(name, [apex.as_list()], [control.as_list()], params, y_ground=y_ground,
                            error=True, **map_options)
         assert b.error_position is not None and b.error_speed is not None and b.trusted is not None
-        pos, speed = float(b.error_position[0]), float(b.error_speed[0])
-        return {"position": pos if pos == pos else None, "speed": speed if speed == speed else None,
-                "trusted": bool(b.trusted[0])}
+        (pos,), (speed,), (trusted,) = b.error_position, b.error_speed, b.trusted
+        # null where the map or its error chain leaves its domain, never NaN
+        return {"position": float(pos) if math.isfinite(pos) else None,
+                "speed": float(speed) if math.isfinite(speed) else None, "trusted": bool(trusted)}
     return estimate
 
 

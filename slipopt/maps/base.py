@@ -61,7 +61,7 @@ class StanceMap:
 
     def error_chain(self) -> list[StanceMap]:
         """Ever more accurate maps whose successive disagreements bound this map's error
-        (``functions.apex_error``): ``|M - C1| + |C1 - C2| + ...`` by the triangle inequality,
+        (``functions.error_function_of``): ``|M - C1| + |C1 - C2| + ...`` by the triangle inequality,
         the last map's own error taken as at most its disagreement with the one before (each
         link is several times more accurate than the last; docs/maps.md, "Error estimates").
         By default ``split_vs`` and its own chain."""
