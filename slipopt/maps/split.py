@@ -6,8 +6,8 @@ sinusoidal arc, linearised once (about the first pass's mean leg length, with th
 ``cos(theta)`` and the mean momentum held for the whole subphase). What the arc leaves out (the
 radial force's curvature about that length, gravity's and the momentum's change along the
 subphase) grows with the square of the subphase's extent: the error of the map cut into ``n``
-pieces falls as ``1 / n^2`` (measured over ``table_u``: mean PE_ap 0.277, 0.0696, 0.0316,
-0.0182 % for ``n`` = 1 to 4, ratios 3.98, 2.20, 1.74 against 4, 2.25, 1.78). A soft spring's
+pieces falls as ``1 / n^2`` (measured over ``table_u``: mean PE_ap 0.277, 0.0696, 0.0318,
+0.0183 % for ``n`` = 1 to 4, ratios 3.98, 2.19, 1.74 against 4, 2.25, 1.78). A soft spring's
 long stance and a deep compression are exactly where the subphase is long in ``rho`` and in
 ``theta``.
 
