@@ -87,12 +87,12 @@ def report_box(path):
             f"{'p99 |dvx|':>9s} " + " ".join(f"{b:>20s}" for b, _ in bands))
     print(head)
     opts = {"schwind": {"iterations": 10}, "iterative_vs": {"iterations": 10}}
-    for name, cls in MAPS.items():
-        if not cls.two_phase:
-            continue  # the box has k_d != k_c
-        mb = apex_map_batch(name, A, U, **opts.get(name, {}))
+    # each map once, with its error estimate (the same kernel gives both)
+    batches = {name: apex_map_batch(name, A, U, error=True, **opts.get(name, {}))
+               for name, cls in MAPS.items() if cls.two_phase}  # the box has k_d != k_c
+    for name, mb in batches.items():
         v = mb.valid
-        pe = 100 * np.linalg.norm((mb.apex - truth)[:, [APEX.x, APEX.y]], axis=1) / dist
+        pe = _pe(mb.apex, truth, dist)
         dy = np.abs(mb.apex - truth)[:, APEX.y]
         dv = np.abs(mb.apex - truth)[:, APEX.vx]
         per = " ".join(f"{np.nanmean(pe[v & m]):9.4f} / {np.nanmax(pe[v & m]):8.3f}"
@@ -101,18 +101,15 @@ def report_box(path):
               f"{np.nanpercentile(dy[v], 99) * 100:7.3f}cm {np.nanpercentile(dv[v], 99) * 100:6.3f}cm/s {per}")
     print("\nerror estimates (1 % of the step): trusted share; misses = steps off by more than 1 % "
           "that are trusted")
-    for name, cls in MAPS.items():
-        if not cls.two_phase:
-            continue
-        mb = apex_map_batch(name, A, U, error=True, **opts.get(name, {}))
-        pe = 100 * np.linalg.norm((mb.apex - truth)[:, [APEX.x, APEX.y]], axis=1) / dist
+    for name, mb in batches.items():
+        pe = _pe(mb.apex, truth, dist)
         bad = mb.valid & (pe > 1)
         print(f"{name:14s} trusted {mb.trusted.mean():7.2%}  off by > 1 %: {int(bad.sum()):6d}  "
               f"missed: {int((bad & mb.trusted).sum())}  good steps refused: "
               f"{int((mb.valid & ~mb.trusted & (pe <= 1)).sum())}")
     decompose(A, U, truth, dist, bands)
     # the near-exact map against the reference simulator, where the batch one's error shows
-    mb = apex_map_batch("near_exact", A, U)
+    mb = batches["near_exact"]
     rng = np.random.default_rng(study.seed)
     worst = worst_batch = 0.0
     pick = rng.choice(len(A), min(300, len(A)), replace=False)

@@ -35,6 +35,8 @@ _COMPILED: dict[tuple[object, ...], RowKernel] = {}
 _SHARED = ("m", "l0", "g", "f_wind")
 #: the outputs of every map's ``apex_map`` (``slipopt.maps.functions``)
 _OUTPUTS = ("apex_next", "liftoff", "touchdown", "x_toe", "stance_time", "t_apex", "valid")
+#: what ``apex_error`` adds to them (``functions.error_function_of``)
+_ERROR_OUTPUTS = ("error_position", "error_speed", "error_valid")
 
 
 def _compiled_apex_map(method: StanceMap, error: bool = False) -> RowKernel:
@@ -91,14 +93,16 @@ def apex_map_batch(name: str, apex: ArrayLike, control: ArrayLike, params: Param
         check_rows("k_d", k_d, k_d == k_c, f"must equal k_c: {name!r} is a single-stiffness map")
     shared = [getattr(params, p) for p in _SHARED]
 
-    def run(err: bool) -> list[np.ndarray]:
-        if compile:
-            kernel = _compiled_apex_map(method, err)
-            return kernel(apex, control, yg[:, None], *shared)
-        f = error_function_of(method) if err else functions_of(method).apex_map
-        return [o.full().T for o in mapped(f, n)(apex.T, control.T, yg[None, :], *shared)]
-
-    res = dict(zip(_OUTPUTS, run(False), strict=True))
+    # with ``error``, one kernel gives the apex map and its error estimate
+    names = _OUTPUTS + _ERROR_OUTPUTS if error else _OUTPUTS
+    if compile:
+        kernel = _compiled_apex_map(method, error)
+        assert tuple(kernel.name_out) == names
+        out = kernel(apex, control, yg[:, None], *shared)
+    else:
+        f = error_function_of(method) if error else functions_of(method).apex_map
+        out = [o.full().T for o in mapped(f, n)(apex.T, control.T, yg[None, :], *shared)]
+    res = dict(zip(names, out, strict=True))
     ok = res["valid"].ravel() > 0.5
     cols = dict(apex=res["apex_next"], liftoff=res["liftoff"], x_toe=res["x_toe"].ravel(),
                 stance_time=res["stance_time"].ravel(), t_apex=res["t_apex"].ravel())
@@ -106,7 +110,7 @@ def apex_map_batch(name: str, apex: ArrayLike, control: ArrayLike, params: Param
         a[~ok] = np.nan
     if not error:
         return MapBatch(**cols, valid=ok)
-    e_pos, e_speed, e_ok = (o.ravel().copy() for o in run(True))
+    e_pos, e_speed, e_ok = (res[k].ravel().copy() for k in _ERROR_OUTPUTS)
     both = ok & (e_ok > 0.5)
     e_pos[~both], e_speed[~both] = np.nan, np.nan
     step = np.hypot(*(cols["apex"] - apex)[:, [APEX.x, APEX.y]].T)

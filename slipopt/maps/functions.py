@@ -11,10 +11,11 @@ For each map of ``MAPS``, ``functions(name, **options)`` returns named Functions
 ``valid_bottom`` (for ``map_step`` and the JSON interface)
 
 and, built on first use by ``error_function_of(method)``,
-``apex_error(apex, u, y_ground, m, l0, g, f_wind) -> (error_position, error_speed, valid)``:
-the estimated error of ``apex_next``'s position [m] and speed [m/s], the summed disagreements
-along the map's ``error_chain`` (``StanceMap.error_chain``); ``valid`` where the map and every
-map of the chain are.
+``apex_error(apex, u, y_ground, m, l0, g, f_wind) -> (apex_map's outputs, error_position,
+error_speed, error_valid)``: the apex map and the estimated error of ``apex_next``'s position
+[m] and speed [m/s], the summed disagreements along the map's ``error_chain``
+(``StanceMap.error_chain``); ``error_valid`` where the map and every map of the chain are. The
+map itself is evaluated once, for both.
 
 with ``q`` in the ``POLAR`` layout about the toe, ``u`` in the ``CONTROL`` layout, ``apex`` and
 ``apex_next`` in the ``APEX`` layout (absolute), ``liftoff`` and ``touchdown`` in the ``BODY``
@@ -99,8 +100,8 @@ def _apex_expressions(method: StanceMap, detail: bool, ins=None):
 
 
 def _error_expressions(method: StanceMap):
-    """``apex_error``'s inputs and outputs: ``sum_i |A_i - A_{i+1}|`` over the apexes of
-    ``method`` and its error chain, in position (x, y) and in speed."""
+    """``apex_error``'s inputs and outputs: ``method``'s apex map, and ``sum_i |A_i - A_{i+1}|``
+    over the apexes of ``method`` and its error chain, in position (x, y) and in speed."""
     ins = _apex_inputs()
     outs = [_apex_expressions(mp, False, ins)[1] for mp in [method, *method.error_chain()]]
     own, *_ = outs
@@ -110,7 +111,7 @@ def _error_expressions(method: StanceMap):
         pos = pos + ca.sqrt(d["x"] ** 2 + d["y"] ** 2)
         speed = speed + ca.fabs(d["vx"])
         valid = ca.logic_and(valid, b["valid"])
-    return ins, dict(error_position=pos, error_speed=speed, valid=valid)
+    return ins, dict(own, error_position=pos, error_speed=speed, error_valid=valid)
 
 
 _FUNCTIONS: dict[tuple, MapFunctions] = {}
