@@ -35,6 +35,7 @@ from ..layouts import POLAR
 from .base import StanceMap
 from .common import (
     PHASE_BOTTOM,
+    Guard,
     arc_through,
     bottom_energy_residual,
     energy,
@@ -86,13 +87,10 @@ class _Subphase:
         x0 = ca.atan2(rhod0 / a_.w_hat, a_.a - rho0)
         if kind == "c":
             x_end = 0
-        elif frac == 1:
-            x_end = phase_liftoff(guard, a_, rho_end) - PHASE_BOTTOM
         else:
-            # a piece short of the lift-off: the arc need not reach rho_end yet (the last one
-            # must, and is guarded); clipped, it ends at the arc's top
-            z = (rho_end - a_.a) / a_.b
-            x_end = 0.5 * math.pi + ca.asin(ca.fmin(ca.fmax(z, -1), 1))
+            # the lift-off's phase on this arc; a piece short of it need not reach rho_end yet
+            # (the last one must, and is guarded): unguarded, its clipped phase is the arc's top
+            x_end = phase_liftoff(guard if frac == 1 else Guard(), a_, rho_end) - PHASE_BOTTOM
         guard.conditions.append(1 + a_.a - a_.b > 0)  # the arc stays at positive leg length
         eps = 1e-9
         # kept inside (-pi, pi) where _j2 is continuous
