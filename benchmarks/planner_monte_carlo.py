@@ -20,8 +20,13 @@ with forced run-ups (no ordered policy for the apex went on), and fallbacks; the
 the times: the graph build and the ordering (medians of repeated runs, side by side), and the
 median reactive decision.
 
-    python benchmarks/planner_monte_carlo.py [--n 1000] [--seed 1] [--out FILE.md]
-        [--figure FILE.png]
+    python benchmarks/planner_monte_carlo.py [--hopper ball|slip] [--families FILE] [--n 1000]
+        [--seed 1] [--out FILE.md] [--figure FILE.png]
+
+``--hopper slip`` runs the SLIP hopper (its policies from ``slip_hopper``, or ``--families``)
+to its own goal (a SLIP cannot stop dead at a chosen point in one stride, docs/planning.md), and
+also reports the fraction of the ball's global domain (states drawn from it) that the SLIP's
+ordered domains cover.
 
 ``--figure`` also draws the reactive success per 0.5 m band of start position for both
 samplers, with 95 % Wilson intervals (``docs/planning/success_by_start.png``).
@@ -38,9 +43,13 @@ from slipopt.planning.graph import PreparesGraph, plan
 from slipopt.planning.montecarlo import run_many, sample_box, sample_starts, wilson
 from slipopt.planning.planner import Planner
 
-GOAL = (10.6, 1.7, 0.0)
+#: each hopper's global goal apex
+GOAL = {"ball": (10.6, 1.7, 0.0), "slip": (10.55, 1.6, 1.0)}
 #: success goals: reactive, per sampler; and every 1 m band of the box sampler
-GOALS = {"ideal": 1.0, "wind": 0.95, "sensed": 0.95}
+GOALS = {"ball": {"ideal": 1.0, "wind": 0.95, "sensed": 0.95},
+         "slip": {"ideal": 0.95, "wind": 0.95, "sensed": 0.95}}
+#: the median reactive decision's goal [s]: the ball's closed form, the SLIP's deadbeat solve
+DECISION = {"ball": 1e-3, "slip": 5e-3}
 BAND_GOAL = 0.90
 BOX_X = (0.0, 4.0)
 
@@ -57,21 +66,33 @@ def _fails(t):
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--hopper", default="ball", choices=sorted(GOAL))
+    ap.add_argument("--families", help="the hopper's planning file (default its own)")
     ap.add_argument("--n", type=int, default=1000, help="start states per condition and sampler")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", help="also write the tables as Markdown to this file")
     ap.add_argument("--figure", help="also draw the success per band of start position here")
     args = ap.parse_args()
+    GOAL_X, goals = GOAL[args.hopper], GOALS[args.hopper]
     curves = []
-    ideal = Planner("rough")
-    sensed = Planner("rough_sensed")
+    import time
+
+    t0 = time.perf_counter()
+    ideal = Planner("rough", args.families, hopper=args.hopper)
+    t_build = time.perf_counter() - t0
+    sensed = Planner("rough_sensed", args.families, hopper=args.hopper)
     conditions = [("ideal", ideal, 0.0), ("wind", ideal, 0.02), ("sensed", sensed, 0.0)]
-    lines = [f"{args.n} starts per condition and sampler (seed {args.seed}), goal {GOAL}, "
-             "ground `rough`", "",
+    # the 2012 baseline beside the SLIP: the ball's plan flown by the SLIP, same starts, goal and
+    # disturbances
+    base = ({"ideal": Planner("rough", hopper="ball-on-slip"), "sensed": Planner("rough_sensed", hopper="ball-on-slip")}
+            if args.hopper == "slip" else {})
+    base["wind"] = base.get("ideal")
+    lines = [f"hopper `{args.hopper}`: {args.n} starts per condition and sampler (seed {args.seed}), "
+             f"goal {GOAL_X}, ground `rough`", "",
              "| condition | sampler | reactive (95 % interval) | open loop (95 % interval) | "
              "goal | strides (shortest path) | detours (run-ups) | fallbacks | reactive failures | "
-             "open-loop failures |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "open-loop failures |" + (" ball-on-slip reactive (same starts) | its failures |" if base["wind"] else ""),
+             "|---|---|---|---|---|---|---|---|---|---|" + ("---|---|" if base["wind"] else "")]
     bands = ["", "reactive success per 1 m band of start position (box sampler, x in "
              f"[{BOX_X[0]:g}, {BOX_X[1]:g}] m; goal >= {BAND_GOAL:.0%} in every band):", "",
              "| condition | " + " | ".join(f"{b} to {b + 1} m" for b in range(int(BOX_X[1])))
@@ -82,7 +103,7 @@ def main():
     drops = []
     decisions = []
     for name, planner, wind in conditions:
-        order = planner.order(GOAL)
+        order = planner.order(GOAL_X)
         world = planner.world("rough", wind)
         box = sample_box(order, planner.policies, args.n, args.seed, x=BOX_X, world=world)
         drops.append(f"{name}: box kept {len(box.starts)} of {box.drawn} draws ({box.dropped} "
@@ -97,10 +118,15 @@ def main():
             o = run_many(order, planner.policies, world, starts, "open_loop", progress=True)
             decisions += r.decision_times
             strides, shortest = r.mean_strides()
-            ok = "met" if r.rate >= GOALS[name] else "MISSED"
+            ok = "met" if r.rate >= goals[name] else "MISSED"
             lines.append(f"| {name} | {sname} | {_rate(r.reached, r.n)} | {_rate(o.reached, o.n)} "
-                         f"| >= {GOALS[name]:.0%} {ok} | {strides:.2f} ({shortest:.2f}) | "
+                         f"| >= {goals[name]:.0%} {ok} | {strides:.2f} ({shortest:.2f}) | "
                          f"{r.detours} ({r.run_ups}) | {r.fallbacks} | {_fails(r)} | {_fails(o)} |")
+            if base["wind"]:
+                bp = base[name]
+                b = run_many(bp.order(GOAL_X), bp.policies, bp.world("rough", wind), starts, "reactive",
+                             Disturbance(wind=wind), progress=True)
+                lines[-1] += f" {_rate(b.reached, b.n)} | {_fails(b)} |"
             print(lines[-1], flush=True)
             xs = APEX.columns(starts)["x"]
             curves.append((name, sname, xs, r))
@@ -117,16 +143,21 @@ def main():
                          for k, m in (r.subset((xs >= b) & (xs < b + 1)) for b in range(11))]
                 gbands.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += bands + gbands + [""] + [f"- {d}" for d in drops]
+    if args.hopper == "slip":
+        lines.append(f"- {_ball_coverage(ideal, args.n, args.seed)}")
     pol = ideal.policies
     build = median_time(lambda: PreparesGraph.build(pol), 3)
-    order_t = median_time(lambda: plan(ideal.graph, GOAL), 5)
+    order_t = median_time(lambda: plan(ideal.graph, GOAL_X), 5)
     dec = float(np.median(decisions))
     lines += ["", "| time (2-core machine) | median | goal |", "|---|---|---|",
+              f"| policies on `rough` (the first planner: templates from the cache or solved, "
+              f"instances, graph) | {t_build:.1f} s | {'<= 300 s' if args.hopper == 'slip' else '-'} |",
               f"| prepares graph, {pol.size} policies, {ideal.graph.size} edges | "
               f"{build:.2f} s | <= 5 s |",
-              f"| ordering (Table 6.2), {len(plan(ideal.graph, GOAL))} policies ordered | "
+              f"| ordering (Table 6.2), {len(plan(ideal.graph, GOAL_X))} policies ordered | "
               f"{order_t * 1e3:.0f} ms | <= 500 ms |",
-              f"| reactive decision, {len(decisions)} apexes | {dec * 1e3:.2f} ms | <= 1 ms |",
+              f"| reactive decision (with its deadbeat solve), {len(decisions)} apexes | {dec * 1e3:.2f} ms | "
+              f"<= {DECISION[args.hopper] * 1e3:g} ms |",
               "", f"graph build / ordering: {build / order_t:.0f}x"]
     print("\n".join(lines[len(lines) - len(bands) - len(gbands) - len(drops) - 9:]))
     if args.out:
@@ -134,6 +165,21 @@ def main():
             f.write("\n".join(lines) + "\n")
     if args.figure:
         _figure(args.figure, curves, args.n)
+
+
+def _ball_coverage(slip, n, seed):
+    """How much of the ball planner's global domain (for its own goal) the SLIP's ordered
+    domains cover: states drawn uniformly from the ball's, the fraction in some ordered SLIP
+    domain."""
+    from slipopt.planning.montecarlo import _ordered_domain
+
+    ball = Planner("rough")
+    X = sample_starts(ball.order(GOAL["ball"]), ball.policies, n, seed, ball.world())
+    inside = _ordered_domain(slip.order(GOAL["slip"]), slip.policies, X, slip.world())
+    k = int(inside.sum())
+    lo, hi = wilson(k, n)
+    return (f"the SLIP's ordered domains hold {k} of {n} states drawn from the ball planner's global "
+            f"domain: {k / n:.1%} ({lo:.1%}-{hi:.1%})")
 
 
 def _figure(path, curves, n):

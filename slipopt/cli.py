@@ -264,9 +264,9 @@ def _cmd_accuracy(args) -> int:
 
     from .accuracy.figures import write_figures
     from .accuracy.run import check_size, run_study
-    from .accuracy.runner import Runner
     from .accuracy.study import load_study
     from .accuracy.summary import write_summary, write_table
+    from .runner import Runner
 
     t0 = time.perf_counter()
     study = load_study(_study_path(args.study, args.quick))
@@ -372,7 +372,10 @@ def _cmd_plan(args) -> int:
         _writable("the animation (--animate)", args.animate)
     actual = Terrain.load(args.terrain)
     sensed = Terrain.load(args.sensed) if args.sensed else actual
-    planner = Planner(sensed, hopper=args.hopper)
+    try:
+        planner = Planner(sensed, args.families, hopper=args.hopper, scheduler=args.scheduler)
+    except ValueError as e:
+        raise CommandError(str(e)) from None
     order = planner.order(goal)
     out = _out_folder(args.out)  # made once the input is known to be good
     run = planner.run(order, start, actual, wind=args.wind or 0.0, open_loop=args.open_loop,
@@ -468,6 +471,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--hopper", default="ball",
                    help="the hopper whose policies plan and whose world runs (default ball; "
                         "known: " + ", ".join(_hoppers()) + ")")
+    p.add_argument("--families", help="the hopper's planning file: a shipped name "
+                                      "(problems/planning/) or a TOML path (default the hopper's own)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler to build the SLIP's policies on")
     p.add_argument("--wind", type=float, help="constant horizontal force on the body [N]")
     p.add_argument("--open-loop", action="store_true",
                    help="replay the controls planned for the ideal model instead of reacting")

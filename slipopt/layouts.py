@@ -20,6 +20,8 @@ layout         fields                                                          t
 ``STANCE_STATE``  the batch integrator's column: ``POLAR``, ``t, done, code``
 ``STANCE_PARAM``  its parameters: ``k, h, r_lo, phase, m, l0, g, f_wind``
 ``BALL_CONTROL``  the ball hopper's stance control ``dx, theta, k`` [m, rad, -]     eq. 6.3
+``FRAME``      ``zeta, z, vx``: an apex in a ground cell's frame (the SLIP planner's
+               domains and goal sets, ``planning.slip_templates``) [m, m, m/s]
 =============  ==============================================================  ============
 """
 
@@ -34,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["Layout", "APEX", "CONTROL", "POLAR", "BODY", "VELOCITY", "EVENT", "STANCE_STATE",
-           "STANCE_PARAM", "PARAMS", "BALL_CONTROL"]
+           "STANCE_PARAM", "PARAMS", "BALL_CONTROL", "FRAME"]
 
 
 class Layout:
@@ -125,3 +127,6 @@ STANCE_PARAM = Layout("STANCE_PARAM", ("k", "h", "r_lo", "phase", "m", "l0", "g"
 PARAMS = Layout("PARAMS", ("m", "l0", "g", "f_wind"))
 #: the ball hopper's control (chapter 6, eq. 6.3): lift-off shift, bounce-surface tilt, gain
 BALL_CONTROL = Layout("BALL_CONTROL", ("dx", "theta", "k"))
+#: an apex in a ground cell's frame: where its descent (or, for a goal, the ascent to it)
+#: crosses the height l0 above the cell, its height above l0 there and its speed
+FRAME = Layout("FRAME", ("zeta", "z", "vx"))

@@ -22,7 +22,8 @@ PKG = ROOT / "slipopt"
 # The tree of docs/architecture.md: each part of the package and the parts it may import from
 # directly (its own modules always; what those parts may import, too). ``exact`` and ``maps``
 # sit side by side and never import each other; ``accuracy`` and ``control`` likewise.
-VOCABULARY = {"layouts", "model", "steps", "terrain", "symbolic", "jit", "resources", "atomic_write"}
+VOCABULARY = {"layouts", "model", "steps", "terrain", "symbolic", "jit", "resources", "atomic_write",
+              "runner"}
 MAY_IMPORT = {
     **{name: VOCABULARY for name in VOCABULARY},
     "dynamics": VOCABULARY,

@@ -33,7 +33,8 @@ FAST = ["tests/test_planning.py", "tests/test_planning_core.py", "tests/test_fli
         "tests/test_terrain.py", "tests/test_maps.py", "tests/test_neutral.py",
         "tests/test_exact.py", "tests/test_batch.py",
         "tests/test_accuracy.py", "tests/test_interfaces.py", "tests/test_cli.py",
-        "tests/test_layout.py", "tests/test_front_door.py", "tests/test_split.py"]
+        "tests/test_layout.py", "tests/test_front_door.py", "tests/test_split.py",
+        "tests/test_slip_policies.py"]
 #: tests left out of mutation runs: one builds a virtual environment; the other checks each
 #: mutant's text against the unmutated sources, which a copy with a mutant planted is not
 DESELECT = ["tests/test_interfaces.py::test_installed_package_works_from_an_empty_folder",

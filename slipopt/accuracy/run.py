@@ -5,7 +5,7 @@ chunk is written to ``OUT/truth/NNNNN.npz`` atomically (temporary file, then ren
 interrupted run resumes at the first missing chunk and a finished run is never recomputed. The
 neutral angles are cached the same way (``OUT/neutral/``). Chunks run in this process, in
 ``workers`` local processes, or on a Dask cluster (``scheduler``, needs ``dask.distributed``);
-every path computes the same numbers, chunk by chunk (``slipopt.accuracy.runner``).
+every path computes the same numbers, chunk by chunk (``slipopt.runner``).
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ from ..exact.neutral import neutral_angle_batch
 from ..layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
 from ..maps.batch import apex_map_batch
 from ..model import Params
+from ..runner import Runner, progress_bar
 from ..steps import STATUS_CODE, Status
 from .metrics import pe_ap, pe_lov
-from .runner import Runner, progress_bar
 from .study import LEG_AXES, NO_NEUTRAL, STATE_AXES, Study
 
 __all__ = ["StudyResult", "run_study", "study_inputs", "truth_chunk", "neutral_chunk", "check_size", "MAX_SAMPLES",

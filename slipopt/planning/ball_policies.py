@@ -20,14 +20,14 @@ import numpy as np
 
 from ..dynamics import flight
 from ..layouts import APEX, BALL_CONTROL
-from ..model import Params, check_fields, check_finite, check_positive, read_toml
+from ..model import Params, check_fields, check_finite, check_positive
 from ..symbolic import evaluate_batch
 from ..terrain import Terrain
 from . import ball
 from .cells import cells_of
 from .geometry import Ground, raised, span_shifted
 from .protocols import Candidates, Controls, Membership, StateBox
-from .settings import PLANNER_TABLES, PlannerSettings
+from .settings import PLANNER_TABLES, PlannerSettings, load_planning
 
 __all__ = ["Level", "Kind", "BallFamilies", "BallPolicies", "GoalMask"]
 
@@ -103,14 +103,7 @@ class BallFamilies:
     @classmethod
     def load(cls, spec: str | os.PathLike[str] = "ball_hopper") -> BallFamilies:
         """From a file path or the name of a shipped file (``problems/planning/``)."""
-        from ..resources import resolve
-
-        path = resolve("planning", spec)
-        d = read_toml(path, "planning")
-        try:
-            return cls.from_dict(d)
-        except (ValueError, TypeError, KeyError) as e:
-            raise ValueError(f"planning file {str(path)!r}: {e}") from None
+        return load_planning(spec, cls.from_dict)
 
     @classmethod
     def from_dict(cls, d: dict) -> BallFamilies:

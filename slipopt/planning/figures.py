@@ -101,6 +101,13 @@ def run_figure(path, policies: PolicySet, order: Order, run: Run, actual: Terrai
             prev = p
     if len(run.path):
         ax.plot(run.path[:, 0], run.path[:, 1], color="tab:blue", lw=1.2, label="body")
+        # the SLIP's leg at each touchdown and lift-off: the first and last points in stance
+        toes = _toes(run, actual)
+        stance = np.isfinite(toes[:, 0]).astype(int)
+        edges = np.flatnonzero(np.diff(np.r_[0, stance, 0]))
+        for i in np.r_[edges[0::2], edges[1::2] - 1] if edges.size else []:
+            ax.plot([run.path[i, 0], toes[i, 0]], [run.path[i, 1], toes[i, 1]], color="k", lw=1.5,
+                    label="leg at touchdown and lift-off" if i == edges[0] else None)
     ap = np.asarray(run.apexes)
     ax.plot(ap[:, APEX.x], ap[:, APEX.y], "o", color="tab:blue", ms=4, label="apexes")
     feet = np.asarray(run.footholds)
@@ -171,6 +178,29 @@ def coverage_figure(path, policies: PolicySet, order: Order, speeds=(-1.0, 0.0, 
     return _save(fig, path, plt)
 
 
+def _toes(run: Run, actual: Terrain) -> np.ndarray:
+    """``(len(run.path), 2)``: the stance toe under each point of the run's path, NaN in flight;
+    for a hopper whose controls hold leg lengths (``r_td``, ``r_lo``: the SLIP) the body is in
+    stance on a stride's foothold while it is within the longer of the two of it, else NaN
+    everywhere."""
+    toes = np.full((len(run.path), 2), np.nan)
+    if not {"r_td", "r_lo"} <= set(run.control_fields) or not len(run.path):
+        return toes
+    rows = _apex_rows(run.path, np.asarray(run.apexes))
+    ends = list(rows[1:]) + [len(run.path)]
+    fields = list(run.control_fields)
+    for s, (a, b) in enumerate(zip(rows, ends, strict=True)):
+        if s >= len(run.footholds) or s >= len(run.controls):
+            break
+        u = dict(zip(fields, run.controls[s], strict=True))
+        x_toe = run.footholds[s]
+        toe = np.array([x_toe, actual.height_at(x_toe)])
+        seg = run.path[a:b]
+        near = np.linalg.norm(seg - toe, axis=1) <= max(u["r_td"], u["r_lo"]) + 1e-6
+        toes[a:b][near] = toe
+    return toes
+
+
 def animate_run(path, policies: PolicySet, run: Run, actual: Terrain,
                 frames: int = 150, fps: int = 20) -> Path:
     """A GIF of the run (matplotlib's animation with Pillow): the body and its leg over the
@@ -197,13 +227,17 @@ def animate_run(path, policies: PolicySet, run: Run, actual: Terrain,
                                                     _apex_rows(path_xy, ap))), idx, "right") - 1
     sections = {}
     shade = [None]
+    toes = _toes(run, actual) if len(run.path) else np.full((len(path_xy), 2), np.nan)
 
     def draw(k):
         i = idx[k]
         trail.set_data(path_xy[: i + 1, 0], path_xy[: i + 1, 1])
         x, y = path_xy[i]
         body.set_data([x], [y])
-        leg.set_data([x, x], [y, max(y - pr.l0, actual.height_at(x))])
+        if np.isfinite(toes[i, 0]):  # the SLIP in stance: the leg to its toe
+            leg.set_data([x, toes[i, 0]], [y, toes[i, 1]])
+        else:
+            leg.set_data([x, x], [y, max(y - pr.l0, actual.height_at(x))])
         s = int(np.clip(stride[k], 0, len(run.policies) - 1)) if run.policies else -1
         if s >= 0 and s not in sections:
             p = policies.names.index(run.policies[s])

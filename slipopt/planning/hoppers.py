@@ -16,16 +16,18 @@ __all__ = ["Hopper", "HOPPERS", "hopper"]
 
 @dataclass(frozen=True)
 class Hopper:
-    """``policies(terrain, families, params)`` builds the policy set (``families``: the
-    hopper's families, a file path, a shipped name or ``None`` for its default); ``world(terrain,
-    params, wind)`` its true motion."""
+    """``policies(terrain, families, params, scheduler)`` builds the policy set (``families``:
+    the hopper's families, a file path, a shipped name or ``None`` for its default;
+    ``scheduler``: a Dask address for a hopper whose build is numerical, or ``None``);
+    ``world(terrain, params, wind)`` its true motion."""
 
     name: str
-    policies: Callable[[Terrain, object, Params], PolicySet]
+    policies: Callable[[Terrain, object, Params, str | None], PolicySet]
     world: Callable[[Terrain, Params, float], World]
 
 
-def _ball_policies(terrain: Terrain, families: object, params: Params) -> PolicySet:
+def _ball_policies(terrain: Terrain, families: object, params: Params,
+                   scheduler: str | None = None) -> PolicySet:
     from .ball_policies import BallFamilies, BallPolicies
 
     fam = families if families is None or isinstance(families, BallFamilies) else str(families)
@@ -38,8 +40,35 @@ def _ball_world(terrain: Terrain, params: Params, wind: float) -> World:
     return BallWorld(terrain, params, wind)
 
 
+def _slip_policies(terrain: Terrain, families: object, params: Params,
+                   scheduler: str | None = None) -> PolicySet:
+    import sys
+
+    from .slip_families import SlipFamilies
+    from .slip_policies import SlipPolicies
+
+    fam = families if families is None or isinstance(families, SlipFamilies) else str(families)
+    return SlipPolicies(terrain, fam, params, scheduler=scheduler, progress=sys.stderr.isatty())
+
+
+def _slip_world(terrain: Terrain, params: Params, wind: float) -> World:
+    from .slip_world import SlipWorld
+
+    return SlipWorld(terrain, params, wind)
+
+
+def _ball_on_slip_policies(terrain: Terrain, families: object, params: Params,
+                           scheduler: str | None = None) -> PolicySet:
+    from .ball_on_slip import BallOnSlip
+
+    return BallOnSlip(terrain, families, params)
+
+
 HOPPERS: dict[str, Hopper] = {
     "ball": Hopper("ball", _ball_policies, _ball_world),
+    "slip": Hopper("slip", _slip_policies, _slip_world),
+    # the 2012 baseline: the ball's plan, flown by the SLIP's deadbeat (ball_on_slip.py)
+    "ball-on-slip": Hopper("ball-on-slip", _ball_on_slip_policies, _slip_world),
 }
 
 

@@ -23,14 +23,17 @@ __all__ = ["Planner"]
 class Planner:
     """A hopper's policies on the planner's terrain (``terrain``: the sensed one when it
     differs from the ground) and their prepares graph. ``hopper`` names the hopper
-    (``planning.hoppers``); ``families`` its planning file (default: the hopper's own)."""
+    (``planning.hoppers``); ``families`` its planning file (default: the hopper's own);
+    ``scheduler`` a Dask address where a numerical build runs (the SLIP's)."""
 
     def __init__(self, terrain: Terrain | str, families: object = None,
-                 params: Params | None = None, hopper: str = "ball") -> None:
+                 params: Params | None = None, hopper: str = "ball",
+                 scheduler: str | None = None) -> None:
         self.hopper = find_hopper(hopper)
         self.terrain = Terrain.load(terrain)
         self.params = params or Params()
-        self.policies: PolicySet = self.hopper.policies(self.terrain, families, self.params)
+        self.policies: PolicySet = self.hopper.policies(self.terrain, families, self.params,
+                                                        scheduler)
         self.graph = PreparesGraph.build(self.policies)
 
     def order(self, goal: Apex | tuple[float, float, float]) -> Order:

@@ -6,12 +6,16 @@ has reached its goal (``[run]``). They sit in a hopper's planning file
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
-from ..model import check_fields, check_finite, check_positive
+from ..model import check_fields, check_finite, check_positive, read_toml
 
-__all__ = ["DepthScale", "PlannerSettings", "PLANNER_TABLES"]
+_T = TypeVar("_T")
+
+__all__ = ["DepthScale", "PlannerSettings", "PLANNER_TABLES", "load_planning"]
 
 #: the tables of a planning file that are the planner's, not the hopper's
 PLANNER_TABLES = ("cost", "depth", "run")
@@ -73,3 +77,16 @@ class PlannerSettings:
             depth_scale=DepthScale(*(check_positive(f"depth {k}", scale.get(k, v))
                                      for k, v in base.depth_scale._asdict().items())),
             tolerance=(tol[0], tol[1], tol[2]), max_steps=steps)
+
+
+def load_planning(spec: str | os.PathLike[str], from_dict: Callable[[dict], _T]) -> _T:
+    """A hopper's planning file (a path, or the name of a shipped one in ``problems/planning/``)
+    read by its ``from_dict``; ``ValueError`` naming the file and what is wrong in it."""
+    from ..resources import resolve
+
+    path = resolve("planning", spec)
+    d = read_toml(path, "planning")
+    try:
+        return from_dict(d)
+    except (ValueError, TypeError, KeyError) as e:
+        raise ValueError(f"planning file {str(path)!r}: {e}") from None

@@ -1,4 +1,5 @@
-"""Where a study's chunks run: in this process, in local worker processes, or on a Dask cluster.
+"""Where a batch of jobs runs (a study's chunks, the SLIP policies' templates): in this process,
+in local worker processes, or on a Dask cluster.
 
 Every path computes the same numbers, chunk by chunk; results are handed back in this process
 as they land (``store``), so they can be written to the cache at once.

@@ -1,0 +1,405 @@
+"""The SLIP policies' domains and feasible goal sets, computed numerically (eqs. 6.1, 6.2;
+docs/planning.md, "The SLIP hopper").
+
+Coordinates. A state is read in a cell's frame as ``(zeta, z, vx)``: ``z`` the apex height above
+``l0`` over the cell, ``zeta`` where the body's descent crosses that height ``l0`` (the ball's
+virtual-ground touchdown, ``ball.descent``). A goal is read as ``(zeta_g, z_g, vx_g)``, ``zeta_g``
+where the ascent to it crossed ``l0`` over the same cell (``ball.liftoff_for_goal``). In these
+coordinates a stride's flight is factored out: ``zeta_g - zeta`` is the stance's own travel,
+a few decimetres, whatever the heights.
+
+Two stages:
+
+1. **Templates** (``solve_template``, one per speed band and energy level, independent of the
+   terrain: the deadbeat and the exact step are the same on every flat cell). A slice
+   ``zeta in [0, slice]`` of the band and level is sampled at 27 states (3 x 3 x 3, its corners,
+   edges and centre); every node of the goal lattice within the band's reach is solved from the
+   centre by ``deadbeat_batch`` (the families' modes in turn, inside ``U`` shrunk by
+   ``shrink``), and the nodes reached are solved from the other 26 samples, warm-started from
+   the centre's control. Every solution is flown by the exact batch simulator
+   (``step_batch``): a pair counts only when the exact step ends within ``miss`` of the goal.
+   Kept per node: reached from all 27 or not, the toe's range over the 27 (from the slice's
+   start), the exact miss, and the lowest height of every path (descent of the body and of the
+   toe, the stance's body, the ascent) per bin of ``profile_bin`` along the ground.
+2. **Instances** (``instantiate``, per terrain, cheap). A template placed on a cell at a slice
+   offset ``a`` (``zeta in [x0 + a, x0 + a + slice]``) keeps the nodes whose toe range lies
+   ``margin`` inside the cell, whose paths clear the terrain's profile by ``clearance`` and
+   whose apex the SLIP can be at; its goal set is the union of the lattice boxes whose eight
+   corners are kept, its domain the slice times the band's speeds and the level's heights. An
+   instance with an empty goal set is not a policy.
+
+The reading of eq. 6.1's "for all u": the toe is constrained to the cell inside the deadbeat
+problem (checked on the exact step), and the domain is the set of states from which every goal
+point is reached with the toe in the cell (spec-notes, the second reading). The composition
+guarantee rests on the samples: every corner of every goal box is reached, with the toe in the
+cell and the paths clear, from the slice's 27 samples, with a control inside ``U`` shrunk by
+``shrink``; the states and goals between them are covered by the continuity of the solution and
+that margin, and the test (``tests/test_slip_policies.py``) checks it on random and boundary
+samples with the exact simulator on the terrain.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import deadbeat_batch
+from ..dynamics import flight
+from ..exact.batch import step_batch
+from ..layouts import APEX, CONTROL, EVENT, FRAME
+from ..model import Params
+from ..symbolic import evaluate_batch
+from . import ball
+from .slip_families import SlipFamilies
+
+__all__ = ["Template", "solve_template", "build", "paths", "descent_zeta", "ascent_zeta", "state_of",
+           "goal_of", "SAMPLES"]
+
+#: states sampled per slice axis (zeta, z, vx): its two ends and its middle
+SAMPLES = 3
+#: time points along each flight path for its profile
+_PATH_POINTS = 24
+#: heights this close count as level [m]: rounding
+TOL = 1e-9
+#: the profile's span beyond the reach on either side [m]
+_PROFILE_PAD = 1.6
+
+
+def _pr(params: Params) -> dict:
+    return dict(m=params.m, g=params.g, f_wind=params.f_wind)
+
+
+def descent_zeta(X: np.ndarray, h, params: Params) -> dict:
+    """``zeta`` [m] (``x_td``), ``z`` [m] and the fall ``t_fall`` [s] of apexes ``X`` over cells at
+    height(s) ``h``: the ball's descent onto the virtual ground ``h + l0``."""
+    c = APEX.columns(X)
+    d = evaluate_batch(ball.descent(), len(X), x=c["x"], y=c["y"], vx=c["vx"], y_ground=h,
+                       l0=params.l0, **_pr(params))
+    return dict(zeta=d["x_td"], z=d["drop"], t_fall=d["t_fall"])
+
+
+def ascent_zeta(X: np.ndarray, h, params: Params) -> np.ndarray:
+    """``zeta_g`` [m] of goal apexes ``X`` over cells at height(s) ``h``: where the ascent that
+    rises to each crossed ``h + l0`` (``ball.liftoff_for_goal``)."""
+    c = APEX.columns(X)
+    return evaluate_batch(ball.liftoff_for_goal(), len(X), x_g=c["x"], y_g=c["y"], vx_g=c["vx"],
+                          y_ground=h, l0=params.l0, **_pr(params))["x_lo"]
+
+
+def state_of(F: np.ndarray, h, params: Params) -> np.ndarray:
+    """The apexes ``(n, 3)`` whose descent coordinates over ground ``h`` are ``F`` (``(n, 3)``,
+    ``FRAME``)."""
+    f = FRAME.columns(np.atleast_2d(F))
+    y = h + params.l0 + f["z"]
+    shift = descent_zeta(APEX.stack(x=np.zeros(y.size), y=y, vx=f["vx"]), h, params)["zeta"]
+    return APEX.stack(x=f["zeta"] - shift, y=y, vx=f["vx"])
+
+
+def goal_of(F: np.ndarray, h, params: Params) -> np.ndarray:
+    """The goal apexes ``(n, 3)`` whose ascent coordinates over ground ``h`` are ``F`` (``(n, 3)``,
+    ``FRAME``)."""
+    f = FRAME.columns(np.atleast_2d(F))
+    y = h + params.l0 + f["z"]
+    shift = ascent_zeta(APEX.stack(x=np.zeros(y.size), y=y, vx=f["vx"]), h, params)
+    return APEX.stack(x=f["zeta"] - shift, y=y, vx=f["vx"])
+
+
+@dataclass(frozen=True)
+class Template:
+    """One speed band and energy level on a flat cell at height 0, its slice at ``zeta in [0,
+    slice]``; the goal lattice ``delta x zg x vg`` (``delta = zeta_g`` from the slice's start).
+
+    ``ok (nd, nz, nv)``: the node is reached from every sample; ``toe_lo, toe_hi``: the toe's
+    range over the samples [m from the slice's start]; ``miss``: the largest exact miss over
+    the samples ``(nd, nz, nv, 3)``; ``profile (nd, nz, nv, nb)`` float32: the lowest height
+    [m above the cell] of any path of the node's 27 steps over each bin ``x0 + i bin`` [m from
+    the slice's start] (+inf where none passes); ``solves``: deadbeat solves spent."""
+
+    band: int
+    level: int
+    slice: float
+    delta: np.ndarray
+    zg: np.ndarray
+    vg: np.ndarray
+    ok: np.ndarray
+    toe_lo: np.ndarray
+    toe_hi: np.ndarray
+    miss: np.ndarray
+    profile: np.ndarray
+    x0: float
+    bin: float
+    solves: int
+
+
+def _samples(fam: SlipFamilies, band: int, level: int) -> np.ndarray:
+    b, lv = fam.bands[band], fam.levels[level]
+    axes = [np.linspace(0.0, b.slice, SAMPLES), np.linspace(*lv.z, SAMPLES), np.linspace(*b.vx, SAMPLES)]
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(FRAME.size, -1).T
+
+
+def _solve(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
+           start: np.ndarray | None, modes: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, int]:
+    """Every row's control ``(n, 5)`` (NaN where none) and the exact step's miss ``(n, 3)`` (inf
+    where it failed), each of ``modes`` in turn on the rows still open; and the solves spent."""
+    n = len(G)
+    u = np.full((n, CONTROL.size), np.nan)
+    miss = np.full((n, APEX.size), np.inf)
+    todo = np.arange(n)
+    bounds = fam.build_bounds(params)
+    tol = np.asarray(fam.miss)
+    solves = 0
+    for mode in modes:
+        if todo.size == 0:
+            break
+        st = None if start is None else start[todo]
+        r = deadbeat_batch(mode, fam.model, X[todo] if len(X) == n else X, G[todo], params=params,
+                           bounds=bounds, start=st)
+        solves += todo.size
+        rows = todo[r.ok]
+        if rows.size == 0:
+            continue
+        e = step_batch(X[rows] if len(X) == n else np.repeat(X, rows.size, 0), r.control[r.ok], params)
+        m = np.abs(e.apex - G[rows])
+        good = e.ok & np.all(m <= tol, axis=1)
+        u[rows[good]] = r.control[r.ok][good]
+        miss[rows[good]] = m[good]
+        todo = np.setdiff1d(todo, rows[good])
+    return u, miss, solves
+
+
+def paths(X: np.ndarray, u: np.ndarray, G: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
+    """Points ``(n, P)`` x and y of every path of the steps from ``X`` with ``u``: the body's and
+    the toe's descent, the body in stance (at its lowest event height over its travel) and the
+    ascent to ``G``, from the exact step."""
+    e = step_batch(X, u, params)
+    pc = _pr(params)
+    c = CONTROL.unpack(u.T)
+    d = evaluate_batch(flight.descent(), len(X), x=X[:, APEX.x], y=X[:, APEX.y], vx=X[:, APEX.vx],
+                       theta_td=c["theta_td"], r_td=c["r_td"], **pc)
+    s = np.linspace(0.0, 1.0, _PATH_POINTS)
+    t_td = e.touchdown[:, EVENT.t][:, None] * s[None, :]
+
+    def poly(cx, t):
+        return cx[0][:, None] + t * (cx[1][:, None] + t * cx[2][:, None])
+
+    xs = [poly(d["body_cx"], t_td), poly(d["toe_cx"], t_td)]
+    ys = [poly(d["body_cy"], t_td), poly(d["toe_cy"], t_td)]
+    td, bt, lo = e.touchdown, e.bottom, e.liftoff
+    low = np.minimum(np.minimum(td[:, EVENT.y], bt[:, EVENT.y]), lo[:, EVENT.y])
+    xs.append(td[:, EVENT.x][:, None] + s[None, :] * (lo[:, EVENT.x] - td[:, EVENT.x])[:, None])
+    ys.append(np.repeat(low[:, None], s.size, axis=1))
+    a = evaluate_batch(flight.path_coefficients(), len(X), x0=lo[:, EVENT.x], y0=lo[:, EVENT.y],
+                       vx0=lo[:, EVENT.vx], vy0=lo[:, EVENT.vy], **pc)
+    t_up = (np.maximum(lo[:, EVENT.vy], 0.0) / params.g)[:, None] * s[None, :]
+    xs.append(poly(a["cx"], t_up))
+    ys.append(poly(a["cy"], t_up))
+    return np.hstack(xs), np.hstack(ys)
+
+
+def _centre(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
+            shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray, int]:
+    """``_solve`` from the slice's centre to every node, coarse to fine: the nodes of even index
+    along ``delta`` and ``vx_g`` first, then the rest of those next to one reached (a reachable
+    region of the lattice is a few nodes wide along both, so the coarse pass meets it)."""
+    idx = FRAME.unpack(np.indices(shape).reshape(FRAME.size, -1))
+    coarse = (idx["zeta"] % 2 == 0) & (idx["vx"] % 2 == 0)
+    u = np.full((G.shape[0], CONTROL.size), np.nan)
+    miss = np.full((G.shape[0], APEX.size), np.inf)
+    rows = np.flatnonzero(coarse)
+    u[rows], miss[rows], solves = _solve(fam, params, X, G[rows], None, fam.modes[:1])
+    hit = np.isfinite(u).all(axis=1).reshape(shape)
+    near = hit.copy()
+    for axis in FRAME.index("zeta", "vx"):  # one after the other: the 3 x 3 square around each node reached
+        grown = near.copy()
+        for step in (1, -1):
+            grown |= np.roll(near, step, axis=axis)
+        near = grown
+    rows = np.flatnonzero(near.ravel() & ~coarse)
+    if rows.size:
+        u[rows], miss[rows], s2 = _solve(fam, params, X, G[rows], None, fam.modes[:1])
+        solves += s2
+    return u, miss, solves
+
+
+def solve_template(fam: SlipFamilies, params: Params, band: int, level: int) -> Template:
+    """Stage 1 for one speed band and energy level (module docstring)."""
+    b, lv = fam.bands[band], fam.levels[level]
+    delta = fam.lattice(b.reach[0], b.reach[1], fam.step)
+    zg = fam.lattice(max(fam.z_g[0], lv.z[0] - fam.reach_z[0]), min(fam.z_g[1], lv.z[1] + fam.reach_z[1]),
+                     fam.height, fam.z_g[0])
+    vg = fam.lattice(max(fam.vx_g[0], b.vx[0] - fam.reach_v), min(fam.vx_g[1], b.vx[1] + fam.reach_v),
+                     fam.speed)
+    shape = (delta.size, zg.size, vg.size)
+    N = np.array(np.meshgrid(delta, zg, vg, indexing="ij")).reshape(FRAME.size, -1).T
+    G = goal_of(N, 0.0, params)
+    S = _samples(fam, band, level)
+    X = state_of(S, 0.0, params)
+    centre = len(S) // 2
+    # the centre with the first mode finds the lattice's reachable part; then each other
+    # sample, corners first (they rule out most), only on the nodes every sample before it
+    # reached, warm-started from the centre's control; the other modes come in where the
+    # first fails
+    u0, m0, solves = _centre(fam, params, X[centre:centre + 1], G, shape)
+    alive = np.flatnonzero(np.isfinite(u0).all(axis=1))
+    order = sorted((i for i in range(len(S)) if i != centre),
+                   key=lambda i: -int(np.sum(np.abs(np.unravel_index(i, (SAMPLES,) * 3) - np.ones(3)))))
+    U = np.full((len(S), N.shape[0], CONTROL.size), np.nan)
+    M = np.full((len(S), N.shape[0], APEX.size), np.inf)
+    U[0], M[0] = u0, m0  # the centre's first
+    Xs = np.concatenate([X[centre:centre + 1], X[order]])
+    for j, i in enumerate(order, 1):
+        if alive.size == 0:
+            break
+        u1, m1, s1 = _solve(fam, params, X[i:i + 1], G[alive], u0[alive], fam.modes)
+        solves += s1
+        U[j, alive], M[j, alive] = u1, m1
+        alive = alive[np.isfinite(u1).all(axis=1)]
+    kept = alive
+    reached = np.ones(kept.size, dtype=bool)
+    U, M = U[:, kept], M[:, kept]
+    ok = np.zeros(N.shape[0], dtype=bool)
+    ok[kept[reached]] = True
+    toe_lo, toe_hi = np.full(N.shape[0], np.nan), np.full(N.shape[0], np.nan)
+    miss = np.full((N.shape[0], APEX.size), np.inf)
+    bin_ = fam.profile_bin
+    x0 = b.reach[0] - _PROFILE_PAD
+    nb = int(math.ceil((b.reach[1] + b.slice + 2 * _PROFILE_PAD - b.reach[0]) / bin_))
+    profile = np.full((N.shape[0], nb), np.inf, dtype=np.float32)
+    good = kept[reached]
+    if good.size:
+        cols = np.flatnonzero(reached)
+        Uc, Mc = U, M
+        ns = Uc.shape[0]
+        Xr = np.repeat(Xs, cols.size, axis=0)
+        Ur = Uc.reshape(-1, CONTROL.size)
+        Gr = np.tile(G[good], (ns, 1))
+        e = step_batch(Xr, Ur, params)
+        toe = e.x_toe.reshape(ns, cols.size)
+        toe_lo[good], toe_hi[good] = toe.min(axis=0), toe.max(axis=0)
+        miss[good] = Mc.max(axis=0)
+        px, py = paths(Xr, Ur, Gr, params)
+        node = np.repeat(np.tile(np.arange(cols.size), ns)[:, None], px.shape[1], axis=1)
+        k = np.clip(np.floor((px - x0) / bin_).astype(int), 0, nb - 1)
+        flat = np.full(cols.size * nb, np.inf)
+        np.minimum.at(flat, (node * nb + k).ravel(), py.ravel())
+        profile[good] = flat.reshape(cols.size, nb)
+    return Template(band, level, b.slice, delta, zg, vg, ok.reshape(shape), toe_lo.reshape(shape),
+                    toe_hi.reshape(shape), miss.reshape(shape + (APEX.size,)),
+                    profile.reshape(shape + (nb,)), x0, bin_, solves)
+
+
+# -- the disk cache ------------------------------------------------------------------------
+
+#: the sources a template depends on (below ``slipopt/``): the deadbeat, the maps, the exact
+#: simulator, the flight formulas and this stage's own code. Not the planner's, so that the
+#: core's changes do not throw the templates away.
+TEMPLATE_SOURCES = ("control", "maps", "exact", "dynamics", "layouts.py", "model.py", "symbolic.py",
+                    "jit.py", "planning/ball.py", "planning/slip_families.py", "planning/slip_templates.py")
+
+
+def sources_key() -> str:
+    """A hash of ``TEMPLATE_SOURCES`` and CasADi's version."""
+    import casadi as ca
+
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for name in TEMPLATE_SOURCES:
+        p = root / name
+        for f in sorted(p.rglob("*")) if p.is_dir() else [p]:
+            if f.suffix in (".py", ".c", ".h") and "__pycache__" not in f.parts:
+                h.update(str(f.relative_to(root)).encode())
+                h.update(f.read_bytes())
+    h.update(ca.CasadiMeta.version().encode())
+    return h.hexdigest()[:16]
+
+
+def _key(*parts: str) -> str:
+    h = hashlib.sha256()
+    for p in (*parts, sources_key()):
+        h.update(p.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:20]
+
+
+def _template_arrays(t: Template) -> dict[str, Any]:
+    return {f: np.asarray(getattr(t, f)) for f in Template.__dataclass_fields__}
+
+
+def _save(path: Path, arrays: dict[str, Any]) -> None:
+    from ..atomic_write import atomic_path
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path, ".npz") as tmp:
+        tmp.write_bytes(buf.getvalue())
+
+
+def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> Path:
+    """Where the template of ``band`` and ``level`` is cached: ``$SLIPOPT_TEMPLATES`` if set,
+    else ``slip_templates/`` in slipopt's cache folder (``jit.cache_dir``)."""
+    import os
+
+    from ..jit import cache_dir
+
+    key = _key(fam.as_key(), repr(params), str(band), str(level))
+    given = os.environ.get("SLIPOPT_TEMPLATES")
+    root = Path(given) if given else cache_dir() / "slip_templates"
+    return root / f"{fam.bands[band].name}_{fam.levels[level].name}_{key}.npz"
+
+
+def load_template(path: Path) -> Template | None:
+    """The template cached at ``path``; None when it cannot be read whole (then it is solved
+    again)."""
+    scalars = ("band", "level", "solves")
+    try:
+        with np.load(path) as z:
+            d: dict[str, Any] = {f: (int(z[f]) if f in scalars else float(z[f]) if z[f].ndim == 0 else z[f])
+                                 for f in z.files}
+        return Template(**d)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _solve_job(fam: SlipFamilies, params: Params, band: int, level: int) -> dict[str, Any]:
+    return _template_arrays(solve_template(fam, params, band, level))
+
+
+def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
+          progress: bool = False) -> list[Template]:
+    """Every template of ``fam``, from the disk cache where it is there (keyed by the families,
+    the parameters and slipopt's sources), else solved here or on the Dask ``scheduler``
+    (``ADDRESS``), one job per template, each written to the cache as it lands."""
+    from ..runner import Runner, progress_bar
+
+    out: dict[tuple[int, int], Template] = {}
+    jobs = []
+    for band, level in fam.templates:
+        path = template_path(fam, params, band, level)
+        t = load_template(path) if path.exists() else None
+        if t is None:
+            jobs.append(((band, level), (fam, params, band, level)))
+        else:
+            out[(band, level)] = t
+
+    def store(key, arrays):
+        _save(template_path(fam, params, *key), arrays)
+        loaded = load_template(template_path(fam, params, *key))
+        assert loaded is not None  # just written whole
+        out[key] = loaded
+
+    runner = Runner(1, scheduler)
+    bar = progress_bar(len(jobs), "SLIP policies", progress and bool(jobs))
+    try:
+        runner.run(_solve_job, jobs, store, lambda k: bar.update(k) if bar is not None else None)
+    finally:
+        runner.close()
+        if bar is not None:
+            bar.close()
+    return [out[k] for k in fam.templates]

@@ -1,0 +1,223 @@
+"""The SLIP hopper's policies (planning/slip_*.py): the composition guarantee of its numerical
+domains and goal sets, checked with the exact simulator on the rough ground; the prepares graph's
+witnesses; a reactive run to a goal on the rough ground; the JSON's controls replayed; the
+build's cache and its Dask path; the families file's checks.
+
+The policies are the cut-down families ``slip_hopper_quick`` (6 of the 32 templates), built once
+per session (about 40 s from an empty cache, then read from it)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from slipopt import Apex, Control, Params
+from slipopt.exact.reference import step
+from slipopt.layouts import APEX, CONTROL, FRAME
+from slipopt.planning.graph import PreparesGraph, plan
+from slipopt.planning.montecarlo import sample_box
+from slipopt.planning.slip_families import SlipFamilies
+from slipopt.planning.slip_policies import SlipPolicies
+from slipopt.planning.slip_templates import goal_of, solve_template, state_of
+from slipopt.planning.slip_world import SlipWorld
+from slipopt.terrain import Terrain
+
+QUICK = "slip_hopper_quick"
+#: a goal apex over the flat finish that the quick families' order reaches from the start
+GOAL = (10.259, 1.975, 1.45)
+
+
+@pytest.fixture(scope="module")
+def policies():
+    return SlipPolicies("rough", QUICK)
+
+
+@pytest.fixture(scope="module")
+def graph(policies):
+    return PreparesGraph.build(policies)
+
+
+def _random_goal(pol, p, rng):
+    """A point drawn uniformly inside a random goal box of policy ``p``, and that box's
+    corner of least coordinates (just inside)."""
+    lo, hi = pol.goal_boxes(p)
+    i = rng.integers(len(lo))
+    cell = pol.cells[pol.cell_of[p]]
+    out = []
+    for f in (rng.uniform(size=3), np.full(3, 1e-6)):
+        (g,) = goal_of(lo[i] + f * (hi[i] - lo[i]), cell.height, pol.params)
+        out.append(g)
+    return out
+
+
+def test_guarantee_on_random_and_boundary_samples(policies):
+    # eq. 6.1/6.2 as built: from every state of a domain (random ones and the slice's corners)
+    # to every point of the goal set (random ones and a box's corner), the policy's control is
+    # valid, and the exact reference simulator over the actual rough ground flies it without a
+    # crash, with the toe on the policy's cell, to the goal within the families' miss (the
+    # build's bound on the map's error there; split_vs is within 0.1 mm)
+    pol, fam = policies, policies.families
+    world = SlipWorld("rough")
+    rng = np.random.default_rng(7)
+    worst = np.zeros(3)
+    pairs = 0
+    for p in rng.choice(pol.size, 12, replace=False):
+        cell = pol.cells[pol.cell_of[p]]
+        band, level = fam.bands[pol.band[p]], fam.levels[pol.level[p]]
+        # two random states and the slice's lowest and highest corners
+        fz, fh, fv = np.vstack([rng.uniform(size=(2, 3)), np.zeros(3), np.ones(3)]).T
+        X = state_of(FRAME.stack(zeta=cell.x0 + pol.offset[p] + fz * band.slice,
+                                 z=level.z[0] + fh * (level.z[1] - level.z[0]),
+                                 vx=band.vx[0] + fv * (band.vx[1] - band.vx[0])), cell.height, pol.params)
+        m = pol.domain(X)
+        assert set(m.point[m.policy == p]) == set(range(len(X)))
+        for G in _random_goal(pol, p, rng):
+            assert pol.in_goal(G[None], [p])[0]
+            for x in X:
+                c = pol.control(x[None], G[None], [p])
+                assert c.ok[0], (pol.names[p], x, G)
+                (u,) = c.u
+                f = world.stride(x, u)
+                assert f.status == "ok", (pol.names[p], x, G, f.reason)
+                assert cell.x0 <= f.x_td < cell.x1
+                worst = np.maximum(worst, np.abs(f.apex - G))
+                pairs += 1
+    assert pairs == 12 * 2 * 4
+    assert np.all(worst <= np.asarray(fam.miss)), worst
+
+
+def test_witnesses(policies, graph):
+    # every edge's witness lies in its source's goal set and deep in its target's domain
+    pol, g = policies, graph
+    assert g.size > 1000
+    assert pol.in_goal(g.witness, g.source).all()
+    m = pol.domain(g.witness)
+    depth = {(int(a), int(b)): d for a, b, d in zip(m.point, m.policy, m.depth, strict=True)}
+    got = np.array([depth.get((i, int(t)), -1.0) for i, t in enumerate(g.target)])
+    assert np.all(got >= pol.settings.min_depth - 1e-12)
+    assert np.allclose(got, np.maximum(g.depth, got)) and np.all(g.depth <= got + 1e-12)
+
+
+def test_reactive_run_reaches_the_goal_on_rough_ground(policies, graph):
+    order = plan(graph, GOAL)
+    assert len(order) > 100
+    world = SlipWorld("rough")
+    starts = sample_box(order, policies, 3, seed=0, x=(0.0, 2.0), world=world).starts
+    terrain = Terrain.load("rough")
+    for s in starts:
+        from slipopt.planning.executor import run_reactive
+
+        r = run_reactive(order, policies, world, s, hopper="slip")
+        assert r.status == "reached", (s, r.status, r.reason)
+        assert np.all(np.abs(r.end.as_list() - np.array(GOAL)) <= policies.settings.tolerance)
+        assert r.steps >= 5  # it crossed the holes and the walls on its way
+        # every foothold on solid ground, inside the cell its policy landed on
+        for x_td, name in zip(r.footholds, r.policies, strict=True):
+            i = terrain.segment_index(x_td)
+            assert i is not None and terrain.segments[i].foothold
+            cell = policies.cells[int(name.rsplit("@", 1)[1])]
+            assert cell.x0 <= x_td < cell.x1
+
+
+def test_json_controls_replay_on_the_exact_simulator(tmp_path):
+    start = "0.082,1.937,1.594"
+    out = subprocess.run([sys.executable, "-m", "slipopt", "plan", "--terrain", "rough", "--hopper", "slip",
+                          "--families", QUICK, "--start", start, "--goal", ",".join(map(str, GOAL)),
+                          "--json", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    obj = json.loads(out.stdout)
+    assert obj["hopper"] == "slip" and obj["status"] == "reached"
+    assert len(obj["controls"]) == obj["steps"] and set(obj["controls"][0]) == set(CONTROL.fields)
+    apex = Apex(*map(float, start.split(",")))
+    for u, nxt in zip(obj["controls"], obj["apexes"][1:], strict=True):
+        r = step(apex, Control(**u), Params(), "rough")
+        assert r.apex is not None
+        assert np.allclose(r.apex.as_list(), [nxt[f] for f in APEX.fields], rtol=0, atol=1e-9)
+        apex = r.apex
+
+
+def test_templates_are_mirror_images():
+    # the dynamics are symmetric under x -> -x: a backward band's template is its forward
+    # band's mirrored (same reached nodes, toe ranges mirrored about the slice), an independent
+    # check of the whole stage 1 (deadbeat, exact step, lattice)
+    fam = SlipFamilies.from_dict({
+        "cell_length": 0.25, "modes": ["LSC"],
+        "build": {"z_g": [0.2, 0.5], "vx_g": [-1.6, 1.6], "reach_z": [0.1, 0.1], "reach_v": 0.2},
+        "band": [{"name": "f", "vx": [1.2, 1.4], "slice": 0.05, "reach": [0.2, 0.5]},
+                 {"name": "b", "vx": [-1.4, -1.2], "slice": 0.05, "reach": [-0.45, -0.15]}],
+        "level": [{"name": "mid", "z": [0.3, 0.4]}]})
+    f, b = (solve_template(fam, Params(), i, 0) for i in (0, 1))
+    assert f.ok.sum() > 20
+    # node (delta, z, v) of f is node (slice - delta, z, -v) of b
+    fo = {(round(d, 6), round(z, 6), round(v, 6)) for d, z, v in
+          zip(*(ax[i] for ax, i in zip((f.delta, f.zg, f.vg), np.nonzero(f.ok), strict=True)), strict=True)}
+    bo = {(round(0.05 - d, 6), round(z, 6), round(-v, 6)) for d, z, v in
+          zip(*(ax[i] for ax, i in zip((b.delta, b.zg, b.vg), np.nonzero(b.ok), strict=True)), strict=True)}
+    assert fo == bo
+
+
+def test_dask_build_equals_local(tmp_path, monkeypatch):
+    pytest.importorskip("dask.distributed")
+    from dask.distributed import LocalCluster
+
+    from slipopt.planning import slip_templates
+
+    fam = SlipFamilies.from_dict({
+        "cell_length": 0.25, "modes": ["LSC"],
+        "build": {"z_g": [0.2, 0.5], "vx_g": [1.0, 1.6], "reach_z": [0.1, 0.1], "reach_v": 0.2},
+        "band": [{"name": "f", "vx": [1.2, 1.4], "slice": 0.05, "reach": [0.2, 0.5]}],
+        "level": [{"name": "mid", "z": [0.3, 0.4]}]})
+    monkeypatch.setenv("SLIPOPT_TEMPLATES", str(tmp_path / "local"))
+    local = slip_templates.build(fam, Params())
+    monkeypatch.setenv("SLIPOPT_TEMPLATES", str(tmp_path / "dask"))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        remote = slip_templates.build(fam, Params(), scheduler=cl.scheduler_address)
+    assert len(local) == len(remote) == 1
+    for f in ("ok", "toe_lo", "toe_hi", "profile"):
+        assert np.array_equal(getattr(local[0], f), getattr(remote[0], f), equal_nan=True), f
+    # and the second build reads the cache instead of solving
+    again = slip_templates.build(fam, Params())
+    assert np.array_equal(again[0].ok, remote[0].ok)
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"band": [{"name": "x", "vx": [-0.5, 0.5], "slice": 0.05, "reach": [0, 1]}]}, "crosses 0"),
+    ({"band": [{"name": "x", "vx": [0.5, 1.0], "slice": 0.03, "reach": [0, 1]}]}, "multiple"),
+    ({"modes": ["LLC"]}, "LSC and TPSC"),
+    ({"level": [{"name": "a", "z": [0.1, 0.5]}, {"name": "b", "z": [0.4, 0.8]}]}, "overlap"),
+    ({"margin": 0.2}, "margin"),
+    ({"bounds": {"k": [100, 1e9]}}, "k"),
+])
+def test_families_file_checks(change, words):
+    base = {"cell_length": 0.25,
+            "band": [{"name": "f", "vx": [0.5, 1.0], "slice": 0.05, "reach": [0, 1]}],
+            "level": [{"name": "a", "z": [0.1, 0.5]}]}
+    with pytest.raises(ValueError, match=words):
+        SlipFamilies.from_dict({**base, **change})
+
+
+def test_ball_on_slip_flies_a_goal_the_slip_can_reach(policies):
+    # the baseline's control: from the middle of a SLIP domain to a point of that policy's goal
+    # set, the baseline's single-step deadbeat with the toe on a ball policy of the same cell
+    # answers ok, and the exact stride reaches the goal (within the families' miss) on that cell
+    from slipopt.planning.ball_on_slip import BallOnSlip
+
+    base = BallOnSlip("rough", slip=QUICK)
+    pol, fam = policies, policies.families
+    world = SlipWorld("rough")
+    rng = np.random.default_rng(5)
+    for p in rng.choice(pol.size, 3, replace=False):
+        cell = pol.cells[pol.cell_of[p]]
+        band, level = fam.bands[pol.band[p]], fam.levels[pol.level[p]]
+        (x,) = state_of(FRAME.pack(zeta=cell.x0 + pol.offset[p] + band.slice / 2, z=sum(level.z) / 2,
+                                   vx=sum(band.vx) / 2)[None, :], cell.height, pol.params)
+        goal, _ = _random_goal(pol, p, rng)
+        ball = base.policies_of(cell.index)
+        c = base.control(x[None], goal[None], ball[:1])
+        assert c.ok.all(), (pol.names[p], x, goal)
+        (u,) = c.u
+        f = world.stride(x, u)
+        assert f.status == "ok" and cell.x0 <= f.x_td < cell.x1
+        assert np.all(np.abs(f.apex - goal) <= np.asarray(fam.miss))
