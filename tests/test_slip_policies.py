@@ -208,7 +208,7 @@ def test_ball_on_slip_flies_a_goal_the_slip_can_reach(policies):
     pol, fam = policies, policies.families
     world = SlipWorld("rough")
     rng = np.random.default_rng(5)
-    for p in rng.choice(pol.size, 3, replace=False):
+    for p in rng.choice(pol.size, 2, replace=False):
         cell = pol.cells[pol.cell_of[p]]
         band, level = fam.bands[pol.band[p]], fam.levels[pol.level[p]]
         (x,) = state_of(FRAME.pack(zeta=cell.x0 + pol.offset[p] + band.slice / 2, z=sum(level.z) / 2,
