@@ -41,12 +41,12 @@ def graph(policies):
 
 def _random_goal(pol, p, rng):
     """A point drawn uniformly inside a random goal box of policy ``p``, and that box's
-    corner of least coordinates (just inside)."""
+    corners of least and of greatest coordinates (just inside)."""
     lo, hi = pol.goal_boxes(p)
     i = rng.integers(len(lo))
     cell = pol.cells[pol.cell_of[p]]
     out = []
-    for f in (rng.uniform(size=3), np.full(3, 1e-6)):
+    for f in (rng.uniform(size=3), np.full(3, 1e-6), np.full(3, 1 - 1e-6)):
         (g,) = goal_of(lo[i] + f * (hi[i] - lo[i]), cell.height, pol.params)
         out.append(g)
     return out
@@ -84,7 +84,7 @@ def test_guarantee_on_random_and_boundary_samples(policies):
                 assert cell.x0 <= f.x_td < cell.x1
                 worst = np.maximum(worst, np.abs(f.apex - G))
                 pairs += 1
-    assert pairs == 12 * 2 * 4
+    assert pairs == 12 * 3 * 4
     assert np.all(worst <= np.asarray(fam.miss)), worst
 
 
@@ -213,7 +213,7 @@ def test_ball_on_slip_flies_a_goal_the_slip_can_reach(policies):
         band, level = fam.bands[pol.band[p]], fam.levels[pol.level[p]]
         (x,) = state_of(FRAME.pack(zeta=cell.x0 + pol.offset[p] + band.slice / 2, z=sum(level.z) / 2,
                                    vx=sum(band.vx) / 2)[None, :], cell.height, pol.params)
-        goal, _ = _random_goal(pol, p, rng)
+        goal, *_ = _random_goal(pol, p, rng)
         ball = base.policies_of(cell.index)
         c = base.control(x[None], goal[None], ball[:1])
         assert c.ok.all(), (pol.names[p], x, goal)
