@@ -353,7 +353,8 @@ class SlipPolicies:
             good = e.ok & (toe >= self._x0[c] + half - TOL) & (toe <= self._x1[c] - half + TOL)
             if good.any():
                 g = rows[good]
-                px, py = paths(Xl[g], u[g], Gl[g], pr)
+                i = np.flatnonzero(good)
+                px, py = paths(Xl[g], u[g], e.touchdown[i], e.bottom[i], e.liftoff[i], pr)
                 # ground above the cell's (walls) must stay clear; the toe meets the cell itself
                 top = self.ground.height(px.ravel()).reshape(px.shape) - h[g][:, None]
                 wall = np.isfinite(top) & (top > TOL)

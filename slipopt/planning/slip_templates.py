@@ -173,24 +173,24 @@ def _solve(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
     return u, miss, solves
 
 
-def paths(X: np.ndarray, u: np.ndarray, G: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
+def paths(X: np.ndarray, u: np.ndarray, td: np.ndarray, bt: np.ndarray, lo: np.ndarray,
+          params: Params) -> tuple[np.ndarray, np.ndarray]:
     """Points ``(n, P)`` x and y of every path of the steps from ``X`` with ``u``: the body's and
     the toe's descent, the body in stance (at its lowest event height over its travel) and the
-    ascent to ``G``, from the exact step."""
-    e = step_batch(X, u, params)
+    ascent to the next apex, from the steps' exact touchdown, bottom and lift-off ``td, bt, lo``
+    (``EVENT`` rows of ``step_batch(X, u)``, which the caller has already flown)."""
     pc = _pr(params)
     c = CONTROL.unpack(u.T)
     d = evaluate_batch(flight.descent(), len(X), x=X[:, APEX.x], y=X[:, APEX.y], vx=X[:, APEX.vx],
                        theta_td=c["theta_td"], r_td=c["r_td"], **pc)
     s = np.linspace(0.0, 1.0, _PATH_POINTS)
-    t_td = e.touchdown[:, EVENT.t][:, None] * s[None, :]
+    t_td = td[:, EVENT.t][:, None] * s[None, :]
 
     def poly(cx, t):
         return cx[0][:, None] + t * (cx[1][:, None] + t * cx[2][:, None])
 
     xs = [poly(d["body_cx"], t_td), poly(d["toe_cx"], t_td)]
     ys = [poly(d["body_cy"], t_td), poly(d["toe_cy"], t_td)]
-    td, bt, lo = e.touchdown, e.bottom, e.liftoff
     low = np.minimum(np.minimum(td[:, EVENT.y], bt[:, EVENT.y]), lo[:, EVENT.y])
     xs.append(td[:, EVENT.x][:, None] + s[None, :] * (lo[:, EVENT.x] - td[:, EVENT.x])[:, None])
     ys.append(np.repeat(low[:, None], s.size, axis=1))
@@ -260,35 +260,30 @@ def solve_template(fam: SlipFamilies, params: Params, band: int, level: int) -> 
         solves += s1
         U[j, alive], M[j, alive] = u1, m1
         alive = alive[np.isfinite(u1).all(axis=1)]
-    kept = alive
-    reached = np.ones(kept.size, dtype=bool)
-    U, M = U[:, kept], M[:, kept]
+    good = alive
+    U, M = U[:, good], M[:, good]
     ok = np.zeros(N.shape[0], dtype=bool)
-    ok[kept[reached]] = True
+    ok[good] = True
     toe_lo, toe_hi = np.full(N.shape[0], np.nan), np.full(N.shape[0], np.nan)
     miss = np.full((N.shape[0], APEX.size), np.inf)
     bin_ = fam.profile_bin
     x0 = b.reach[0] - _PROFILE_PAD
     nb = int(math.ceil((b.reach[1] + b.slice + 2 * _PROFILE_PAD - b.reach[0]) / bin_))
     profile = np.full((N.shape[0], nb), np.inf, dtype=np.float32)
-    good = kept[reached]
     if good.size:
-        cols = np.flatnonzero(reached)
-        Uc, Mc = U, M
-        ns = Uc.shape[0]
-        Xr = np.repeat(Xs, cols.size, axis=0)
-        Ur = Uc.reshape(-1, CONTROL.size)
-        Gr = np.tile(G[good], (ns, 1))
+        ns = U.shape[0]
+        Xr = np.repeat(Xs, good.size, axis=0)
+        Ur = U.reshape(-1, CONTROL.size)
         e = step_batch(Xr, Ur, params)
-        toe = e.x_toe.reshape(ns, cols.size)
+        toe = e.x_toe.reshape(ns, good.size)
         toe_lo[good], toe_hi[good] = toe.min(axis=0), toe.max(axis=0)
-        miss[good] = Mc.max(axis=0)
-        px, py = paths(Xr, Ur, Gr, params)
-        node = np.repeat(np.tile(np.arange(cols.size), ns)[:, None], px.shape[1], axis=1)
+        miss[good] = M.max(axis=0)
+        px, py = paths(Xr, Ur, e.touchdown, e.bottom, e.liftoff, params)
+        node = np.repeat(np.tile(np.arange(good.size), ns)[:, None], px.shape[1], axis=1)
         k = np.clip(np.floor((px - x0) / bin_).astype(int), 0, nb - 1)
-        flat = np.full(cols.size * nb, np.inf)
+        flat = np.full(good.size * nb, np.inf)
         np.minimum.at(flat, (node * nb + k).ravel(), py.ravel())
-        profile[good] = flat.reshape(cols.size, nb)
+        profile[good] = flat.reshape(good.size, nb)
     return Template(band, level, b.slice, delta, zg, vg, ok.reshape(shape), toe_lo.reshape(shape),
                     toe_hi.reshape(shape), miss.reshape(shape + (APEX.size,)),
                     profile.reshape(shape + (nb,)), x0, bin_, solves)
