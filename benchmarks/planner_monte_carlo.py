@@ -16,7 +16,8 @@ dropped is printed). Prints success rates with 95 % Wilson intervals and the fai
 1 m band of start position, the mean strides of the runs that reached the goal beside the
 prepares graph's shortest path from the start's policy, runs with detours (a hole crossed
 twice, or a hop back over ground already left while the goal lay ahead) and, in brackets,
-with forced run-ups (no ordered policy for the apex went on), and fallbacks; then
+with forced run-ups (no ordered policy for the apex went on), and fallbacks; each stride's
+prediction error (``Run.prediction_errors``: the map's, the ground's and the wind's); then
 the times: the graph build and the ordering (medians of repeated runs, side by side), and the
 median reactive decision.
 
@@ -100,10 +101,16 @@ def main():
     gbands = ["", "reactive success per 1 m band of start position (global sampler):", "",
               "| condition | " + " | ".join(f"{b}-{b + 1}" for b in range(11)) + " |",
               "|---|" + "---|" * 11]
+    errs = ["", "each stride's prediction error, its apex minus the apex its control was solved "
+            "for (reactive runs; |x| [mm], |y| [mm], |vx| [mm/s]: median, 95th percentile, largest):",
+            "", "| condition | sampler | strides | x | y | vx |", "|---|---|---|---|---|---|"]
     drops = []
     decisions = []
+    first_order = {}
     for name, planner, wind in conditions:
+        t1 = time.perf_counter()
         order = planner.order(GOAL_X)
+        first_order.setdefault(id(planner), time.perf_counter() - t1)
         world = planner.world("rough", wind)
         box = sample_box(order, planner.policies, args.n, args.seed, x=BOX_X, world=world)
         drops.append(f"{name}: box kept {len(box.starts)} of {box.drawn} draws ({box.dropped} "
@@ -117,6 +124,10 @@ def main():
                          Disturbance(wind=wind), progress=True, graph=planner.graph)
             o = run_many(order, planner.policies, world, starts, "open_loop", progress=True)
             decisions += r.decision_times
+            e = 1e3 * np.abs(r.errors)
+            errs.append(f"| {name} | {sname} | {len(e)} | " + " | ".join(
+                f"{np.median(c):.3g} / {np.percentile(c, 95):.3g} / {c.max():.3g}" if len(c) else "-"
+                for c in e.T) + " |")
             strides, shortest = r.mean_strides()
             ok = "met" if r.rate >= goals[name] else "MISSED"
             lines.append(f"| {name} | {sname} | {_rate(r.reached, r.n)} | {_rate(o.reached, o.n)} "
@@ -142,7 +153,7 @@ def main():
                          if m else "-"
                          for k, m in (r.subset((xs >= b) & (xs < b + 1)) for b in range(11))]
                 gbands.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += bands + gbands + [""] + [f"- {d}" for d in drops]
+    lines += bands + gbands + errs + [""] + [f"- {d}" for d in drops]
     if args.hopper == "slip":
         lines.append(f"- {_ball_coverage(ideal, args.n, args.seed)}")
     pol = ideal.policies
@@ -156,10 +167,12 @@ def main():
               f"{build:.2f} s | <= 5 s |",
               f"| ordering (Table 6.2), {len(plan(ideal.graph, GOAL_X))} policies ordered | "
               f"{order_t * 1e3:.0f} ms | <= 500 ms |",
+              f"| the first ordering for the goal (with the hopper's goal policies, then cached) | "
+              f"{first_order[id(ideal)] * 1e3:.0f} ms | - |",
               f"| reactive decision (with its deadbeat solve), {len(decisions)} apexes | {dec * 1e3:.2f} ms | "
               f"<= {DECISION[args.hopper] * 1e3:g} ms |",
               "", f"graph build / ordering: {build / order_t:.0f}x"]
-    print("\n".join(lines[len(lines) - len(bands) - len(gbands) - len(drops) - 9:]))
+    print("\n".join(lines[len(lines) - len(bands) - len(gbands) - len(errs) - len(drops) - 9:]))
     if args.out:
         with open(args.out, "w") as f:
             f.write("\n".join(lines) + "\n")

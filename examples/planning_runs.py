@@ -8,7 +8,11 @@
   ``rough_sensed`` (off by up to 0.1 m, most in the first metre) while the ball runs on
   ``rough``.
 
-    python examples/planning_runs.py [--out docs/planning] [--animate]
+With ``--hopper slip``, the SLIP hopper's reactive runs to its own goal (docs/planning.md, "The
+SLIP hopper"): ``slip_ideal_run.png``, ``slip_wind_run.png`` and ``slip_sensed_run.png``, and
+with ``--animate`` ``slip_ideal_run.gif`` (the leg through every stance).
+
+    python examples/planning_runs.py [--hopper ball|slip] [--out docs/planning] [--animate]
 """
 
 import argparse
@@ -20,35 +24,45 @@ from slipopt.terrain import Terrain
 
 START = (0.2, 2.2, 0.0)   # Fig. 6.7: y = 0.2 m, z = 1.2 m above the virtual ground, at rest
 GOAL = (10.6, 1.7, 0.0)   # y = 10.6 m, z = 0.7 m, at rest
+#: the SLIP's start and goal: it runs through x = 10.55 m at 1 m/s (it cannot stop dead)
+SLIP_START, SLIP_GOAL = (0.11, 1.71, 1.16), (10.55, 1.6, 1.0)
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="docs/planning")
-    ap.add_argument("--animate", action="store_true", help="also write ideal_run.gif")
+    ap.add_argument("--animate", action="store_true", help="also write the ideal run's GIF")
+    ap.add_argument("--hopper", default="ball", choices=("ball", "slip"))
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     actual = Terrain.load("rough")
-    ideal = Planner(actual)
-    sensed = Planner("rough_sensed")
-    cases = [
-        ("fig6_7_ideal", ideal, dict(), "ideal model, reactive"),
-        ("fig6_8_wind_open_loop", ideal, dict(wind=0.02, open_loop=True),
-         "wind 0.02 N, open loop"),
-        ("fig6_8_wind_reactive", ideal, dict(wind=0.02), "wind 0.02 N, reactive"),
-        ("fig6_9_sensed_open_loop", sensed, dict(open_loop=True),
-         "sensed ground off by up to 0.1 m, open loop"),
-        ("fig6_9_sensed_reactive", sensed, dict(), "sensed ground off by up to 0.1 m, reactive"),
-    ]
+    ideal = Planner(actual, hopper=args.hopper)
+    sensed = Planner("rough_sensed", hopper=args.hopper)
+    sensed_what = "sensed ground off by up to 0.1 m"
+    if args.hopper == "slip":
+        cases = [("slip_ideal_run", ideal, dict(), "SLIP, ideal model, reactive"),
+                 ("slip_wind_run", ideal, dict(wind=0.02), "SLIP, wind 0.02 N, reactive"),
+                 ("slip_sensed_run", sensed, dict(), f"SLIP, {sensed_what}, reactive")]
+        start, goal, gif = SLIP_START, SLIP_GOAL, ("slip_ideal_run", "slip_ideal_run.gif")
+    else:
+        cases = [
+            ("fig6_7_ideal", ideal, dict(), "ideal model, reactive"),
+            ("fig6_8_wind_open_loop", ideal, dict(wind=0.02, open_loop=True),
+             "wind 0.02 N, open loop"),
+            ("fig6_8_wind_reactive", ideal, dict(wind=0.02), "wind 0.02 N, reactive"),
+            ("fig6_9_sensed_open_loop", sensed, dict(open_loop=True), f"{sensed_what}, open loop"),
+            ("fig6_9_sensed_reactive", sensed, dict(), f"{sensed_what}, reactive"),
+        ]
+        start, goal, gif = START, GOAL, ("fig6_7_ideal", "ideal_run.gif")
     for name, planner, kw, what in cases:
-        order = planner.order(GOAL)
-        run = planner.run(order, START, actual, **kw)
+        order = planner.order(goal)
+        run = planner.run(order, start, actual, **kw)
         title = f"{what}: {run.status} ({run.reason}) after {run.steps} steps"
         run_figure(out / f"{name}.png", planner.policies, order, run, actual, title=title)
         print(f"{name}: {run.status} ({run.reason}), {run.steps} steps")
-        if args.animate and name == "fig6_7_ideal":
-            animate_run(out / "ideal_run.gif", planner.policies, run, actual)
+        if args.animate and name == gif[0]:
+            animate_run(out / gif[1], planner.policies, run, actual)
 
 
 if __name__ == "__main__":

@@ -85,6 +85,10 @@ class ToyPolicies:
     def in_goal(self, X, policy):
         return self.ball.in_goal(X, self.keep[np.asarray(policy)])
 
+    def goal_policies(self, goal):
+        return np.flatnonzero(self.in_goal(np.repeat(np.atleast_2d(goal), self.size, axis=0),
+                                           np.arange(self.size)))
+
     def goal_candidates(self, cell):
         c = self.ball.goal_candidates(cell)
         cols = np.flatnonzero(self.toy_of[c.policies] >= 0)

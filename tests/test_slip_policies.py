@@ -88,6 +88,44 @@ def test_guarantee_on_random_and_boundary_samples(policies):
     assert np.all(worst <= np.asarray(fam.miss)), worst
 
 
+def test_goal_policies_by_the_point_test_reach_the_goal(policies, graph):
+    # Table 6.2's goal policies: those of a goal box holding the goal, and those eq. 6.2 solved
+    # at the goal itself adds (slip_goal). From every corner of such a policy's domain and from
+    # random states in it, the control to the goal is valid, and the exact reference simulator
+    # over the actual rough ground lands the toe on the policy's cell and ends within the
+    # families' miss of the goal
+    pol, fam = policies, policies.families
+    goal = np.array([10.55, 1.6, 1.0])
+    box = np.flatnonzero(pol.in_goal(np.repeat(goal[None], pol.size, axis=0), np.arange(pol.size)))
+    found = pol.goal_policies(goal)
+    assert set(box) <= set(found)
+    added = np.setdiff1d(found, box)
+    assert added.size >= 1  # the box test alone misses it (f3/top/+0mm@36 with the quick families)
+    world = SlipWorld("rough")
+    rng = np.random.default_rng(11)
+    worst = np.zeros(3)
+    for p in added:
+        cell = pol.cells[pol.cell_of[p]]
+        band, level = fam.bands[pol.band[p]], fam.levels[pol.level[p]]
+        corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T
+        fz, fh, fv = np.vstack([corners, rng.uniform(size=(4, 3))]).T
+        X = state_of(FRAME.stack(zeta=cell.x0 + pol.offset[p] + fz * band.slice,
+                                 z=level.z[0] + fh * (level.z[1] - level.z[0]),
+                                 vx=band.vx[0] + fv * (band.vx[1] - band.vx[0])), cell.height, pol.params)
+        for x in X:
+            c = pol.control(x[None], goal[None], [p])
+            assert c.ok[0], (pol.names[p], x)
+            (u,) = c.u
+            f = world.stride(x, u)
+            assert f.status == "ok", (pol.names[p], x, f.reason)
+            assert cell.x0 + fam.margin / 2 <= f.x_td <= cell.x1 - fam.margin / 2
+            worst = np.maximum(worst, np.abs(f.apex - goal))
+    assert np.all(worst <= np.asarray(fam.miss)), worst
+    # and Table 6.2 starts from all of them
+    o = plan(graph, goal)
+    assert set(o.policy[o.priority == 0]) == set(found)
+
+
 def test_witnesses(policies, graph):
     # every edge's witness lies in its source's goal set and deep in its target's domain
     pol, g = policies, graph
@@ -111,6 +149,11 @@ def test_reactive_run_reaches_the_goal_on_rough_ground(policies, graph):
 
         r = run_reactive(order, policies, world, s, hopper="slip")
         assert r.status == "reached", (s, r.status, r.reason)
+        # each stride's prediction error, the map's alone on the true ground: within the
+        # families' miss, the build's bound on it (every target is in its policy's goal set)
+        assert len(r.targets) == r.steps
+        assert np.all(np.abs(r.prediction_errors) <= np.asarray(policies.families.miss)), \
+            np.abs(r.prediction_errors).max(axis=0)
         assert np.all(np.abs(r.end.as_list() - np.array(GOAL)) <= policies.settings.tolerance)
         assert r.steps >= 5  # it crossed the holes and the walls on its way
         # every foothold on solid ground, inside the cell its policy landed on

@@ -324,6 +324,12 @@ class BallPolicies:
             out[sel] = mask[np.arange(sel.size), p[sel] % self.per_cell]
         return out
 
+    def goal_policies(self, goal: np.ndarray) -> np.ndarray:
+        """Table 6.2's FindGoalPolicies: the policies whose goal set holds ``goal`` (``in_goal``,
+        exact for the ball)."""
+        return np.flatnonzero(self.in_goal(np.repeat(np.atleast_2d(goal), self.size, axis=0),
+                                           np.arange(self.size)))
+
     def goal_mask(self, X: np.ndarray, cell: int) -> GoalMask:
         """``mask``, ``(n, per_cell)``: each state in the goal set of each of ``cell``'s
         policies; and two ``(n,)`` arrays in [0, 1] about the ascent to each state:

@@ -57,7 +57,8 @@ class Run:
     """A run: ``status`` (``reached``, ``crashed``, ``stuck``) and its ``reason``; the apexes
     from the start (``(n, 3)``, ``APEX``), the touchdown ``footholds`` [m], the policies
     applied (names), the controls (``(m, width)`` in ``control_fields``), the body's path,
-    the decision times [s] and the ``fallbacks``."""
+    the decision times [s], the ``fallbacks`` and the ``targets`` ``(m, 3)`` (``APEX``): the
+    apex each stride's control was solved for in the policies' model, its prediction."""
 
     status: str
     reason: str
@@ -71,10 +72,19 @@ class Run:
     control_fields: tuple[str, ...] = ()
     fallbacks: tuple[Fallback, ...] = field(default=())
     hopper: str = ""
+    targets: np.ndarray = field(default_factory=lambda: np.zeros((0, APEX.size)))
 
     @property
     def steps(self) -> int:
         return len(self.footholds)
+
+    @property
+    def prediction_errors(self) -> np.ndarray:
+        """``(k, 3)``: each stride's apex minus its target (``APEX`` [m, m, m/s]), over the
+        strides that reached an apex: the model's error (the map's, the ground's, the wind's)
+        the reactive layer absorbs."""
+        k = min(len(self.apexes) - 1, len(self.targets))
+        return np.asarray(self.apexes[1:k + 1] - self.targets[:k])
 
     @property
     def start(self) -> Apex:
@@ -96,6 +106,7 @@ class Run:
                              for u in self.controls],
                 "fallbacks": [{"step": f.step, "policy": f.policy, "instead": f.instead}
                               for f in self.fallbacks],
+                "targets": [dict(zip(APEX.fields, map(float, a), strict=True)) for a in self.targets],
                 "steps": self.steps, "plan_time_s": float(self.plan_time_s),
                 "mean_decision_time_s": (float(np.mean(self.decision_times))
                                          if self.decision_times else 0.0)}
@@ -123,11 +134,13 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     us: list[np.ndarray] = []
     times: list[float] = []
     falls: list[Fallback] = []
+    aims: list[np.ndarray] = []
 
     def done(status: str, reason: str) -> Run:
         return Run(status, reason, np.array(apexes), feet, names,
                    np.array(us).reshape(-1, width), np.vstack(path), times,
-                   order.plan_time_s, policies.control_layout.fields, tuple(falls), hopper)
+                   order.plan_time_s, policies.control_layout.fields, tuple(falls), hopper,
+                   np.array(aims).reshape(-1, APEX.size))
 
     while True:
         if _near(apex, order.global_goal, st.tolerance):
@@ -164,6 +177,7 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         f = world.stride(apex, u)
         names.append(policies.names[p])
         us.append(u)
+        aims.append(order.goal[r])
         path.append(f.path)
         if f.status != "ok":
             if math.isfinite(f.x_td):
@@ -188,7 +202,7 @@ def run_open_loop(order: Order, policies: PolicySet, world: World, start: object
     def done(status: str, reason: str, n: int) -> Run:
         return Run(status, reason, np.array(apexes), feet, planned.policies[:n],
                    planned.controls[:n], np.vstack(path), [], order.plan_time_s,
-                   planned.control_fields, planned.fallbacks, hopper)
+                   planned.control_fields, planned.fallbacks, hopper, planned.targets[:n])
 
     for n, u in enumerate(planned.controls, 1):
         f = world.stride(apex, u)

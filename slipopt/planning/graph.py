@@ -170,7 +170,7 @@ def plan(graph: PreparesGraph, goal) -> Order:
     n = pol.size
     named = dict(zip(APEX.fields, goal.tolist(), strict=True))
     # FindGoalPolicies: every policy whose feasible goal set holds the goal
-    hits = np.flatnonzero(pol.in_goal(np.repeat(goal[None, :], n, axis=0), np.arange(n)))
+    hits = pol.goal_policies(goal)
     if hits.size == 0:
         raise ValueError(f"goal {named} is in no policy's feasible goal set: no policy can "
                          f"stop there")

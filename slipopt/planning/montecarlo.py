@@ -194,7 +194,8 @@ class Tally:
     """Outcomes of many runs: counts by ``status/reason``, successes, decision times [s];
     per run ``reached_mask``, ``strides`` and the prepares graph's ``shortest`` strides from
     the start's policy (-1 where no policy acted); runs with avoidable ``detours``, runs with
-    forced ones (``run_ups``, ``Detours.forced``); ``fallbacks``."""
+    forced ones (``run_ups``, ``Detours.forced``); ``fallbacks``; ``errors`` ``(k, 3)``, every
+    stride's ``Run.prediction_errors``."""
 
     n: int
     reached: int
@@ -206,6 +207,7 @@ class Tally:
     detours: int = 0
     run_ups: int = 0
     fallbacks: int = 0
+    errors: np.ndarray = field(default_factory=lambda: np.zeros((0, APEX.size)))
 
     @property
     def rate(self) -> float:
@@ -244,6 +246,7 @@ def run_many(order: Order, policies: PolicySet, world: World, starts: np.ndarray
     strides = np.zeros(len(starts), dtype=int)
     shortest = np.full(len(starts), -1)
     n_detours = n_forced = n_falls = 0
+    errors: list[np.ndarray] = []
     it: Iterable[np.ndarray] = starts
     if progress:
         from tqdm import tqdm
@@ -260,6 +263,7 @@ def run_many(order: Order, policies: PolicySet, world: World, starts: np.ndarray
         reached[i] = r.status == "reached"
         strides[i] = r.steps
         n_falls += len(r.fallbacks)
+        errors.append(r.prediction_errors)
         if hops is not None and r.policies:
             shortest[i] = hops[index[r.policies[0]]]
         if reached[i]:
@@ -269,4 +273,4 @@ def run_many(order: Order, policies: PolicySet, world: World, starts: np.ndarray
         if failures is not None and r.status != "reached":
             failures.append((i, r))
     return Tally(len(starts), int(reached.sum()), outcomes, times, reached, strides, shortest,
-                 n_detours, n_forced, n_falls)
+                 n_detours, n_forced, n_falls, np.vstack(errors) if errors else np.zeros((0, APEX.size)))

@@ -156,6 +156,12 @@ class PolicySet(Protocol):
         """``(n,)`` bool: ``X[i]`` in the feasible goal set (eq. 6.2) of ``policy[i]``."""
         ...
 
+    def goal_policies(self, goal: np.ndarray) -> np.ndarray:
+        """``(k,)`` int, increasing: the policies whose feasible goal set holds the global goal
+        apex ``goal`` (Table 6.2's FindGoalPolicies; ``in_goal`` of every policy, or a test at
+        that one point)."""
+        ...
+
     def goal_candidates(self, cell: int) -> Candidates:
         """Goal points to try for the cell's policies."""
         ...

@@ -19,7 +19,7 @@ from .geometry import Ground
 from .slip_families import SlipFamilies
 from .slip_templates import TOL, Template, goal_of
 
-__all__ = ["Instances", "instantiate", "BOXES"]
+__all__ = ["Instances", "instantiate", "BOXES", "terrain_top"]
 
 #: ground heights looked at across a goal box's apex positions (a box spans a few cm; the
 #: cells are 25 cm): its ends and between
@@ -47,7 +47,7 @@ class Instances:
 BOXES = 1 << 24
 
 
-def _terrain_top(ground: Ground, x0: np.ndarray, bin_: float, nb: int) -> np.ndarray:
+def terrain_top(ground: Ground, x0: np.ndarray, bin_: float, nb: int) -> np.ndarray:
     """The ground's highest point [m] over each bin ``[x0 + i bin, x0 + (i + 1) bin]`` (``(n, nb)``;
     -inf past the ends)."""
     sub = 5
@@ -103,7 +103,7 @@ def instantiate(templates: list[Template], fam: SlipFamilies, terrain: Terrain,
             offs = half * np.arange(k0, k1 + 1)
             if offs.size == 0:
                 continue
-            top = _terrain_top(ground, cl.x0 + offs + t.x0, t.bin, t.profile.shape[-1]) - cl.height
+            top = terrain_top(ground, cl.x0 + offs + t.x0, t.bin, t.profile.shape[-1]) - cl.height
             for a, tp in zip(offs, top, strict=True):
                 keep = t.ok & (a + t.toe_lo >= fam.margin - 1e-12) & (a + t.toe_hi <= w - fam.margin + 1e-12)
                 if not keep.any():

@@ -28,6 +28,7 @@ from .cells import cells_of
 from .geometry import Ground
 from .protocols import Candidates, Controls, Membership, StateBox
 from .slip_families import SlipFamilies
+from .slip_goal import goal_reached
 from .slip_instances import BOXES, instantiate
 from .slip_templates import Template, ascent_zeta, build, descent_zeta, goal_of, paths, state_of
 
@@ -87,6 +88,7 @@ class SlipPolicies:
         self._level_lo, self._level_hi = (np.array(v) for v in zip(*(lv.z for lv in fam.levels), strict=True))
         self._band_slice = np.array([b.slice for b in fam.bands])
         self._live: np.ndarray | None = None
+        self._goal_policies: dict[bytes, np.ndarray] = {}
 
     def policies_of(self, cell: int) -> np.ndarray:
         return self._by_cell[cell]
@@ -214,6 +216,22 @@ class SlipPolicies:
                            vx=X[:, APEX.vx])
         out = self._has(self._boxes(goal, p)) & (goal[:, FRAME.z] > 0)
         return out
+
+    def goal_policies(self, goal: np.ndarray) -> np.ndarray:
+        """Table 6.2's FindGoalPolicies: the policies whose goal set holds the global goal apex
+        ``goal`` (``APEX``), increasing: those of a goal box holding it (``in_goal``), and
+        those that reach it from their whole domain by eq. 6.2 solved at the point
+        (``slip_goal``; a few hundred to a few thousand deadbeat solves, once per goal)."""
+        goal = np.asarray(goal, dtype=float).reshape(APEX.size)
+        key = goal.tobytes()
+        if key not in self._goal_policies:
+            n = self.size
+            box = self.in_goal(np.repeat(goal[None, :], n, axis=0), np.arange(n))
+            c = self.cell_of
+            point = goal_reached(self.families, self.params, self.ground, self._x0[c] + self.offset,
+                                 self._x0[c], self._x1[c], self._h[c], self.band, self.level, goal)
+            self._goal_policies[key] = np.flatnonzero(box | point)
+        return self._goal_policies[key]
 
     def goal_candidates(self, cell: int) -> Candidates:
         """The centres of the goal boxes of the cell's policies (each box once), and which of
