@@ -25,17 +25,9 @@ from ..model import Params
 from .geometry import Ground
 from .slip_families import SlipFamilies
 from .slip_instances import terrain_top
-from .slip_templates import SAMPLES, TOL, _samples, _solve, ascent_zeta, paths, state_of
+from .slip_templates import TOL, ascent_zeta, paths, sample_order, samples, solve_pairs, state_of
 
 __all__ = ["goal_reached"]
-
-
-def _sample_order() -> list[int]:
-    """The 27 samples' order: the centre, then the corners (they rule out most), then the rest."""
-    centre = (SAMPLES ** 3) // 2
-    rest = sorted((i for i in range(SAMPLES ** 3) if i != centre),
-                  key=lambda i: -int(np.sum(np.abs(np.array(np.unravel_index(i, (SAMPLES,) * 3)) - 1))))
-    return [centre, *rest]
 
 
 def goal_reached(fam: SlipFamilies, params: Params, ground: Ground, start: np.ndarray,
@@ -64,23 +56,19 @@ def goal_reached(fam: SlipFamilies, params: Params, ground: Ground, start: np.nd
     ok &= bool(fam.vx_g[0] - TOL <= v <= fam.vx_g[1] + TOL)
     ok &= (v >= np.array([b.vx[0] for b in bands]) - fam.reach_v - TOL)
     ok &= (v <= np.array([b.vx[1] for b in bands]) + fam.reach_v + TOL)
-    samples = {(b, lv): _samples(fam, b, lv) for b, lv in set(zip(band.tolist(), level.tolist(), strict=True))}
+    S = {(b, lv): samples(fam, b, lv) for b, lv in set(zip(band.tolist(), level.tolist(), strict=True))}
     warm = np.full((n, CONTROL.size), np.nan)
-    for j, s in enumerate(_sample_order()):
+    for j, s in enumerate(sample_order()):
         rows = np.flatnonzero(ok)
         if rows.size == 0:
             break
-        F = np.array([samples[int(band[i]), int(level[i])][s] for i in rows])
+        F = np.array([S[int(band[i]), int(level[i])][s] for i in rows])
         F[:, FRAME.zeta] += start[rows]
         lift = np.zeros((rows.size, APEX.size))
         lift[:, APEX.y] = h[rows]
-        X = np.zeros((rows.size, APEX.size))
-        for height in np.unique(h[rows]):
-            at = np.flatnonzero(h[rows] == height)
-            X[at] = state_of(F[at], float(height), params)
-        X -= lift
+        X = state_of(F, h[rows], params) - lift
         G = goal[None, :] - lift
-        u, _, _ = _solve(fam, params, X, G, None if j == 0 else warm[rows], fam.modes)
+        u, _, _ = solve_pairs(fam, params, X, G, None if j == 0 else warm[rows], fam.modes)
         good = np.isfinite(u).all(axis=1)
         if good.any():
             g = np.flatnonzero(good)

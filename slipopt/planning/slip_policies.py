@@ -210,7 +210,6 @@ class SlipPolicies:
         """Whether each ``X[i]`` lies in a goal box of ``policy[i]`` (eq. 6.2)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
         p = np.broadcast_to(np.asarray(policy, dtype=int), (len(X),))
-        out = np.zeros(len(X), dtype=bool)
         h = self._h[self.cell_of[p]]
         goal = FRAME.stack(zeta=ascent_zeta(X, h, self.params), z=X[:, APEX.y] - h - self.params.l0,
                            vx=X[:, APEX.vx])
@@ -279,7 +278,7 @@ class SlipPolicies:
         out = np.ones(n)
         if delta == 0 or n == 0:
             return out
-        fam, pr = self.families, self.params
+        pr = self.params
         cell = self.cell_of[p]
         h = self._h[cell]
         mid = FRAME.stack(zeta=self._x0[cell] + self.offset[p] + self.slice[p] / 2,
@@ -287,16 +286,8 @@ class SlipPolicies:
                           vx=(self._band_lo[self.band[p]] + self._band_hi[self.band[p]]) / 2)
         lift = np.zeros((n, APEX.size))
         lift[:, APEX.y] = h
-        start = self._states(mid, h)
-        u = np.full((n, CONTROL.size), np.nan)
-        todo = np.arange(n)
-        for mode in fam.modes:
-            if todo.size == 0:
-                break
-            r = deadbeat_batch(mode, fam.model, start[todo] - lift[todo], X[todo] - lift[todo], params=pr,
-                               bounds=self.bounds)
-            u[todo[r.ok]] = r.control[r.ok]
-            todo = todo[~r.ok]
+        start = state_of(mid, h, pr)
+        u = self._deadbeat(start - lift, X - lift)
         found = np.isfinite(u).all(axis=1)
         floor = self.settings.min_depth
         out[~found] = floor
@@ -312,14 +303,6 @@ class SlipPolicies:
                 m = self.domain(e.apex[ok] + lift[rows[ok]], depth=False)
                 best[ok[m.point[live[m.policy]]]] = 1.0
             out[rows] = np.minimum(out[rows], best)
-        return out
-
-    def _states(self, F: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """The apexes of descent coordinates ``F`` (``FRAME``) each over its own ground ``h``."""
-        out = np.zeros((len(F), APEX.size))
-        for height in np.unique(h):
-            rows = np.flatnonzero(h == height)
-            out[rows] = state_of(F[rows], float(height), self.params)
         return out
 
     @property
@@ -340,6 +323,21 @@ class SlipPolicies:
         return self._live
 
     # -- the deadbeat controller -------------------------------------------------------------
+    def _deadbeat(self, X: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The controls ``(n, 5)`` (``CONTROL``) of the families' modes in turn, each on the rows
+        the ones before left, from ``X[i]`` to ``goal[i]`` over flat ground at 0 within ``U``;
+        NaN where no mode answers ``ok``."""
+        fam = self.families
+        u = np.full((len(X), CONTROL.size), np.nan)
+        todo = np.arange(len(X))
+        for mode in fam.modes:
+            if todo.size == 0:
+                break
+            r = deadbeat_batch(mode, fam.model, X[todo], goal[todo], params=self.params, bounds=self.bounds)
+            u[todo[r.ok]] = r.control[r.ok]
+            todo = todo[~r.ok]
+        return u
+
     def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> Controls:
         """The deadbeat control of each policy from ``X[i]`` to ``goal[i]`` (module docstring);
         ``x_td`` the exact step's toe."""
@@ -351,14 +349,7 @@ class SlipPolicies:
         lift = np.zeros((n, APEX.size))
         lift[:, APEX.y] = h
         Xl, Gl = X - lift, goal - lift
-        u = np.full((n, CONTROL.size), np.nan)
-        todo = np.arange(n)
-        for mode in fam.modes:
-            if todo.size == 0:
-                break
-            r = deadbeat_batch(mode, fam.model, Xl[todo], Gl[todo], params=pr, bounds=self.bounds)
-            u[todo[r.ok]] = r.control[r.ok]
-            todo = todo[~r.ok]
+        u = self._deadbeat(Xl, Gl)
         ok = np.isfinite(u).all(axis=1)
         x_td = np.full(n, np.nan)
         rows = np.flatnonzero(ok)

@@ -59,7 +59,7 @@ from . import ball
 from .slip_families import SlipFamilies
 
 __all__ = ["Template", "solve_template", "build", "paths", "descent_zeta", "ascent_zeta", "state_of",
-           "goal_of", "SAMPLES"]
+           "goal_of", "SAMPLES", "samples", "sample_order", "solve_pairs"]
 
 #: states sampled per slice axis (zeta, z, vx): its two ends and its middle
 SAMPLES = 3
@@ -137,13 +137,24 @@ class Template:
     solves: int
 
 
-def _samples(fam: SlipFamilies, band: int, level: int) -> np.ndarray:
+def sample_order() -> list[int]:
+    """The slice's 27 samples (``samples``' rows) in the order they are solved: the centre, then
+    the rest farthest from it first (the corners, which rule out most)."""
+    centre = SAMPLES ** 3 // 2
+    rest = sorted((i for i in range(SAMPLES ** 3) if i != centre),
+                  key=lambda i: -int(np.sum(np.abs(np.unravel_index(i, (SAMPLES,) * 3) - np.ones(3)))))
+    return [centre, *rest]
+
+
+def samples(fam: SlipFamilies, band: int, level: int) -> np.ndarray:
+    """The 27 states ``(27, 3)`` (``FRAME``) sampled in the slice ``zeta in [0, slice]`` of
+    ``band`` and ``level``: each axis's two ends and its middle."""
     b, lv = fam.bands[band], fam.levels[level]
     axes = [np.linspace(0.0, b.slice, SAMPLES), np.linspace(*lv.z, SAMPLES), np.linspace(*b.vx, SAMPLES)]
     return np.array(np.meshgrid(*axes, indexing="ij")).reshape(FRAME.size, -1).T
 
 
-def _solve(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
+def solve_pairs(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
            start: np.ndarray | None, modes: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, int]:
     """Every row's control ``(n, 5)`` (NaN where none) and the exact step's miss ``(n, 3)`` (inf
     where it failed), each of ``modes`` in turn on the rows still open; and the solves spent."""
@@ -204,7 +215,7 @@ def paths(X: np.ndarray, u: np.ndarray, td: np.ndarray, bt: np.ndarray, lo: np.n
 
 def _centre(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
             shape: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray, int]:
-    """``_solve`` from the slice's centre to every node, coarse to fine: the nodes of even index
+    """``solve_pairs`` from the slice's centre to every node, coarse to fine: the nodes of even index
     along ``delta`` and ``vx_g`` first, then the rest of those next to one reached (a reachable
     region of the lattice is a few nodes wide along both, so the coarse pass meets it)."""
     idx = FRAME.unpack(np.indices(shape).reshape(FRAME.size, -1))
@@ -212,7 +223,7 @@ def _centre(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
     u = np.full((G.shape[0], CONTROL.size), np.nan)
     miss = np.full((G.shape[0], APEX.size), np.inf)
     rows = np.flatnonzero(coarse)
-    u[rows], miss[rows], solves = _solve(fam, params, X, G[rows], None, fam.modes[:1])
+    u[rows], miss[rows], solves = solve_pairs(fam, params, X, G[rows], None, fam.modes[:1])
     hit = np.isfinite(u).all(axis=1).reshape(shape)
     near = hit.copy()
     for axis in FRAME.index("zeta", "vx"):  # one after the other: the 3 x 3 square around each node reached
@@ -222,7 +233,7 @@ def _centre(fam: SlipFamilies, params: Params, X: np.ndarray, G: np.ndarray,
         near = grown
     rows = np.flatnonzero(near.ravel() & ~coarse)
     if rows.size:
-        u[rows], miss[rows], s2 = _solve(fam, params, X, G[rows], None, fam.modes[:1])
+        u[rows], miss[rows], s2 = solve_pairs(fam, params, X, G[rows], None, fam.modes[:1])
         solves += s2
     return u, miss, solves
 
@@ -238,17 +249,15 @@ def solve_template(fam: SlipFamilies, params: Params, band: int, level: int) -> 
     shape = (delta.size, zg.size, vg.size)
     N = np.array(np.meshgrid(delta, zg, vg, indexing="ij")).reshape(FRAME.size, -1).T
     G = goal_of(N, 0.0, params)
-    S = _samples(fam, band, level)
+    S = samples(fam, band, level)
     X = state_of(S, 0.0, params)
-    centre = len(S) // 2
+    centre, *order = sample_order()
     # the centre with the first mode finds the lattice's reachable part; then each other
     # sample, corners first (they rule out most), only on the nodes every sample before it
     # reached, warm-started from the centre's control; the other modes come in where the
     # first fails
     u0, m0, solves = _centre(fam, params, X[centre:centre + 1], G, shape)
     alive = np.flatnonzero(np.isfinite(u0).all(axis=1))
-    order = sorted((i for i in range(len(S)) if i != centre),
-                   key=lambda i: -int(np.sum(np.abs(np.unravel_index(i, (SAMPLES,) * 3) - np.ones(3)))))
     U = np.full((len(S), N.shape[0], CONTROL.size), np.nan)
     M = np.full((len(S), N.shape[0], APEX.size), np.inf)
     U[0], M[0] = u0, m0  # the centre's first
@@ -256,7 +265,7 @@ def solve_template(fam: SlipFamilies, params: Params, band: int, level: int) -> 
     for j, i in enumerate(order, 1):
         if alive.size == 0:
             break
-        u1, m1, s1 = _solve(fam, params, X[i:i + 1], G[alive], u0[alive], fam.modes)
+        u1, m1, s1 = solve_pairs(fam, params, X[i:i + 1], G[alive], u0[alive], fam.modes)
         solves += s1
         U[j, alive], M[j, alive] = u1, m1
         alive = alive[np.isfinite(u1).all(axis=1)]
@@ -352,14 +361,19 @@ def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> P
 def load_template(path: Path) -> Template | None:
     """The template cached at ``path``; None when it cannot be read whole (then it is solved
     again)."""
-    scalars = ("band", "level", "solves")
     try:
         with np.load(path) as z:
-            d: dict[str, Any] = {f: (int(z[f]) if f in scalars else float(z[f]) if z[f].ndim == 0 else z[f])
-                                 for f in z.files}
-        return Template(**d)
+            return _from_arrays({f: z[f] for f in z.files})
     except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def _from_arrays(d: dict[str, Any]) -> Template:
+    """The template of ``_template_arrays``' arrays (as built, or read from the cache)."""
+    scalars = ("band", "level", "solves")
+    fields: dict[str, Any] = {f: (int(a) if f in scalars else float(a) if np.ndim(a) == 0 else np.asarray(a))
+                              for f, a in d.items()}
+    return Template(**fields)
 
 
 def _solve_job(fam: SlipFamilies, params: Params, band: int, level: int) -> dict[str, Any]:
@@ -385,9 +399,7 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
 
     def store(key, arrays):
         _save(template_path(fam, params, *key), arrays)
-        loaded = load_template(template_path(fam, params, *key))
-        assert loaded is not None  # just written whole
-        out[key] = loaded
+        out[key] = _from_arrays(arrays)
 
     runner = Runner(1, scheduler)
     bar = progress_bar(len(jobs), "SLIP policies", progress and bool(jobs))
