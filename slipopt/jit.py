@@ -5,9 +5,13 @@ This is how the batch simulator and the maps run fast inside Python; it is not t
 export for robots (``slipopt.codegen``). A library is named by a key computed without building
 any symbolic graph: the kernel's name and options, a hash of slipopt's own source files, the
 CasADi version, the compiler flags and the machine. A library built once is reused by later
-processes; the graph is built (and the C generated) only on a cache miss. The cache folder is
-``$SLIPOPT_CACHE`` or ``~/.cache/slipopt``; the compiler is ``$CC``, else gcc or cc. Without a
-working compiler, callers fall back to CasADi's virtual machine after a warning.
+processes; the graph is built (and the C generated) only on a cache miss. The source hash
+covers the files the kernel's module depends on (``slipopt.sources``), not the whole tree: an
+edit elsewhere leaves the kernel warm. Processes that miss the same library at once (the
+test suite's workers) take turns on a lock: one compiles, the others load its library. The
+cache folder is ``$SLIPOPT_CACHE`` or ``~/.cache/slipopt``; the compiler is ``$CC``, else gcc
+or cc. Without a working compiler, callers fall back to CasADi's virtual machine after a
+warning.
 
 A row kernel evaluates a Function on ``n`` points held as ``(n, rows)`` C-contiguous arrays
 (the column-major ``rows x n`` layout CasADi's code reads and writes): a C loop over the rows,
@@ -18,6 +22,7 @@ so large calls run on both cores.
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import hashlib
 import json
 import os
@@ -27,21 +32,28 @@ import subprocess
 import tempfile
 import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 
 from .atomic_write import pending
+from .sources import sources_hash
 
-__all__ = ["cache_dir", "source_key", "Library", "compiled", "RowKernel", "rows_driver",
+__all__ = ["cache_dir", "source_key", "cflags", "LARGE_SOURCE", "Library", "compiled", "RowKernel", "rows_driver",
            "write_function", "run_rows", "threads", "CFLAGS", "C_OPTIONS"]
 
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-fno-trapping-math",
           "-fno-semantic-interposition")
+#: above this many bytes of C a library is compiled at ``-O1``: gcc's -O2 and -O3 passes take
+#: time far more than linear in CasADi's long straight-line functions (the near-exact map's
+#: deadbeat, 5.9 MB: 17 s at -O1, 40 s at -O3) and gain nothing measurable there
+#: (``benchmarks/bench_compile.py``); the small kernels (maps, the exact step) keep -O3
+LARGE_SOURCE = 512 * 1024
 #: the code generator's options for all C slipopt writes: the runtime kernels here, the deadbeat
 #: driver's Functions (``control.c_solver``) and the standalone export (``codegen.export``), so
 #: that generated names and types are the same whatever writes them (the header is written
@@ -65,19 +77,24 @@ def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
 
 
-@lru_cache(maxsize=1)
-def source_key() -> str:
-    """A hash of everything a compiled kernel depends on apart from its own options: slipopt's
-    source files (every formula and driver), CasADi's version, the flags and the machine."""
+def cflags(source_bytes: int) -> tuple[str, ...]:
+    """The compiler flags of a library of ``source_bytes`` bytes of C (``LARGE_SOURCE``)."""
+    if source_bytes <= LARGE_SOURCE:
+        return CFLAGS
+    return tuple("-O1" if f == "-O3" else f for f in CFLAGS)
+
+
+@cache
+def source_key(module: str) -> str:
+    """A hash of everything a kernel built by ``module`` (``"slipopt.maps.batch"``) depends on
+    apart from its own options: the source files ``module`` depends on
+    (``sources.dependencies``: its formulas and drivers), CasADi's version, the flags, the
+    compiler and the machine."""
     import casadi as ca
 
-    h = hashlib.sha256()
-    root = Path(__file__).resolve().parent
-    for p in sorted(root.rglob("*")):
-        if p.suffix in (".py", ".c") and "__pycache__" not in p.parts:
-            h.update(str(p.relative_to(root)).encode())
-            h.update(p.read_bytes())
-    h.update(" ".join([*CFLAGS, ca.CasadiMeta.version(), platform.machine(), str(_compiler())]).encode())
+    h = hashlib.sha256(sources_hash(module).encode())
+    h.update(" ".join([*CFLAGS, str(LARGE_SOURCE), ca.CasadiMeta.version(), platform.machine(),
+                       str(_compiler())]).encode())
     return h.hexdigest()[:16]
 
 
@@ -102,25 +119,39 @@ _LOADED: dict[str, Library] = {}
 _LOCK = threading.Lock()
 
 
-def compiled(name: str, options: tuple, write: Callable[[Path], dict]) -> Library | None:
+def compiled(name: str, options: tuple, write: Callable[[Path], dict], module: str) -> Library | None:
     """The library ``name`` for ``options``, compiled on a cache miss.
 
     ``write(folder)`` writes C sources into ``folder`` and returns the metadata to keep, with
-    ``"sources"`` listing the files to compile; it is only called on a miss. Returns ``None``
-    (with a warning) when no compiler works.
+    ``"sources"`` listing the files to compile; it is only called on a miss. ``module`` is the
+    module whose code ``write`` runs (``source_key``: the library is rebuilt when a file it
+    depends on changes). Returns ``None`` (with a warning) when no compiler works.
     """
-    key = hashlib.sha256(repr((name, options, source_key())).encode()).hexdigest()[:16]
+    key = hashlib.sha256(repr((name, options, source_key(module))).encode()).hexdigest()[:16]
     lib = cache_dir() / f"{name}_{key}.so"
     meta_path = lib.with_suffix(".json")
     with _LOCK:
         if str(lib) in _LOADED:
             return _LOADED[str(lib)]
         if not (lib.exists() and meta_path.exists()):
-            if not _build(name, write, lib, meta_path):
-                return None
+            with _file_lock(lib.with_suffix(".lock")):
+                # another process may have built it while this one waited
+                if not (lib.exists() and meta_path.exists()) and not _build(name, write, lib, meta_path):
+                    return None
         loaded = Library(ctypes.CDLL(str(lib)), json.loads(meta_path.read_text()), lib)
         _LOADED[str(lib)] = loaded
         return loaded
+
+
+@contextmanager
+def _file_lock(path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``path`` (created if missing) across processes."""
+    with open(path, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _build(name, write, lib: Path, meta_path: Path) -> bool:
@@ -132,7 +163,8 @@ def _build(name, write, lib: Path, meta_path: Path) -> bool:
             meta = write(Path(tmp))
             sources = [str(Path(tmp) / s) for s in meta["sources"]]
             out = Path(tmp) / lib.name
-            subprocess.run([cc, *CFLAGS, *sources, "-o", str(out), "-lm"],
+            size = sum(os.path.getsize(s) for s in sources)
+            subprocess.run([cc, *cflags(size), *sources, "-o", str(out), "-lm"],
                            check=True, capture_output=True, text=True)
             tmp_meta = Path(tmp) / meta_path.name
             tmp_meta.write_text(json.dumps(meta))
@@ -230,10 +262,11 @@ class RowKernel:
 
     ``build()`` returns the Function; it is called only when the library must be compiled, or
     to fall back to the virtual machine. ``options`` name the Function's definition in the cache
-    key; ``shared`` names the inputs common to every row.
+    key, ``module`` the module ``build`` runs in (``compiled``); ``shared`` names the inputs
+    common to every row.
     """
 
-    def __init__(self, name: str, options: tuple, build: Callable, shared: tuple = ()):
+    def __init__(self, name: str, options: tuple, build: Callable, module: str, shared: tuple = ()):
         self.name, self._build, self._f = name, build, None
 
         def write(folder: Path) -> dict:
@@ -242,7 +275,7 @@ class RowKernel:
             write_function(f, folder, f"{name}.c", rows_driver(f))
             return dict(meta, sources=[f"{name}.c"])
 
-        self.lib = compiled(name, options, write)
+        self.lib = compiled(name, options, write, module)
         meta = self.lib.meta if self.lib is not None else _signature(self.function)
         self.name_in, self.name_out = meta["name_in"], meta["name_out"]
         self.rows_in, self.rows_out = meta["rows_in"], meta["rows_out"]

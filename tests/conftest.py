@@ -1,24 +1,59 @@
 """Fixtures shared by the test files."""
 
+import fcntl
+import hashlib
+import os
 import shutil
 import subprocess
+import tempfile
+from pathlib import Path
 
 import pytest
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 
 
+def built_c(name, build):
+    """A folder of generated C, built: ``build(folder)`` generates and compiles into an empty
+    folder. It is kept in slipopt's cache folder (``tests/``), keyed by the sources code
+    generation writes from (the modules ``slipopt.codegen.standalone`` depends on, its
+    templates) and the compiler, so that the suite's workers build it once between them and a
+    later run builds it only after such a source changed (as slipopt's own kernels)."""
+    from slipopt.jit import cache_dir
+    from slipopt.sources import ROOT, sources_hash
+
+    h = hashlib.sha256(sources_hash("slipopt.codegen.standalone").encode())
+    for f in sorted((ROOT / "codegen" / "templates").iterdir()):
+        h.update(f.name.encode() + f.read_bytes())
+    h.update(subprocess.run(["gcc", "--version"], capture_output=True).stdout)
+    root = cache_dir() / "tests"
+    root.mkdir(exist_ok=True)
+    folder = root / f"{name}_{h.hexdigest()[:16]}"
+    with open(root / f"{folder.name}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not folder.is_dir():
+            tmp = Path(tempfile.mkdtemp(dir=root, prefix=f".{name}-"))
+            try:
+                build(tmp)
+                os.replace(tmp, folder)  # whole or not at all
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+    return folder
+
+
 @pytest.fixture(scope="session")
-def lsc(tmp_path_factory):
-    """The standalone C of LSC on momentum_vs (``slipopt codegen``), built with its Makefile."""
+def lsc():
+    """The standalone C of LSC on momentum_vs (``slipopt codegen``), built with its Makefile's
+    own flags, as a user builds it (``built_c``)."""
     if not HAVE_CC:
         pytest.skip("gcc and make are needed to build generated C")
     from slipopt.codegen import generate
 
-    out = tmp_path_factory.mktemp("lsc")
-    generate("momentum_vs", "LSC", out)
-    subprocess.run(["make", "-s", "-j2", "-C", str(out)], check=True, capture_output=True)
-    return out
+    def build(out):
+        generate("momentum_vs", "LSC", out)
+        subprocess.run(["make", "-s", "-j2", "-C", str(out)], check=True, capture_output=True)
+
+    return built_c("lsc", build)
 
 
 @pytest.fixture(scope="session")

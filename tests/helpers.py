@@ -25,3 +25,61 @@ def random_steps(n, seed, k_ratio=(0.5, 2.0), legs=False, k=(125.0, 1000.0), the
     ctrl = CONTROL.stack(theta_td=theta_td, r_td=r_td, r_lo=r_lo, k_c=k_c,
                          k_d=k_c * rng.uniform(*k_ratio, n))
     return apex, ctrl
+
+
+def make(folder, *targets):
+    """Build generated C in ``folder`` (``slipopt codegen``'s Makefile) at -O1: the same IEEE
+    arithmetic as its default -O2 (no fast-math), in about half the compile time of the long
+    generated functions. The ``lsc`` fixture builds with the Makefile's own flags, as a user
+    does."""
+    import subprocess
+
+    subprocess.run(["make", "-s", "-j2", "-C", str(folder), *targets, "CFLAGS=-O1"], check=True,
+                   capture_output=True, timeout=600)
+
+
+def run_cli(capfd, monkeypatch, args, cwd, stdin=b""):
+    """``slipopt ARGS`` run in this process (``slipopt.cli.main``) from the folder ``cwd`` with
+    ``stdin`` as its input: ``(exit status, standard output, standard error)``. A traceback
+    is an exception here, which fails the caller. ``quiet_exit`` (``os._exit`` after a stream
+    error) raises instead, and the SIGINT handler the command installs is put back."""
+    import io
+    import signal
+    import sys
+
+    from slipopt import cli
+    from slipopt.jsonl import transport
+
+    def quiet_exit(code):
+        raise SystemExit(code)
+
+    monkeypatch.setattr(transport, "quiet_exit", quiet_exit)
+    monkeypatch.chdir(cwd)
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(stdin)))
+    capfd.readouterr()
+    handler = signal.getsignal(signal.SIGINT)
+    try:
+        code = cli.main([str(a) for a in args])
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    finally:
+        signal.signal(signal.SIGINT, handler)
+    sys.stdout.flush()
+    out, err = capfd.readouterr()
+    return code, out, err
+
+
+_CONTROLLERS: dict = {}
+
+
+def controller(mode, model, **settings):
+    """The deadbeat controller of ``mode`` on ``model`` (``Deadbeat``), built once per test
+    process and shared by the test files: a controller's answers do not depend on what it
+    solved before (tests/test_honest_statuses.py), so sharing it changes no result. Settings
+    must be hashable (a ``Params``, a solver's name; not a dictionary of bounds)."""
+    from slipopt.control import Deadbeat
+
+    key = (mode, model, tuple(sorted(settings.items())))
+    if key not in _CONTROLLERS:
+        _CONTROLLERS[key] = Deadbeat(mode, model, **settings)
+    return _CONTROLLERS[key]

@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from helpers import make, random_steps
 from slipopt import Apex, Params
 from slipopt.codegen import compiled_function, generate
 from slipopt.codegen.standalone import _jacobian, map_entries
@@ -20,7 +21,6 @@ from slipopt.control.candidates import Candidate
 from slipopt.control.problem import effort
 from slipopt.layouts import APEX, CONTROL
 from slipopt.maps.functions import functions
-from tests.helpers import random_steps
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="gcc and make are needed to build generated C")
@@ -117,8 +117,7 @@ def test_standalone_unreachable_and_malformed_lines(lsc):
 @needs_cc
 def test_standalone_llc_reads_the_stiffness(tmp_path):
     generate("momentum_vs", "LLC", tmp_path)
-    subprocess.run(["make", "-s", "-j2", "-C", str(tmp_path), "deadbeat"], check=True,
-                   capture_output=True)
+    make(tmp_path, "deadbeat")
     apex, target, k = _targets("momentum_vs", "LLC", 6, seed=5)
     lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t, kk]) + "\n"
                     for a, t, kk in zip(apex, target, k, strict=True))
@@ -322,21 +321,21 @@ def test_standalone_free_mode_is_the_least_effort(tmp_path):
     controller's sqpmethod path, reach the target, and cost no more effort than the first
     control Gauss-Newton finds."""
     generate("momentum_vs", "free", tmp_path)
-    subprocess.run(["make", "-s", "-C", str(tmp_path), "deadbeat"], check=True, capture_output=True)
+    make(tmp_path, "deadbeat")
     apex, target, _ = _targets("momentum_vs", "TPSC", 5, seed=9)
     lines = "".join(" ".join(f"{v:.17g}" for v in np.r_[a, t]) + "\n" for a, t in zip(apex, target, strict=True))
     p = _run(tmp_path / "deadbeat", lines)
     rows = [line.split() for line in p.stdout.splitlines()]
     assert [r[-1] for r in rows] == ["ok"] * len(apex), p.stderr
     by = []
+    sqp, ctrl = Deadbeat("free", "momentum_vs", solver="sqpmethod"), Deadbeat("free", "momentum_vs")
     for a, t, row in zip(apex, target, rows, strict=True):
         u = np.array([float(v) for v in row[:5]])
-        r = Deadbeat("free", "momentum_vs", solver="sqpmethod").make_step(Apex(*a), Apex(*t))
+        r = sqp.make_step(Apex(*a), Apex(*t))
         assert r.status == "ok"
         by.append(r.solver)
         assert np.max(np.abs(u - r.control.as_list()) / np.maximum(1, np.abs(u))) <= 1e-8
         assert np.max(np.abs(np.array([float(v) for v in row[5:8]]) - t)) <= 1e-8
-        ctrl = Deadbeat("free", "momentum_vs")
         gn = ctrl._gauss_newton(ctrl._p(Apex(*a), Apex(*t), 0.0, 0.0), [], Candidate(0, 0.0))
         assert gn.status == "ok"
         assert _effort(u) <= _effort(gn.ev["u"][0]) + 1e-12

@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from helpers import controller
 from slipopt import Apex, Control, Params, Terrain, step
 from slipopt.control import Deadbeat
 from slipopt.control.bounds import Bounds
@@ -39,7 +40,7 @@ def _within(u: Control, b: Bounds) -> bool:
 
 @pytest.mark.parametrize("mode", list(TRUE))
 def test_exact_controller_reaches_exact_targets(mode):
-    ctrl = Deadbeat(mode, "exact")
+    ctrl = controller(mode, "exact")
     for apex, scale in ((A, 1.0), (Apex(0.5, 1.35, 2.0), 0.9)):
         u = TRUE[mode]
         u = Control(u.theta_td * scale, u.r_td, u.r_lo, u.k_c, u.k_d)
@@ -59,7 +60,7 @@ def test_map_controllers_reach_their_own_predictions(mode, model):
     # predicted for a control of the mode is reachable
     # three iterations keep iterative_vs energy-consistent and its compiled solver small
     opts = {"iterations": 3} if model == "iterative_vs" else {}
-    ctrl = Deadbeat(mode, model, **opts)
+    ctrl = controller(mode, model, **opts)
     target = map_step(model, A, TRUE[mode], **opts).apex
     res = ctrl.make_step(A, target, k=K.get(mode))
     assert res.status == "ok", res.message
@@ -74,7 +75,7 @@ def test_a_map_that_breaks_the_energy_balance_gets_its_least_squares_minimum(mod
     # unknowns, and the answer must be a minimum of the weighted residual: no nearby control
     # of the mode (finite steps along each free control) does better; its status says so
     # (closest, not ok: the map's own prediction misses the target by the residual)
-    ctrl = Deadbeat(mode, "gravity_vs")
+    ctrl = controller(mode, "gravity_vs")
     target = map_step("gravity_vs", A, TRUE[mode]).apex
     res = ctrl.make_step(A, target)
     assert res.status == "closest" and res.residual > 1e-6 and not res.ok
@@ -96,17 +97,17 @@ def test_energy_of_the_modes_relations():
     E = lambda a: evaluate(flight.energy(), y=a.y, vx=a.vx, vy=0, m=1.0, g=9.81)["E"]  # noqa: E731 - a one-line local formula, named for its use
     dE = E(target) - E(A)
     for mode in ("LLC", "LSC"):
-        u = Deadbeat(mode, "momentum_vs").make_step(A, target, k=K.get(mode)).control
+        u = controller(mode, "momentum_vs").make_step(A, target, k=K.get(mode)).control
         spring = 0.5 * u.k_c * ((1 - u.r_td) ** 2 - (1 - u.r_lo) ** 2)
         assert spring == pytest.approx(dE, abs=1e-12)
-    u = Deadbeat("TPSC", "momentum_vs").make_step(A, target).control
+    u = controller("TPSC", "momentum_vs").make_step(A, target).control
     r_b = map_step("momentum_vs", A, u).bottom.r
     assert 0.5 * (u.k_d - u.k_c) * (1 - r_b) ** 2 == pytest.approx(dE, abs=1e-12)  # eq. 3.14
 
 
 @pytest.mark.parametrize("mode", ["LLC", "LSC", "TPSC"])
 def test_unreachable_target_is_infeasible_with_an_allowed_control(mode):
-    ctrl = Deadbeat(mode, "momentum_vs")
+    ctrl = controller(mode, "momentum_vs")
     far = Apex(9.0, 1.3, 2.5)  # 9 m in one hop from 3 m/s
     res = ctrl.make_step(A, far, k=K.get(mode))
     assert res.status == "infeasible" and res.control is not None
@@ -129,7 +130,7 @@ def test_unreachable_target_is_infeasible_with_an_allowed_control(mode):
 def test_nested_line_searches_agree_with_the_nlp(mode):
     target = map_step("momentum_vs", A, TRUE[mode]).apex
     nested = nested_deadbeat(mode, "momentum_vs", A, target, k=K.get(mode))
-    nlp = Deadbeat(mode, "momentum_vs").make_step(A, target, k=K.get(mode))
+    nlp = controller(mode, "momentum_vs").make_step(A, target, k=K.get(mode))
     assert nested.status == nlp.status == "ok"
     a, b = np.array(nested.control.as_list()), np.array(nlp.control.as_list())
     assert np.allclose(a, b, rtol=1e-5, atol=1e-6)
@@ -139,15 +140,15 @@ def test_nested_line_searches_agree_with_the_nlp(mode):
 @pytest.mark.parametrize("solver", ["ipopt", "sqpmethod"])
 def test_nlpsol_back_ends_give_the_same_control(solver):
     target = map_step("momentum_vs", A, TRUE["LSC"]).apex
-    gn = Deadbeat("LSC", "momentum_vs").make_step(A, target)
-    other = Deadbeat("LSC", "momentum_vs", solver=solver).make_step(A, target)
+    gn = controller("LSC", "momentum_vs").make_step(A, target)
+    other = controller("LSC", "momentum_vs", solver=solver).make_step(A, target)
     assert other.status == "ok" and other.solver == solver
     assert np.allclose(gn.control.as_list(), other.control.as_list(), rtol=1e-7)
 
 
 def test_stairs_foothold_is_a_foothold_and_the_flight_clears_the_walls():
     terr = Terrain.load("stairs")
-    ctrl = Deadbeat("LSC", "momentum_vs")
+    ctrl = controller("LSC", "momentum_vs")
     apex = Apex(1.6, 1.4, 2.5)
     for u in (Control(0.22, 1.0, 0.97, 600, 600), Control(0.15, 1, 1, 700, 700)):
         target = map_step("momentum_vs", apex, u, terrain=terr).apex
@@ -167,7 +168,7 @@ def test_a_foothold_too_close_to_an_edge_is_refused():
     m = map_step("momentum_vs", apex, u, terrain=terr)
     edge = terr.segments[1].x0
     assert edge - 0.02 < m.x_toe < edge
-    res = Deadbeat("LSC", "momentum_vs").make_step(apex, m.apex, terrain=terr)
+    res = controller("LSC", "momentum_vs").make_step(apex, m.apex, terrain=terr)
     assert res.status == "infeasible" and "segment" in res.message
 
 
@@ -240,7 +241,7 @@ def test_deadbeat_lines_keep_the_contract(mode, y, vx, xt, yt, vxt, k):
 def test_an_energy_change_the_bounds_cannot_store_is_infeasible_without_a_control(mode, k, vx):
     # dE = m vx^2 / 2 more in one step; the spring stores at most k (l0 - r_min)^2 / 2 with the
     # shortest leg allowed, at LLC's k or LSC's stiffest k
-    db = Deadbeat(mode, "momentum_vs")
+    db = controller(mode, "momentum_vs")
     res = db.make_step(Apex(0.0, 1.0, 0.0), Apex(0.0, 1.0, vx), k=k)
     b = Bounds.default()
     stiff = b.hi[CONTROL.k_c] if k is None else k
@@ -266,7 +267,7 @@ def test_a_failed_solve_offers_only_an_allowed_control(vx):
     from slipopt.control.batch import deadbeat_batch
 
     b = Bounds.default()
-    res = Deadbeat("TPSC", "momentum_vs", solver="gauss_newton").make_step(
+    res = controller("TPSC", "momentum_vs", solver="gauss_newton").make_step(
         Apex(0.0, 1.0, vx), Apex(1.0, 1.0, 0.0))
     out = deadbeat_batch("TPSC", "momentum_vs", [0.0, 1.0, vx], [1.0, 1.0, 0.0])
     assert res.status == out.status[0] == "failed"
@@ -289,8 +290,8 @@ def test_params_scale_the_default_bounds():
 @pytest.mark.parametrize("solver", ["ipopt", "sqpmethod"])
 def test_solvers_are_silent_unless_asked(solver, capfd):
     target = Apex(1.7, 1.3, 2.5)
-    Deadbeat("TPSC", "momentum_vs", solver=solver).make_step(A, target)
-    Deadbeat("free", "momentum_vs").make_step(A, target)  # sqpmethod, then IPOPT if needed
+    controller("TPSC", "momentum_vs", solver=solver).make_step(A, target)
+    controller("free", "momentum_vs").make_step(A, target)  # sqpmethod, then IPOPT if needed
     out, err = capfd.readouterr()
     assert out == "" and err == ""
     Deadbeat("LSC", "momentum_vs", solver=solver, verbose=True).make_step(A, target)
@@ -305,17 +306,17 @@ def test_nested_and_nlp_pose_the_same_problem_for_a_heavier_body(mode):
     params = Params(m=2.0)
     k = 2 * K["LLC"] if mode == "LLC" else None
     nested = nested_deadbeat(mode, "momentum_vs", A, Apex(1.7, 1.3, 2.5), k=k, params=params)
-    nlp = Deadbeat(mode, "momentum_vs", params).make_step(A, Apex(1.7, 1.3, 2.5), k=k)
+    nlp = controller(mode, "momentum_vs", params=params).make_step(A, Apex(1.7, 1.3, 2.5), k=k)
     assert nested.status == nlp.status == "ok"
     np.testing.assert_allclose(nested.control.as_list(), nlp.control.as_list(), rtol=1e-6)
-    assert Deadbeat(mode, "momentum_vs", params).k_nom == 2 * Deadbeat(mode, "momentum_vs").k_nom
+    assert controller(mode, "momentum_vs", params=params).k_nom == 2 * controller(mode, "momentum_vs").k_nom
 
 
 def test_the_exact_controller_s_ok_is_confirmed_by_the_exact_simulator(monkeypatch):
     """An ok of the exact-dynamics controller holds on the exact simulator (here to 1e-9, on
     flat ground and on the stairs); and a control the simulator does not confirm is retried cold
     and then reported failed, never ok (the verification is made to refuse it here)."""
-    ctrl = Deadbeat("LSC", "exact")
+    ctrl = controller("LSC", "exact")
     for terrain in (None, "stairs"):
         res = ctrl.make_step(A, Apex(1.7, 1.3, 2.5), terrain=terrain)
         assert res.status == "ok"
@@ -388,7 +389,7 @@ def test_llc_says_infeasible_only_after_a_second_solver():
     l0): projected Gauss-Newton stopped with a leg on a bound on 2 of these 53 and answered
     infeasible; the default now hands such an answer to IPOPT, which reaches every one."""
     rng = np.random.default_rng(5)
-    ctrl = Deadbeat("LLC", "momentum_vs")
+    ctrl = controller("LLC", "momentum_vs")
     n = 0
     for _ in range(75):
         a = Apex(0.0, float(rng.uniform(1.1, 1.4)), float(rng.uniform(1.5, 4.5)))

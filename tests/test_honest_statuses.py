@@ -9,7 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from slipopt import Apex, Control, Params, step
+from helpers import controller
+from slipopt import Apex, Control, Params, Terrain, step
 from slipopt.control import Deadbeat
 from slipopt.control.candidates import Candidate
 from slipopt.control.judge import RANK, STATUSES
@@ -33,7 +34,7 @@ def _miss(apex: Apex, u: Control, target: Apex, terrain=None) -> float:
 
 @pytest.fixture(scope="module")
 def lsc_exact():
-    return Deadbeat("LSC", "exact")
+    return controller("LSC", "exact")
 
 
 def _late_crossing(ctrl):
@@ -76,7 +77,7 @@ def test_the_exact_controller_started_on_a_later_crossing_finds_the_first(lsc_ex
 def test_an_ok_the_map_does_not_confirm_is_not_ok(monkeypatch):
     """A map controller's ok passes the map's own forward step of the full control; one that
     fails it is solved cold and then reported failed."""
-    ctrl = Deadbeat("LSC", "momentum_vs")
+    ctrl = controller("LSC", "momentum_vs")
     assert ctrl.make_step(A, T).status == "ok"
     calls = []
     monkeypatch.setattr(Deadbeat, "_miss", lambda self, *a: calls.append(a) or 1e-3)
@@ -100,7 +101,7 @@ SOFT = [(Apex(0.0, 1.278211998388075, 2.6459767935421548), None,
 @pytest.mark.parametrize("apex,terrain,u", SOFT)
 def test_soft_spring_targets_are_reached_not_infeasible(apex, terrain, u):
     target = step(apex, u, Params(), terrain).apex
-    res = Deadbeat("LLC", "exact").make_step(apex, target, k=u.k_c, terrain=terrain)
+    res = controller("LLC", "exact").make_step(apex, target, k=u.k_c, terrain=terrain)
     assert res.status == "ok", res.message
     assert _miss(apex, res.control, target, terrain) <= 1e-7
 
@@ -111,7 +112,7 @@ def test_infeasible_needs_a_certificate():
     default answer is infeasible with a certificate that holds: IPOPT's KKT conditions with
     the bound's multiplier of the outward sign, and no allowed control on a fine grid of the
     box comes closer (tests/test_deadbeat.py)."""
-    ctrl = Deadbeat("LSC", "momentum_vs")
+    ctrl = controller("LSC", "momentum_vs")
     far = Apex(9.0, 1.3, 2.5)
     p = ctrl._p(A, far, 0.0, 0.0)
     z0 = ctrl._best_start(p, [], 1, FLAT)[0]
@@ -188,7 +189,7 @@ def test_a_least_squares_minimum_is_closest_and_its_prediction_misses():
     promises the target is reached in the model)."""
     u = Control(0.28, 1.0, 0.96, 450.0, 450.0)
     target = step(A, u).apex  # the exact SLIP's apex: the map cannot reach it exactly
-    res = Deadbeat("LSC", "gravity_vs").make_step(A, target)
+    res = controller("LSC", "gravity_vs").make_step(A, target)
     assert res.status == "closest" and not res.ok and "least-squares" in res.message
     pred = map_step("gravity_vs", A, res.control).apex
     w = np.array([1.0, 1.0, 1 / np.sqrt(9.81)])
@@ -240,7 +241,7 @@ def test_an_unreachable_exact_target_offers_no_control_outside_u(apex, far):
     the exact controller finds leaves the model's domain with k_d far outside its bounds (once
     -1.9e5 N/m, and the step raised instead of answering); the answer refuses it: not ok, and
     no control, or one within U."""
-    ctrl = Deadbeat("TPSC", "exact")
+    ctrl = controller("TPSC", "exact")
     res = ctrl.make_step(apex, far)
     assert res.status in ("infeasible", "failed")
     if res.control is None:
@@ -258,5 +259,107 @@ def test_a_foothold_whose_best_starts_fail_is_searched_further():
     a = Apex(3.270149243316202, 1.1511210526909221, 2.7480804515425596)
     u = Control(0.3256259666554001, 1.0, 1.0, 1298.884279628499, 1775.6196848234727)
     r = map_step("momentum_vs", a, u, Params(), "stairs")
-    res = Deadbeat("TPSC", "momentum_vs").make_step(a, r.apex, terrain="stairs")
+    res = controller("TPSC", "momentum_vs").make_step(a, r.apex, terrain="stairs")
     assert res.status == "ok" and res.segment == 2 and res.residual <= 1e-9
+
+
+# --- 5. guards fired: each test builds the case its guard exists for ----------------------------
+
+_TOE_ANYWHERE = np.array([-1e9, 1e9])
+
+
+def _cold_in_c(ctrl: Deadbeat, apex: Apex, target: Apex):
+    """The compiled driver's own cold solve and status (``slipopt_db_solve``: what the generated
+    exact controller answers), with the exact simulator's miss of its control [m, m/s]."""
+    from slipopt.exact.batch import step_batch
+
+    p = ctrl._p(apex, target, 0.0, 0.0)
+    z, info, ev = ctrl.gauss_newton.solve_cold(p, _TOE_ANYWHERE, ctrl.bounds.lo, ctrl.bounds.hi, ctrl.consistent)
+    flown = step_batch(np.array([apex.as_list()]), ev["u"], ctrl.params)
+    miss = float(np.max(np.abs(flown.apex.ravel() - np.array(target.as_list()))))  # the one row
+    return STATUSES[info["status"]], ev, miss
+
+
+def test_the_c_driver_flies_an_exact_ok_and_refuses_one_its_discretisation_gets_wrong():
+    """Three RK8 steps a subphase for a 0.49 s stance of a 60 N/m spring: the driver solves its
+    discretised problem to its tolerance, and the control it found lands 0.7 um off the target
+    on the exact simulator, beyond EXACT_VERIFY: not an ok, in C (``db_verified``) and in the
+    Python controller."""
+    from slipopt.control.gauss_newton import TOL
+    from slipopt.control.settings import EXACT_VERIFY
+
+    soft = {"k_c": [20.0, 3000.0], "k_d": [20.0, 3000.0]}
+    ctrl = Deadbeat("LSC", "exact", exact_steps=3, bounds=soft)
+    apex = Apex(0.0, 1.6, 0.5)
+    target = step(apex, Control(0.1, 1.0, 0.97, 60.0, 60.0)).apex
+    status, ev, miss = _cold_in_c(ctrl, apex, target)
+    # its own problem is solved: the residual (target, bottom and lift-off rows) within TOL
+    assert float(ev["rnorm"][0, 0]) <= TOL
+    # and the exact step of its control misses: the discretisation, not the solve
+    assert miss > 3 * EXACT_VERIFY
+    assert status != "ok"
+    assert ctrl.make_step(apex, target).status != "ok"
+    # with the default 16 steps the same target is an ok that the simulator confirms
+    fine = Deadbeat("LSC", "exact", bounds=soft)
+    status, _, miss = _cold_in_c(fine, apex, target)
+    assert status == "ok" and miss <= EXACT_VERIFY
+
+
+def test_a_least_squares_point_that_misses_the_stance_events_is_not_infeasible():
+    """Two RK8 steps a subphase do not keep the stance's energy, so the energy-keeping LSC
+    turns into least squares on the exact problem: Gauss-Newton stops at a stationary point
+    whose bottom and lift-off rows are off by 3e-9 (no stance of the SLIP) short of a target
+    that a known control inside U reaches. Judged as a least-squares minimum it would be an
+    infeasible claim, and false: failed, in C and in Python."""
+    from slipopt.control.gauss_newton import STATIONARY, TOL
+
+    ctrl = Deadbeat("LSC", "exact", exact_steps=2, solver="gauss_newton")
+    apex = Apex(0.0, 1.2, 2.0)
+    target = step(apex, Control(0.2, 1.0, 0.97, 150.0, 150.0)).apex
+    status, ev, _ = _cold_in_c(ctrl, apex, target)
+    p = ctrl._p(apex, target, 0.0, 0.0)
+    full = ctrl.gauss_newton.evaluate(ctrl._gn_solver.cold(Task(p, FLAT)).z, p, ctrl.bounds.lo, ctrl.bounds.hi)
+    rnorm, target_rnorm = float(full["rnorm"][0, 0]), float(full["target_rnorm"][0, 0])
+    # the case: a stationary point, no bound held, the events missed by more than TOL
+    assert float(full["stationarity"][0, 0]) <= STATIONARY and float(full["n_held"][0, 0]) == 0
+    assert np.sqrt(rnorm**2 - target_rnorm**2) > TOL
+    assert status == "failed"
+    res = ctrl.make_step(apex, target)
+    assert res.status == "failed" and "bottom and liftoff" in res.message
+
+
+def _hole_under(x: float) -> list[dict]:
+    """Flat ground with a 0.2 m hole centred at ``x``: footholds at one height on either side."""
+    return [{"x0": -2.0, "x1": x - 0.1, "height": 0.0},
+            {"x0": x - 0.1, "x1": x + 0.1, "height": 0.0, "foothold": False},
+            {"x0": x + 0.1, "x1": 6.0, "height": 0.0}]
+
+
+def test_a_warm_start_carried_onto_another_foothold_gives_the_cold_answer():
+    """The flat-ground answer's controls, carried as the guess onto ground with a hole where
+    that answer's toe lands: polished on either foothold's problem the guess flows back to its
+    own root, a toe in the hole, which reaches the target. Every answer is checked against its
+    foothold's segment (``judge``, and ``db_decide`` in C), so the guess changes nothing: the
+    warm answer is the cold one, its toe on the segment it names, and the compiled driver
+    offers no ok with the toe off its candidate."""
+    from slipopt.control.modes import get_mode
+
+    ctrl = controller("LSC", "momentum_vs")
+    flat = ctrl.make_step(A, T)
+    assert flat.status == "ok"
+    hole_at = step(A, flat.control).x_toe
+    ground = _hole_under(hole_at)
+    p = ctrl._p(A, T, 0.0, 0.0)
+    guess = np.asarray(get_mode("LSC").free_of(flat.control.as_dict(), p)).ravel()
+    cold = ctrl.make_step(A, T, terrain=ground)
+    warm = ctrl.make_step(A, T, terrain=ground, guess=guess)
+    assert (warm.status, warm.segment) == (cold.status, cold.segment)
+    assert warm.segment != 1 and warm.control is not None and cold.control is not None
+    assert np.allclose(warm.control.as_list(), cold.control.as_list(), rtol=1e-8, atol=1e-10)
+    seg = Terrain.load(ground).segments[warm.segment]
+    assert seg.x0 <= step(A, warm.control, Params(), ground).x_toe < seg.x1
+    # the C driver on the near foothold's problem (the toe short of the hole, with the margin)
+    left = (-2.0 + ctrl.margin, hole_at - 0.1 - ctrl.margin)
+    z, info, ev = ctrl.gauss_newton.solve_cold(p, np.array(left), ctrl.bounds.lo, ctrl.bounds.hi, ctrl.consistent)
+    x_toe = float(ev["x_toe"][0, 0])
+    assert STATUSES[info["status"]] != "ok" or left[0] <= x_toe <= left[1]

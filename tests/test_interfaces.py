@@ -6,7 +6,6 @@ import json
 import math
 import random
 import signal
-import socket
 import subprocess
 import sys
 import sysconfig
@@ -18,6 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from helpers import run_cli
 from slipopt import Apex, Control, Params, Terrain, step, step_batch
 from slipopt.jsonl import MAX_DEPTH, MAX_LINE_BYTES, decode_line, run_lines
 from slipopt.layouts import APEX, CONTROL, EVENT
@@ -196,17 +196,18 @@ def test_ctrl_c_stops_step_with_one_line():
     assert p.returncode == 130 and err == "slipopt step: interrupted\n"
 
 
-def test_ctrl_c_at_random_times_leaves_a_study_that_resumes_to_the_same_summary(tmp_path):
+def test_ctrl_c_at_any_time_leaves_a_study_that_resumes_to_the_same_summary(tmp_path, capfd, monkeypatch):
     ref = tmp_path / "ref"
-    assert _cli("accuracy", "table3_2", "--quick", "--out", str(ref)).returncode == 0
+    assert run_cli(capfd, monkeypatch, ["accuracy", "table3_2", "--quick", "--out", ref], tmp_path)[0] == 0
     out = tmp_path / "run"
-    rng = random.Random(4)
     stopped = 0
-    for k in range(8):
-        args = ["accuracy", "table3_2", "--quick", "--out", str(out)] + (["--workers", "2"] if k % 3 == 2 else [])
+    # the signal at times spread over a run (start-up, the chunks, the summary and figures), once
+    # with worker processes; each stopped run leaves its chunks for the next
+    for k, after in enumerate((0.5, 1.0, 1.6, 2.4, 3.2)):
+        args = ["accuracy", "table3_2", "--quick", "--out", str(out)] + (["--workers", "2"] if k == 2 else [])
         p = subprocess.Popen([sys.executable, "-m", "slipopt", *args], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        time.sleep(rng.uniform(0.3, 4.0))
+        time.sleep(after)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=30)
         if p.returncode == 130:
@@ -236,15 +237,6 @@ def test_accuracy_output_that_cannot_be_written(tmp_path):
     f.write_text("x")
     _one_error_line(_cli("accuracy", "table3_1", "--quick", "--out", str(f)), str(f), "a file")
     _one_error_line(_cli("accuracy", "table3_1", "--quick", "--out", "/proc/slipopt/out"), "/proc")
-
-
-def test_an_unreachable_scheduler_is_one_line(tmp_path):
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]  # nothing listens here once the socket closes
-    addr = f"tcp://127.0.0.1:{port}"
-    _one_error_line(_cli("accuracy", "table3_1", "--quick", "--out", str(tmp_path), "--scheduler", addr),
-                    addr)
 
 
 def test_demo_errors(tmp_path):

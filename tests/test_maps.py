@@ -1,7 +1,6 @@
 """Analytic stance maps against the exact simulator, finite differences and their own algebra."""
 
 import math
-from itertools import pairwise
 
 import casadi as ca
 import numpy as np
@@ -87,10 +86,12 @@ def test_gravity_vs_is_gravity_per_subphase():
 def test_schwind_iterates_converge():
     q = [0.3, -2.2, 1.0, -3.0]
     u = [0.3, 1.0, 1.0, 500.0, 500.0]
-    out = [evaluate(functions("schwind", iterations=n).td_to_lo, q_td=q, u=u, **P)["q_lo"]
-           for n in range(0, 13)]
-    steps = [np.abs(b - a).max() for a, b in pairwise(out)]
-    assert steps[-1] <= 1e-9 and steps[-1] < steps[2] * 1e-4
+    # the 2nd and 3rd iterates and the 11th and 12th (each n builds its map anew, at a cost
+    # growing with n: the steps between are not needed for the claim)
+    out = {n: evaluate(functions("schwind", iterations=n).td_to_lo, q_td=q, u=u, **P)["q_lo"]
+           for n in (2, 3, 11, 12)}
+    early, late = np.abs(out[3] - out[2]).max(), np.abs(out[12] - out[11]).max()
+    assert late <= 1e-9 and late < early * 1e-4
 
 
 @pytest.mark.parametrize("name,opts", ALL)

@@ -9,6 +9,7 @@ import os
 import random
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -19,6 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from helpers import run_cli
 from slipopt import Apex, Params
 from slipopt.atomic_write import atomic_path, pending, remove_pending
 from slipopt.exact import batch as exact_batch
@@ -256,10 +258,13 @@ def test_interrupted_writes_are_removed(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_an_unreachable_scheduler_leaves_nothing(tmp_path):
-    p = _cli("accuracy", "table3_1", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", "res",
-             cwd=tmp_path)
-    _one_line(p, "scheduler")
+def test_an_unreachable_scheduler_is_one_line_naming_it_and_leaves_nothing(tmp_path):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # nothing listens here once the socket closes
+    addr = f"tcp://127.0.0.1:{port}"
+    p = _cli("accuracy", "table3_1", "--quick", "--scheduler", addr, "--out", "res", cwd=tmp_path)
+    _one_line(p, "scheduler", addr)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -352,7 +357,8 @@ def test_random_bytes_into_the_generated_programs_under_sanitizers(lsc, tmp_path
     if not _sanitizers_work(tmp_path):
         pytest.skip("the compiler has no working address/undefined sanitizers")
     c = _fresh_copy(lsc, tmp_path / "c")
-    flags = "CFLAGS=-O1 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined"
+    # -O0: nothing optimised away from the checks, and a quarter of -O1's compile time
+    flags = "CFLAGS=-O0 -g -fsanitize=address,undefined -fno-sanitize-recover=undefined"
     subprocess.run(["make", "-s", "-C", str(c), flags], check=True, capture_output=True, timeout=600)
     rng = random.Random(19)
     alphabet = b"0123456789 .-+eEnaif\t\r\0x\xff"
@@ -423,15 +429,18 @@ _WORDS = ["--terrain", "--start", "--goal", "--out", "--json", "--animate", "--s
 _COMMANDS = ["plan", "codegen", "accuracy", "demo", "step", "deadbeat"]
 
 
-@settings(max_examples=36, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(command=st.sampled_from(_COMMANDS), words=st.lists(st.sampled_from(_WORDS), max_size=6))
-def test_any_argument_vector_is_one_line_and_exit_2_or_success(tmp_path_factory, command, words):
+def test_any_argument_vector_is_one_line_and_exit_2_or_success(tmp_path_factory, capfd, monkeypatch,
+                                                               command, words):
+    # in this process (a traceback is an exception that fails the test), with the examples
+    # fixed (derandomised): the same 60 argument vectors on every run; the exit statuses, the
+    # pipes and the signals of the real process are the subprocess tests' above
     cwd = tmp_path_factory.mktemp("fuzz")
-    p = _cli(command, *words, cwd=cwd, input=b"", timeout=120)
-    err = p.stderr.decode(errors="replace")
-    assert "Traceback" not in err, err
-    assert p.returncode in (0, 2), (p.returncode, err)
-    if p.returncode == 2:
+    code, _, err = run_cli(capfd, monkeypatch, [command, *words], cwd)
+    assert code in (0, 2), (code, err)
+    if code == 2:
         assert err.count("\n") == 1, err
     assert not _leftovers(cwd), _leftovers(cwd)
 

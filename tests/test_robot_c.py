@@ -16,7 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import built_c
 
+from helpers import make
 from slipopt import Apex, Params
 from slipopt.codegen import generate
 from slipopt.control import Deadbeat, deadbeat_batch
@@ -31,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _build(folder: Path, model: str, mode: str) -> Path:
     generate(model, mode, folder)
-    subprocess.run(["make", "-s", "-j2", "-C", str(folder), "deadbeat"], check=True, capture_output=True)
+    make(folder, "deadbeat")
     return folder / "deadbeat"
 
 
@@ -146,21 +148,26 @@ def test_batch_warm_start_gives_the_cold_answers():
 
 
 @pytest.fixture(scope="module")
-def exact_programs(tmp_path_factory):
+def exact_programs():
     """The exact controller's program of every mode, the four built at once at -O1 (the same
     IEEE arithmetic as -O2, in half the compile time of the 20,000-line problem), with every
-    warning an error."""
+    warning an error; kept between runs as the suite's other generated C (``built_c``)."""
     if not HAVE_CC:
         pytest.skip("gcc and make are needed to build generated C")
-    folders = {m: tmp_path_factory.mktemp(f"exact_{m}") for m in ("LLC", "LSC", "TPSC", "free")}
-    for m, f in folders.items():
-        generate("exact", m, f)
-    # warning-free as the maps' are (slipopt's own C held to -Werror, CasADi's by CASADI_CFLAGS)
-    makes = [subprocess.Popen(["make", "-s", "-C", str(f), "deadbeat",
-                               "CFLAGS=-std=c99 -Wall -Wextra -pedantic -Werror -O1"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for f in folders.values()]
-    assert all(p.wait(timeout=600) == 0 for p in makes)
-    return {m: f / "deadbeat" for m, f in folders.items()}
+    modes = ("LLC", "LSC", "TPSC", "free")
+
+    def build(out):
+        folders = {m: out / m for m in modes}
+        for m, f in folders.items():
+            generate("exact", m, f)
+        # warning-free as the maps' are (slipopt's own C held to -Werror, CasADi's by CASADI_CFLAGS)
+        makes = [subprocess.Popen(["make", "-s", "-C", str(f), "deadbeat",
+                                   "CFLAGS=-std=c99 -Wall -Wextra -pedantic -Werror -O1"],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for f in folders.values()]
+        assert all(p.wait(timeout=600) == 0 for p in makes)
+
+    root = built_c("exact_programs", build)
+    return {m: root / m / "deadbeat" for m in modes}
 
 
 @needs_cc

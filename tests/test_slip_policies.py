@@ -264,3 +264,39 @@ def test_ball_on_slip_flies_a_goal_the_slip_can_reach(policies):
         f = world.stride(x, u)
         assert f.status == "ok" and cell.x0 <= f.x_td < cell.x1
         assert np.all(np.abs(f.apex - goal) <= np.asarray(fam.miss))
+
+
+def test_a_pair_that_misses_by_more_than_the_families_allow_is_not_a_pair():
+    """The build counts a (state, goal) pair only where the exact step of its deadbeat control
+    lands within the families' miss (``solve_pairs``): the map's ok is not enough. Families that
+    allow a thousandth of the shipped miss (5 um, 5 um, 10 um/s) ask for less than split_vs's
+    error over a stride (up to about 20 um here): the pairs the map reaches but the SLIP misses
+    by more are refused, and every pair kept lands within the miss on the exact reference
+    simulator."""
+    import dataclasses
+
+    from slipopt.exact.batch import step_batch
+    from slipopt.planning.slip_templates import samples, solve_pairs
+
+    shipped = SlipFamilies.load(QUICK)
+    fam = dataclasses.replace(shipped, miss=tuple(m / 1000 for m in shipped.miss))
+    P = Params()
+    band, level = fam.templates[-1]
+    X = state_of(samples(fam, band, level), 0.0, P)  # the 27 states of a slice
+    n = len(X)
+    rng = np.random.default_rng(3)
+    # goals the SLIP reaches: the exact next apexes of LSC-like controls inside U
+    k = rng.uniform(300, 900, n)
+    U = CONTROL.stack(theta_td=0.06 * X[:, APEX.vx] + rng.uniform(0.0, 0.08, n), r_td=np.ones(n),
+                      r_lo=rng.uniform(0.95, 1.0, n), k_c=k, k_d=k)
+    flown = step_batch(X, U, P)
+    assert flown.ok.all()
+    G = flown.apex
+    u, _, _ = solve_pairs(fam, P, X, G, None, fam.modes)
+    kept = np.isfinite(u).all(axis=1)
+    assert 3 <= kept.sum() <= n - 3  # the case: pairs on both sides of the miss
+    tol = np.asarray(fam.miss)
+    for i in np.flatnonzero(kept):
+        r = step(Apex(*X[i]), Control.from_array(u[i]))
+        # (the reference and the batch simulator agree to 1e-10)
+        assert np.all(np.abs(np.array(r.apex.as_list()) - G[i]) <= tol + 1e-10)

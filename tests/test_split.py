@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import controller
 from slipopt import Apex, step, step_batch
 from slipopt.accuracy.run import study_inputs
 from slipopt.accuracy.study import load_study
@@ -198,11 +199,10 @@ def test_split_vs_is_energy_consistent_with_unequal_legs():
 def test_a_controller_can_refuse_a_step_its_map_cannot_predict():
     # the estimate of a solved step bounds the distance between the map's predicted apex and
     # the exact simulator's under the same control (soft leg: momentum_vs is off by millimetres)
-    from slipopt.control import Deadbeat
 
     sc = Scenario.load("soft")
     for model in ("momentum_vs", "split_vs"):
-        ctrl = Deadbeat("LSC", model)
+        ctrl = controller("LSC", model)
         res = ctrl.make_step(sc.start, sc.targets[0])
         assert res.status == "ok"
         est = ctrl.map_error(sc.start, res)

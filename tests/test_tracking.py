@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from helpers import controller
 from slipopt import Apex, step
 from slipopt.control import Deadbeat
 from slipopt.control.figures import write_tracking
@@ -109,7 +110,7 @@ def test_a_broken_scenario_file_is_refused_by_name(tmp_path, text, word):
 def test_track_refuses_a_controller_of_another_mode():
     sc = Scenario.load("symmetric")
     with pytest.raises(ValueError, match="not LLC on exact"):
-        track(sc, "LLC", "exact", controller=Deadbeat("LSC", "momentum_vs"))
+        track(sc, "LLC", "exact", controller=controller("LSC", "momentum_vs"))
     with pytest.raises(ValueError, match="must be a Scenario"):
         track("symmetric", "LSC", "momentum_vs")
     assert Scenario.load("symmetric").start == Apex(0.0, 1.2, 2.5)

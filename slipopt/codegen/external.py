@@ -44,7 +44,7 @@ def _library(functions: list, name: str) -> Path | None:
         write_function(list(functions), folder, f"{name}.c")
         return {"sources": [f"{name}.c"]}
 
-    lib = compiled(name, (key,), write)
+    lib = compiled(name, (key,), write, __name__)
     return None if lib is None else lib.path
 
 

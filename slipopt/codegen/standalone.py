@@ -40,13 +40,12 @@ from pathlib import Path
 
 import casadi as ca
 
-from ..control.bounds import Bounds
+from ..control.builder import ProblemSpec, problem_spec
 from ..control.c_solver import GRID_ANGLES, GRID_SECOND, GuideParts, write_solver
-from ..control.deadbeat import Deadbeat
 from ..control.gauss_newton import Guide, gn_parts, least_effort_solver, solver_config
-from ..control.guides import guide_of
 from ..control.modes import DB_PARAM
 from ..control.modes import MODES as _MODES
+from ..control.settings import Settings
 from ..dynamics import flight
 from ..layouts import CONTROL
 from ..maps.functions import functions
@@ -134,15 +133,15 @@ _MAP_BENCH = r"""  {  /* the apex map at each cold answer, as often */
 """
 
 
-def _guides(mode: str, model: str, ctrl: Deadbeat) -> tuple[GuideParts | None, list[str]]:
-    """The guide chain of ``mode`` on ``model`` as the standalone code names it
+def _guides(spec: ProblemSpec) -> tuple[GuideParts | None, list[str]]:
+    """The guide chain of the problem ``spec`` as the standalone code names it
     (``slipopt_db_MODE_MAP``), and the names of its maps."""
     def rename(g: Guide | None) -> Guide | None:
         if g is None:
             return None
         model_name = g.key[2]
-        return Guide(f"slipopt_db_{mode}_{model_name}", g.key, g.build, rename(g.guide), g.full)
-    chain = rename(guide_of(ctrl.mode, model))
+        return Guide(f"slipopt_db_{spec.mode.name}_{model_name}", g.key, g.build, rename(g.guide), g.full)
+    chain = rename(spec.guide)
     names = []
     g = chain
     while g is not None:
@@ -160,9 +159,10 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; codegen covers the modes {', '.join(MODES)}")
     exact = model == "exact"
-    bounds = bounds if isinstance(bounds, Bounds) else Bounds.from_dict(bounds, params)
-    # the controller checks the model, the mode against it and the bounds against the mode
-    ctrl = Deadbeat(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, **options)
+    # the settings check the bounds against the mode, the problem the model against the mode;
+    # no controller is built, and nothing is compiled into the runtime cache
+    settings = Settings(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, options=tuple(options.items()))
+    bounds, spec = settings.bounds, problem_spec(settings)
     if not str(out):
         raise ValueError("--out is empty: name the folder to write into")
     out = Path(out)
@@ -181,14 +181,14 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
             stale.unlink()
     maps = [] if exact else map_entries(model, **options)
     written = write_c([CEntry(f, "slipopt_map") for f in maps], out) if maps else []
-    problem = ctrl.gauss_newton.problem
+    problem = spec.build()
     prefix = f"slipopt_db_{mode}_{model}"
     parts = gn_parts(problem, prefix)
-    least_effort = ctrl.mode.least_effort
+    least_effort = spec.mode.least_effort
     if least_effort and not exact:  # the least effort: sqpmethod with qrqp, generated (libm only)
         parts["nlp"] = least_effort_solver(problem, prefix)
-    cfg = solver_config(problem, params=params, bounds=bounds, k_nom=ctrl.k_nom)
-    guide, guide_maps = _guides(mode, model, ctrl) if not options else (None, [])
+    cfg = solver_config(problem, params=params, bounds=bounds, k_nom=settings.k_nom)
+    guide, guide_maps = _guides(spec)
     sources = write_solver(out, parts, cfg, "slipopt_db.c", guide=guide, simulator=True)
     written += [out / n for n in sources] + [out / n for n in ("slipopt_db.h", "slipopt_db_config.h",
                                                                "slipopt_deadbeat.h")]
@@ -197,7 +197,7 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     written.append(out / "slipopt_step.h")
     generated = [n for n in sources if n != "slipopt_deadbeat.c" and not n.endswith("_driver.c")]
     drivers = [n for n in sources if n == "slipopt_deadbeat.c" or n.endswith("_driver.c")]
-    llc = ctrl.mode.takes_k
+    llc = spec.mode.takes_k
     # a line of the program: the apex and the target (and LLC's stiffness), as DB_PARAM begins
     fields = DB_PARAM.fields[:DB_PARAM.k + (1 if llc else 0)]
     sw = max(f.sz_w() for f in parts.values())

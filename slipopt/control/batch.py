@@ -114,7 +114,7 @@ def _free_of(mode_name: str) -> RowKernel:
         u, p = CONTROL.sym("u"), DB_PARAM.sym("p")
         return ca.Function(f"slipopt_free_of_{mode_name}", [u, p], [mode.free_of(CONTROL.unpack(u), p)],
                            ["u", "p"], ["z"])
-    return RowKernel(f"slipopt_free_of_{mode_name}", ("free_of", mode_name), build)
+    return RowKernel(f"slipopt_free_of_{mode_name}", ("free_of", mode_name), build, __name__)
 
 
 def _starts(ctrl: Deadbeat, start: Any, n: int, kk: np.ndarray) -> np.ndarray:

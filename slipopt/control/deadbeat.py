@@ -51,14 +51,15 @@ from ..model import Apex, Control, Params, check_stiffness
 from ..steps import Status
 from ..terrain import Terrain
 from .bounds import Bounds
+from .builder import problem_spec
 from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .candidates import Candidate, flight_blocked, foothold_candidates, start_order, toe_inside
-from .gauss_newton import STATIONARY, TOL, GaussNewton
-from .guides import EXACT_GUIDE, guide_of
+from .gauss_newton import STATIONARY, TOL
+from .guides import EXACT_GUIDE
 from .judge import Solution, judge
 from .modes import DB_PARAM, energy_change, get_mode
 from .nlp import NLP
-from .problem import EXACT_STEPS, constraint_labels, exact_problem, forward_check, map_problem
+from .problem import EXACT_STEPS, constraint_labels, forward_check
 from .settings import EXACT_VERIFY, SOLVER_NAMES, Settings
 from .solvers import GaussNewtonSolver, NlpSolver, Solver, Task, in_turn
 
@@ -181,29 +182,16 @@ class Deadbeat:
         self.mode, self.model, self.params, self.bounds = get_mode(s.mode), s.model, s.params, s.bounds
         self.solver, self.margin, self.max_candidates, self.k_nom = s.solver, s.margin, s.max_candidates, s.k_nom
         self.verbose = bool(verbose)
-        options = dict(s.options)
-        if s.model == "exact":
-            if options:
-                raise ValueError(f"the exact model takes no options, got {sorted(options)}")
+        spec = problem_spec(s)
+        if spec.exact:
             # the map whose solution starts the exact controller (None for a map's own)
             self._guide: Deadbeat | None = Deadbeat.from_settings(
                 replace(s, model=EXACT_GUIDE, solver="auto", exact_steps=EXACT_STEPS))
-            self.consistent = True
-            key = ("exact", self.mode.name, s.exact_steps)
-            build = lambda: exact_problem(self.mode, s.exact_steps)  # noqa: E731 - a one-line local formula, named for its use
         else:
-            method = get_map(s.model, **options)
-            if self.mode.two_phase and not method.two_phase:
-                raise ValueError(f"mode {self.mode.name} sets k_c and k_d apart: it needs a two-phase "
-                                 f"model (a *_vs map or exact), not {s.model!r}")
-            self._guide, self.consistent = None, method.energy_consistent
-            key = ("map", self.mode.name) + method.key()
-            build = lambda: map_problem(self.mode, method)  # noqa: E731 - a one-line local formula, named for its use
-        self.consistent = self.consistent and s.params.f_wind == 0
-        name = "slipopt_db_" + "_".join(str(k) for k in key)
-        self._build, self._name = build, name
-        self.gauss_newton = GaussNewton(name, key, build, None if options else guide_of(self.mode, s.model),
-                                        exact=s.model == "exact")
+            self._guide = None
+        self.consistent = spec.consistent and s.params.f_wind == 0
+        self._build, self._name = spec.build, spec.name
+        self.gauss_newton = spec.compiled()
         self._labels = constraint_labels(self.mode, s.exact_steps if s.model == "exact" else None)
         self._nlp: NLP | None = None
         self._box_memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
@@ -309,7 +297,8 @@ class Deadbeat:
             method = get_map(self.model, **dict(self.settings.options))
             name = "slipopt_forward_" + "_".join(str(k) for k in method.key())
             # compiled like the maps' batch kernels (on first use, cached on disk)
-            self._forward = RowKernel(name, ("forward",) + method.key(), lambda: forward_check(method, name))
+            self._forward = RowKernel(name, ("forward",) + method.key(), lambda: forward_check(method, name),
+                                      __name__)
         seg = terrain.segments[res.segment if res.segment is not None else 0]
         residual, valid = self._forward(self._p(apex, target, k or 0.0, seg.height)[None, :],
                                         np.array([res.control.as_list()]))

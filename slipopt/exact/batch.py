@@ -242,7 +242,7 @@ class _StepKernel:
 
 @cache
 def _step_kernel() -> _StepKernel | None:
-    lib = compiled("slipopt_step", ("step", _CHUNK), _write_step_library)
+    lib = compiled("slipopt_step", ("step", _CHUNK), _write_step_library, __name__)
     return None if lib is None else _StepKernel(lib)
 
 

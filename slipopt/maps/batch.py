@@ -45,7 +45,7 @@ def _compiled_apex_map(method: StanceMap, error: bool = False) -> RowKernel:
     key = (*method.key(), "error") if error else method.key()
     if key not in _COMPILED:
         build = (lambda: error_function_of(method)) if error else (lambda: functions_of(method).apex_map)
-        _COMPILED[key] = RowKernel("slipopt_map_" + "_".join(str(k) for k in key), key, build,
+        _COMPILED[key] = RowKernel("slipopt_map_" + "_".join(str(k) for k in key), key, build, __name__,
                                    shared=_SHARED)
     return _COMPILED[key]
 

@@ -300,27 +300,16 @@ def solve_template(fam: SlipFamilies, params: Params, band: int, level: int) -> 
 
 # -- the disk cache ------------------------------------------------------------------------
 
-#: the sources a template depends on (below ``slipopt/``): the deadbeat, the maps, the exact
-#: simulator, the flight formulas and this stage's own code. Not the planner's, so that the
-#: core's changes do not throw the templates away.
-TEMPLATE_SOURCES = ("control", "maps", "exact", "dynamics", "layouts.py", "model.py", "symbolic.py",
-                    "jit.py", "planning/ball.py", "planning/slip_families.py", "planning/slip_templates.py")
-
-
 def sources_key() -> str:
-    """A hash of ``TEMPLATE_SOURCES`` and CasADi's version."""
+    """A hash of the sources a template depends on (``sources.dependencies`` of this module:
+    the deadbeat, the maps, the exact simulator, the flight formulas and this stage's own code,
+    not the planner's, so that the core's changes do not throw the templates away) and of
+    CasADi's version."""
     import casadi as ca
 
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for name in TEMPLATE_SOURCES:
-        p = root / name
-        for f in sorted(p.rglob("*")) if p.is_dir() else [p]:
-            if f.suffix in (".py", ".c", ".h") and "__pycache__" not in f.parts:
-                h.update(str(f.relative_to(root)).encode())
-                h.update(f.read_bytes())
-    h.update(ca.CasadiMeta.version().encode())
-    return h.hexdigest()[:16]
+    from ..sources import sources_hash
+
+    return hashlib.sha256((sources_hash(__name__) + ca.CasadiMeta.version()).encode()).hexdigest()[:16]
 
 
 def _key(*parts: str) -> str:
