@@ -76,6 +76,8 @@ def _interrupted(message: str):
 
         for child in multiprocessing.active_children():
             child.terminate()
+        if "slipopt.jit" in sys.modules:  # a compile under way: its compiler goes too
+            sys.modules["slipopt.jit"].stop_compilers()
         _remove_temporary()
         os.write(2, (message + "\n").encode())
         os._exit(130)
@@ -239,6 +241,29 @@ def _study_path(arg: str, quick: bool):
     return path
 
 
+def _folder_can_be_made(what: str, out: str) -> None:
+    """``CommandError`` unless a folder ``out`` exists and is writable or can be made (its
+    nearest existing ancestor a writable folder); nothing is made yet."""
+    from pathlib import Path
+
+    from .model import excerpt_path as excerpt
+
+    if not out:
+        raise CommandError(f"cannot write {what}: the folder name is empty")
+    p = Path(out)
+    try:
+        while not p.exists():
+            if p.parent == p:
+                break
+            p = p.parent
+        if not p.is_dir():
+            raise CommandError(f"cannot write {what} into {excerpt(out)}: {excerpt(str(p))} is a file, not a folder")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise CommandError(f"cannot write {what} into {excerpt(out)}: folder {excerpt(str(p))} is not writable")
+    except OSError as e:
+        raise CommandError(f"cannot write {what} into {excerpt(out)}: {e.strerror or e}") from None
+
+
 def _out_folder(out):
     """The results folder, made and checked to be writable before any work starts."""
     from pathlib import Path
@@ -308,10 +333,19 @@ def _json_object(what: str, text):
 
     if text is None:
         return None
+    from .jsonl.transport import MAX_LINE_BYTES
+    from .model import MAX_NESTING, nesting
+
+    if len(text) > MAX_LINE_BYTES:
+        raise CommandError(f"--{what} is longer than {MAX_LINE_BYTES >> 20} MiB")
     try:
         d = json.loads(text)
+    except RecursionError:
+        d = None
     except ValueError as e:
         raise CommandError(f"--{what} is not JSON: {e}") from None
+    if d is None or nesting(d) > MAX_NESTING:
+        raise CommandError(f"--{what} nests deeper than {MAX_NESTING} levels")
     if not isinstance(d, dict):
         raise CommandError(f"--{what} must be a JSON object, got {text[:80]!r}")
     return d
@@ -372,8 +406,21 @@ def _cmd_plan(args) -> int:
         _writable("the animation (--animate)", args.animate)
     actual = Terrain.load(args.terrain)
     sensed = Terrain.load(args.sensed) if args.sensed else actual
+    # everything a run needs is checked before the policies are built (minutes for the SLIP's
+    # from empty caches): the output folder, the start over the actual ground, the goal over
+    # the sensed one, the size of the ground to plan on
+    _folder_can_be_made("the figure (--out)", args.out)
+    from .planning.cells import check_plannable
+    from .planning.planner import check_goal
+
+    check_plannable(sensed)
+    check_goal(sensed, goal)
+    hopper(args.hopper).world(actual, Params(), 0.0).check_start(start)
+    from .terminal import on_terminal
+
+    report = (lambda what: _say(f"slipopt plan: {what}")) if on_terminal() else None
     try:
-        planner = Planner(sensed, args.families, hopper=args.hopper, scheduler=args.scheduler)
+        planner = Planner(sensed, args.families, hopper=args.hopper, scheduler=args.scheduler, report=report)
     except ValueError as e:
         raise CommandError(str(e)) from None
     order = planner.order(goal)
@@ -401,31 +448,94 @@ def _cmd_plan(args) -> int:
 
 # --- the command line ---------------------------------------------------------------------
 
+def _studies() -> list[str]:
+    """The shipped studies' names (``problems/studies/``), their quick variants left out."""
+    from importlib.resources import files
+
+    names = (f.name for f in files("slipopt.problems").joinpath("studies").iterdir())
+    return sorted(n[:-5] for n in names if n.endswith(".toml") and not n.endswith("_quick.toml"))
+
+
 def _hoppers() -> list[str]:
     from .planning.hoppers import HOPPERS
 
     return sorted(HOPPERS)
 
 
-def _whole(low: int):
-    """An argparse type: a whole number of at least ``low``."""
+def _whole(low: int, high: int | None = None):
+    """An argparse type: a whole number of at least ``low`` (and at most ``high``)."""
+    span = f"from {low} to {high}" if high is not None else f"of at least {low}"
+
     def parse(text: str) -> int:
         try:
-            v = int(text)
+            v = int(text) if len(text) <= 20 else None
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a whole number of at least {low}, got {text!r}") from None
-        if v < low:
-            raise argparse.ArgumentTypeError(f"must be a whole number of at least {low}, got {v}")
+            v = None
+        if v is None:
+            raise argparse.ArgumentTypeError(f"must be a whole number {span}, got {text[:40]!r}")
+        if v < low or (high is not None and v > high):
+            raise argparse.ArgumentTypeError(f"must be a whole number {span}, got {v}")
         return v
     return parse
 
 
+_CONTRACT = """
+Every non-blank line gets one answer line, in order; a line that cannot be answered gets
+{"status": "error", "error": "..."} naming the field. Numbers are JSON numbers.
+Example: examples/requests.jsonl (README, "JSON-lines interface")."""
+
+_STEP_FIELDS = """request fields (one JSON object per line):
+  apex      {"x", "y", "vx"}  the apex [m, m, m/s] (required)
+  control   {"theta_td", "r_td", "r_lo", "k_c", "k_d"}  [rad, m, m, N/m, N/m] (required;
+            r_td, r_lo default to l0, k_d to k_c)
+  model     "exact" (default) or a stance map (slipopt models)
+  params    {"m", "l0", "g", "f_wind"}  default 1 kg, 1 m, 9.81 m/s^2, 0 N
+  terrain   a shipped terrain's name, a TOML path or a list of segments (default flat at 0)
+  clearance the next apex's height above the ground that counts as a step [m] (default l0)
+  error     true: a stance map's error estimate of the next apex
+  iterations, bottom  options of the schwind and iterative_vs maps
+answers: {"status": "ok", "apex", "touchdown", "bottom", "liftoff", "x_toe", "y_ground",
+  "stance_time", "t_apex"}, or a failure's status and "message".""" + _CONTRACT
+
+_DEADBEAT_FIELDS = """request fields (one JSON object per line):
+  mode      "LLC", "LSC", "TPSC" or "free" (required)
+  apex      {"x", "y", "vx"}  the apex now [m, m, m/s] (required)
+  target    {"x", "y", "vx"}  the next apex wanted (required)
+  k         LLC's fixed leg stiffness [N/m] (LLC only, required there)
+  model     a stance map (default "momentum_vs") or "exact"
+  params    {"m", "l0", "g", "f_wind"}
+  terrain   a shipped terrain's name, a TOML path or a list of segments (default flat at 0)
+  bounds    the bounds U, e.g. {"k_c": [100, 3000]}
+  solver    "auto" (default), "gauss_newton", "ipopt" or "sqpmethod"
+  margin    how far inside its segment the toe lands on a terrain [m] (default 0.02)
+answers: {"status": "ok" | "closest" | "infeasible" | "failed", "control", "predicted",
+  "residual", "segment", "iterations", "solve_time_s", "solver"[, "message"]}.""" + _CONTRACT
+
+
 class _Parser(argparse.ArgumentParser):
     """Argument errors as one line naming the flag, with exit status 2 (``--help`` shows the
-    usage)."""
+    usage); help and the version written to standard output or exit status 2 with one line
+    (a full disk, a closed output), never a silent success."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        _say(f"{self.prog}: error: {message}")
+        self.exit(2)
+
+    def _print_message(self, message: str, file=None) -> None:
+        # only help and the version come here (errors go through error): to standard output
+        if not message:
+            return
+        if file is None:  # argparse passes sys.stdout, None when it is closed
+            _say(f"{self.prog}: cannot write standard output: it is closed")
+            self.exit(2)
+        try:
+            file.write(message)
+            file.flush()
+        except OSError as e:
+            _say(f"{self.prog}: cannot write standard output: {e.strerror or e}")
+            from .jsonl.transport import quiet_exit
+
+            quiet_exit(2)  # nothing more is flushed into the stream that failed
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -434,21 +544,25 @@ def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="slipopt", description="SLIP models, maps and control.")
     parser.add_argument("--version", action="version", version=f"slipopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("step", help="answer JSON-lines step requests (stdin or --input)")
+    raw = argparse.RawDescriptionHelpFormatter
+    p = sub.add_parser("step", help="answer JSON-lines step requests (stdin or --input)",
+                       formatter_class=raw, epilog=_STEP_FIELDS)
     p.add_argument("--input", help="file of JSON lines (default: standard input)")
     p.set_defaults(func=_cmd_step, interrupt="slipopt step: interrupted")
-    p = sub.add_parser("deadbeat", help="answer JSON-lines deadbeat requests (stdin or --input)")
+    p = sub.add_parser("deadbeat", help="answer JSON-lines deadbeat requests (stdin or --input)",
+                       formatter_class=raw, epilog=_DEADBEAT_FIELDS)
     p.add_argument("--input", help="file of JSON lines (default: standard input)")
     p.set_defaults(func=_cmd_step, interrupt="slipopt deadbeat: interrupted")
     p = sub.add_parser("models", help="list the step models, one per line")
     p.set_defaults(func=_cmd_models, interrupt="slipopt models: interrupted")
     p = sub.add_parser("accuracy", help="run an accuracy study (sections 3.2.2, 3.3.3)")
-    p.add_argument("study", help="name of a shipped study (table3_1, table3_2, table3_2_random) "
-                                 "or a .toml path")
+    p.add_argument("study", help="name of a shipped study (" + ", ".join(_studies()) + ") or a .toml path")
     p.add_argument("--quick", action="store_true", help="run the study's _quick variant")
     p.add_argument("--out", help="results folder (default out/accuracy/NAME)")
-    p.add_argument("--workers", type=_whole(1), default=1,
-                   help="local worker processes, at least 1 (default 1)")
+    from .runner import MAX_WORKERS
+
+    p.add_argument("--workers", type=_whole(1, MAX_WORKERS), default=1,
+                   help=f"local worker processes, 1 to {MAX_WORKERS} (default 1)")
     p.add_argument("--scheduler", help="address of a Dask scheduler to run the chunks on")
     p.add_argument("--force", action="store_true",
                    help="run a study larger than the size limit (docs/accuracy.md)")

@@ -24,11 +24,11 @@ from __future__ import annotations
 import ctypes
 import fcntl
 import hashlib
-import json
 import os
 import platform
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import warnings
@@ -42,16 +42,17 @@ from pathlib import Path
 import numpy as np
 
 from .atomic_write import pending
+from .cache_files import dump_checked, load_checked, matches, record_of, warn_damaged
 from .sources import sources_hash
 
-__all__ = ["cache_dir", "source_key", "cflags", "LARGE_SOURCE", "Library", "compiled", "RowKernel", "rows_driver",
-           "write_function", "run_rows", "threads", "CFLAGS", "C_OPTIONS"]
+__all__ = ["cache_dir", "source_key", "cflags", "LARGE_SOURCE", "Library", "compiled", "stop_compilers",
+           "RowKernel", "rows_driver", "write_function", "run_rows", "threads", "CFLAGS", "C_OPTIONS"]
 
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-fno-trapping-math",
           "-fno-semantic-interposition")
 #: above this many bytes of C a library is compiled at ``-O1``: gcc's -O2 and -O3 passes take
 #: time far more than linear in CasADi's long straight-line functions (the near-exact map's
-#: deadbeat, 5.9 MB: 17 s at -O1, 40 s at -O3) and gain nothing measurable there
+#: deadbeat, 5.9 MB: 21 s at -O1, 42 s at -O3) and make their solves 0-8 % faster
 #: (``benchmarks/bench_compile.py``); the small kernels (maps, the exact step) keep -O3
 LARGE_SOURCE = 512 * 1024
 #: the code generator's options for all C slipopt writes: the runtime kernels here, the deadbeat
@@ -67,10 +68,36 @@ _VP = ctypes.c_void_p
 _LL = ctypes.POINTER(ctypes.c_longlong)
 
 
+#: the private temporary folder used instead of a cache folder that cannot be used, and why
+_FALLBACK: dict[str, Path] = {}
+
+
 def cache_dir() -> Path:
-    d = Path(os.environ.get("SLIPOPT_CACHE", Path.home() / ".cache" / "slipopt"))
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+    """The cache folder: ``$SLIPOPT_CACHE`` (an empty value means the default), else
+    ``~/.cache/slipopt``, made if missing. A folder that cannot be made or written (the name of
+    a file, an unwritable place, a read-only home) is replaced, after one warning naming it, by
+    a private temporary folder for the rest of the process (removed at its exit): the kernels
+    are compiled there and used as usual, and the next run compiles them again."""
+    given = os.environ.get("SLIPOPT_CACHE") or ""
+    try:
+        d = Path(given) if given else Path.home() / ".cache" / "slipopt"
+        d.mkdir(parents=True, exist_ok=True)
+        if not os.access(d, os.W_OK | os.X_OK):
+            raise PermissionError(f"folder {str(d)!r} is not writable")
+        return d
+    except (OSError, RuntimeError) as e:  # RuntimeError: no home folder to expand
+        where = given or "~/.cache/slipopt"
+        if where not in _FALLBACK:
+            import atexit
+
+            tmp = Path(tempfile.mkdtemp(prefix="slipopt-cache-"))
+            atexit.register(shutil.rmtree, tmp, True)
+            _FALLBACK[where] = tmp
+            why = getattr(e, "strerror", None) or str(e)
+            warnings.warn(f"slipopt: cannot use the cache folder {where!r} ({why}); compiling into a "
+                          f"temporary folder for this run (set SLIPOPT_CACHE to a writable folder)",
+                          RuntimeWarning, stacklevel=2)
+        return _FALLBACK[where]
 
 
 def _compiler() -> str | None:
@@ -119,13 +146,17 @@ _LOADED: dict[str, Library] = {}
 _LOCK = threading.Lock()
 
 
-def compiled(name: str, options: tuple, write: Callable[[Path], dict], module: str) -> Library | None:
+def compiled(name: str, options: tuple, write: Callable[[Path], dict], module: str,
+             what: str | None = None) -> Library | None:
     """The library ``name`` for ``options``, compiled on a cache miss.
 
     ``write(folder)`` writes C sources into ``folder`` and returns the metadata to keep, with
     ``"sources"`` listing the files to compile; it is only called on a miss. ``module`` is the
     module whose code ``write`` runs (``source_key``: the library is rebuilt when a file it
-    depends on changes). Returns ``None`` (with a warning) when no compiler works.
+    depends on changes); ``what`` says what it is, for the notice a compile gives on a terminal.
+    The library and its metadata are checked against the record kept with them
+    (``cache_files``) before the library is loaded: a damaged one is built again, after a
+    warning. Returns ``None`` (with a warning) when no compiler works.
     """
     key = hashlib.sha256(repr((name, options, source_key(module))).encode()).hexdigest()[:16]
     lib = cache_dir() / f"{name}_{key}.so"
@@ -133,15 +164,37 @@ def compiled(name: str, options: tuple, write: Callable[[Path], dict], module: s
     with _LOCK:
         if str(lib) in _LOADED:
             return _LOADED[str(lib)]
-        if not (lib.exists() and meta_path.exists()):
+        meta = _checked(lib, meta_path)
+        if meta is None:
             with _file_lock(lib.with_suffix(".lock")):
-                # another process may have built it while this one waited
-                if not (lib.exists() and meta_path.exists()) and not _build(name, write, lib, meta_path):
-                    return None
-        loaded = Library(ctypes.CDLL(str(lib)), json.loads(meta_path.read_text()), lib)
+                # another process may have built (or mended) it while this one waited
+                meta = _checked(lib, meta_path, warn=False)
+                if meta is None:
+                    if not _build(name, write, lib, meta_path, what or name):
+                        return None
+                    meta = _checked(lib, meta_path, warn=False)
+                    if meta is None:  # unreadable just after its own write: a disk fault
+                        return None
+        loaded = Library(ctypes.CDLL(str(lib)), meta, lib)
         _LOADED[str(lib)] = loaded
         return loaded
 
+
+def _checked(lib: Path, meta_path: Path, warn: bool = True) -> dict | None:
+    """The metadata of the cached library ``lib`` if it and the library match their records
+    (``cache_files``); None if there is none, or (removed, after a warning) if either is
+    damaged."""
+    if not lib.exists() and not meta_path.exists():
+        return None
+    record = load_checked(meta_path)
+    if record is not None and matches(lib, record.get("library")) and isinstance(record.get("meta"), dict):
+        meta: dict = record["meta"]
+        return meta
+    if warn:
+        warn_damaged("library", lib)
+    for f in (lib, meta_path):
+        f.unlink(missing_ok=True)
+    return None
 
 @contextmanager
 def _file_lock(path: Path) -> Iterator[None]:
@@ -154,20 +207,61 @@ def _file_lock(path: Path) -> Iterator[None]:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _build(name, write, lib: Path, meta_path: Path) -> bool:
+#: the compilers running now (``stop_compilers``)
+_COMPILERS: set[subprocess.Popen] = set()
+
+
+def stop_compilers() -> None:
+    """Stop every compiler a build of this process is waiting for (a command interrupted:
+    no compiler outlives it)."""
+    for p in list(_COMPILERS):
+        try:
+            p.kill()
+            p.wait(timeout=5)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+
+
+def _compile(cmd: list[str]) -> None:
+    """Run the compiler ``cmd``, known to ``stop_compilers`` while it runs."""
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _COMPILERS.add(p)
+    try:
+        out, err = p.communicate()
+    finally:
+        _COMPILERS.discard(p)
+    if p.returncode:
+        raise subprocess.CalledProcessError(p.returncode, cmd, out, err)
+
+
+def _notice(what: str) -> None:
+    """One line on a terminal before a compile (about a second to a minute, once per machine
+    and source change): a newcomer waiting sees why. Nothing when standard error is not a
+    terminal (a pipe, a file, the tests)."""
+    from .terminal import on_terminal
+
+    if on_terminal():
+        try:
+            sys.stderr.write(f"slipopt: compiling {what}, once (cached in {cache_dir()})\n")
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+
+
+def _build(name, write, lib: Path, meta_path: Path, what: str) -> bool:
     cc = _compiler()
     try:
         if cc is None:
             raise OSError("no C compiler found (set CC)")
+        _notice(what)
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp, pending(tmp):
             meta = write(Path(tmp))
             sources = [str(Path(tmp) / s) for s in meta["sources"]]
             out = Path(tmp) / lib.name
             size = sum(os.path.getsize(s) for s in sources)
-            subprocess.run([cc, *cflags(size), *sources, "-o", str(out), "-lm"],
-                           check=True, capture_output=True, text=True)
+            _compile([cc, *cflags(size), *sources, "-o", str(out), "-lm"])
             tmp_meta = Path(tmp) / meta_path.name
-            tmp_meta.write_text(json.dumps(meta))
+            dump_checked(tmp_meta, {"meta": meta, "library": record_of(out)})
             # atomic: a concurrent process sees all or nothing; the metadata last
             os.replace(out, lib)
             os.replace(tmp_meta, meta_path)
@@ -213,18 +307,35 @@ def rows_driver(f) -> str:
     return _ROWS_DRIVER.format(f=f.name(), n_in=f.n_in(), n_out=f.n_out())
 
 
-def write_function(f, folder: Path, file: str, extra_c: str = "") -> None:
-    """Generate ``f`` (and its dependencies) into ``folder / file`` with ``C_OPTIONS``,
-    followed by ``extra_c``."""
+def write_function(f, folder: Path, file: str, extra_c: str = "") -> list[Path]:
+    """Generate ``f`` (a Function or a list of them, with their dependencies) into ``folder /
+    file`` and its header with ``C_OPTIONS``, ``extra_c`` appended: the one writer of
+    generated C (the runtime kernels, the deadbeat driver's Functions, the standalone export).
+    Each file appears whole (written in a temporary folder beside it, then moved); a failure
+    of the code generator (a full disk) is an ``OSError`` naming ``folder``. Returns the paths
+    written."""
+    import errno
+
     import casadi as ca
 
     cg = ca.CodeGenerator(file, dict(C_OPTIONS))
     for g in (f if isinstance(f, (list, tuple)) else [f]):
         cg.add(g)
-    cg.generate(str(folder) + os.sep)
-    if extra_c:
-        with open(folder / file, "a") as fh:
-            fh.write(extra_c)
+    folder = Path(folder)
+    written = []
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".slipopt-") as tmp, pending(tmp):
+        try:
+            cg.generate(tmp + os.sep)
+        except RuntimeError as e:  # CasADi reports a failed write as its own assertion
+            raise OSError(errno.EIO, f"the code generator could not write {file} ({str(e).strip()[-120:]})",
+                          str(folder)) from None
+        for src in sorted(Path(tmp).iterdir()):
+            if src.name == file and extra_c:
+                with open(src, "a") as fh:
+                    fh.write(extra_c)
+            os.replace(src, folder / src.name)
+            written.append(folder / src.name)
+    return written
 
 
 def _signature(f) -> dict:
@@ -266,7 +377,8 @@ class RowKernel:
     common to every row.
     """
 
-    def __init__(self, name: str, options: tuple, build: Callable, module: str, shared: tuple = ()):
+    def __init__(self, name: str, options: tuple, build: Callable, module: str, shared: tuple = (),
+                 what: str | None = None):
         self.name, self._build, self._f = name, build, None
 
         def write(folder: Path) -> dict:
@@ -275,7 +387,7 @@ class RowKernel:
             write_function(f, folder, f"{name}.c", rows_driver(f))
             return dict(meta, sources=[f"{name}.c"])
 
-        self.lib = compiled(name, options, write, module)
+        self.lib = compiled(name, options, write, module, what)
         meta = self.lib.meta if self.lib is not None else _signature(self.function)
         self.name_in, self.name_out = meta["name_in"], meta["name_out"]
         self.rows_in, self.rows_out = meta["rows_in"], meta["rows_out"]

@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike
 from .layouts import APEX, CONTROL
 
 __all__ = ["Params", "Control", "Apex", "check_number", "check_finite", "check_positive", "column",
-           "check_rows", "check_batch", "check_fields", "check_stiffness", "read_toml", "excerpt",
+           "check_rows", "check_batch", "check_fields", "check_stiffness", "read_toml", "MAX_FILE_BYTES",
+           "MAX_NESTING", "nesting", "excerpt",
            "excerpt_path", "clearance_of",
            "POSITION_LIMIT", "SPEED_LIMIT", "MASS_RANGE", "LEG_RANGE", "GRAVITY_RANGE", "WIND_LIMIT",
            "STIFFNESS_RANGE"]
@@ -97,15 +98,34 @@ def check_stiffness(name: str, value: object, params: Params) -> float:
     return v
 
 
+#: the largest data file slipopt reads (a terrain, a study, a scenario, a planning file) [bytes]
+MAX_FILE_BYTES = 16 << 20
+#: how deeply a decoded input may nest its arrays and objects: a JSON line, a data file, a
+#: flag's JSON (``nesting``)
+MAX_NESTING = 32
+
+
 def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
     """Parse the TOML file ``path``; ``ValueError`` saying which ``what`` file is missing,
-    unreadable or not TOML."""
+    unreadable, larger than ``MAX_FILE_BYTES``, not TOML, or nested deeper than
+    ``MAX_NESTING``."""
     import tomllib
     from pathlib import Path
 
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)  # a special file or a huge one is not read whole
+        if len(raw) > MAX_FILE_BYTES:
+            raise ValueError(f"{what} file {str(path)!r} is larger than {MAX_FILE_BYTES >> 20} MiB, the "
+                             "largest data file slipopt reads")
+        data = tomllib.loads(raw.decode("utf-8"))
+        if nesting(data) > MAX_NESTING:
+            raise ValueError(f"{what} file {str(path)!r} nests tables or arrays deeper than {MAX_NESTING} levels")
+        return data
+    except RecursionError:
+        raise ValueError(f"{what} file {str(path)!r} nests tables or arrays deeper than {MAX_NESTING} "
+                         "levels") from None
     except FileNotFoundError:
         raise ValueError(f"{what} file {str(path)!r} does not exist") from None
     except IsADirectoryError:
@@ -116,6 +136,21 @@ def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
         raise ValueError(f"{what} file {str(path)!r} cannot be read: {e.strerror or e}") from None
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{what} file {str(path)!r} is not valid TOML: {e}") from None
+
+
+def nesting(value: object) -> int:
+    """How deeply the lists and dicts of a decoded value nest (a scalar: 0): a JSON line, a
+    TOML file, a flag's JSON. Counted without recursion and only up to one level past
+    ``MAX_NESTING``."""
+    deepest, todo = 0, [(value, 1)]
+    while todo:
+        v, d = todo.pop()
+        if isinstance(v, (list, dict)):
+            deepest = max(deepest, d)
+            if deepest > MAX_NESTING:
+                return deepest
+            todo.extend((c, d + 1) for c in (v.values() if isinstance(v, dict) else v))
+    return deepest
 
 
 def clearance_of(value: object, params: Params) -> float:
@@ -366,6 +401,21 @@ class Apex:
     def from_array(cls, a: ArrayLike) -> Apex:
         """From a vector in the ``APEX`` layout."""
         return cls(**{f: float(v) for f, v in APEX.unpack(a).items()})
+
+    @classmethod
+    def computed(cls, x: float, y: float, vx: float) -> Apex:
+        """An apex a model computed (the next apex of a step, a prediction): finite, but not
+        held to the documented ranges, which bound inputs; a step from inside them can end
+        outside (a stride from x = 1e9 - 1 m), and its answer is still its answer."""
+        a = object.__new__(cls)
+        for name, v in (("x", x), ("y", y), ("vx", vx)):
+            object.__setattr__(a, name, check_finite(f"apex.{name}", v))
+        return a
+
+    @classmethod
+    def computed_from(cls, a: ArrayLike) -> Apex:
+        """``computed`` from a vector in the ``APEX`` layout."""
+        return cls.computed(**{f: float(v) for f, v in APEX.unpack(a).items()})
 
     def as_list(self) -> list[float]:
         """The apex in the ``APEX`` layout."""

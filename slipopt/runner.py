@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import signal
 import sys
-from concurrent.futures import ProcessPoolExecutor
 
-__all__ = ["Runner", "progress_bar", "SCHEDULER_TIMEOUT"]
+__all__ = ["Runner", "progress_bar", "SCHEDULER_TIMEOUT", "MAX_WORKERS"]
 
 #: how long to try to reach a Dask scheduler [s]
 SCHEDULER_TIMEOUT = 5
+#: the most local worker processes a run starts (each holds its own compiled kernels); more
+#: machine than that is a Dask cluster's (``--scheduler``)
+MAX_WORKERS = 64
 
 
 def _ignore_sigint():
@@ -27,6 +29,8 @@ class Runner:
     scheduler at ``scheduler``."""
 
     def __init__(self, workers: int, scheduler: str | None):
+        if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= MAX_WORKERS:
+            raise ValueError(f"workers must be a whole number from 1 to {MAX_WORKERS}, got {workers!r}")
         self.workers, self.scheduler = workers, scheduler
         self.client = None
         if scheduler:
@@ -52,9 +56,11 @@ class Runner:
                 store(futs[fut], fut.result())
                 progress(1)
         elif self.workers > 1:
-            from concurrent.futures import as_completed
+            from concurrent.futures import ProcessPoolExecutor, as_completed
 
-            with ProcessPoolExecutor(self.workers, initializer=_ignore_sigint) as ex:
+            # no more processes than jobs; the pool is shut down (its processes joined) on the
+            # way out, whatever ends the run: no worker outlives it
+            with ProcessPoolExecutor(min(self.workers, len(jobs)), initializer=_ignore_sigint) as ex:
                 futs = {ex.submit(fn, *args): key for key, args in jobs}
                 for fut in as_completed(futs):
                     store(futs[fut], fut.result())

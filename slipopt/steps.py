@@ -146,7 +146,7 @@ class StepResult:
         moved = {name: getattr(self, name).translated(dx) for name in ("touchdown", "bottom", "liftoff")
                  if getattr(self, name) is not None}
         if self.apex is not None:
-            moved["apex"] = Apex(self.apex.x + dx, self.apex.y, self.apex.vx)
+            moved["apex"] = Apex.computed(self.apex.x + dx, self.apex.y, self.apex.vx)
         if self.x_toe is not None:
             moved["x_toe"] = self.x_toe + dx
         if self.trajectory is not None:

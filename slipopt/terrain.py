@@ -27,12 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from .model import check_fields, check_finite, check_number, excerpt, read_toml
+from .model import POSITION_LIMIT, check_fields, check_finite, check_number, excerpt, read_toml
 
-__all__ = ["Segment", "Terrain", "Entry", "QuadraticPath", "SOLID_TOL"]
+__all__ = ["Segment", "Terrain", "Entry", "QuadraticPath", "SOLID_TOL", "MAX_SEGMENTS"]
 
 #: geometry tolerance [m, s]: touching a face within this is contact, not penetration
 SOLID_TOL = 1e-12
+#: the most segments a terrain holds (a file, a JSON line's list)
+MAX_SEGMENTS = 10_000
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,10 @@ class Terrain:
     """Contiguous piecewise-flat ground (see module docstring)."""
 
     def __init__(self, segments: Iterable[Segment]) -> None:
+        if not isinstance(segments, (list, tuple)):
+            raise ValueError(f"a terrain's segments must be a list of segment tables, got {excerpt(segments)}")
+        if len(segments) > MAX_SEGMENTS:
+            raise ValueError(f"terrain has {len(segments)} segments, more than the {MAX_SEGMENTS} a terrain holds")
         segs = [s if isinstance(s, Segment) else _segment(s, i) for i, s in enumerate(segments)]
         if not segs:
             raise ValueError("terrain needs at least one segment")
@@ -278,7 +284,14 @@ def _segment(s: object, i: int) -> Segment:
     """Segment ``i`` of a terrain file or a JSON list, checked field by field."""
     try:
         d = check_fields(f"segment {i}", s, ("x0", "x1", "height", "foothold"), ("x0", "x1", "height"))
-        return Segment(**d)
+        seg = Segment(**d)
+        # an input's numbers within the apex's position range (ends beyond it are endless
+        # ground, written inf); a terrain moved into a step's frame is not held to it
+        for name, v in (("x0", seg.x0), ("x1", seg.x1), ("height", seg.height)):
+            if math.isfinite(v) and abs(v) > POSITION_LIMIT:
+                raise ValueError(f"{name} = {v:g} is beyond the documented range |{name}| <= "
+                                 f"{POSITION_LIMIT:g} m" + (" (an endless end is inf)" if name != "height" else ""))
+        return seg
     except ValueError as e:
         msg = str(e)
         raise ValueError(msg if msg.startswith(f"segment {i}") else f"segment {i}: {msg}") from None

@@ -267,7 +267,7 @@ def test_huge_studies_are_refused_unless_forced(tmp_path):
 @pytest.mark.parametrize("workers", ["0", "-2"])
 def test_workers_must_be_at_least_one(workers, tmp_path):
     p = _cli("accuracy", "table3_1", "--quick", "--out", str(tmp_path), "--workers", workers)
-    assert p.returncode == 2 and b"at least 1" in p.stderr
+    assert p.returncode == 2 and b"a whole number from 1 to 64" in p.stderr
 
 
 def test_study_names_are_names_not_paths(tmp_path):

@@ -23,7 +23,7 @@ PKG = ROOT / "slipopt"
 # directly (its own modules always; what those parts may import, too). ``exact`` and ``maps``
 # sit side by side and never import each other; ``accuracy`` and ``control`` likewise.
 VOCABULARY = {"layouts", "model", "steps", "terrain", "symbolic", "jit", "resources", "atomic_write",
-              "runner", "sources"}
+              "runner", "sources", "cache_files", "terminal"}
 MAY_IMPORT = {
     **{name: VOCABULARY for name in VOCABULARY},
     "dynamics": VOCABULARY,

@@ -451,3 +451,364 @@ def test_an_apex_is_a_valid_start_of_the_ranges():
     Apex(0.0, 1e9, 100.0)
     with pytest.raises(ValueError, match="range"):
         Apex(0.0, 1.0, 100.5)
+
+
+# --- the third round (docs/testing.md, "Hostile input"): one test or more per class ----------------
+
+def _env(**over):
+    return dict(os.environ, **over)
+
+
+def _run_env(args, env, input=b"", cwd=ROOT, timeout=240):
+    return subprocess.run([sys.executable, "-m", "slipopt", *args], input=input, cwd=cwd, env=env,
+                          capture_output=True, timeout=timeout)
+
+
+_TWO = (json.dumps(GOOD) + "\n" + json.dumps(dict(GOOD, apex={"x": 0.5, "y": 1.3, "vx": 2.5})) + "\n").encode()
+
+
+def _damage(path: Path, how: str) -> None:
+    data = path.read_bytes()
+    if how == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif how == "flipped":
+        b = bytearray(data)
+        for i in range(64, len(b), max(1, len(b) // 200)):
+            b[i] ^= 0xFF
+        path.write_bytes(bytes(b))
+    elif how == "emptied":
+        path.write_bytes(b"")
+    else:  # garbled text
+        path.write_text("{garbled")
+
+
+# 1. a damaged cache heals: built again after one warning, and the answers are the same
+@pytest.mark.parametrize("what,how", [("so", "truncated"), ("so", "flipped"), ("so", "emptied"), ("json", "garbled")])
+def test_a_damaged_cached_library_is_built_again_after_one_warning(tmp_path, what, how):
+    env = _env(SLIPOPT_CACHE=str(tmp_path / "cache"))
+    first = _run_env(["step"], env, _TWO)
+    assert first.returncode == 0, first.stderr.decode()
+    (lib,) = (tmp_path / "cache").glob("slipopt_step_*.so")
+    _damage(lib if what == "so" else lib.with_suffix(".json"), how)
+    healed = _run_env(["step"], env, _TWO)
+    assert healed.returncode == 0, healed.stderr.decode()[-500:]
+    assert healed.stdout == first.stdout  # the batch path again, not the slow reference
+    err = healed.stderr.decode()
+    assert err.count("failed its check") == 1 and lib.name in err, err
+    again = _run_env(["step"], env, _TWO)
+    assert again.returncode == 0 and b"failed its check" not in again.stderr
+
+
+def test_a_garbled_deadbeat_metadata_file_is_built_again(tmp_path):
+    env = _env(SLIPOPT_CACHE=str(tmp_path / "cache"))
+    line = (json.dumps(dict(DB, model="geyer")) + "\n").encode()
+    first = _run_env(["deadbeat"], env, line)
+    assert json.loads(first.stdout)["status"] in ("ok", "closest"), first.stdout
+    (meta,) = (tmp_path / "cache").glob("slipopt_db_map_LSC_geyer_*.json")
+    _damage(meta, "garbled")
+    healed = _run_env(["deadbeat"], env, line)
+    a, b = json.loads(first.stdout), json.loads(healed.stdout)
+    assert a["status"] == b["status"] and a["control"] == b["control"]
+    assert healed.stderr.decode().count("failed its check") == 1
+
+
+def test_a_damaged_template_or_chunk_is_read_as_missing_with_a_warning(tmp_path):
+    from slipopt.cache_files import read_checked, write_checked
+    from slipopt.planning.slip_templates import load_template
+
+    f = tmp_path / "t.npz"
+    buf = io.BytesIO()
+    np.savez_compressed(buf, band=np.array(0), level=np.array(1))
+    write_checked(f, buf.getvalue())
+    assert read_checked(f, "x") == buf.getvalue()
+    f.write_bytes(buf.getvalue()[:-10])  # truncated: BadZipFile or EOFError before
+    with pytest.warns(RuntimeWarning, match="failed its check"):
+        assert load_template(f) is None
+    assert load_template(tmp_path / "none.npz") is None  # missing: quietly
+
+
+def test_a_damaged_study_chunk_is_computed_again(tmp_path, capfd, monkeypatch):
+    out = tmp_path / "run"
+    assert run_cli(capfd, monkeypatch, ["accuracy", "table3_1", "--quick", "--out", out], tmp_path)[0] == 0
+    summary = (out / "summary.json").read_text()
+    chunks = sorted((out / "cache" / "truth").glob("*.npz"))
+    _damage(chunks[0], "truncated")
+    with pytest.warns(RuntimeWarning, match="failed its check"):
+        code, _, _ = run_cli(capfd, monkeypatch, ["accuracy", "table3_1", "--quick", "--out", out], tmp_path)
+    assert code == 0
+    assert (out / "summary.json").read_text() == summary
+
+
+# 2. a range applies to inputs, never to results: the line answers, and so does its batch
+def test_a_step_that_ends_beyond_the_ranges_does_not_kill_its_batch():
+    far = dict(GOOD, apex={"x": 999_999_999, "y": 1.2, "vx": 3})
+    a, b = _answers([GOOD, far])
+    assert a["status"] == "ok" and b["status"] == "ok"
+    assert b["apex"]["x"] > 1e9 and abs(b["apex"]["x"] - 999_999_999 - a["apex"]["x"]) < 1e-6
+
+
+# 3. no traceback from any file or flag
+def _toml(tmp_path, text, name="t.toml"):
+    f = tmp_path / name
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.parametrize("text,words", [
+    ("segment = 5\n", ("segments must be a list",)),
+    ("a = " + "[" * 5000 + "]" * 5000 + "\n", ("deeper than 32",)),
+    ("[[segment]]\nx0 = -1e308\nx1 = 0\nheight = 0\n[[segment]]\nx0 = 0\nx1 = 1e308\nheight = 0\n",
+     ("x0", "documented range")),
+    ("[[segment]]\nx0 = 0\nx1 = 1\nheight = 1e300\n", ("height", "documented range")),
+])
+def test_a_terrain_file_of_the_wrong_shape_is_one_line(tmp_path, capfd, monkeypatch, text, words):
+    f = _toml(tmp_path, text)
+    for args in (["demo", "--terrain", f, "--out", tmp_path / "d.png"],
+                 ["plan", "--terrain", f, "--start", "0.2,2.2,0", "--goal", "0.5,1.7,0", "--out", tmp_path]):
+        code, _, err = run_cli(capfd, monkeypatch, args, tmp_path)
+        assert code == 2 and err.count("\n") == 1, err
+        for w in words:
+            assert w in err, err
+    (ans,) = _answers([dict(GOOD, terrain=str(f))])
+    assert ans["status"] == "error" and "internal" not in ans["error"]
+
+
+def test_a_terrain_of_too_many_cells_is_refused_before_the_build(tmp_path, capfd, monkeypatch):
+    segs = "".join(f"[[segment]]\nx0 = {i}\nx1 = {i + 1}\nheight = {0.01 * (i % 3)}\n" for i in range(10_000))
+    f = _toml(tmp_path, segs)
+    t0 = time.perf_counter()
+    code, _, err = run_cli(capfd, monkeypatch, ["plan", "--terrain", f, "--start", "0.2,2.2,0",
+                                                "--goal", "5.5,1.7,0", "--out", tmp_path], tmp_path)
+    assert code == 2 and "400 cells" in err, err
+    assert time.perf_counter() - t0 < 60  # refused, not built (this took 733 s and an IndexError)
+    (ans,) = _answers([dict(GOOD, terrain=[{"x0": i, "x1": i + 1, "height": 0} for i in range(10_001)])])
+    assert ans["status"] == "error" and "10000" in ans["error"].replace(",", "")
+
+
+@pytest.mark.parametrize("flag", ["--params", "--bounds"])
+def test_a_flag_s_json_nested_too_deep_is_one_line(tmp_path, capfd, monkeypatch, flag):
+    code, _, err = run_cli(capfd, monkeypatch, ["codegen", "--model", "geyer", "--out", tmp_path / "c",
+                                                flag, "[" * 100_000], tmp_path)
+    assert code == 2 and flag in err and err.count("\n") == 1, err
+    assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.skipif(not os.access("/", os.W_OK), reason="needs a writable / (the root folder)")
+def test_codegen_into_the_root_folder_is_no_traceback(tmp_path, capfd, monkeypatch):
+    # "--out /" made CasADi's writer look for "//slipopt_step.c" and fail with a traceback; the
+    # files are written (into a staging folder in /) and then, here, not put in place
+    from slipopt.codegen import standalone
+
+    placed = []
+    monkeypatch.setattr(standalone, "_put_in_place", lambda staging, out, names, *a: placed.append((out, names)))
+    before = set(os.listdir("/"))
+    code, _, err = run_cli(capfd, monkeypatch, ["codegen", "--model", "geyer", "--out", "/"], tmp_path)
+    assert code == 0, err
+    assert placed and str(placed[0][0]) == "/" and "slipopt_step.c" in placed[0][1]
+    assert set(os.listdir("/")) == before  # the staging folder gone
+
+
+@pytest.mark.parametrize("n", ["1000000000", "99999999999999999999999", "65"])
+def test_a_worker_count_beyond_the_documented_maximum_is_one_line(tmp_path, capfd, monkeypatch, n):
+    code, _, err = run_cli(capfd, monkeypatch, ["accuracy", "table3_1", "--quick", "--workers", n,
+                                                "--out", tmp_path / "o"], tmp_path)
+    assert code == 2 and "--workers" in err and "64" in err, err
+    import multiprocessing
+
+    assert not multiprocessing.active_children()
+
+
+def test_no_worker_outlives_its_command(tmp_path, capfd, monkeypatch):
+    import multiprocessing
+
+    code, _, _ = run_cli(capfd, monkeypatch, ["accuracy", "table3_1", "--quick", "--workers", "3",
+                                              "--out", tmp_path / "o"], tmp_path)
+    assert code == 0 and not multiprocessing.active_children()
+
+
+# 4. codegen regenerates into its own folder; a full disk names the path and leaves nothing
+def test_codegen_regenerates_into_the_folder_it_wrote(tmp_path, capfd, monkeypatch):
+    out = tmp_path / "lsc"
+    for model, mode in (("geyer", "LSC"), ("geyer", "LSC"), ("momentum_vs", "TPSC"), ("geyer", "LLC")):
+        code, _, err = run_cli(capfd, monkeypatch, ["codegen", "--model", model, "--mode", mode, "--out", out],
+                               tmp_path)
+        assert code == 0, err
+        manifest = json.loads((out / "slipopt-codegen.json").read_text())
+        assert (manifest["model"], manifest["mode"]) == (model, mode)
+        # exactly its own files: the last run's, the guides of an earlier one gone
+        assert sorted(x.name for x in out.iterdir()) == sorted([*manifest["files"], "slipopt-codegen.json"])
+    assert not any(n.startswith("slipopt_guide") for n in manifest["files"])
+
+
+def test_a_full_disk_during_codegen_names_the_path_and_leaves_nothing(tmp_path, capfd, monkeypatch):
+    import errno
+
+    real = Path.write_text
+
+    def full(self, *a, **k):
+        # the disk fills up halfway through the folder: at its program's source
+        if str(self).startswith(str(tmp_path)) and self.name == "main.c":
+            raise OSError(errno.ENOSPC, "No space left on device", str(self))
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(Path, "write_text", full)
+    code, _, err = run_cli(capfd, monkeypatch, ["codegen", "--model", "geyer", "--out", tmp_path / "c"], tmp_path)
+    assert code == 2 and err.count("\n") == 1 and "No space left" in err and str(tmp_path) in err, err
+    assert list(tmp_path.iterdir()) == []  # no folder, no 0-byte files, no temporary folder
+
+
+# 5. Ctrl-C: no compiler outlives the command, no partial folder
+def test_ctrl_c_during_a_compile_stops_the_compiler(tmp_path):
+    cc = tmp_path / "slow-cc"
+    pid = tmp_path / "cc.pid"
+    cc.write_text(f"#!/bin/sh\necho $$ > {pid}\nexec sleep 60\n")
+    cc.chmod(0o755)
+    env = _env(SLIPOPT_CACHE=str(tmp_path / "cache"), CC=str(cc))
+    p = subprocess.Popen([sys.executable, "-m", "slipopt", "step"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, env=env, cwd=tmp_path)
+    p.stdin.write(_TWO)
+    p.stdin.flush()
+    deadline = time.monotonic() + 120
+    while not pid.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert pid.exists(), "the compiler never started"
+    time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=30) == 130
+    child = int(pid.read_text())
+    time.sleep(0.2)
+    assert not Path(f"/proc/{child}").exists() or "zombie" in Path(f"/proc/{child}/status").read_text().lower()
+    assert not [x for x in (tmp_path / "cache").iterdir() if x.is_dir()]  # the build's folder removed
+
+
+def test_ctrl_c_during_codegen_leaves_no_partial_folder(tmp_path):
+    for after in (0.4, 0.8, 1.2):
+        out = tmp_path / f"c{after}"
+        p = subprocess.Popen([sys.executable, "-m", "slipopt", "codegen", "--model", "exact", "--out", str(out)],
+                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        time.sleep(after)
+        p.send_signal(signal.SIGINT)
+        code = p.wait(timeout=120)
+        assert code in (0, 130)
+        if code == 130:
+            assert not out.exists()
+        else:
+            assert (out / "slipopt-codegen.json").exists()
+    assert not [x.name for x in tmp_path.iterdir() if x.name.startswith(".")]
+
+
+# 6. plan checks everything before the build
+@pytest.mark.parametrize("args,words", [
+    (("--out", "/etc/passwd"), ("--out", "not a folder")),
+    (("--out", ""), ("--out", "empty")),
+    (("--start", "5.1,1.0,1.0"), ("start", "ground")),
+    (("--goal", "2.1,1.5,0.0"), ("goal", "hole")),
+    (("--goal", "30,1.5,0.0"), ("goal", "ends")),
+])
+def test_plan_refuses_before_any_build(tmp_path, capfd, monkeypatch, args, words):
+    from slipopt.planning import planner
+
+    def built(*a, **k):
+        raise AssertionError("the planner was built before the arguments were checked")
+
+    monkeypatch.setattr(planner.Planner, "__init__", built)
+    base = {"--terrain": "rough", "--hopper": "slip", "--start": "0.24,1.86,1.73", "--goal": "10.55,1.6,1.0",
+            "--out": str(tmp_path / "o")}
+    base.update(dict(zip(args[::2], args[1::2], strict=True)))
+    code, _, err = run_cli(capfd, monkeypatch, ["plan", *[x for kv in base.items() for x in kv]], tmp_path)
+    assert code == 2 and err.count("\n") == 1, err
+    for w in words:
+        assert w in err, err
+    assert not (tmp_path / "o").exists()
+
+
+# 7. the cache's location
+def test_an_empty_cache_variable_means_the_default_folder(tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    work = tmp_path / "work"
+    work.mkdir()
+    p = _run_env(["step"], _env(SLIPOPT_CACHE="", HOME=str(home)), _TWO, cwd=work)
+    assert p.returncode == 0, p.stderr.decode()
+    assert list(work.iterdir()) == []
+    assert list((home / ".cache" / "slipopt").glob("slipopt_step_*.so"))
+
+
+@pytest.mark.parametrize("where", ["a-file", "a-file/below", "/proc/slipopt-cache"])
+def test_an_unusable_cache_folder_falls_back_with_one_warning(tmp_path, where):
+    (tmp_path / "a-file").write_text("x")
+    cache = where if where.startswith("/") else str(tmp_path / where)
+    env = _env(SLIPOPT_CACHE=cache)
+    for args, line in ((["step"], _TWO), (["deadbeat"], (json.dumps(dict(DB, model="geyer")) + "\n").encode())):
+        p = _run_env(args, env, line, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr.decode()
+        answers = [json.loads(x) for x in p.stdout.splitlines()]
+        assert all(a["status"] in ("ok", "closest") for a in answers), answers
+        err = p.stderr.decode()
+        assert err.count("cannot use the cache folder") == 1 and cache in err, err
+
+
+# 8. streams
+def test_a_closed_standard_error_does_not_stop_the_answers(tmp_path):
+    for args, line in ((["step"], _TWO), (["deadbeat"], (json.dumps(DB) + "\n").encode())):
+        p = subprocess.run([sys.executable, "-m", "slipopt", *args], input=line, stdout=subprocess.PIPE,
+                           cwd=tmp_path, timeout=120, preexec_fn=lambda: os.close(2))
+        assert p.returncode == 0
+        assert len(p.stdout.splitlines()) == line.count(b"\n")
+        assert all(json.loads(x)["status"] == "ok" for x in p.stdout.splitlines())
+
+
+@pytest.mark.skipif(not _DEV_FULL, reason="needs /dev/full")
+@pytest.mark.parametrize("args", [("--help",), ("--version",), ("step", "--help")])
+def test_help_and_version_that_cannot_be_written_exit_non_zero(tmp_path, args):
+    with open("/dev/full", "wb") as full:
+        p = _cli(*args, cwd=tmp_path, stdout=full)
+    _one_line(p, "cannot write standard output")
+    p = subprocess.run([sys.executable, "-m", "slipopt", *args], cwd=tmp_path, capture_output=False,
+                       stderr=subprocess.PIPE, timeout=60, preexec_fn=lambda: os.close(1))
+    _one_line(p, "closed")
+
+
+@pytest.mark.skipif(not _DEV_FULL, reason="needs /dev/full")
+def test_the_generated_programs_exit_non_zero_when_the_answers_cannot_be_written(lsc):
+    lines = {"deadbeat": b"0 1.2 3 1.7 1.3 2.5\n", "apex_map": b"0 1.2 3 0.3 1 1 500 500\n"}
+    for prog, text in lines.items():
+        with open("/dev/full", "wb") as full:
+            p = subprocess.run([str(lsc / prog)], input=text, stdout=full, stderr=subprocess.PIPE, timeout=60)
+        assert p.returncode == 3 and b"cannot write the answers" in p.stderr
+        p = subprocess.run([str(lsc / prog)], input=text, stderr=subprocess.PIPE, timeout=60,
+                           preexec_fn=lambda: os.close(1))
+        assert p.returncode == 3
+
+
+# 9. the size of a data file
+def test_a_terrain_file_over_16_mib_is_refused_unread(tmp_path, capfd, monkeypatch):
+    big = tmp_path / "big.toml"
+    with open(big, "wb") as f:
+        f.truncate((16 << 20) + 1)  # sparse: no disk, and none of it read
+    (ans,) = _answers([dict(GOOD, terrain=str(big))])
+    assert ans["status"] == "error" and "16 MiB" in ans["error"]
+    code, _, err = run_cli(capfd, monkeypatch, ["demo", "--terrain", big, "--out", tmp_path / "d.png"], tmp_path)
+    assert code == 2 and "16 MiB" in err
+
+
+# friction: the README's examples are shipped; the helps say what a request holds
+def test_the_readme_s_examples_are_shipped(tmp_path):
+    from importlib.resources import files
+
+    shipped = files("slipopt.examples")
+    for name in ("steps.txt", "robot_loop/robot_loop.c", "requests.jsonl"):
+        assert shipped.joinpath(name).is_file(), name
+    readme = (ROOT / "README.md").read_text()
+    assert "examples/steps.txt" in readme and "examples/robot_loop/robot_loop.c" in readme
+
+
+@pytest.mark.parametrize("command,fields", [
+    ("step", ("apex", "control", "model", "params", "terrain", "clearance", "error")),
+    ("deadbeat", ("mode", "apex", "target", "k", "model", "params", "terrain", "bounds", "solver", "margin")),
+])
+def test_the_help_of_a_json_lines_command_lists_its_request_fields(capfd, monkeypatch, tmp_path, command, fields):
+    code, out, _ = run_cli(capfd, monkeypatch, [command, "--help"], tmp_path)
+    assert code == 0
+    listed = {line.split()[0] for line in out.split("request fields")[1].splitlines()[1:] if line.startswith("  ")}
+    assert set(fields) <= listed, listed

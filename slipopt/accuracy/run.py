@@ -11,14 +11,16 @@ every path computes the same numbers, chunk by chunk (``slipopt.runner``).
 from __future__ import annotations
 
 import hashlib
+import io
 import json
-import sys
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..atomic_write import atomic_path, remove_stale
+from ..cache_files import read_checked, warn_damaged, write_checked
 from ..exact.batch import step_batch
 from ..exact.neutral import neutral_angle_batch
 from ..layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
@@ -26,6 +28,7 @@ from ..maps.batch import apex_map_batch
 from ..model import Params
 from ..runner import Runner, progress_bar
 from ..steps import STATUS_CODE, Status
+from ..terminal import on_terminal
 from .metrics import pe_ap, pe_lov
 from .study import LEG_AXES, NO_NEUTRAL, STATE_AXES, Study
 
@@ -128,9 +131,24 @@ def _open_cache(out, study: Study) -> Path | None:
 
 
 def _save_npz(path: Path, **arrays):
-    """Write ``arrays`` to ``path`` atomically."""
-    with atomic_path(path, ".npz") as tmp:
-        np.savez(tmp, **arrays)
+    """Write ``arrays`` to ``path`` atomically, with its record (``cache_files``)."""
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    write_checked(path, buf.getvalue())
+
+
+def _load_npz(path: Path) -> dict | None:
+    """The arrays of the chunk at ``path``; None when there is none or it is damaged (then it
+    is computed again, after a warning)."""
+    data = read_checked(path, "study chunk")
+    if data is None:
+        return None
+    try:
+        with np.load(io.BytesIO(data)) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        warn_damaged("study chunk", path)
+        return None
 
 
 def neutral_chunk(params: dict, definition: str, y, vx, k_c, k_ratio) -> dict:
@@ -154,8 +172,9 @@ def _run_chunks(runner, fn, n_chunks, args_of, store, folder, desc, progress, st
     jobs = []
     for i in range(n_chunks):
         f = folder / f"{i:05d}.npz" if folder is not None else None
-        if f is not None and f.exists():
-            store(i, dict(np.load(f)))
+        cached = _load_npz(f) if f is not None else None
+        if cached is not None:
+            store(i, cached)
             continue
         args = args_of(i)
         if args is None:
@@ -274,7 +293,7 @@ def run_study(study: Study, out: Path | str | None = None, workers: int = 1,
     ``runner``: one already connected (``Runner(workers, scheduler)``), closed here.
     """
     if progress is None:
-        progress = sys.stderr.isatty()
+        progress = on_terminal()
     # the workers or the scheduler first: a scheduler that cannot be reached leaves no cache
     runner = runner or Runner(workers, scheduler)
     try:

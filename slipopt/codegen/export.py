@@ -8,14 +8,12 @@ generated names and types are the same whatever builds them.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 
-from ..jit import C_OPTIONS
+from ..jit import write_function
 
 __all__ = ["CEntry", "write_c"]
 
@@ -36,16 +34,7 @@ def write_c(entries: list[CEntry], folder) -> list[Path]:
     by_file: dict[str, list[ca.Function]] = {}
     for e in entries:
         by_file.setdefault(e.file, []).append(e.function)
-    written = []
+    written: list[Path] = []
     for file, fs in by_file.items():
-        cg = ca.CodeGenerator(f"{file}.c", dict(C_OPTIONS))
-        for f in fs:
-            cg.add(f)
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            cg.generate(tmp + os.sep)
-            for suffix in (".c", ".h"):
-                src = Path(tmp) / f"{file}{suffix}"
-                dst = folder / src.name
-                os.replace(src, dst)
-                written.append(dst)
+        written += write_function(fs, folder, f"{file}.c")
     return written

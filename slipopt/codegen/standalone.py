@@ -34,12 +34,18 @@ success flag is not a status); IPOPT's generated code calls libipopt and cannot 
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import shutil
 import string
+import tempfile
 from importlib import metadata
 from pathlib import Path
 
 import casadi as ca
 
+from ..atomic_write import pending
 from ..control.builder import ProblemSpec, problem_spec
 from ..control.c_solver import GRID_ANGLES, GRID_SECOND, GuideParts, write_solver
 from ..control.gauss_newton import Guide, gn_parts, least_effort_solver, solver_config
@@ -52,22 +58,15 @@ from ..maps.functions import functions
 from ..model import Params
 from .export import CEntry, write_c
 
-__all__ = ["generate", "map_entries", "FILES", "MODES"]
+__all__ = ["generate", "map_entries", "FILES", "MODES", "MANIFEST"]
 
 #: the modes the standalone solver covers (the free mode by generated sqpmethod)
 MODES = tuple(_MODES)
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: the files ``generate`` writes, apart from the generated C and headers
 FILES = ("slipopt_lines.h", "main.c", "apex_map_main.c", "bench.c", "Makefile", "README.md")
-
-
-def _ours(path: Path) -> bool:
-    """Whether ``path`` is a file an earlier ``slipopt codegen`` wrote (its first lines say so)."""
-    try:
-        with open(path, "rb") as f:
-            return b"slipopt" in f.read(256)
-    except OSError:
-        return False
+#: the record of what ``generate`` wrote into a folder (names and SHA-256): its own files
+MANIFEST = "slipopt-codegen.json"
 
 
 def _version() -> str:
@@ -155,30 +154,78 @@ def generate(model: str, mode: str = "LSC", out=".", params: Params = Params(), 
     """Write the standalone C of ``mode`` on ``model`` (a stance map, or ``"exact"`` for the
     exact-dynamics controller) into ``out`` (module docstring); ``params``, ``bounds``
     (``Bounds.from_dict``) and ``k_nom`` are the defaults compiled in
-    (``slipopt_db_default_setup``). Returns the written paths."""
+    (``slipopt_db_default_setup``). Returns the written paths.
+
+    Everything is written into a temporary folder first and then put in place: a new folder
+    appears whole, an earlier codegen's folder gets its files replaced (its own, by its
+    manifest ``MANIFEST``: a file there that slipopt did not write is never overwritten), and
+    an interrupted or failed run (Ctrl-C, a full disk) leaves nothing behind."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; codegen covers the modes {', '.join(MODES)}")
-    exact = model == "exact"
     # the settings check the bounds against the mode, the problem the model against the mode;
     # no controller is built, and nothing is compiled into the runtime cache
     settings = Settings(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, options=tuple(options.items()))
-    bounds, spec = settings.bounds, problem_spec(settings)
+    spec = problem_spec(settings)
     if not str(out):
         raise ValueError("--out is empty: name the folder to write into")
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is not a folder")
+    ours = _manifest(out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(dir=out if out.is_dir() else out.parent, prefix=".slipopt-codegen-"))
     except OSError as e:
         raise ValueError(f"cannot write into --out {str(out)!r}: {e.strerror or e}") from None
-    if not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} is not a folder")
-    foreign = [n for n in FILES if (out / n).exists() and not _ours(out / n)]
-    if foreign:
-        raise ValueError(f"--out {str(out)!r} holds {', '.join(foreign)}, which slipopt did not "
-                         "write: choose another folder, or remove them")
-    for stale in out.glob("slipopt_guide*"):  # an earlier codegen's guides, if this has fewer
-        if _ours(stale):
-            stale.unlink()
+    with pending(staging):
+        try:
+            try:
+                _write(staging, spec, settings, options)
+            except OSError as e:  # named as the folder asked for (the staging folder is gone)
+                where = Path(e.filename).name if e.filename else ""
+                raise OSError(e.errno, e.strerror or str(e), str(out / where)) from None
+            names = sorted(f.name for f in staging.iterdir() if f.is_file() and not f.name.startswith("."))
+            foreign = sorted(n for n in names if (out / n).exists() and n not in ours)
+            if foreign:
+                raise ValueError(f"--out {str(out)!r} holds {', '.join(foreign)}, which slipopt did not "
+                                 f"write (they are not in its {MANIFEST}): choose another folder, or remove them")
+            _put_in_place(staging, out, names, ours, model, mode)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    return [out / n for n in names]
+
+
+def _manifest(out: Path) -> set[str]:
+    """The files an earlier ``slipopt codegen`` wrote into ``out`` (its ``MANIFEST``)."""
+    try:
+        d = json.loads((out / MANIFEST).read_text())
+        files = d["files"] if isinstance(d, dict) else {}
+        return {str(n) for n in files} if isinstance(files, dict) else set()
+    except (OSError, ValueError, KeyError, UnicodeDecodeError):
+        return set()
+
+
+def _put_in_place(staging: Path, out: Path, names: list[str], ours: set[str], model: str, mode: str) -> None:
+    """The written files from ``staging`` into ``out``, with the manifest: the whole folder
+    at once when ``out`` is new, else file by file (each whole), the manifest last and an
+    earlier codegen's files this one does not write removed."""
+    manifest = {"written_by": "slipopt codegen", "version": _version(), "model": model, "mode": mode,
+                "files": {n: hashlib.sha256((staging / n).read_bytes()).hexdigest() for n in names}}
+    (staging / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+    if not out.exists():
+        os.replace(staging, out)
+        staging.mkdir()  # for the caller's clean-up
+        return
+    for n in names:
+        os.replace(staging / n, out / n)
+    for stale in sorted(ours - set(names)):
+        (out / stale).unlink(missing_ok=True)
+    os.replace(staging / MANIFEST, out / MANIFEST)
+
+
+def _write(out: Path, spec: ProblemSpec, settings: Settings, options: dict) -> list[Path]:
+    """Write every file of the folder into the empty folder ``out``; returns their paths."""
+    model, mode, params, bounds, exact = spec.model, spec.mode.name, settings.params, settings.bounds, spec.exact
     maps = [] if exact else map_entries(model, **options)
     written = write_c([CEntry(f, "slipopt_map") for f in maps], out) if maps else []
     problem = spec.build()

@@ -58,7 +58,8 @@ class ProblemSpec:
     def compiled(self) -> GaussNewton:
         """The problem's compiled solver (``GaussNewton``: its library from the cache, compiled
         on a miss)."""
-        return GaussNewton(self.name, self.key, self.build, __name__, self.guide, exact=self.exact)
+        return GaussNewton(self.name, self.key, self.build, __name__, self.guide, exact=self.exact,
+                           what=f"the {self.mode.name} deadbeat solver for {self.model}")
 
 
 def problem_spec(settings: Settings) -> ProblemSpec:

@@ -11,16 +11,13 @@ size is written by hand in C.
 
 from __future__ import annotations
 
-import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
-from ..jit import C_OPTIONS
+from ..jit import write_function
 from ..layouts import APEX, CONTROL, EVENT, PARAMS, Layout
 from ..model import Params
 from .bounds import Bounds, nominal_stiffness
@@ -165,16 +162,7 @@ def config_header(cfg: SolverConfig, fns: dict, api: str | None = None,
 
 
 def _generate(folder: Path, fns: dict, file: str, extra_c: str = "") -> None:
-    cg = ca.CodeGenerator(file, dict(C_OPTIONS))
-    for f in fns.values():
-        cg.add(f)
-    with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        cg.generate(tmp + os.sep)
-        for src in Path(tmp).iterdir():
-            if src.name == file and extra_c:
-                with open(src, "a") as fh:
-                    fh.write(extra_c)
-            os.replace(src, folder / src.name)
+    write_function(list(fns.values()), folder, file, extra_c)
 
 
 def write_solver(folder: Path, fns: dict, cfg: SolverConfig, file: str,

@@ -298,7 +298,7 @@ class Deadbeat:
             name = "slipopt_forward_" + "_".join(str(k) for k in method.key())
             # compiled like the maps' batch kernels (on first use, cached on disk)
             self._forward = RowKernel(name, ("forward",) + method.key(), lambda: forward_check(method, name),
-                                      __name__)
+                                      __name__, what=f"the {self.model} map's forward check")
         seg = terrain.segments[res.segment if res.segment is not None else 0]
         residual, valid = self._forward(self._p(apex, target, k or 0.0, seg.height)[None, :],
                                         np.array([res.control.as_list()]))
@@ -417,7 +417,7 @@ class Deadbeat:
                                   time.perf_counter() - t0, best.solver,
                                   f"no allowed control found; {best.message}")
         control = Control.from_array(u)
-        predicted = Apex.from_array(ev["apex_next"][0]) if np.isfinite(ev["apex_next"]).all() else None
+        predicted = Apex.computed_from(ev["apex_next"][0]) if np.isfinite(ev["apex_next"]).all() else None
         return DeadbeatResult(best.status, control, predicted, best.residual, best.extra["segment"],
                               iters, time.perf_counter() - t0, best.solver, best.message)
 

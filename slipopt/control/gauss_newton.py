@@ -285,12 +285,12 @@ class GaussNewton:
     ``build()`` returns the ``Problem``; it is called only when the library is compiled (or
     without a compiler). ``options`` name the problem in the cache key; ``guide`` the cheaper
     problem compiled beside it, whose solution starts the driver's cold solve (``Guide``);
-    ``module`` the module ``build`` runs in (``jit.compiled``);
+    ``module`` the module ``build`` runs in and ``what`` what it is (``jit.compiled``);
     ``exact``: the exact model's problem (``cost_tol``).
     """
 
     def __init__(self, name: str, options: tuple, build, module: str, guide: Guide | None = None,
-                 exact: bool = False):
+                 exact: bool = False, what: str | None = None):
         self.name, self._build = name, build
         self.cost_tol = cost_tol(exact)
         self._funcs: tuple | None = None
@@ -312,7 +312,7 @@ class GaussNewton:
                     "name_out": list(ev.name_out()),
                     "rows_out": [ev.size1_out(i) for i in range(ev.n_out())]}
 
-        self.lib = compiled(name, options + (("guides",) + guide.chain() if guide else ()), write, module)
+        self.lib = compiled(name, options + (("guides",) + guide.chain() if guide else ()), write, module, what)
         if self.lib is not None:
             meta = self.lib.meta
             self.nz, self.name_out, self.rows_out = meta["nz"], meta["name_out"], meta["rows_out"]

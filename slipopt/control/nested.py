@@ -129,7 +129,7 @@ def nested_deadbeat(mode: str, model: str, apex: Apex, target: Apex, k: float | 
     w = np.array([1 / params.l0, 1 / params.l0, 1 / math.sqrt(params.g * params.l0)])
     residual = float(np.linalg.norm(w * (ap - tgt)))
     status = "ok" if residual <= max(TOL, 1e3 * xatol) else "infeasible"
-    return DeadbeatResult(status, Control.from_array(u), Apex.from_array(ap), residual, 0, calls[0],
+    return DeadbeatResult(status, Control.from_array(u), Apex.computed_from(ap), residual, 0, calls[0],
                           time.perf_counter() - t0, "nested")
 
 

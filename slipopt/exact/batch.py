@@ -90,7 +90,7 @@ class BatchResult:
 
         reached = np.isfinite(self.stance_time[i])
         return StepResult(STATUSES[self.status[i]],
-                          apex=None if np.isnan(self.apex[i]).any() else Apex.from_array(self.apex[i]),
+                          apex=None if np.isnan(self.apex[i]).any() else Apex.computed_from(self.apex[i]),
                           touchdown=event(self.touchdown), bottom=event(self.bottom),
                           liftoff=event(self.liftoff), x_toe=float(self.x_toe[i]),
                           y_ground=None if self.y_ground is None else float(self.y_ground[i]),
@@ -242,7 +242,7 @@ class _StepKernel:
 
 @cache
 def _step_kernel() -> _StepKernel | None:
-    lib = compiled("slipopt_step", ("step", _CHUNK), _write_step_library, __name__)
+    lib = compiled("slipopt_step", ("step", _CHUNK), _write_step_library, __name__, "the exact batch simulator")
     return None if lib is None else _StepKernel(lib)
 
 

@@ -169,7 +169,7 @@ def _ascent(lo: EventState, p: Params, terr: Terrain, yg: float, clearance: floa
                           f"body hits the {face_word(body_hit)} at x = "
                           f"{body_hit.x + frame_x:.6g} in ascent",
                           **base)
-    nxt = Apex(ap["x_apex"], ap["y_apex"], ap["vx_apex"])
+    nxt = Apex.computed(ap["x_apex"], ap["y_apex"], ap["vx_apex"])
     base.update(apex=nxt, t_apex=float(lo.t + ap["t_rise"]))
     low = low_apex_message(nxt, terr, yg, clearance)
     return rec.result(Status.LOW_APEX, low, **base) if low else rec.result(Status.OK, **base)

@@ -107,7 +107,10 @@ def _answer_batch(reqs, idx, params, out):
         return  # some line is bad: the reference answers each, with its own error
     for j, (i, r) in enumerate(zip(idx, rs, strict=True)):
         seg = r.terrain.segments[0]
-        res = br.result(j)
+        try:
+            res = br.result(j)
+        except ValueError:
+            continue  # a result out of the documented ranges: the reference answers the line alone
         if not seg.x0 <= br.x_toe[j] < seg.x1:
             continue  # the toe lands off the segment: the reference says where
         if res.status is Status.LOW_APEX and res.apex is not None:

@@ -16,7 +16,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import IO, NoReturn
 
-from ..model import excerpt
+from ..model import MAX_NESTING, excerpt, nesting
+from ..terminal import on_terminal
 
 __all__ = ["decode_line", "error_line", "Service", "safely", "internal_error", "run_lines",
            "serve", "quiet_exit", "StreamError", "MAX_LINE_BYTES", "MAX_DEPTH", "MAX_ERROR"]
@@ -24,7 +25,7 @@ __all__ = ["decode_line", "error_line", "Service", "safely", "internal_error", "
 #: the longest line answered [bytes]; a longer one is an error on its line
 MAX_LINE_BYTES = 1 << 20
 #: the deepest nesting of arrays and objects answered
-MAX_DEPTH = 32
+MAX_DEPTH = MAX_NESTING
 #: the longest error message written [characters]
 MAX_ERROR = 400
 # lines arriving within this of each other are answered together [s]
@@ -68,7 +69,7 @@ def decode_line(raw) -> object:
         raise ValueError(f"not valid JSON: {e}") from None
     except RecursionError:
         raise ValueError(f"line nests arrays and objects deeper than {MAX_DEPTH} levels") from None
-    if _depth(value) > MAX_DEPTH:
+    if nesting(value) > MAX_DEPTH:
         raise ValueError(f"line nests arrays and objects deeper than {MAX_DEPTH} levels")
     return value
 
@@ -77,20 +78,6 @@ def _integer(digits: str) -> int | float:
     # an integer too long for int() (Python refuses more than 4300 digits) is a float, infinite
     # beyond the double range, so that the field that holds it says what is wrong with it
     return int(digits) if len(digits) <= 300 else float(digits)
-
-
-def _depth(value: object) -> int:
-    """How deeply arrays and objects nest in a decoded JSON value (a scalar: 0), counted
-    without recursion and only up to one level past ``MAX_DEPTH``."""
-    deepest, todo = 0, [(value, 1)]
-    while todo:
-        v, d = todo.pop()
-        if isinstance(v, (list, dict)):
-            deepest = max(deepest, d)
-            if deepest > MAX_DEPTH:
-                return deepest
-            todo.extend((c, d + 1) for c in (v.values() if isinstance(v, dict) else v))
-    return deepest
 
 
 def error_line(message) -> dict:
@@ -259,7 +246,7 @@ def serve(stream, out: IO[str], service: Service, total: int | None = None,
     doc; returns the number of lines answered. ``total`` (lines, when known) sizes the progress
     bar, shown on a terminal's standard error once the input proves long."""
     if progress is None:
-        progress = sys.stderr.isatty()
+        progress = on_terminal()
     reader = _Reader(stream)
     reader.start()
     n, bar = 0, None
@@ -294,6 +281,7 @@ def _bar(total, name, done):
 def quiet_exit(code: int) -> NoReturn:
     """End now, without flushing what can no longer be written."""
     try:
-        sys.stderr.flush()
+        if sys.stderr is not None:
+            sys.stderr.flush()
     finally:
         os._exit(code)

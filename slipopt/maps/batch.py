@@ -46,7 +46,7 @@ def _compiled_apex_map(method: StanceMap, error: bool = False) -> RowKernel:
     if key not in _COMPILED:
         build = (lambda: error_function_of(method)) if error else (lambda: functions_of(method).apex_map)
         _COMPILED[key] = RowKernel("slipopt_map_" + "_".join(str(k) for k in key), key, build, __name__,
-                                   shared=_SHARED)
+                                   shared=_SHARED, what=f"the {method.name} map" + (" and its error" if error else ""))
     return _COMPILED[key]
 
 

@@ -52,7 +52,7 @@ def _local_step(name, method, apex, control, params, terrain, clearance, frame_x
         events["bottom"] = event_state(t_td + d["t_b"], d["q_b"], x_toe, yg)
     events.update(liftoff=event_state(t_td + d["stance_time"], d["q_lo"], x_toe, yg),
                   stance_time=d["stance_time"])
-    nxt = Apex.from_array(d["apex_next"])
+    nxt = Apex.computed_from(d["apex_next"])
     events.update(apex=nxt, t_apex=d["t_apex"])
     low = low_apex_message(nxt, terrain, yg, clearance)
     return StepResult(Status.LOW_APEX if low else Status.OK, low, **events)

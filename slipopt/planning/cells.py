@@ -11,7 +11,14 @@ import numpy as np
 
 from ..terrain import Terrain
 
-__all__ = ["Cell", "cells_of"]
+__all__ = ["Cell", "cells_of", "check_plannable", "MAX_CELLS", "CELL_LENGTH"]
+
+#: the most ground cells a planner is built on (100 m of ground in the shipped families' 0.25 m
+#: cells): the policies, their graph and their build grow with the cells (the SLIP's 5,487
+#: policies on rough's 44 cells take minutes from empty caches)
+MAX_CELLS = 400
+#: the cell length of the shipped families [m] (``check_plannable``'s default)
+CELL_LENGTH = 0.25
 
 
 @dataclass(frozen=True)
@@ -33,17 +40,33 @@ def cells_of(terrain: Terrain, length: float) -> tuple[Cell, ...]:
     each into ``round(len / length)`` equal cells (at least one): the same ground gives the
     same cells however its file is segmented.
     """
+    check_plannable(terrain, length)
     out: list[Cell] = []
     for j, s in enumerate(terrain.merged().segments):
+        if not s.foothold:
+            continue
+        n = max(1, round((s.x1 - s.x0) / length))
+        edges = np.linspace(s.x0, s.x1, n + 1)
+        out += [Cell(len(out) + i, float(a), float(b), s.height, j)
+                for i, (a, b) in enumerate(pairwise(edges))]
+    return tuple(out)
+
+
+def check_plannable(terrain: Terrain, length: float = CELL_LENGTH) -> int:
+    """The number of cells of about ``length`` [m] the terrain's footholds make; ``ValueError``
+    when there are none, when a foothold is endless, or when there are more than
+    ``MAX_CELLS`` (checked before anything is built: cheap)."""
+    n = 0
+    for s in terrain.merged().segments:
         if not s.foothold:
             continue
         if not (math.isfinite(s.x0) and math.isfinite(s.x1)):
             raise ValueError(f"terrain segment [{s.x0}, {s.x1}) is endless: the planner needs a "
                              f"terrain with finite ends")
-        n = max(1, round((s.x1 - s.x0) / length))
-        edges = np.linspace(s.x0, s.x1, n + 1)
-        out += [Cell(len(out) + i, float(a), float(b), s.height, j)
-                for i, (a, b) in enumerate(pairwise(edges))]
-    if not out:
+        n += max(1, round((s.x1 - s.x0) / length))
+        if n > MAX_CELLS:
+            raise ValueError(f"the terrain's footholds make more than {MAX_CELLS} cells of {length:g} m, "
+                             f"the most a planner is built on (docs/conventions.md, input ranges)")
+    if n == 0:
         raise ValueError("terrain has no foothold to plan on")
-    return tuple(out)
+    return n

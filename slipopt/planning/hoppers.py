@@ -8,6 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..model import Params
+from ..terminal import on_terminal
 from ..terrain import Terrain
 from .protocols import PolicySet, World
 
@@ -42,13 +43,12 @@ def _ball_world(terrain: Terrain, params: Params, wind: float) -> World:
 
 def _slip_policies(terrain: Terrain, families: object, params: Params,
                    scheduler: str | None = None) -> PolicySet:
-    import sys
 
     from .slip_families import SlipFamilies
     from .slip_policies import SlipPolicies
 
     fam = families if families is None or isinstance(families, SlipFamilies) else str(families)
-    return SlipPolicies(terrain, fam, params, scheduler=scheduler, progress=sys.stderr.isatty())
+    return SlipPolicies(terrain, fam, params, scheduler=scheduler, progress=on_terminal())
 
 
 def _slip_world(terrain: Terrain, params: Params, wind: float) -> World:

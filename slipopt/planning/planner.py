@@ -10,31 +10,58 @@ run::
 
 from __future__ import annotations
 
+import math
+import time
+from collections.abc import Callable
+
 from ..model import Apex, Params
 from ..terrain import Terrain
 from .executor import Disturbance, Run, run_open_loop, run_reactive
 from .graph import Order, PreparesGraph, plan
 from .hoppers import hopper as find_hopper
-from .protocols import PolicySet, World
+from .protocols import PolicySet, World, as_apex
 
-__all__ = ["Planner"]
+__all__ = ["Planner", "check_goal"]
+
+
+def check_goal(terrain: Terrain, goal: Apex | tuple[float, float, float]) -> Apex:
+    """``goal`` as an ``Apex`` if the ground can hold it: ``ValueError`` naming why when it is
+    past the terrain's ends, over a hole, or inside the solid ground (made before any policy
+    is built; whether a policy can stop there is the planner's ``order``)."""
+    g = Apex.from_array(as_apex("goal", goal))
+    i = terrain.segment_index(g.x)
+    where = f"goal (x = {g.x:g}, y = {g.y:g})"
+    if i is None or not math.isfinite(terrain.segments[i].height):
+        raise ValueError(f"{where} is past the terrain's ends: there is no ground to stay on")
+    seg = terrain.segments[i]
+    if not seg.foothold:
+        raise ValueError(f"{where} is over a hole ([{seg.x0:g}, {seg.x1:g}) m): the hopper cannot stay there")
+    if not g.y > seg.height:
+        raise ValueError(f"{where} is inside the solid ground (its top there is at y = {seg.height:g})")
+    return g
 
 
 class Planner:
     """A hopper's policies on the planner's terrain (``terrain``: the sensed one when it
     differs from the ground) and their prepares graph. ``hopper`` names the hopper
     (``planning.hoppers``); ``families`` its planning file (default: the hopper's own);
-    ``scheduler`` a Dask address where a numerical build runs (the SLIP's)."""
+    ``scheduler`` a Dask address where a numerical build runs (the SLIP's); ``report`` is
+    told each stage of the build as it starts (``slipopt plan`` on a terminal)."""
 
     def __init__(self, terrain: Terrain | str, families: object = None,
                  params: Params | None = None, hopper: str = "ball",
-                 scheduler: str | None = None) -> None:
+                 scheduler: str | None = None, report: Callable[[str], None] | None = None) -> None:
+        say = report or (lambda _: None)
         self.hopper = find_hopper(hopper)
         self.terrain = Terrain.load(terrain)
         self.params = params or Params()
+        t0 = time.perf_counter()
+        say(f"building the {self.hopper.name} hopper's policies")
         self.policies: PolicySet = self.hopper.policies(self.terrain, families, self.params,
                                                         scheduler)
+        say(f"{self.policies.size} policies in {time.perf_counter() - t0:.1f} s; building their prepares graph")
         self.graph = PreparesGraph.build(self.policies)
+        say(f"{self.graph.size} edges in {self.graph.build_time_s:.1f} s")
 
     def order(self, goal: Apex | tuple[float, float, float]) -> Order:
         """The total order of instantiated policies for the global goal apex (Table 6.2)."""

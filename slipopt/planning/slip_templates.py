@@ -43,6 +43,7 @@ from __future__ import annotations
 import hashlib
 import io
 import math
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -325,13 +326,11 @@ def _template_arrays(t: Template) -> dict[str, Any]:
 
 
 def _save(path: Path, arrays: dict[str, Any]) -> None:
-    from ..atomic_write import atomic_path
+    from ..cache_files import write_checked
 
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path, ".npz") as tmp:
-        tmp.write_bytes(buf.getvalue())
+    write_checked(path, buf.getvalue())
 
 
 def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> Path:
@@ -348,12 +347,19 @@ def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> P
 
 
 def load_template(path: Path) -> Template | None:
-    """The template cached at ``path``; None when it cannot be read whole (then it is solved
-    again)."""
+    """The template cached at ``path``; None when there is none, or when it or its record is
+    damaged (``cache_files``: a warning, and it is solved again)."""
+    from ..cache_files import read_checked, warn_damaged
+
+    data = read_checked(path, "SLIP template")
+    if data is None:
+        return None
     try:
-        with np.load(path) as z:
+        with np.load(io.BytesIO(data)) as z:
             return _from_arrays({f: z[f] for f in z.files})
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile):
+        # whole and matching its record, yet not a template of this code: written by another
+        warn_damaged("SLIP template", path)
         return None
 
 
@@ -380,7 +386,7 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
     jobs = []
     for band, level in fam.templates:
         path = template_path(fam, params, band, level)
-        t = load_template(path) if path.exists() else None
+        t = load_template(path)
         if t is None:
             jobs.append(((band, level), (fam, params, band, level)))
         else:

@@ -3,10 +3,12 @@
    Reads lines of 8 numbers on stdin: x y vx theta_td r_td r_lo k_c k_d
    and prints per line: x_next y_next vx_next valid (flat ground at 0, the generated setup's
    m, l0, g, f_wind). A malformed line prints "line N: error: why" on stderr and
-   "nan nan nan error" on stdout; a NUL byte makes its line malformed. Written by slipopt
-   codegen; do not edit. */
+   "nan nan nan error" on stdout; a NUL byte makes its line malformed. Exit status 1 if any
+   line was malformed, 3 when the answers cannot be written. Written by slipopt codegen; do not
+   edit. */
 #define _POSIX_C_SOURCE 200809L /* getline */
 #include <ctype.h>
+#include <errno.h>
 #include <string.h>
 #include <math.h>
 #include <stdio.h>
@@ -63,7 +65,12 @@ int main(void) {
     res[0] = next; res[6] = &valid;
     ${apex_map}(arg, res, iw, w, 0);
     printf("%.17g %.17g %.17g %d\n", next[0], next[1], next[2], valid > 0.5);
+    if (ferror(stdout)) break; /* nobody reads the answers */
   }
   free(line); free(arg); free(res); free(iw); free(w);
+  if (fflush(stdout) != 0 || ferror(stdout)) {
+    fprintf(stderr, "apex_map: cannot write the answers to standard output: %s\n", strerror(errno));
+    return 3;
+  }
   return bad;
 }

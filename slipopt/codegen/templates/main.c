@@ -5,12 +5,14 @@
    (status ok, closest, infeasible or failed; units m, m/s, rad, N/m). A malformed line prints
    "line N: error: why" on stderr and a line of nan fields with status "error" on stdout, so that
    output line i always answers input line i; blank lines are skipped. Exit status 1 if any line
-   was malformed, else 0 (2 for an unknown argument). A NUL byte makes its line malformed (the
+   was malformed, else 0 (2 for an unknown argument, 3 when the answers cannot be written: a
+   full disk, a closed standard output). A NUL byte makes its line malformed (the
    line is still answered). With --warm each line starts from the answer of the line before it
    when that was ok (slipopt_db_solve_warm: a robot's steps, one after another), and is solved
    cold when that does not reach the target; a malformed line leaves the start as it was.
    Written by slipopt codegen; do not edit. */
 #define _POSIX_C_SOURCE 200809L /* getline, poll */
+#include <errno.h>
 #include <poll.h>
 #include <string.h>
 
@@ -65,8 +67,12 @@ int main(int argc, char** argv) {
     answer(out, sizeof out, &r);
     fputs(out, stdout);
     flush_unless_more();
+    if (ferror(stdout)) break; /* nobody reads the answers: stop solving */
   }
-  fflush(stdout);
   free(line);
+  if (fflush(stdout) != 0 || ferror(stdout)) {
+    fprintf(stderr, "deadbeat: cannot write the answers to standard output: %s\n", strerror(errno));
+    return 3;
+  }
   return bad;
 }
