@@ -31,7 +31,10 @@ def test_ruff_passes():
 
 def test_mypy_passes():
     _needs("mypy")
-    out = _run("mypy", "--no-incremental")
+    from slipopt.jit import cache_dir
+
+    # incremental in slipopt's cache folder (not the tree): a warm suite checks only what changed
+    out = _run("mypy", "--cache-dir", str(cache_dir() / "tests" / "mypy"))
     assert out.returncode == 0, out.stdout + out.stderr
 
 
