@@ -32,7 +32,7 @@ import numpy as np
 from slipopt import Apex, Control, Deadbeat, Params, Terrain, step
 from slipopt.control.deadbeat import TOL
 from slipopt.control.modes import MODES
-from slipopt.maps.step import map_step
+from slipopt.maps.map_step import map_step
 
 TERRAINS = (None, "stairs", "steps")
 MODELS = ("exact", "momentum_vs", "gravity_vs")
@@ -86,7 +86,7 @@ def _toe_clear(terrain: Terrain, x_toe: float) -> bool:
 
 def _map_miss(model: str, apex: Apex, u: Control, params: Params, terrain, target: Apex) -> float:
     """The weighted distance (``TOL``'s units: positions in l0, speed in sqrt(g l0)) of the map's
-    own step of ``u`` (``slipopt.maps.step.map_step``, an independent evaluation) from ``target``."""
+    own step of ``u`` (``slipopt.maps.map_step.map_step``, an independent evaluation) from ``target``."""
     r = map_step(model, apex, u, params, terrain)
     if r.apex is None:
         return np.inf

@@ -71,7 +71,7 @@ def box_steps(path):
 
 def report_box(path):
     from slipopt.exact import reference
-    from slipopt.model import Apex, Control
+    from slipopt.quantities import Apex, Control
 
     study, A, U, ex, ok = box_steps(path)
     truth = ex.apex[ok]

@@ -23,9 +23,9 @@ __version__ = "0.1.0"
 # of that name itself
 _EXPORTS = {
     # the exact simulator and the step vocabulary
-    "Apex": "model", "Control": "model", "Params": "model",
+    "Apex": "quantities", "Control": "quantities", "Params": "quantities",
     "Segment": "terrain", "Terrain": "terrain",
-    "EventState": "steps", "Status": "steps", "StepResult": "steps", "Trajectory": "steps",
+    "EventState": "results", "Status": "results", "StepResult": "results", "Trajectory": "results",
     "step": "exact.reference", "step_batch": "exact.batch", "BatchResult": "exact.batch",
     "neutral_angle": "exact.neutral", "neutral_angle_batch": "exact.neutral",
     # every model by name (exact or a stance map), and the maps in bulk

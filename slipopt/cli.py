@@ -23,9 +23,9 @@ __all__ = ["main", "parse_state"]
 
 
 def parse_state(what: str, text: str) -> tuple[float, float, float]:
-    """``"X,Y,VX"`` as an apex inside the documented ranges (``slipopt.model``); ``ValueError``
+    """``"X,Y,VX"`` as an apex inside the documented ranges (``slipopt.quantities``); ``ValueError``
     naming ``what`` otherwise."""
-    from .model import Apex, excerpt
+    from .quantities import Apex, excerpt
 
     parts = str(text).split(",")
     try:
@@ -99,7 +99,7 @@ def _remove_temporary() -> None:
 
 
 def _os_error(e: OSError, doing: str) -> CommandError:
-    from .model import excerpt_path
+    from .quantities import excerpt_path
 
     where = f" {excerpt_path(e.filename)}" if e.filename else ""
     return CommandError(f"cannot {doing}{where}: {e.strerror or e}")
@@ -169,7 +169,7 @@ def _writable(what: str, out: str):
     a folder that exists and is writable, and not a folder itself."""
     from pathlib import Path
 
-    from .model import excerpt_path as excerpt
+    from .quantities import excerpt_path as excerpt
 
     if not out:
         raise CommandError(f"cannot write {what}: the file name is empty")
@@ -194,7 +194,7 @@ def _figure_path(out: str):
     matplotlib writes."""
     from matplotlib.backend_bases import FigureCanvasBase
 
-    from .model import excerpt_path as excerpt
+    from .quantities import excerpt_path as excerpt
 
     p = _writable("a figure", out)
     fmt = p.suffix.lstrip(".").lower()
@@ -246,7 +246,7 @@ def _folder_can_be_made(what: str, out: str) -> None:
     nearest existing ancestor a writable folder); nothing is made yet."""
     from pathlib import Path
 
-    from .model import excerpt_path as excerpt
+    from .quantities import excerpt_path as excerpt
 
     if not out:
         raise CommandError(f"cannot write {what}: the folder name is empty")
@@ -334,7 +334,7 @@ def _json_object(what: str, text):
     if text is None:
         return None
     from .jsonl.transport import MAX_LINE_BYTES
-    from .model import MAX_NESTING, nesting
+    from .quantities import MAX_NESTING, nesting
 
     if len(text) > MAX_LINE_BYTES:
         raise CommandError(f"--{what} is longer than {MAX_LINE_BYTES >> 20} MiB")
@@ -353,7 +353,7 @@ def _json_object(what: str, text):
 
 def _cmd_codegen(args) -> int:
     from .codegen.standalone import generate
-    from .model import Params
+    from .quantities import Params
 
     params = Params.from_dict(_json_object("params", args.params))
     bounds = _json_object("bounds", args.bounds)
@@ -384,8 +384,8 @@ def _cmd_plan(args) -> int:
 
     start = parse_state("--start", args.start)
     goal = parse_state("--goal", args.goal)
-    from .model import Params
     from .planning.hoppers import hopper
+    from .quantities import Params
 
     try:
         hopper(args.hopper)
@@ -622,7 +622,7 @@ def main(argv=None) -> int:
     except BrokenPipeError:
         quiet_exit(141)
     except OSError as e:  # a stream or file the system refuses: one line, nothing flushed after
-        from .model import excerpt_path
+        from .quantities import excerpt_path
 
         what = f"use {excerpt_path(e.filename)}" if e.filename else "write the output"
         _remove_temporary()

@@ -8,7 +8,7 @@ names one, and in Python::
     from slipopt import models
     models.get("gravity_vs").step(apex, control, params, terrain)    # a StepResult
 
-Every model answers with the same ``StepResult`` (``slipopt.steps``); the descent onto the
+Every model answers with the same ``StepResult`` (``slipopt.results``); the descent onto the
 terrain is exact in all of them.
 """
 
@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from .maps.catalog import ITERATIVE, MAPS
-from .model import Apex, Control, Params
-from .steps import StepResult
+from .quantities import Apex, Control, Params
+from .results import StepResult
 from .terrain import Terrain
 
 __all__ = ["Model", "MODELS", "register", "get", "names"]
@@ -97,7 +97,7 @@ def _exact_step(apex: Apex, control: Control, params: Params = Params(), terrain
 def _map_stepper(name: str) -> Callable[..., StepResult]:
     def step(apex: Apex, control: Control, params: Params = Params(), terrain: Terrain | None = None,
              clearance: float | None = None, **options: Any) -> StepResult:
-        from .maps.step import map_step
+        from .maps.map_step import map_step
 
         return map_step(name, apex, control, params, terrain, clearance=clearance, **options)
     return step

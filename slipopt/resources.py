@@ -14,7 +14,7 @@ from functools import cache
 from importlib import resources as _res
 from pathlib import Path
 
-from .model import excerpt, excerpt_path
+from .quantities import excerpt, excerpt_path
 
 __all__ = ["resolve", "names", "folder", "is_name", "KINDS"]
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .model import POSITION_LIMIT, check_fields, check_finite, check_number, excerpt, read_toml
+from .quantities import POSITION_LIMIT, check_fields, check_finite, check_number, excerpt, read_toml
 
 __all__ = ["Segment", "Terrain", "Entry", "QuadraticPath", "SOLID_TOL", "MAX_SEGMENTS"]
 

@@ -7,7 +7,7 @@ from helpers import apex_energy, random_steps
 from slipopt import Apex, Control, Params, Status, step, step_batch
 from slipopt.dynamics.events import Event
 from slipopt.layouts import APEX, CONTROL, EVENT, POLAR
-from slipopt.steps import STATUSES
+from slipopt.results import STATUSES
 
 
 def _samples(n, seed, k_ratio=(0.5, 2.0), legs=False):

@@ -304,7 +304,7 @@ def test_the_reference_conserves_energy_to_its_documented_tolerance(apex, u):
 def test_positive_means_above_zero():
     # the boundary of every "must be positive" field (the ranges of Params sit inside it, so it
     # is tested where it stands alone: a stiffness of the free mode's effort, a cell length)
-    from slipopt.model import check_positive
+    from slipopt.quantities import check_positive
 
     assert check_positive("k_nom", 1e-300) == 1e-300
     for bad in (0.0, -0.0, -1e-300):

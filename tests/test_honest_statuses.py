@@ -211,7 +211,7 @@ def test_equal_settings_are_one_controller():
 
     from slipopt.control.bounds import Bounds
     from slipopt.control.settings import Settings
-    from slipopt.jsonl.deadbeat import _CONTROLLERS
+    from slipopt.jsonl.deadbeat_service import _CONTROLLERS
 
     a = Settings("LSC", "momentum_vs", Params(), {"k": [200, 2000]})
     b = Settings("LSC", "momentum_vs", Params(), Bounds.from_dict({"k_c": [200.0, 2000.0],

@@ -5,6 +5,7 @@ no binaries outside docs/."""
 import ast
 import importlib.util
 import re
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -22,7 +23,7 @@ PKG = ROOT / "slipopt"
 # The tree of docs/architecture.md: each part of the package and the parts it may import from
 # directly (its own modules always; what those parts may import, too). ``exact`` and ``maps``
 # sit side by side and never import each other; ``accuracy`` and ``control`` likewise.
-VOCABULARY = {"layouts", "model", "steps", "terrain", "symbolic", "jit", "resources", "atomic_write",
+VOCABULARY = {"layouts", "quantities", "results", "terrain", "symbolic", "jit", "resources", "atomic_write",
               "runner", "sources", "cache_files", "terminal"}
 MAY_IMPORT = {
     **{name: VOCABULARY for name in VOCABULARY},
@@ -128,7 +129,7 @@ def _loaded_after(*modules):
 
 
 def test_maps_load_nothing_of_the_exact_simulators():
-    loaded = _loaded_after("slipopt.maps", "slipopt.maps.batch", "slipopt.maps.step")
+    loaded = _loaded_after("slipopt.maps", "slipopt.maps.batch", "slipopt.maps.map_step")
     assert not [m for m in loaded if m.startswith("slipopt.exact")]
 
 
@@ -218,3 +219,51 @@ def test_every_mutant_still_finds_its_text_once():
         assert path.is_file(), f"mutant {m['id']}: no file {m['file']}"
         n = path.read_text().count(m["find"])
         assert n == 1, f"mutant {m['id']}: {m['find']!r} occurs {n} times in {m['file']}"
+
+
+def _cycles(root: Path) -> list[list[str]]:
+    """The import cycles among the package's modules (imports anywhere in a file, as
+    ``slipopt.sources`` reads them): Tarjan's strongly connected components of two or more."""
+    from slipopt import sources
+
+    mods = {}
+    for p in root.rglob("*.py"):
+        parts = list(p.relative_to(root.parent).with_suffix("").parts)
+        mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = p
+    graph = {m: sorted(d for d in sources._imports(p, m, root) if d in mods and d != m) for m, p in mods.items()}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while (w := stack.pop()) != v:
+                comp.append(w)
+            if comp:
+                found.append(sorted([v, *comp]))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_the_imports_have_no_cycle(tmp_path):
+    assert _cycles(PKG) == []
+    # the check sees one: the old default of StanceMap.error_chain, which looked the judge up
+    # in the catalogue that imports every map
+    copy = tmp_path / "slipopt"
+    shutil.copytree(PKG, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    base = copy / "maps" / "base.py"
+    base.write_text(base.read_text() + "\n\ndef _judge():\n    from .catalog import get_map\n")
+    assert [c for c in _cycles(copy) if {"slipopt.maps.base", "slipopt.maps.catalog"} <= set(c)]

@@ -15,7 +15,7 @@ from slipopt.layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
 from slipopt.maps import MAPS, apex_map_batch, functions, map_step
 from slipopt.maps.catalog import get_map
 from slipopt.maps.common import Guard, _linearised
-from slipopt.steps import Status
+from slipopt.results import Status
 from slipopt.symbolic import evaluate
 
 ALL = [(n, {"iterations": 10} if n in ("schwind", "iterative_vs") else {}) for n in MAPS]

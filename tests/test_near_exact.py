@@ -13,7 +13,7 @@ from slipopt.accuracy.study import load_study
 from slipopt.exact import reference
 from slipopt.layouts import CONTROL
 from slipopt.maps import apex_map_batch, map_step
-from slipopt.model import Apex, Control, Params
+from slipopt.quantities import Apex, Control, Params
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -14,7 +14,6 @@ from hypothesis import strategies as st
 
 from slipopt.cli import parse_state
 from slipopt.layouts import APEX, BALL_CONTROL
-from slipopt.model import Params
 from slipopt.planning import ball
 from slipopt.planning.ball_policies import BallFamilies, BallPolicies
 from slipopt.planning.ball_world import BallWorld
@@ -23,6 +22,7 @@ from slipopt.planning.executor import run_reactive
 from slipopt.planning.geometry import Ground, raised
 from slipopt.planning.montecarlo import sample_starts, wilson
 from slipopt.planning.planner import Planner
+from slipopt.quantities import Params
 from slipopt.symbolic import evaluate, evaluate_batch
 from slipopt.terrain import QuadraticPath, Terrain
 

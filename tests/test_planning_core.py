@@ -12,7 +12,6 @@ import pytest
 
 from slipopt.dynamics import flight
 from slipopt.layouts import APEX, Layout
-from slipopt.model import Apex
 from slipopt.planning.ball_policies import BallPolicies
 from slipopt.planning.ball_world import BallWorld
 from slipopt.planning.cells import cells_of
@@ -22,6 +21,7 @@ from slipopt.planning.graph import PreparesGraph, plan, shortest_strides
 from slipopt.planning.montecarlo import detours, run_many, sample_box, sample_starts
 from slipopt.planning.planner import Planner
 from slipopt.planning.protocols import Candidates, Controls, Flight, Membership, StateBox
+from slipopt.quantities import Apex
 from slipopt.symbolic import evaluate_batch
 from slipopt.terrain import QuadraticPath, Segment, Terrain
 

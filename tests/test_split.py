@@ -19,7 +19,7 @@ from slipopt.maps import MAPS, apex_map_batch, map_step
 from slipopt.maps.functions import functions_of
 from slipopt.maps.momentum import MomentumVS
 from slipopt.maps.split import SplitVS
-from slipopt.model import Control, Params
+from slipopt.quantities import Control, Params
 from slipopt.symbolic import mapped
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -218,7 +218,7 @@ def test_a_controller_can_refuse_a_step_its_map_cannot_predict():
 
 
 def test_a_json_step_on_a_map_reports_its_error_estimate():
-    from slipopt.jsonl.step import handle
+    from slipopt.jsonl.step_service import handle
 
     req = {"model": "momentum_vs", "apex": {"x": 0, "y": 1.3, "vx": 1.5}, "error": True,
            "control": {"theta_td": 0.19, "r_td": 0.9, "r_lo": 1.0, "k_c": 150, "k_d": 150}}

@@ -25,9 +25,9 @@ from ..exact.batch import step_batch
 from ..exact.neutral import neutral_angle_batch
 from ..layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
 from ..maps.batch import apex_map_batch
-from ..model import Params
+from ..quantities import Params
+from ..results import STATUS_CODE, Status
 from ..runner import Runner, progress_bar
-from ..steps import STATUS_CODE, Status
 from ..terminal import on_terminal
 from .metrics import pe_ap, pe_lov
 from .study import LEG_AXES, NO_NEUTRAL, STATE_AXES, Study

@@ -70,7 +70,7 @@ import numpy as np
 
 from ..exact.neutral import DEFINITIONS
 from ..maps.catalog import ITERATIVE, MAPS
-from ..model import Params, read_toml
+from ..quantities import Params, read_toml
 
 __all__ = ["Study", "AXES", "load_study"]
 

@@ -55,7 +55,7 @@ from ..control.settings import Settings
 from ..dynamics import flight
 from ..layouts import CONTROL
 from ..maps.functions import functions
-from ..model import Params
+from ..quantities import Params
 from .export import CEntry, write_c
 
 __all__ = ["generate", "map_entries", "FILES", "MODES", "MANIFEST"]

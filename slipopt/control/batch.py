@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from ..jit import RowKernel
 from ..layouts import APEX, CONTROL
-from ..model import Apex, Params, check_positive
+from ..quantities import Apex, Params, check_positive
 from .bounds import Bounds
 from .c_solver import pack_setup
 from .deadbeat import Deadbeat

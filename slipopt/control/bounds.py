@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layouts import CONTROL
-from ..model import Params, check_fields, check_finite, check_stiffness, excerpt
+from ..quantities import Params, check_fields, check_finite, check_stiffness, excerpt
 
 __all__ = ["Bounds", "DEFAULT_THETA", "DEFAULT_LEG", "DEFAULT_STIFFNESS", "NOMINAL_STIFFNESS",
            "nominal_stiffness"]

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..jit import write_function
 from ..layouts import APEX, CONTROL, EVENT, PARAMS, Layout
-from ..model import Params
+from ..quantities import Params
 from .bounds import Bounds, nominal_stiffness
 from .modes import DB_PARAM, Mode
 

@@ -17,8 +17,8 @@ import numpy as np
 from ..dynamics import flight
 from ..dynamics.footholds import find_foothold
 from ..layouts import BODY, CONTROL
-from ..model import Apex, Control, Params
-from ..steps import Status
+from ..quantities import Apex, Control, Params
+from ..results import Status
 from ..symbolic import evaluate_batch
 from ..terrain import Terrain
 from .bounds import Bounds

@@ -47,8 +47,8 @@ from ..jit import RowKernel
 from ..layouts import APEX, CONTROL
 from ..maps.batch import TRUST, MapBatch, apex_map_batch
 from ..maps.catalog import get_map
-from ..model import Apex, Control, Params, check_stiffness
-from ..steps import Status
+from ..quantities import Apex, Control, Params, check_stiffness
+from ..results import Status
 from ..terrain import Terrain
 from .bounds import Bounds
 from .builder import problem_spec

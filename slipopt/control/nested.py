@@ -28,7 +28,7 @@ import numpy as np
 from ..layouts import APEX, BODY, CONTROL
 from ..maps.catalog import get_map
 from ..maps.functions import functions_of
-from ..model import Apex, Control, Params
+from ..quantities import Apex, Control, Params
 from .bounds import Bounds, nominal_stiffness
 from .deadbeat import TOL, DeadbeatResult
 from .modes import DB_PARAM, get_mode

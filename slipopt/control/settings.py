@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..layouts import CONTROL
-from ..model import Params, check_positive, excerpt
+from ..quantities import Params, check_positive, excerpt
 from .bounds import Bounds, nominal_stiffness
 from .modes import get_mode
 from .problem import EXACT_STEPS

@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exact.reference import step
-from ..model import Apex, Control, Params, check_fields, excerpt, read_toml
+from ..quantities import Apex, Control, Params, check_fields, excerpt, read_toml
 from ..resources import resolve
-from ..steps import Trajectory
+from ..results import Trajectory
 from ..terrain import Terrain
 from .deadbeat import Deadbeat, DeadbeatResult
 

@@ -12,7 +12,7 @@ import math
 from enum import IntEnum
 
 from ..layouts import POLAR
-from ..steps import EventState, Status
+from ..results import EventState, Status
 from ..symbolic import evaluate
 from .coordinates import polar_to_cartesian
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..model import Apex, Control, Params
-from ..steps import Status
+from ..quantities import Apex, Control, Params
+from ..results import Status
 from ..symbolic import evaluate
 from ..terrain import Entry, QuadraticPath, Terrain
 from . import flight

@@ -28,8 +28,8 @@ from ..dynamics.coordinates import polar_to_cartesian
 from ..dynamics.events import STATUS_OF_EVENT, Event
 from ..jit import compiled, run_rows, write_function
 from ..layouts import APEX, BODY, CONTROL, EVENT, PARAMS, POLAR, STANCE_PARAM, STANCE_STATE
-from ..model import Apex, Params, check_batch, check_rows, column
-from ..steps import STATUS_CODE, STATUSES, EventState, Status, StepResult
+from ..quantities import Apex, Params, check_batch, check_rows, column
+from ..results import STATUS_CODE, STATUSES, EventState, Status, StepResult
 from ..symbolic import evaluate_batch, mapped
 from .kernels import MAX_STEPS, STEP_SIZE, stance_chunk, stance_event, stance_setup
 

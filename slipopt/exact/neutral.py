@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..layouts import APEX, CONTROL, EVENT
-from ..model import Apex, Control, Params
+from ..quantities import Apex, Control, Params
 from .batch import step_batch
 
 __all__ = ["neutral_angle", "neutral_angle_batch", "DEFINITIONS"]

@@ -25,8 +25,8 @@ from ..dynamics.events import MAX_PERIODS, STATUS_OF_EVENT, Event, event_state, 
 from ..dynamics.footholds import face_word, find_foothold, low_apex_message
 from ..dynamics.stance import stance_rhs
 from ..layouts import BODY, POLAR
-from ..model import Apex, Control, Params, clearance_of
-from ..steps import NO_ASCENT, EventState, Status, StepResult, Trajectory
+from ..quantities import Apex, Control, Params, clearance_of
+from ..results import NO_ASCENT, EventState, Status, StepResult, Trajectory
 from ..symbolic import evaluate, evaluate_batch
 from ..terrain import Terrain
 

@@ -30,8 +30,8 @@ from collections.abc import Iterable
 from typing import IO
 
 from . import transport
-from .deadbeat import DEADBEAT
-from .step import STEP, handle
+from .deadbeat_service import DEADBEAT
+from .step_service import STEP, handle
 from .transport import MAX_DEPTH, MAX_LINE_BYTES, Service, decode_line, error_line
 
 __all__ = ["handle", "run_lines", "serve", "decode_line", "Service", "STEP", "DEADBEAT",

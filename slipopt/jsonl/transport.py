@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import IO, NoReturn
 
-from ..model import MAX_NESTING, excerpt, nesting
+from ..quantities import MAX_NESTING, excerpt, nesting
 from ..terminal import on_terminal
 
 __all__ = ["decode_line", "error_line", "Service", "safely", "internal_error", "run_lines",

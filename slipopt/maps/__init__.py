@@ -11,7 +11,7 @@ from .base import StanceMap
 from .batch import MapBatch, apex_map_batch
 from .catalog import ITERATIVE, MAPS, get_map
 from .functions import MapFunctions, functions, functions_of
-from .step import map_step
+from .map_step import map_step
 
 __all__ = ["StanceMap", "MAPS", "ITERATIVE", "get_map", "functions", "functions_of",
            "MapFunctions", "apex_map_batch", "MapBatch", "map_step"]

@@ -59,16 +59,14 @@ class StanceMap:
         k_d = self.k_decompression(u)
         return energy(q_td, u["k_c"], m, l0, g) + (k_d - u["k_c"]) * (l0 - q_b[POLAR.r]) ** 2 / 2
 
-    def error_chain(self) -> list[StanceMap]:
+    def error_chain(self) -> list[StanceMap] | None:
         """Ever more accurate maps whose successive disagreements bound this map's error
         (``functions.error_function_of``): ``|M - C1| + |C1 - C2| + ...`` by the triangle inequality,
         the last map's own error taken as at most its disagreement with the one before (each
         link is several times more accurate than the last; docs/maps.md, "Error estimates").
-        By default ``split_vs`` and its own chain."""
-        from .catalog import get_map  # the catalogue imports every map, this module among them
-
-        checker = get_map("split_vs")
-        return [checker, *checker.error_chain()]
+        ``None`` (the default): the catalogue's judge, ``split_vs`` and its own chain
+        (``functions.error_chain``; resolved there, since the catalogue imports every map)."""
+        return None
 
     def key(self) -> tuple:
         """Identifies the symbolic definition (for caching compiled code)."""

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from ..jit import RowKernel
 from ..layouts import APEX, CONTROL
-from ..model import Params, check_batch, check_rows, column
+from ..quantities import Params, check_batch, check_rows, column
 from ..symbolic import mapped
 from .base import StanceMap
 from .catalog import get_map

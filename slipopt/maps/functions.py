@@ -39,7 +39,7 @@ from .base import StanceMap
 from .catalog import get_map
 from .common import Guard
 
-__all__ = ["MapFunctions", "functions", "functions_of", "error_function_of"]
+__all__ = ["MapFunctions", "functions", "functions_of", "error_function_of", "error_chain", "DEFAULT_JUDGE"]
 
 
 @dataclass(frozen=True)
@@ -99,11 +99,24 @@ def _apex_expressions(method: StanceMap, detail: bool, ins=None):
     return ins, outs
 
 
+#: the map that judges every map without a chain of its own (``StanceMap.error_chain``)
+DEFAULT_JUDGE = "split_vs"
+
+
+def error_chain(method: StanceMap) -> list[StanceMap]:
+    """``method``'s error chain (``StanceMap.error_chain``), the default one filled in."""
+    chain = method.error_chain()
+    if chain is None:
+        judge = get_map(DEFAULT_JUDGE)
+        return [judge, *error_chain(judge)]
+    return chain
+
+
 def _error_expressions(method: StanceMap):
     """``apex_error``'s inputs and outputs: ``method``'s apex map, and ``sum_i |A_i - A_{i+1}|``
     over the apexes of ``method`` and its error chain, in position (x, y) and in speed."""
     ins = _apex_inputs()
-    outs = [_apex_expressions(mp, False, ins)[1] for mp in [method, *method.error_chain()]]
+    outs = [_apex_expressions(mp, False, ins)[1] for mp in [method, *error_chain(method)]]
     own, *_ = outs
     pos, speed, valid = ca.SX(0), ca.SX(0), own["valid"]
     for a, b in pairwise(outs):

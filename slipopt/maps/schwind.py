@@ -51,7 +51,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ..layouts import POLAR
-from ..model import excerpt
+from ..quantities import excerpt
 from .base import StanceMap
 from .common import (
     PHASE_BOTTOM,

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..control import Deadbeat
 from ..layouts import CONTROL
-from ..model import Apex, Params
+from ..quantities import Apex, Params
 from ..terrain import Segment, Terrain
 from .ball_policies import BallFamilies, BallPolicies
 from .protocols import Controls

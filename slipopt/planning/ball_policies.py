@@ -20,7 +20,7 @@ import numpy as np
 
 from ..dynamics import flight
 from ..layouts import APEX, BALL_CONTROL
-from ..model import Params, check_fields, check_finite, check_positive
+from ..quantities import Params, check_fields, check_finite, check_positive
 from ..symbolic import evaluate_batch
 from ..terrain import Terrain
 from . import ball

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..dynamics import flight
 from ..layouts import APEX, BALL_CONTROL
-from ..model import Params
+from ..quantities import Params
 from ..symbolic import evaluate
 from ..terrain import QuadraticPath, Terrain
 from . import ball

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..layouts import APEX
-from ..model import Apex
+from ..quantities import Apex
 from .graph import Order
 from .protocols import PolicySet, World
 

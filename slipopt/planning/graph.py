@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layouts import APEX
-from ..model import Apex
+from ..quantities import Apex
 from .protocols import PolicySet, as_apex
 
 __all__ = ["PreparesGraph", "Order", "plan"]

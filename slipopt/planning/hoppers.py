@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..model import Params
+from ..quantities import Params
 from ..terminal import on_terminal
 from ..terrain import Terrain
 from .protocols import PolicySet, World

@@ -14,7 +14,7 @@ import math
 import time
 from collections.abc import Callable
 
-from ..model import Apex, Params
+from ..quantities import Apex, Params
 from ..terrain import Terrain
 from .executor import Disturbance, Run, run_open_loop, run_reactive
 from .graph import Order, PreparesGraph, plan

@@ -20,7 +20,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from ..layouts import APEX, Layout
-from ..model import Apex, Params
+from ..quantities import Apex, Params
 from ..terrain import Terrain
 from .cells import Cell
 from .settings import PlannerSettings

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple, TypeVar
 
-from ..model import check_fields, check_finite, check_positive, read_toml
+from ..quantities import check_fields, check_finite, check_positive, read_toml
 
 _T = TypeVar("_T")
 

@@ -18,7 +18,7 @@ from ..control import Bounds
 from ..control.modes import get_mode
 from ..layouts import CONTROL
 from ..maps.catalog import get_map
-from ..model import Params, check_fields, check_finite, check_positive
+from ..quantities import Params, check_fields, check_finite, check_positive
 from .settings import PLANNER_TABLES, PlannerSettings, load_planning
 
 __all__ = ["Band", "Level", "SlipFamilies"]

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..exact.batch import step_batch
 from ..layouts import APEX, CONTROL, FRAME
-from ..model import Params
+from ..quantities import Params
 from .geometry import Ground
 from .slip_families import SlipFamilies
 from .slip_instances import terrain_top

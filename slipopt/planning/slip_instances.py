@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layouts import APEX, FRAME
-from ..model import Params
+from ..quantities import Params
 from ..terrain import Terrain
 from .cells import cells_of
 from .geometry import Ground

@@ -22,7 +22,7 @@ import numpy as np
 from ..control import deadbeat_batch
 from ..exact.batch import step_batch
 from ..layouts import APEX, CONTROL, FRAME
-from ..model import Params
+from ..quantities import Params
 from ..terrain import Terrain
 from .cells import cells_of
 from .geometry import Ground

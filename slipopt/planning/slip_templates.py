@@ -54,7 +54,7 @@ from ..control import deadbeat_batch
 from ..dynamics import flight
 from ..exact.batch import step_batch
 from ..layouts import APEX, CONTROL, EVENT, FRAME
-from ..model import Params
+from ..quantities import Params
 from ..symbolic import evaluate_batch
 from . import ball
 from .slip_families import SlipFamilies

@@ -12,8 +12,8 @@ import math
 import numpy as np
 
 from ..exact.reference import step
-from ..model import Apex, Control, Params
-from ..steps import Status
+from ..quantities import Apex, Control, Params
+from ..results import Status
 from ..terrain import Terrain
 from .geometry import Ground
 from .protocols import Flight, as_start

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .layouts import EVENT
-from .model import Apex
+from .quantities import Apex
 
 __all__ = ["Status", "STATUSES", "STATUS_CODE", "NO_ASCENT", "EventState", "Trajectory",
            "StepResult"]

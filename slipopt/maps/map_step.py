@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from ..dynamics.events import event_state
 from ..dynamics.footholds import find_foothold, low_apex_message
-from ..model import Apex, Control, Params, clearance_of
-from ..steps import Status, StepResult
+from ..quantities import Apex, Control, Params, clearance_of
+from ..results import Status, StepResult
 from ..symbolic import evaluate
 from ..terrain import Terrain
 from .catalog import get_map

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from .. import models
-from ..model import Apex, Control, Params, clearance_of, excerpt
+from ..quantities import Apex, Control, Params, clearance_of, excerpt
 from ..terrain import Terrain
 from .transport import Service, error_line, safely
 
@@ -94,7 +94,7 @@ def _answer_batch(reqs, idx, params, out):
     from ..dynamics.footholds import low_apex_message
     from ..exact.batch import step_batch
     from ..layouts import APEX, CONTROL
-    from ..steps import NO_ASCENT, Status
+    from ..results import NO_ASCENT, Status
 
     rs = [reqs[i] for i in idx]
     apex = APEX.stack({f: [getattr(r.apex, f) for r in rs] for f in APEX.fields})

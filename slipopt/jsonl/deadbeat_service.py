@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from .. import models
-from ..model import Apex, Params, excerpt
+from ..quantities import Apex, Params, excerpt
 from ..terrain import Terrain
 from .transport import Service, error_line, safely
 
@@ -41,7 +41,7 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     from ..control.bounds import Bounds
     from ..control.deadbeat import SOLVER_NAMES
     from ..control.modes import get_mode
-    from ..model import check_finite, check_stiffness
+    from ..quantities import check_finite, check_stiffness
 
     if not isinstance(request, dict):
         raise ValueError(f"a request must be a JSON object, got {type(request).__name__}")
