@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 from slipopt.control import Deadbeat
-from slipopt.control.nested import nested_deadbeat
-from slipopt.control.tracking import Scenario
+from slipopt.studies.nested import nested_deadbeat
+from slipopt.studies.tracking import Scenario
 
 FLAT = ("symmetric", "speed_up", "slow_down", "height")
 

@@ -2,9 +2,9 @@
 
 Every scenario of ``problems/deadbeat/`` is run with every mode (LLC, LSC, TPSC, free) on the
 thesis's approximate map (``gravity_vs``), slipopt's best map (``momentum_vs``) and the exact
-controller, the controls applied on the exact simulator (``slipopt.control.tracking``). It
+controller, the controls applied on the exact simulator (``slipopt.studies.tracking``). It
 writes a figure per scenario, ``errors.png``, ``tracking.md`` and ``tracking.json``
-(``slipopt.control.figures``). About a minute on a 2-core machine::
+(``slipopt.studies.figures``). About a minute on a 2-core machine::
 
     python examples/deadbeat_tracking.py [--out docs/deadbeat] [--scenarios stairs ...]
 """
@@ -17,10 +17,10 @@ import time
 from tqdm import tqdm
 
 from slipopt.control.deadbeat import Deadbeat
-from slipopt.control.figures import write_tracking
 from slipopt.control.modes import MODES
-from slipopt.control.tracking import TRACKING_MODELS, Scenario, track
 from slipopt.resources import names
+from slipopt.studies.figures import write_tracking
+from slipopt.studies.tracking import TRACKING_MODELS, Scenario, track
 
 #: the order of the thesis's figures; any other shipped scenario follows
 ORDER = ("symmetric", "speed_up", "slow_down", "height", "stairs")

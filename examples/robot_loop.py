@@ -26,7 +26,7 @@ from pathlib import Path
 
 from slipopt.codegen import generate
 from slipopt.control.modes import MODES
-from slipopt.control.tracking import Scenario
+from slipopt.studies.tracking import Scenario
 
 HERE = Path(__file__).resolve().parent
 

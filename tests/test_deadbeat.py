@@ -15,11 +15,11 @@ from helpers import controller
 from slipopt import Apex, Control, Params, Terrain, step
 from slipopt.control import Deadbeat
 from slipopt.control.bounds import Bounds
-from slipopt.control.nested import _relations, nested_deadbeat
 from slipopt.dynamics import flight
 from slipopt.jsonl import DEADBEAT, run_lines
 from slipopt.layouts import CONTROL
 from slipopt.maps import apex_map_batch, map_step
+from slipopt.studies.nested import _relations, nested_deadbeat
 from slipopt.symbolic import evaluate
 
 A = Apex(0.0, 1.2, 3.0)

@@ -34,11 +34,12 @@ MAY_IMPORT = {
     "accuracy": {"models"},
     "control": {"models"},
     "codegen": {"control"},
+    "studies": {"control"},
     "planning": {"control", "codegen"},
     "jsonl": {"planning", "accuracy"},
     "cli": {"jsonl", "examples"},
     "__main__": {"cli"},
-    "examples": {"planning", "accuracy"},
+    "examples": {"planning", "accuracy", "studies"},
 }
 
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from slipopt import Apex, Control, Params, Terrain, step
-from slipopt.control.tracking import Scenario
 from slipopt.layouts import APEX
 from slipopt.planning.slip_world import SlipWorld
+from slipopt.studies.tracking import Scenario
 
 
 def test_strides_follow_a_recorded_scenario_on_the_stairs():

@@ -13,13 +13,13 @@ from helpers import controller
 from slipopt import Apex, step, step_batch
 from slipopt.accuracy.run import study_inputs
 from slipopt.accuracy.study import load_study
-from slipopt.control.tracking import Scenario, track
 from slipopt.layouts import APEX, CONTROL, EVENT
 from slipopt.maps import MAPS, apex_map_batch, map_step
 from slipopt.maps.functions import functions_of
 from slipopt.maps.momentum import MomentumVS
 from slipopt.maps.split import SplitVS
 from slipopt.quantities import Control, Params
+from slipopt.studies.tracking import Scenario, track
 from slipopt.symbolic import mapped
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,9 +10,9 @@ import pytest
 from helpers import controller
 from slipopt import Apex, step
 from slipopt.control import Deadbeat
-from slipopt.control.figures import write_tracking
-from slipopt.control.tracking import Scenario, track
 from slipopt.resources import names
+from slipopt.studies.figures import write_tracking
+from slipopt.studies.tracking import Scenario, track
 
 SCENARIOS = names("deadbeat")
 

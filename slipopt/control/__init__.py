@@ -1,7 +1,7 @@
 """Controllers: the deadbeat modes of chapter 5 (``modes``), the problems they pose on any model
-(``problem``), the solvers (``gauss_newton``, ``nlp``), the controller (``deadbeat``) and the
-thesis's nested searches for comparison (``nested``), and the apex-sequence tracking runs of
-section 5.3 (``tracking``, with their figures in ``figures``). A controller is built once and
+(``problem``), the solvers (``gauss_newton``, ``nlp``) and the controller (``deadbeat``; the
+studies that use it, tracking and the thesis's nested searches, are ``slipopt.studies``). A
+controller is built once and
 called per step, ``make_step(apex, target)``; ``deadbeat_batch`` solves many problems at once
 in compiled C (``batch``, the driver in ``c_solver``)."""
 

@@ -25,13 +25,13 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from ..control.bounds import Bounds, nominal_stiffness
+from ..control.deadbeat import TOL, DeadbeatResult
+from ..control.modes import DB_PARAM, get_mode
 from ..layouts import APEX, BODY, CONTROL
 from ..maps.catalog import get_map
 from ..maps.functions import functions_of
 from ..quantities import Apex, Control, Params
-from .bounds import Bounds, nominal_stiffness
-from .deadbeat import TOL, DeadbeatResult
-from .modes import DB_PARAM, get_mode
 
 __all__ = ["nested_deadbeat", "WEIGHTS", "INVALID"]
 

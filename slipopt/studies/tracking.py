@@ -18,12 +18,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control.deadbeat import Deadbeat, DeadbeatResult
 from ..exact.reference import step
 from ..quantities import Apex, Control, Params, check_fields, excerpt, read_toml
 from ..resources import resolve
 from ..results import Trajectory
 from ..terrain import Terrain
-from .deadbeat import Deadbeat, DeadbeatResult
 
 __all__ = ["Scenario", "TrackedStep", "TrackingRun", "track", "TRACKING_MODELS"]
 
