@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from slipopt import Apex, Control, Deadbeat, Params, Terrain, step
-from slipopt.control.deadbeat import TOL
+from slipopt.control.judge import TOL
 from slipopt.control.modes import MODES
 from slipopt.maps.map_step import map_step
 

@@ -39,9 +39,9 @@ import numpy as np
 from bench_exact import median_time  # this folder's timing helper (a warm-up, then the median)
 
 from slipopt.layouts import APEX
-from slipopt.planning.executor import Disturbance
-from slipopt.planning.graph import PreparesGraph, plan
-from slipopt.planning.montecarlo import run_many, sample_box, sample_starts, wilson
+from slipopt.planning.core.executor import Disturbance
+from slipopt.planning.core.graph import PreparesGraph, plan
+from slipopt.planning.core.montecarlo import run_many, sample_box, sample_starts, wilson
 from slipopt.planning.planner import Planner
 
 #: each hopper's global goal apex
@@ -184,7 +184,7 @@ def _ball_coverage(slip, n, seed):
     """How much of the ball planner's global domain (for its own goal) the SLIP's ordered
     domains cover: states drawn uniformly from the ball's, the fraction in some ordered SLIP
     domain."""
-    from slipopt.planning.montecarlo import _ordered_domain
+    from slipopt.planning.core.montecarlo import _ordered_domain
 
     ball = Planner("rough")
     X = sample_starts(ball.order(GOAL["ball"]), ball.policies, n, seed, ball.world())

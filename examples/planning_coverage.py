@@ -18,8 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from slipopt.layouts import APEX
-from slipopt.planning.figures import coverage_figure
-from slipopt.planning.montecarlo import sample_starts
+from slipopt.planning.core.figures import coverage_figure
+from slipopt.planning.core.montecarlo import sample_starts
 from slipopt.planning.planner import Planner
 
 GOAL = (10.6, 1.7, 0.0)

@@ -18,7 +18,7 @@ with ``--animate`` ``slip_ideal_run.gif`` (the leg through every stance).
 import argparse
 from pathlib import Path
 
-from slipopt.planning.figures import animate_run, run_figure
+from slipopt.planning.core.figures import animate_run, run_figure
 from slipopt.planning.planner import Planner
 from slipopt.terrain import Terrain
 

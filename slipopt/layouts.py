@@ -21,7 +21,7 @@ layout         fields                                                          t
 ``STANCE_PARAM``  its parameters: ``k, h, r_lo, phase, m, l0, g, f_wind``
 ``BALL_CONTROL``  the ball hopper's stance control ``dx, theta, k`` [m, rad, -]     eq. 6.3
 ``FRAME``      ``zeta, z, vx``: an apex in a ground cell's frame (the SLIP planner's
-               domains and goal sets, ``planning.slip_templates``) [m, m, m/s]
+               domains and goal sets, ``planning.slip.templates``) [m, m, m/s]
 =============  ==============================================================  ============
 """
 

@@ -11,7 +11,7 @@ from slipopt import sources
 MAP_KERNELS = "slipopt.maps.batch"  # the maps' batch kernels
 STEP_KERNEL = "slipopt.exact.batch"  # the exact batch simulator
 DEADBEAT = "slipopt.control.deadbeat"  # the deadbeat drivers
-TEMPLATES = "slipopt.planning.slip_templates"  # the SLIP's policy templates
+TEMPLATES = "slipopt.planning.slip.templates"  # the SLIP's policy templates
 KERNELS = (MAP_KERNELS, STEP_KERNEL, DEADBEAT, TEMPLATES)
 
 
@@ -38,10 +38,10 @@ def test_a_copy_of_the_tree_has_the_same_keys(tree):
 
 @pytest.mark.parametrize("edited, changed", [
     # the planner's core: no kernel, no template
-    ("planning/graph.py", set()),
-    ("planning/executor.py", set()),
+    ("planning/core/graph.py", set()),
+    ("planning/core/executor.py", set()),
     # an interface on top
-    ("cli.py", set()),
+    ("cli/commands.py", set()),
     # a map: its kernels, the deadbeat problems on it and the templates solved with them
     ("maps/momentum.py", {MAP_KERNELS, DEADBEAT, TEMPLATES}),
     # the exact simulator's C loop: its kernel, the deadbeat (whose exact answers it checks)
@@ -50,7 +50,7 @@ def test_a_copy_of_the_tree_has_the_same_keys(tree):
     # the deadbeat driver's C
     ("control/slipopt_deadbeat.c", {DEADBEAT, TEMPLATES}),
     # the templates' own stage
-    ("planning/slip_templates.py", {TEMPLATES}),
+    ("planning/slip/templates.py", {TEMPLATES}),
     # the flight formulas: everything
     ("dynamics/flight.py", set(KERNELS)),
 ])

@@ -19,6 +19,7 @@ from slipopt.codegen.standalone import _jacobian, map_entries
 from slipopt.control import Deadbeat, deadbeat_batch
 from slipopt.control.candidates import Candidate
 from slipopt.control.problem import effort
+from slipopt.control.solvers import Task
 from slipopt.layouts import APEX, CONTROL
 from slipopt.maps.functions import functions
 
@@ -336,7 +337,7 @@ def test_standalone_free_mode_is_the_least_effort(tmp_path):
         by.append(r.solver)
         assert np.max(np.abs(u - r.control.as_list()) / np.maximum(1, np.abs(u))) <= 1e-8
         assert np.max(np.abs(np.array([float(v) for v in row[5:8]]) - t)) <= 1e-8
-        gn = ctrl._gauss_newton(ctrl._p(Apex(*a), Apex(*t), 0.0, 0.0), [], Candidate(0, 0.0))
+        gn = ctrl.solvers["gauss_newton"].solve(Task(ctrl._p(Apex(*a), Apex(*t), 0.0, 0.0), Candidate(0, 0.0)), [])
         assert gn.status == "ok"
         assert _effort(u) <= _effort(gn.ev["u"][0]) + 1e-12
     assert by.count("sqpmethod") >= 2  # the least effort, not only a control that reaches

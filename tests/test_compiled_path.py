@@ -2,7 +2,7 @@
 driver's whole cold solve (``GaussNewtonSolver.cold``), the candidates are ranked in C
 (``slipopt_db_rank``), and small CasADi evaluations go through the buffer interface
 (``symbolic.evaluate``). Each is checked against the path it replaces, run on the same
-requests: the Python grid and starts, ``Deadbeat._rank``'s Python rule, a CasADi call by name."""
+requests: the Python grid and starts, ``Starts.rank``'s Python rule, a CasADi call by name."""
 
 import casadi as ca
 import numpy as np
@@ -70,7 +70,7 @@ def test_the_c_drivers_cold_solve_gives_the_python_paths_answers(mode, monkeypat
 
 
 def test_the_candidates_ranked_in_c_follow_the_python_rule(monkeypatch):
-    """``slipopt_db_rank`` orders the foothold candidates as ``Deadbeat._rank`` does in Python
+    """``slipopt_db_rank`` orders the foothold candidates as ``Starts.rank`` does in Python
     (the best grid point with the toe inside each segment, its residual)."""
     ctrl = Deadbeat("LSC", "momentum_vs")
     terrain = Terrain.load("stairs")

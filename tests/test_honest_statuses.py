@@ -58,7 +58,7 @@ def test_a_later_spring_crossing_meets_the_old_residual_but_not_the_physical_sta
     # the physical-stance rows say why: the compression outlasts half an oscillation and the
     # radial speed changes sign in it
     assert z[2] * np.sqrt(z[1] / Params().m) > SUBPHASE_LIMIT
-    sol = lsc_exact._judge(z, p, FLAT, 0, "gauss_newton")
+    sol = lsc_exact.judge.judge_at(z, p, FLAT, 0, "gauss_newton")
     assert sol.status == "failed" and sol.violates and "radial speed" in sol.message
 
 
@@ -115,9 +115,9 @@ def test_infeasible_needs_a_certificate():
     ctrl = controller("LSC", "momentum_vs")
     far = Apex(9.0, 1.3, 2.5)
     p = ctrl._p(A, far, 0.0, 0.0)
-    z0 = ctrl._best_start(p, [], 1, FLAT)[0]
+    z0 = ctrl.starts.best(p, [], 1, FLAT)[0]
     z, _, _ = ctrl.gauss_newton.solve(z0, p, ctrl.bounds.lo, ctrl.bounds.hi, max_iter=2)
-    short = ctrl._judge(z[0], p, FLAT, 2, "gauss_newton")
+    short = ctrl.judge.judge_at(z[0], p, FLAT, 2, "gauss_newton")
     assert short.status == "failed" and "stopped short" in short.message
     res = ctrl.make_step(A, far)
     assert res.status == "infeasible" and "bounds" in res.message
@@ -285,7 +285,7 @@ def test_the_c_driver_flies_an_exact_ok_and_refuses_one_its_discretisation_gets_
     discretised problem to its tolerance, and the control it found lands 0.7 um off the target
     on the exact simulator, beyond EXACT_VERIFY: not an ok, in C (``db_verified``) and in the
     Python controller."""
-    from slipopt.control.gauss_newton import TOL
+    from slipopt.control.judge import TOL
     from slipopt.control.settings import EXACT_VERIFY
 
     soft = {"k_c": [20.0, 3000.0], "k_d": [20.0, 3000.0]}
@@ -311,14 +311,14 @@ def test_a_least_squares_point_that_misses_the_stance_events_is_not_infeasible()
     whose bottom and lift-off rows are off by 3e-9 (no stance of the SLIP) short of a target
     that a known control inside U reaches. Judged as a least-squares minimum it would be an
     infeasible claim, and false: failed, in C and in Python."""
-    from slipopt.control.gauss_newton import STATIONARY, TOL
+    from slipopt.control.judge import STATIONARY, TOL
 
     ctrl = Deadbeat("LSC", "exact", exact_steps=2, solver="gauss_newton")
     apex = Apex(0.0, 1.2, 2.0)
     target = step(apex, Control(0.2, 1.0, 0.97, 150.0, 150.0)).apex
     status, ev, _ = _cold_in_c(ctrl, apex, target)
     p = ctrl._p(apex, target, 0.0, 0.0)
-    full = ctrl.gauss_newton.evaluate(ctrl._gn_solver.cold(Task(p, FLAT)).z, p, ctrl.bounds.lo, ctrl.bounds.hi)
+    full = ctrl.gauss_newton.evaluate(ctrl.gn_solver.cold(Task(p, FLAT)).z, p, ctrl.bounds.lo, ctrl.bounds.hi)
     rnorm, target_rnorm = float(full["rnorm"][0, 0]), float(full["target_rnorm"][0, 0])
     # the case: a stationary point, no bound held, the events missed by more than TOL
     assert float(full["stationarity"][0, 0]) <= STATIONARY and float(full["n_held"][0, 0]) == 0

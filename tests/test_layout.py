@@ -268,3 +268,37 @@ def test_the_imports_have_no_cycle(tmp_path):
     base = copy / "maps" / "base.py"
     base.write_text(base.read_text() + "\n\ndef _judge():\n    from .catalog import get_map\n")
     assert [c for c in _cycles(copy) if {"slipopt.maps.base", "slipopt.maps.catalog"} <= set(c)]
+
+
+#: the size of a room (docs/architecture.md): a file holds one concept, the controller only
+#: what a step needs (its parts are control/starts, judge, solvers and strategy)
+MAX_FILE_LINES = 600
+MAX_DEADBEAT_LINES = 300
+
+
+def test_no_file_outgrows_its_room():
+    big = {str(p.relative_to(ROOT)): n for p in SOURCES if (n := len(p.read_text().splitlines())) > MAX_FILE_LINES}
+    assert not big, f"over {MAX_FILE_LINES} lines: {big}"
+    tree = ast.parse((PKG / "control" / "deadbeat.py").read_text())
+    (cls,) = [n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "Deadbeat"]
+    assert cls.end_lineno - cls.lineno + 1 <= MAX_DEADBEAT_LINES
+
+
+#: planning/'s rooms (docs/planning.md): the core takes any hopper and imports none; a hopper
+#: imports the core, never another hopper; a baseline may combine hoppers; the planner and the
+#: hoppers' list on top
+PLANNING_MAY_IMPORT = {"core": set(), "ball": {"core"}, "slip": {"core"}, "baselines": {"core", "ball", "slip"},
+                       "planner": {"core", "hoppers"}, "hoppers": {"core", "ball", "slip", "baselines"}}
+
+
+def test_planning_keeps_its_rooms_apart():
+    rooms = {p.relative_to(PKG / "planning").parts[0].removesuffix(".py") for p in (PKG / "planning").rglob("*.py")}
+    assert rooms - {"__init__"} == set(PLANNING_MAY_IMPORT)
+    for path in (PKG / "planning").rglob("*.py"):
+        me = path.relative_to(PKG / "planning").parts[0].removesuffix(".py")
+        if me == "__init__":
+            continue
+        for mod in _imports(path):
+            parts = mod.split(".")
+            if parts[:2] == ["slipopt", "planning"] and len(parts) > 2 and parts[2] != me:
+                assert parts[2] in PLANNING_MAY_IMPORT[me], f"{path.relative_to(ROOT)} ({me}) imports {mod}"

@@ -14,13 +14,13 @@ from hypothesis import strategies as st
 
 from slipopt.cli import parse_state
 from slipopt.layouts import APEX, BALL_CONTROL
-from slipopt.planning import ball
-from slipopt.planning.ball_policies import BallFamilies, BallPolicies
-from slipopt.planning.ball_world import BallWorld
-from slipopt.planning.cells import cells_of
-from slipopt.planning.executor import run_reactive
-from slipopt.planning.geometry import Ground, raised
-from slipopt.planning.montecarlo import sample_starts, wilson
+from slipopt.planning.ball import formulas as ball
+from slipopt.planning.ball.policies import BallFamilies, BallPolicies
+from slipopt.planning.ball.world import BallWorld
+from slipopt.planning.core.cells import cells_of
+from slipopt.planning.core.executor import run_reactive
+from slipopt.planning.core.geometry import Ground, raised
+from slipopt.planning.core.montecarlo import sample_starts, wilson
 from slipopt.planning.planner import Planner
 from slipopt.quantities import Params
 from slipopt.symbolic import evaluate, evaluate_batch

@@ -12,15 +12,15 @@ import pytest
 
 from slipopt.dynamics import flight
 from slipopt.layouts import APEX, Layout
-from slipopt.planning.ball_policies import BallPolicies
-from slipopt.planning.ball_world import BallWorld
-from slipopt.planning.cells import cells_of
-from slipopt.planning.executor import run_reactive
-from slipopt.planning.geometry import Ground, raised
-from slipopt.planning.graph import PreparesGraph, plan, shortest_strides
-from slipopt.planning.montecarlo import detours, run_many, sample_box, sample_starts
+from slipopt.planning.ball.policies import BallPolicies
+from slipopt.planning.ball.world import BallWorld
+from slipopt.planning.core.cells import cells_of
+from slipopt.planning.core.executor import run_reactive
+from slipopt.planning.core.geometry import Ground, raised
+from slipopt.planning.core.graph import PreparesGraph, plan, shortest_strides
+from slipopt.planning.core.montecarlo import detours, run_many, sample_box, sample_starts
+from slipopt.planning.core.protocols import Candidates, Controls, Flight, Membership, StateBox
 from slipopt.planning.planner import Planner
-from slipopt.planning.protocols import Candidates, Controls, Flight, Membership, StateBox
 from slipopt.quantities import Apex
 from slipopt.symbolic import evaluate_batch
 from slipopt.terrain import QuadraticPath, Segment, Terrain
@@ -185,7 +185,7 @@ def test_a_toy_hopper_runs_through_the_same_graph_order_and_executor(rough, toy)
     assert run.controls.shape == (run.steps, 5) and run.control_fields == TOY_CONTROL.fields
     assert run.to_json()["controls"][0].keys() == set(TOY_CONTROL.fields)
     # the open loop plans in the toy's own model world and replays the same five controls
-    from slipopt.planning.executor import run_open_loop
+    from slipopt.planning.core.executor import run_open_loop
 
     o = run_open_loop(order, pol, world, START)
     assert o.status == "reached" and np.array_equal(o.controls, run.controls)

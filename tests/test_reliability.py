@@ -514,7 +514,7 @@ def test_a_garbled_deadbeat_metadata_file_is_built_again(tmp_path):
 
 def test_a_damaged_template_or_chunk_is_read_as_missing_with_a_warning(tmp_path):
     from slipopt.cache_files import read_checked, write_checked
-    from slipopt.planning.slip_templates import load_template
+    from slipopt.planning.slip.templates import load_template
 
     f = tmp_path / "t.npz"
     buf = io.BytesIO()

@@ -16,12 +16,12 @@ import pytest
 from slipopt import Apex, Control, Params
 from slipopt.exact.reference import step
 from slipopt.layouts import APEX, CONTROL, FRAME
-from slipopt.planning.graph import PreparesGraph, plan
-from slipopt.planning.montecarlo import sample_box
-from slipopt.planning.slip_families import SlipFamilies
-from slipopt.planning.slip_policies import SlipPolicies
-from slipopt.planning.slip_templates import goal_of, solve_template, state_of
-from slipopt.planning.slip_world import SlipWorld
+from slipopt.planning.core.graph import PreparesGraph, plan
+from slipopt.planning.core.montecarlo import sample_box
+from slipopt.planning.slip.families import SlipFamilies
+from slipopt.planning.slip.policies import SlipPolicies
+from slipopt.planning.slip.templates import goal_of, solve_template, state_of
+from slipopt.planning.slip.world import SlipWorld
 from slipopt.terrain import Terrain
 
 QUICK = "slip_hopper_quick"
@@ -145,7 +145,7 @@ def test_reactive_run_reaches_the_goal_on_rough_ground(policies, graph):
     starts = sample_box(order, policies, 3, seed=0, x=(0.0, 2.0), world=world).starts
     terrain = Terrain.load("rough")
     for s in starts:
-        from slipopt.planning.executor import run_reactive
+        from slipopt.planning.core.executor import run_reactive
 
         r = run_reactive(order, policies, world, s, hopper="slip")
         assert r.status == "reached", (s, r.status, r.reason)
@@ -205,7 +205,7 @@ def test_dask_build_equals_local(tmp_path, monkeypatch):
     pytest.importorskip("dask.distributed")
     from dask.distributed import LocalCluster
 
-    from slipopt.planning import slip_templates
+    from slipopt.planning.slip import templates as slip_templates
 
     fam = SlipFamilies.from_dict({
         "cell_length": 0.25, "modes": ["LSC"],
@@ -245,7 +245,7 @@ def test_ball_on_slip_flies_a_goal_the_slip_can_reach(policies):
     # the baseline's control: from the middle of a SLIP domain to a point of that policy's goal
     # set, the baseline's single-step deadbeat with the toe on a ball policy of the same cell
     # answers ok, and the exact stride reaches the goal (within the families' miss) on that cell
-    from slipopt.planning.ball_on_slip import BallOnSlip
+    from slipopt.planning.baselines.ball_on_slip import BallOnSlip
 
     base = BallOnSlip("rough", slip=QUICK)
     pol, fam = policies, policies.families
@@ -276,7 +276,7 @@ def test_a_pair_that_misses_by_more_than_the_families_allow_is_not_a_pair():
     import dataclasses
 
     from slipopt.exact.batch import step_batch
-    from slipopt.planning.slip_templates import samples, solve_pairs
+    from slipopt.planning.slip.templates import samples, solve_pairs
 
     shipped = SlipFamilies.load(QUICK)
     fam = dataclasses.replace(shipped, miss=tuple(m / 1000 for m in shipped.miss))

@@ -1,4 +1,4 @@
-"""The SLIP's world for the planner (``planning.slip_world``): each stride is the exact
+"""The SLIP's world for the planner (``planning.slip.world``): each stride is the exact
 simulator's step over the actual ground, in the wind, and its failures are crashes with the
 simulator's status; where the SLIP can be at an apex."""
 
@@ -7,7 +7,7 @@ import pytest
 
 from slipopt import Apex, Control, Params, Terrain, step
 from slipopt.layouts import APEX
-from slipopt.planning.slip_world import SlipWorld
+from slipopt.planning.slip.world import SlipWorld
 from slipopt.studies.tracking import Scenario
 
 

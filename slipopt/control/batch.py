@@ -4,7 +4,7 @@ domains and goal sets, and for studies of where a controller reaches).
 Each row is solved by the C driver of ``slipopt.control.c_solver``, the same code the Python
 controller's Gauss-Newton runs and ``slipopt codegen`` ships: the three best points of the
 controller's grid, projected Gauss-Newton from each in turn until one reaches the target, and
-the status from the solution (``Deadbeat._judge`` on flat ground). The rows are spread over the
+the status from the solution (``judge.Judge`` on flat ground). The rows are spread over the
 machine's cores; ``start`` warm-starts each row from a control (the previous step's, say), the
 cold solve following only where that does not reach the target. What the batch does not do,
 the single solve can: terrains (the ground is flat
@@ -31,12 +31,12 @@ from ..quantities import Apex, Params, check_positive
 from .bounds import Bounds
 from .c_solver import pack_setup
 from .deadbeat import Deadbeat
+from .judge import STATUSES
 from .modes import DB_PARAM, get_mode
 
 __all__ = ["deadbeat_batch", "DeadbeatBatch", "STATUSES"]
 
-#: the driver's status codes, by value
-STATUSES = ("ok", "closest", "infeasible", "failed")
+# the driver's status codes index judge.STATUSES (db_judge's codes, by value)
 
 
 @dataclass(frozen=True)

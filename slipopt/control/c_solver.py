@@ -30,9 +30,9 @@ __all__ = ["SolverConfig", "GuideParts", "GUESS_ITER", "GUESS_GRID", "EXACT_WARM
 _HERE = Path(__file__).resolve().parent
 #: the driver's C source and its public header
 DRIVER, HEADER = _HERE / "slipopt_deadbeat.c", _HERE / "slipopt_deadbeat.h"
-#: grid points each solve starts Gauss-Newton from (as ``Deadbeat._gauss_newton``)
+#: grid points each solve starts Gauss-Newton from (as ``GaussNewtonSolver.solve``)
 N_STARTS = 3
-#: the grid of starting points (``Deadbeat._grid``): touchdown angles inside the box, by values
+#: the grid of starting points (``Starts.grid``): touchdown angles inside the box, by values
 #: of the mode's second control (stiffnesses geometrically)
 GRID_ANGLES, GRID_SECOND = 9, 3
 #: a guide map's start for a dearer map (``DB_API(guess)``): Gauss-Newton from the best point

@@ -22,8 +22,9 @@ from ..results import Status
 from ..symbolic import evaluate_batch
 from ..terrain import Terrain
 from .bounds import Bounds
+from .judge import Solution
 
-__all__ = ["Candidate", "foothold_candidates", "toe_inside", "start_order", "flight_blocked"]
+__all__ = ["Candidate", "foothold_candidates", "toe_inside", "start_order", "flight_blocked", "checked"]
 
 
 @dataclass
@@ -34,7 +35,7 @@ class Candidate:
     segment: int
     height: float
     toe: tuple = (-np.inf, np.inf)
-    #: the best starting points of the grid for this candidate (``Deadbeat._rank``)
+    #: the best starting points of the grid for this candidate (``Starts.rank``)
     starts: np.ndarray | None = None
 
 
@@ -112,3 +113,15 @@ def flight_blocked(apex: Apex, u_row: np.ndarray, liftoff_row: np.ndarray, terra
     path = flight.flight_path(lo["x"], lo["y"], lo["vx"], lo["vy"], params.m, params.g, params.f_wind)
     hit = terrain.first_entry(path, lo["vy"] / params.g)
     return f"the body would hit the terrain at x = {hit.x:.6g} in ascent" if hit else ""
+
+
+def checked(apex: Apex, sol: Solution, terrain: Terrain, c: Candidate, params: Params) -> Solution:
+    """``sol`` with its segment, demoted to ``infeasible`` when the flight is blocked
+    (``flight_blocked``)."""
+    if len(terrain.segments) > 1 and sol.status != "failed":
+        why = flight_blocked(apex, sol.ev["u"][0], sol.ev["liftoff"][0], terrain, c, params)
+        if why:
+            sol = Solution("infeasible" if sol.status == "ok" else sol.status, sol.z,
+                           sol.ev, sol.iterations, sol.solver, why, dict(sol.extra), True)
+    sol.extra["segment"] = c.segment
+    return sol

@@ -36,9 +36,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, replace
-from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -52,19 +50,18 @@ from ..results import Status
 from ..terrain import Terrain
 from .bounds import Bounds
 from .builder import problem_spec
-from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
-from .candidates import Candidate, flight_blocked, foothold_candidates, start_order, toe_inside
-from .gauss_newton import STATIONARY, TOL
+from .candidates import Candidate, checked, foothold_candidates
 from .guides import EXACT_GUIDE
-from .judge import Solution, judge
-from .modes import DB_PARAM, energy_change, get_mode
+from .judge import TOL, Judge, Solution
+from .modes import DB_PARAM, Mode, get_mode
 from .nlp import NLP
 from .problem import EXACT_STEPS, constraint_labels, forward_check
 from .settings import EXACT_VERIFY, SOLVER_NAMES, Settings
-from .solvers import GaussNewtonSolver, NlpSolver, Solver, Task, in_turn
+from .solvers import GaussNewtonSolver, NlpSolver, Solver, Task
+from .starts import Starts
+from .strategy import Strategy
 
-__all__ = ["Deadbeat", "DeadbeatResult", "TOL", "STATIONARY", "SOLVER_NAMES", "EXACT_GUIDE",
-           "EXACT_VERIFY", "Settings"]
+__all__ = ["Deadbeat", "DeadbeatResult", "SOLVER_NAMES", "EXACT_GUIDE", "EXACT_VERIFY", "Settings"]
 
 
 @dataclass(frozen=True)
@@ -120,21 +117,23 @@ class DeadbeatResult:
         return d
 
 
-def _with_durations(g: Solution) -> np.ndarray:
-    """A start of the exact problem from a guide map's answer ``g``: its free controls, then the
-    compression and decompression durations the map predicts [s]."""
-    t_b = float(g.ev["t_b"][0, 0])
-    z0: np.ndarray = np.r_[g.z, t_b, float(g.ev["stance_time"][0, 0]) - t_b]
-    return z0
-
-
-def _geomspace(lo: float, hi: float, n: int) -> np.ndarray:
-    """``numpy.geomspace(lo, hi, n)`` for ``0 < lo``, ``0 < hi`` and ``n >= 2`` by the C
-    driver's operations (``db_geomspace``, libm's ``pow``: numpy's vectorised power can differ
-    in the last bit), in a tenth of numpy's time: the grid is made on every solve."""
-    a = math.log10(lo)
-    step = (math.log10(hi) - a) / (n - 1)
-    return np.array([lo] + [10.0 ** (b * step + a) for b in range(1, n - 1)] + [hi])
+def _checked_request(mode: Mode, params: Params, apex: Apex, target: Apex, k: float | None,
+                     terrain: Terrain) -> float | None:
+    """LLC's stiffness ``k`` checked (None for the other modes), after the request's states:
+    ``ValueError`` naming what is wrong (the target's ground is checked with the footholds)."""
+    if not isinstance(apex, Apex) or not isinstance(target, Apex):
+        raise ValueError("apex and target must be Apex states")
+    if mode.takes_k:
+        if k is None:
+            raise ValueError("mode LLC needs the leg stiffness k [N/m]")
+        k = check_stiffness("k", k, params)
+    elif k is not None:
+        raise ValueError(f"k is LLC's fixed stiffness; mode {mode.name} chooses its own")
+    under = terrain.height_at(apex.x)
+    if apex.y <= under:  # bad input, as for a step (slipopt step answers it with an error)
+        raise ValueError(f"apex.y = {apex.y:g} is at or below the ground at x = {apex.x:g} "
+                         f"(height {under:g})")
+    return k
 
 
 class Deadbeat:
@@ -192,15 +191,21 @@ class Deadbeat:
         self.consistent = spec.consistent and s.params.f_wind == 0
         self._build, self._name = spec.build, spec.name
         self.gauss_newton = spec.compiled()
-        self._labels = constraint_labels(self.mode, s.exact_steps if s.model == "exact" else None)
+        labels = constraint_labels(self.mode, s.exact_steps if s.model == "exact" else None)
         self._nlp: NLP | None = None
-        self._box_memo: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self._forward: Any = None
-        self._gn_solver = GaussNewtonSolver(self.gauss_newton, self.bounds, self._judge_task, self._best_for,
-                                            self.consistent)
-        self.solvers: dict[str, Solver] = {"gauss_newton": self._gn_solver}
+        # the problem's parts, built once: where solves start, who judges their answers, the
+        # solvers, and the sequence in which they run (its guide's for the exact problem)
+        self.starts = Starts(self.gauss_newton, self.bounds, self.mode, self.params)
+        self.judge = Judge(self.gauss_newton, lambda: self.nlp, self.bounds, self.consistent,
+                           self.mode.least_effort, labels, exact=spec.exact)
+        self.gn_solver = GaussNewtonSolver(self.gauss_newton, self.bounds, self.judge, self.starts,
+                                           self.consistent)
+        self.solvers: dict[str, Solver] = {"gauss_newton": self.gn_solver}
         for kind in ("ipopt", "sqpmethod"):
-            self.solvers[kind] = NlpSolver(kind, lambda: self.nlp, self.bounds, self._judge_task, self._best_for)
+            self.solvers[kind] = NlpSolver(kind, lambda: self.nlp, self.bounds, self.judge, self.starts)
+        self.strategy: Strategy = Strategy(self.mode, self.solver, self.solvers, self.starts,
+                                 None if self._guide is None else self._guide.strategy)
 
     # --- set-up ------------------------------------------------------------------------------
 
@@ -323,18 +328,7 @@ class Deadbeat:
     def _make_step(self, apex: Apex, target: Apex, k: float | None, terrain: Terrain,
                    guess: np.ndarray | None) -> DeadbeatResult:
         t0 = time.perf_counter()
-        if not isinstance(apex, Apex) or not isinstance(target, Apex):
-            raise ValueError("apex and target must be Apex states")
-        if self.mode.takes_k:
-            if k is None:
-                raise ValueError("mode LLC needs the leg stiffness k [N/m]")
-            k = check_stiffness("k", k, self.params)
-        elif k is not None:
-            raise ValueError(f"k is LLC's fixed stiffness; mode {self.mode.name} chooses its own")
-        under = terrain.height_at(apex.x)
-        if apex.y <= under:  # bad input, as for a step (slipopt step answers it with an error)
-            raise ValueError(f"apex.y = {apex.y:g} is at or below the ground at x = {apex.x:g} "
-                             f"(height {under:g})")
+        k = _checked_request(self.mode, self.params, apex, target, k, terrain)
         cands = self._candidates(apex, terrain)
         ground = terrain.height_at(target.x)
         if not math.isfinite(ground):
@@ -354,10 +348,12 @@ class Deadbeat:
             # by its compiled driver, which the solve below finds kept; its evaluation holds
             # the box the next line asks for (an explicit NLP solver would not use the solve)
             p0 = ctrl._p(apex, target, k or 0.0, cands[0].height)
-            first = ctrl._gn_solver.cold(Task(p0, cands[0]))
+            first = ctrl.gn_solver.cold(Task(p0, cands[0]))
             if first is not None:
-                ctrl._box_memo = (p0.tobytes(), first.ev["lbz"][0], first.ev["ubz"][0])
-        empty = self._empty_box(apex, target, k or 0.0, cands[0])
+                ctrl.starts.remember_box(p0, first.ev["lbz"][0], first.ev["ubz"][0])
+        # the mode's free controls lead z (the exact problem's stance durations follow), and
+        # the exact controller's guide map has the same relation: its box is the cheaper one
+        empty = ctrl.starts.empty_box(ctrl._p(apex, target, k or 0.0, cands[0].height))
         if empty:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver, empty)
@@ -370,18 +366,19 @@ class Deadbeat:
         for second in (False, True):
             for c, sol in (((c, None) for c in cands) if not second else tried):
                 if sol is None:
-                    sol = self._solve_at(apex, target, k or 0.0, c, guess, fallback=False)
+                    p = self._p(apex, target, k or 0.0, c.height)
+                    sol = self.strategy.solve_at(p, c, guess, fallback=False)
                     tried.append((c, sol))
                     iters += sol.iterations
-                elif best is not None and self._needs_nlp(sol) and (best.status != "ok"
+                elif best is not None and self.strategy.needs_nlp(sol) and (best.status != "ok"
                                                                      or sol.status == "failed"):
                     # a constraint's NLP answer is at best infeasible: it cannot beat an ok
                     before = sol.iterations
-                    sol = self._finish(sol, c)
+                    sol = self.strategy.finish(sol, c)
                     iters += sol.iterations - before
                 else:
                     continue
-                sol = self._checked(apex, sol, terrain, c)
+                sol = checked(apex, sol, terrain, c, self.params)
                 final[c.segment] = sol
                 if best is None or sol.key < best.key:
                     best = sol
@@ -389,7 +386,7 @@ class Deadbeat:
                     break  # a reached target: the most promising foothold that reaches it
             assert best is not None  # the first pass solves every candidate (there is one)
             if best.status == "ok" or (best.status == "closest" and not any(
-                    s.status == "failed" and self._needs_nlp(s) for _, s in tried)):
+                    s.status == "failed" and self.strategy.needs_nlp(s) for _, s in tried)):
                 break
         assert best is not None
         ev = best.ev
@@ -421,24 +418,6 @@ class Deadbeat:
         return DeadbeatResult(best.status, control, predicted, best.residual, best.extra["segment"],
                               iters, time.perf_counter() - t0, best.solver, best.message)
 
-    def _empty_box(self, apex: Apex, target: Apex, k: float, c: Candidate) -> str:
-        """Why no control of ``U`` keeps the mode's energy relation ("" if some does): the
-        bounds its relation puts on the free controls (``Mode.box``) cross, e.g. LLC or LSC
-        asked for more energy than the leg lengths allowed can store."""
-        # the mode's free controls lead z (the exact problem's stance durations follow), and
-        # the exact controller's guide map has the same relation: its box is the cheaper one
-        ctrl = self._guide or self
-        p = ctrl._p(apex, target, k, c.height)
-        lb, ub = ctrl._box(p)
-        n = len(self.mode.free)
-        bad = [f for f, a, b in zip(self.mode.free, lb[:n], ub[:n], strict=True)
-               if not a <= b + 1e-12 * max(1, abs(b))]
-        if not bad:
-            return ""
-        de = float(energy_change(np.asarray(p, dtype=float).ravel()))
-        return (f"the bounds keep the target out of reach: the energy change dE = {de:.6g} J "
-                f"needs {', '.join(bad)} outside the bounds U of mode {self.mode.name}")
-
     # --- footholds -----------------------------------------------------------------------------
 
     def _candidates(self, apex: Apex, terrain: Terrain) -> list[Candidate]:
@@ -446,295 +425,7 @@ class Deadbeat:
         return foothold_candidates(apex, terrain, self.bounds, self.params, self.margin, self.max_candidates)
 
     def _rank(self, apex: Apex, target: Apex, k: float, cands: list[Candidate]) -> list[Candidate]:
-        """The candidates, most promising first: by the smallest residual over the grid of
-        starting points whose toe lands inside the candidate (the exact controller asks its
-        guide map), in one evaluation of all their grids; the nearest first among equals."""
+        """The candidates, most promising first (``Starts.rank``; the exact controller asks its
+        guide map)."""
         ctrl = self._guide or self
-        gn, lo, hi = ctrl.gauss_newton, self.bounds.lo, self.bounds.hi
-        P = np.vstack([ctrl._p(apex, target, k, c.height) for c in cands])
-        if gn.compiled:
-            # the same rule in C (slipopt_db_rank); each candidate's best starts are then taken
-            # from its full grid when a solve in Python needs them (_best_start)
-            promise = gn.rank(P, np.array([c.toe for c in cands]), lo, hi)
-            return [cands[i] for i in sorted(range(len(cands)), key=lambda i: (promise[i], i))]
-        box = gn.evaluate(np.zeros((len(cands), gn.nz)), P, lo, hi)  # every candidate's box at once
-        grids = [ctrl._grid_in(box["lbz"][i], box["ubz"][i]) for i in range(len(cands))]
-        sizes = [len(g) for g in grids]
-        cost = gn.cost(np.vstack(grids), np.repeat(P, sizes, axis=0), lo, hi)
-        score, i0 = [], 0
-        for c, g in zip(cands, grids, strict=True):
-            sl = slice(i0, i0 + len(g))
-            i0 += len(g)
-            order = start_order({k: v[sl] for k, v in cost.items()}, c)
-            c.starts = g[order[:3]]
-            first = order[0]
-            inside = toe_inside(cost["x_toe"][sl][first, 0], c) and cost["valid"][sl][first, 0] > 0.5
-            score.append(float(cost["target_rnorm"][sl][first, 0]) if inside else np.inf)
-        ranked = sorted(range(len(cands)), key=lambda i: (score[i], i))
-        return [cands[i] for i in ranked]
-
-    def _checked(self, apex: Apex, sol: Solution, terrain: Terrain, c: Candidate) -> Solution:
-        """``sol`` with its segment, demoted to ``infeasible`` when the flight is blocked."""
-        if len(terrain.segments) > 1 and sol.status != "failed":
-            why = self._flight_blocked(apex, sol, terrain, c)
-            if why:
-                sol = Solution("infeasible" if sol.status == "ok" else sol.status, sol.z,
-                                sol.ev, sol.iterations, sol.solver, why, dict(sol.extra), True)
-        sol.extra["segment"] = c.segment
-        return sol
-
-    def _flight_blocked(self, apex: Apex, sol: Solution, terrain: Terrain, c: Candidate) -> str:
-        """Why the step cannot fly as planned (``candidates.flight_blocked``)."""
-        return flight_blocked(apex, sol.ev["u"][0], sol.ev["liftoff"][0], terrain, c, self.params)
-
-    # --- solving -----------------------------------------------------------------------------
-
-    def _solve_at(self, apex: Apex, target: Apex, k: float, c: Candidate, guess: np.ndarray | None,
-                  fallback: bool = True) -> Solution:
-        """One candidate's solve; with ``fallback`` False the auto solver's IPOPT finish
-        (``_finish``) is left to the caller."""
-        p = self._p(apex, target, k, c.height)
-        if self._guide is not None:  # tries the guess first, then solves from the guide map
-            sol = self._solve_exact(apex, target, k, c, p, guess)
-        else:
-            # a map's solve starts cold (the compiled driver's whole solve costs no more than a
-            # polish from the previous answer), so that its answer does not depend on what was
-            # solved before; a guess is tried first, and an answer from it that is not ok is
-            # the cold one
-            starts = [] if guess is None else [guess]
-            sol = self._solve_map(p, starts, c)
-            if starts and sol.status != "ok":
-                cold = self._solve_map(p, [], c)
-                cold.iterations += sol.iterations
-                sol = cold
-            if sol.status in ("infeasible", "failed") and not self.mode.least_effort and self.solver in (
-                    "auto", "gauss_newton"):
-                # a minimum on a bound of the box can be a local one (the problem is not
-                # convex): a second opinion from a start moved off the bounds
-                gn = self.solvers["gauss_newton"]
-                for z1 in self._inward(sol.z, p):
-                    alt = gn.polish(Task(p, c), z1)
-                    alt.iterations += sol.iterations
-                    sol = alt if alt.key < sol.key else replace(sol, iterations=alt.iterations)
-            if self.mode.least_effort or self.solver not in ("auto", "gauss_newton"):
-                return sol  # the least effort, or an explicit NLP solver's answer: final
-        sol.extra["p"] = p
-        return self._finish(sol, c) if fallback and self._needs_nlp(sol) else sol
-
-    def _solve_map(self, p: np.ndarray, starts: list[np.ndarray], c: Candidate) -> Solution:
-        """One solve on a stance map by the controller's solver, from ``starts`` and the grid."""
-        if self.mode.least_effort:
-            return self._solve_free(p, starts, c)
-        kind = "gauss_newton" if self.solver == "auto" else self.solver
-        if kind == "gauss_newton":
-            return self._gauss_newton(p, starts, c)
-        return self._solve_nlp(kind, p, starts, c)
-
-    def _needs_nlp(self, sol: Solution) -> bool:
-        """Whether the auto solver hands ``sol`` on to IPOPT: a violated constraint (only the
-        NLP holds TPSC's k_d and the toe's segment), a least-squares minimum Gauss-Newton
-        approaches only linearly (a large residual), an exact solve short of its target, or an
-        ``infeasible`` answer: projected Gauss-Newton can stop with a control on a bound short
-        of a target the bounds allow, so ``infeasible`` is said only after a second solver."""
-        if self.solver != "auto" or self.mode.least_effort or "p" not in sol.extra:
-            return False
-        if self._guide is not None:
-            return sol.status != "ok"
-        return sol.status in ("failed", "infeasible") or (sol.status != "ok" and sol.violates)
-
-    def _finish(self, sol: Solution, c: Candidate) -> Solution:
-        """IPOPT from ``sol``; the better of the two."""
-        alt = self._with_nlp("ipopt", sol.extra["p"], [sol.z], c, sol.iterations)
-        alt.extra = {k: v for k, v in sol.extra.items() if k != "p"}
-        return alt if alt.key <= sol.key else (
-            Solution(sol.status, sol.z, sol.ev, alt.iterations, sol.solver, sol.message, alt.extra))
-
-    def _solve_nlp(self, kind: str, p: np.ndarray, starts: list[np.ndarray], c: Candidate) -> Solution:
-        """An explicit nlpsol back-end: from the guess, then the three best of the grid."""
-        return self.solvers[kind].solve(Task(p, c), starts)
-
-    def _box(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The bounds ``(lbz, ubz)`` of the free controls at the parameters ``p`` (``Mode.box``);
-        the last one is kept, as a step asks for it twice."""
-        key = np.asarray(p, dtype=float).tobytes()
-        if self._box_memo is None or self._box_memo[0] != key:
-            box = self.gauss_newton.evaluate(np.zeros(self.gauss_newton.nz), p, self.bounds.lo, self.bounds.hi)
-            self._box_memo = (key, box["lbz"][0], box["ubz"][0])
-        return self._box_memo[1], self._box_memo[2]
-
-    def _grid(self, p: np.ndarray) -> np.ndarray:
-        """Starting points over the box: ``GRID_ANGLES`` touchdown angles by ``GRID_SECOND`` values
-        of the mode's other control (stiffness geometrically); in the free mode rest-length legs
-        and one stiffness. ``slipopt_deadbeat.c`` makes the same grid."""
-        return self._grid_in(*self._box(p))
-
-    def _grid_in(self, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
-        """``_grid`` in the box ``[lb, ub]``."""
-        th = np.linspace(lb[0], ub[0], GRID_ANGLES + 2)[1:-1]
-        if self.mode.least_effort:
-            l0 = self.params.l0
-            ks = _geomspace(max(lb[CONTROL.k_c], lb[CONTROL.k_d]), min(ub[CONTROL.k_c], ub[CONTROL.k_d]),
-                            GRID_SECOND)
-            legs = float(np.clip(l0, max(lb[CONTROL.r_td], lb[CONTROL.r_lo]),
-                                 min(ub[CONTROL.r_td], ub[CONTROL.r_lo])))
-            return np.array([CONTROL.pack(theta_td=a, r_td=legs, r_lo=legs, k_c=k, k_d=k)
-                             for a in th for k in ks])
-        if self.mode.second_is_stiffness:
-            second = _geomspace(max(lb[1], 1e-9), ub[1], GRID_SECOND)
-        else:
-            second = np.linspace(lb[1], ub[1], GRID_SECOND + 2)[1:-1]
-        # every angle with every second value, the angle the outer loop (as the C driver)
-        return np.column_stack([np.repeat(th, GRID_SECOND), np.tile(second, GRID_ANGLES)])
-
-    def _best_start(self, p: np.ndarray, starts: list[np.ndarray], count: int = 1,
-                    c: Candidate | None = None, full: bool = False) -> np.ndarray:
-        """The ``count`` best of the grid and ``starts``: valid, the toe inside the candidate
-        ``c``'s segment, then the smallest target residual; a candidate ranked by ``_rank``
-        brings its grid's best points instead of the whole grid (unless ``full``)."""
-        pts: np.ndarray = self._grid(p) if c is None or c.starts is None or full else c.starts
-        if starts:
-            pts = np.vstack([np.atleast_2d(s) for s in starts if np.size(s) == self.gauss_newton.nz] + [pts])
-        cost = self.gauss_newton.cost(pts, p, self.bounds.lo, self.bounds.hi)
-        best: np.ndarray = pts[start_order(cost, c)[:count]]
-        return best
-
-    def _gauss_newton(self, p: np.ndarray, starts: list[np.ndarray], c: Candidate) -> Solution:
-        return self.solvers["gauss_newton"].solve(Task(p, c), starts)
-
-    def _with_nlp(self, kind: str, p: np.ndarray, starts: list[np.ndarray], c: Candidate,
-                  iters_before: int = 0) -> Solution:
-        sol = self.solvers[kind].polish(Task(p, c), starts[0])
-        sol.iterations += iters_before
-        return sol
-
-    def _solve_free(self, p: np.ndarray, starts: list[np.ndarray], c: Candidate) -> Solution:
-        """Minimum effort: sqpmethod, then IPOPT, from Gauss-Newton's answer, then IPOPT from
-        the grid's best points; if none reaches the target, the closest allowed control by
-        Gauss-Newton on the residual alone."""
-        z0 = starts[0] if starts else None
-        tried = False
-        if z0 is None or np.size(z0) != self.gauss_newton.nz:
-            first = self._gn_solver.cold(Task(p, c))  # the compiled driver's, if there is one
-            if first is not None:
-                if first.solver == "sqpmethod" and first.status == "ok":
-                    return first  # its least effort
-                tried = self.gauss_newton.least_effort
-            else:
-                first = self._gauss_newton(p, [], c)
-            z0 = first.z
-        iters = 0
-        kinds = ("sqpmethod", "ipopt") if self.solver in ("auto", "gauss_newton") else (self.solver,)
-        if tried and self.solver == "auto":
-            # the generated sqpmethod ran from this very start and did not reach the target:
-            # CasADi's would repeat its iterations
-            kinds = ("ipopt",)
-        for kind in kinds:
-            sol = self._with_nlp(kind, p, [z0], c, iters)
-            iters = sol.iterations
-            if sol.status == "ok":
-                return sol
-        if self.solver == "auto":
-            # Gauss-Newton's answer can be a poor start (every point of the grid left the map's
-            # domain on a soft-spring step): IPOPT from the grid's own best points
-            sol = self.solvers["ipopt"].solve(Task(p, c), [])
-            sol.iterations += iters
-            iters = sol.iterations
-            if sol.status == "ok":
-                return sol
-        sol = self._gauss_newton(p, [z0], c)
-        sol.iterations += iters
-        return sol
-
-    def _solve_exact(self, apex: Apex, target: Apex, k: float, c: Candidate, p: np.ndarray,
-                     guess: np.ndarray | None) -> Solution:
-        """Started from the guide map's control and its stance durations."""
-        gn, task = self.solvers["gauss_newton"], Task(p, c)
-        starts = [guess] if guess is not None and np.size(guess) == self.gauss_newton.nz else []
-        iters = 0
-        for z0 in starts:
-            sol = gn.polish(task, z0)
-            iters += sol.iterations
-            if sol.status == "ok":
-                return sol
-        assert self._guide is not None  # the exact controller always has its guide map
-        if not starts and not self.mode.least_effort and self.solver in ("auto", "gauss_newton"):
-            # the C driver's whole exact solve (slipopt_deadbeat.c, db_exact_stage): the guide's
-            # answer, then the same further starts as below, in the same order, every ok flown
-            # by the exact simulator; its answer stands, and one that is not ok goes on to IPOPT
-            # (_finish) as the sequence below would hand over its own
-            first = self._gn_solver.cold(task)
-            if first is not None:
-                return first
-        g = self._guide._solve_at(apex, target, k, c, None, fallback=False)
-        z0 = _with_durations(g)
-        if self.mode.least_effort or self.solver in ("ipopt", "sqpmethod"):
-            kinds = ((self.solver,) if self.solver in ("ipopt", "sqpmethod") else ("sqpmethod", "ipopt"))
-            for kind in kinds:
-                sol = self._with_nlp(kind, p, [z0], c, iters + g.iterations)
-                if sol.status == "ok":
-                    break
-            return sol
-        sol = gn.polish(task, z0)
-        iters += g.iterations + sol.iterations
-        # the exact problem is not convex: a start on a bound of the map's box can hold
-        # Gauss-Newton in a local minimum there, and an ill-conditioned one can stall short of
-        # the target; starts moved off the bounds, and a restart from where it stopped, give a
-        # second and a third opinion before anything but ok is said
-        if sol.status != "ok":
-            # lazily: the guide's further solves are made only when the earlier starts fail
-            more = chain(self._inward(z0, p), [sol.z], self._guide_starts(p, c))
-            best, n = in_turn(gn.polish, task, more, lambda s: s.status == "ok", sol)
-            assert best is not None
-            sol, iters = best, iters + n
-        sol.iterations = iters
-        return sol
-
-    def _guide_starts(self, p: np.ndarray, c: Candidate) -> Iterator[np.ndarray]:
-        """More starts for the exact problem, made on demand: the guide map's solutions from
-        each of its grid's best points in turn, with their stance durations (the guide's own
-        answer can be a root of the map whose stance the exact problem cannot follow)."""
-        assert self._guide is not None
-        guide = self._guide.solvers["gauss_newton"]
-        for z_map in self._guide._best_start(p, [], 2 * N_STARTS, c, True):
-            z0 = _with_durations(guide.polish(Task(p, c), z_map))
-            if np.isfinite(z0).all() and z0[-2] > 0 and z0[-1] > 0:
-                yield z0
-
-    def _inward(self, z: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
-        """``z`` with every control that sits on a bound of its box moved a tenth of its span
-        inside (none when no control is on a bound)."""
-        lb, ub = self._box(p)
-        span = ub - lb
-        low, high = z <= lb + 1e-9 * span, z >= ub - 1e-9 * span
-        if not (low.any() or high.any()):
-            return []
-        return [np.where(low, lb + 0.1 * span, np.where(high, ub - 0.1 * span, z))]
-
-    def _best_for(self, task: Task, starts: list, count: int, full: bool = False) -> np.ndarray:
-        return self._best_start(task.p, starts, count, task.candidate, full)
-
-    def _judge_task(self, z: np.ndarray, task: Task, iterations: int, solver: str,
-                    lam: dict | None, ev: dict | None = None) -> Solution:
-        return self._judge(z, task.p, task.candidate, iterations, solver, lam, ev)
-
-    def _judge(self, z: np.ndarray, p: np.ndarray, c: Candidate, iterations: int, solver: str,
-               lam: dict | None = None, ev: dict | None = None) -> Solution:
-        """The status of a solution ``z`` (``judge.judge``); ``lam`` the NLP's multipliers of an
-        IPOPT or sqpmethod answer, which certify it (``NLP.certify``); ``ev`` the evaluation at
-        ``z`` when the solver made it already (``GaussNewton.solve_cold``)."""
-        if ev is None and self._guide is not None:
-            # the exact problem's Jacobian is the dearest part of its evaluation, and a reached
-            # target's status needs none (only a certificate reads it)
-            ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi, light=True)
-            if not float(ev["rnorm"][0, 0]) <= TOL:
-                ev = None
-        if ev is None:
-            ev = self.gauss_newton.evaluate(z, p, self.bounds.lo, self.bounds.hi)
-        zz = np.asarray(z, dtype=float).ravel()
-
-        def certify() -> tuple[bool, bool]:
-            return self.nlp.certify(zz, p, self.bounds.lo, self.bounds.hi, lam or {}, c.toe)
-
-        return judge(ev, zz, p, c.toe, consistent=self.consistent, least_effort=self.mode.least_effort,
-                     labels=self._labels, iterations=iterations, solver=solver,
-                     certify=certify if lam is not None else None)
+        return ctrl.starts.rank(np.vstack([ctrl._p(apex, target, k, c.height) for c in cands]), cands)

@@ -30,18 +30,14 @@ import numpy as np
 from ..jit import compiled, rows_driver, run_rows
 from ..layouts import APEX, CONTROL
 from .c_solver import GN_INFO, SOLVE_INFO, GuideParts, SolverConfig, write_solver
+from .judge import STATIONARY, TOL
 from .nlp import NLP
 from .problem import Problem
 
-__all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "Guide", "TOL",
-           "STATIONARY", "stationarity", "STEP_TOL", "COST_TOL", "EXACT_COST_TOL", "MAX_ITER", "ALPHAS",
+__all__ = ["gn_parts", "gn_iterate", "gn_functions", "solver_config", "GaussNewton", "Guide",
+           "stationarity", "STEP_TOL", "COST_TOL", "EXACT_COST_TOL", "MAX_ITER", "ALPHAS",
            "NO_DECREASE", "cost_tol", "least_effort_solver"]
 
-#: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
-TOL = 1e-9
-#: a solution whose ``stationarity`` (the largest cosine between the residual and a free
-#: control's column of the Jacobian) is at most this is a least-squares minimum
-STATIONARY = 1e-6
 #: stop when no control moved by more than this share of its range
 STEP_TOL = 1e-15
 #: or when the cost |r|^2 / 2 is below this: a residual of 1e-12, three decades inside TOL (a

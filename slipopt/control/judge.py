@@ -23,14 +23,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..layouts import APEX
-from .gauss_newton import STATIONARY, TOL
 from .modes import DB_PARAM
 
-__all__ = ["Solution", "judge", "said", "RANK", "MIRROR", "STATUSES"]
+__all__ = ["Solution", "judge", "Judge", "said", "RANK", "MIRROR", "STATUSES", "TOL", "STATIONARY"]
+
+#: a weighted residual at most this has reached its target (1e-9 m, 3e-9 m/s)
+TOL = 1e-9
+#: a solution whose ``stationarity`` (the largest cosine between the residual and a free
+#: control's column of the Jacobian) is at most this is a least-squares minimum
+STATIONARY = 1e-6
 
 #: every status a deadbeat answer can have, best first
 STATUSES = ("ok", "closest", "infeasible", "failed")
@@ -152,3 +158,45 @@ def judge(ev: dict, z: np.ndarray, p: np.ndarray, toe: tuple[float, float], *, c
         return answer("closest", "the model does not keep the mode's energy balance: the control is "
                                  "its least-squares minimum, short of the target by the residual")
     return answer("infeasible", why)
+
+
+class Judge:
+    """The judge of one controller's problem: ``judge`` with the problem's evaluation
+    (``GaussNewton.evaluate``), bounds, energy balance, constraint labels and, for an NLP
+    answer, the NLP's certificate. Called by the solvers (``solvers``) on every point they
+    return, and by the controller."""
+
+    def __init__(self, gauss_newton: Any, nlp: Callable[[], Any], bounds: Any, consistent: bool,
+                 least_effort: bool, labels: list[str], exact: bool) -> None:
+        self.gauss_newton, self._nlp, self.bounds = gauss_newton, nlp, bounds
+        self.consistent, self.least_effort, self.labels, self.exact = consistent, least_effort, labels, exact
+
+    def __call__(self, z: np.ndarray, task: Any, iterations: int, solver: str, lam: dict | None,
+                 ev: dict | None = None) -> Solution:
+        """``judge_at`` for a solver's ``Task``."""
+        return self.judge_at(z, task.p, task.candidate, iterations, solver, lam, ev)
+
+    def judge_at(self, z: np.ndarray, p: np.ndarray, c: Any, iterations: int, solver: str,
+                 lam: dict | None = None, ev: dict | None = None) -> Solution:
+        """The status of a solution ``z`` (``judge``) at the parameters ``p`` for the foothold
+        candidate ``c``; ``lam`` the NLP's multipliers of an IPOPT or sqpmethod answer, which
+        certify it (``NLP.certify``); ``ev`` the evaluation at ``z`` when the solver made it
+        already (``GaussNewton.solve_cold``)."""
+        gn, lo, hi = self.gauss_newton, self.bounds.lo, self.bounds.hi
+        if ev is None and self.exact:
+            # the exact problem's Jacobian is the dearest part of its evaluation, and a reached
+            # target's status needs none (only a certificate reads it)
+            ev = gn.evaluate(z, p, lo, hi, light=True)
+            if not float(ev["rnorm"][0, 0]) <= TOL:
+                ev = None
+        if ev is None:
+            ev = gn.evaluate(z, p, lo, hi)
+        zz = np.asarray(z, dtype=float).ravel()
+
+        def certify() -> tuple[bool, bool]:
+            result: tuple[bool, bool] = self._nlp().certify(zz, p, lo, hi, lam or {}, c.toe)
+            return result
+
+        return judge(ev, zz, p, c.toe, consistent=self.consistent, least_effort=self.least_effort,
+                     labels=self.labels, iterations=iterations, solver=solver,
+                     certify=certify if lam is not None else None)

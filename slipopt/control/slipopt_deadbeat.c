@@ -400,7 +400,7 @@ static int db_try(db_work* m, const double* z0, const double* p, const double* u
 }
 
 /* z with every control on a bound of [lb, ub] moved a tenth of its span inside, into zi;
-   whether any was (Deadbeat._inward) */
+   whether any was (Starts.inward) */
 static int db_inward(const double* z, const double* lb, const double* ub, double* zi) {
   int moved = 0;
   for (int j = 0; j < DB_NZ; ++j) {
@@ -423,13 +423,13 @@ static double db_geomspace(double lo, double hi, int b, int n) {
 }
 #endif
 
-/* slipopt.control.deadbeat.Deadbeat._grid: DB_GRID_ANGLES touchdown angles inside the box by
+/* slipopt.control.starts.Starts.grid: DB_GRID_ANGLES touchdown angles inside the box by
    DB_GRID_SECOND values of the second control (stiffness geometrically); the free mode: legs at
    rest length, DB_GRID_SECOND stiffnesses. */
 static int db_grid(const double* lb, const double* ub, const double* p, int n_angles,
                    int n_second, double* pts) {
   int n = 0;
-  /* the same numbers as numpy's linspace and geomspace in Deadbeat._grid */
+  /* the same numbers as numpy's linspace and geomspace in Starts.grid */
   double th_step = (ub[0] - lb[0]) / (n_angles + 1);
   for (int a = 1; a <= n_angles; ++a) {
     double th = a * th_step + lb[0];
@@ -502,7 +502,7 @@ static int db_order(db_work* m, const double* p, const double* ulo, const double
 /* The grid's stage of a cold solve: Gauss-Newton from each of the grid's best points in turn
    until one reaches the target (the first DB_N_STARTS are tried; the rest only while no start
    has reached anything but failed, as GaussNewtonSolver.solve), then a second opinion from the
-   best answer moved off the bounds of the box (Deadbeat._inward). */
+   best answer moved off the bounds of the box (Starts.inward). */
 static int db_grid_stage(db_work* m, const double* p, const double* ulo, const double* uhi,
                          int consistent, const double toe[2], const double* lb,
                          const double* ub, db_best* b) {
@@ -541,7 +541,7 @@ int DB_GUIDE(polished)(const double* p, const double* ulo, const double* uhi, co
 #endif
 
 #if DB_EXACT
-/* The exact problem's cold stage (Deadbeat._solve_exact): from the guide map's answer with its
+/* The exact problem's cold stage (Strategy._solve_exact): from the guide map's answer with its
    stance durations; if that does not reach the target, from it moved off the bounds, from
    where it stopped, and from the guide's answers from each of its grid's 2 DB_N_STARTS best
    points, in turn until one reaches the target. */
@@ -645,7 +645,7 @@ static int db_solve_p(db_work* m, const double* p, const double* ulo, const doub
   db_solution top = b.top;
 #if DB_HAS_NLP
   /* the free mode: the least effort by the generated sqpmethod, from the Gauss-Newton answer
-     (as Deadbeat._solve_free); its own flag is ignored and its answer judged, kept only if it
+     (as Strategy._solve_free); its own flag is ignored and its answer judged, kept only if it
      reaches the target with an allowed control */
   if (b.have && !flag) {
     double z[DB_NZ];
@@ -793,7 +793,7 @@ CASADI_SYMBOL_EXPORT int DB_API(solve_one)(const double* p, const double* ulo, c
 }
 
 #if !DB_EXACT
-/* The foothold candidates' promise (slipopt.control.deadbeat.Deadbeat._rank): for each of the
+/* The foothold candidates' promise (slipopt.control.starts.Starts.rank): for each of the
    n_cand parameter rows p (DB_NP each, the candidate's ground height in it) with the toe's
    interval toe (2 each), the target residual of the best point of its grid (db_order) if that
    point is valid with the toe inside, else INFINITY, into score. */
@@ -839,7 +839,7 @@ CASADI_SYMBOL_EXPORT int DB_API(guess)(const double* p, const double* ulo, const
 
 #ifdef DB_EV_t_b
 /* z_out = (z, its compression time t_b, its decompression time): the map's stance durations,
-   the exact problem's start from this map's answer (deadbeat._with_durations) */
+   the exact problem's start from this map's answer (starts.with_durations) */
 static int db_timed(db_work* m, const double* z, const double* p, const double* ulo,
                     const double* uhi, double* z_out) {
   double t_b = NAN, stance_time = NAN;
@@ -868,7 +868,7 @@ CASADI_SYMBOL_EXPORT int DB_API(timed)(const double* p, const double* ulo, const
 
 /* Gauss-Newton from each of the grid's `count` best points, each answer with its stance
    durations (DB_NZ + 2 values a row, into z_out): the exact problem's further starts
-   (Deadbeat._guide_starts). Returns how many rows were written, or -1 on a flag of the
+   (Strategy._guide_starts). Returns how many rows were written, or -1 on a flag of the
    generated code. */
 CASADI_SYMBOL_EXPORT int DB_API(polished)(const double* p, const double* ulo, const double* uhi,
                                           const double* toe, long long count, double* z_out) {

@@ -21,7 +21,7 @@ from .gauss_newton import GaussNewton
 from .judge import MIRROR, Solution
 from .nlp import NLP
 
-#: the starting grid's points (``Deadbeat._grid``)
+#: the starting grid's points (``Starts.grid``)
 GRID_SIZE = GRID_ANGLES * GRID_SECOND
 
 __all__ = ["Task", "Solver", "GaussNewtonSolver", "NlpSolver", "Judge", "Starts", "in_turn"]
@@ -38,7 +38,7 @@ class Task:
 #: ``(z, task, iterations, solver name, multipliers or None[, evaluation at z]) -> Solution``
 Judge = Callable[..., Solution]
 #: ``(task, starts, count[, full grid]) -> the count best starting points``
-#: (``Deadbeat._best_start``)
+#: (``Starts.best``)
 Starts = Callable[..., np.ndarray]
 
 
@@ -88,7 +88,7 @@ class GaussNewtonSolver:
     With ``consistent`` given (a map's problem; ``Deadbeat.consistent``) and the library
     compiled, a solve without starts is the C driver's whole cold solve
     (``GaussNewton.solve_cold``: these starts in turn, then the start off the bounds of
-    ``Deadbeat._inward``), whose point is judged here like any other."""
+    ``Starts.inward``), whose point is judged here like any other."""
 
     name = "gauss_newton"
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from ..quantities import Params
 from ..terminal import on_terminal
 from ..terrain import Terrain
-from .protocols import PolicySet, World
+from .core.protocols import PolicySet, World
 
 __all__ = ["Hopper", "HOPPERS", "hopper"]
 
@@ -29,14 +29,14 @@ class Hopper:
 
 def _ball_policies(terrain: Terrain, families: object, params: Params,
                    scheduler: str | None = None) -> PolicySet:
-    from .ball_policies import BallFamilies, BallPolicies
+    from .ball.policies import BallFamilies, BallPolicies
 
     fam = families if families is None or isinstance(families, BallFamilies) else str(families)
     return BallPolicies(terrain, fam, params)
 
 
 def _ball_world(terrain: Terrain, params: Params, wind: float) -> World:
-    from .ball_world import BallWorld
+    from .ball.world import BallWorld
 
     return BallWorld(terrain, params, wind)
 
@@ -44,22 +44,22 @@ def _ball_world(terrain: Terrain, params: Params, wind: float) -> World:
 def _slip_policies(terrain: Terrain, families: object, params: Params,
                    scheduler: str | None = None) -> PolicySet:
 
-    from .slip_families import SlipFamilies
-    from .slip_policies import SlipPolicies
+    from .slip.families import SlipFamilies
+    from .slip.policies import SlipPolicies
 
     fam = families if families is None or isinstance(families, SlipFamilies) else str(families)
     return SlipPolicies(terrain, fam, params, scheduler=scheduler, progress=on_terminal())
 
 
 def _slip_world(terrain: Terrain, params: Params, wind: float) -> World:
-    from .slip_world import SlipWorld
+    from .slip.world import SlipWorld
 
     return SlipWorld(terrain, params, wind)
 
 
 def _ball_on_slip_policies(terrain: Terrain, families: object, params: Params,
                            scheduler: str | None = None) -> PolicySet:
-    from .ball_on_slip import BallOnSlip
+    from .baselines.ball_on_slip import BallOnSlip
 
     return BallOnSlip(terrain, families, params)
 

@@ -16,10 +16,10 @@ from collections.abc import Callable
 
 from ..quantities import Apex, Params
 from ..terrain import Terrain
-from .executor import Disturbance, Run, run_open_loop, run_reactive
-from .graph import Order, PreparesGraph, plan
+from .core.executor import Disturbance, Run, run_open_loop, run_reactive
+from .core.graph import Order, PreparesGraph, plan
+from .core.protocols import PolicySet, World, as_apex
 from .hoppers import hopper as find_hopper
-from .protocols import PolicySet, World, as_apex
 
 __all__ = ["Planner", "check_goal"]
 

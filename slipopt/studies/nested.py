@@ -26,7 +26,8 @@ import casadi as ca
 import numpy as np
 
 from ..control.bounds import Bounds, nominal_stiffness
-from ..control.deadbeat import TOL, DeadbeatResult
+from ..control.deadbeat import DeadbeatResult
+from ..control.judge import TOL
 from ..control.modes import DB_PARAM, get_mode
 from ..layouts import APEX, BODY, CONTROL
 from ..maps.catalog import get_map

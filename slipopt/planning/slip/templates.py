@@ -3,8 +3,8 @@ docs/planning.md, "The SLIP hopper").
 
 Coordinates. A state is read in a cell's frame as ``(zeta, z, vx)``: ``z`` the apex height above
 ``l0`` over the cell, ``zeta`` where the body's descent crosses that height ``l0`` (the ball's
-virtual-ground touchdown, ``ball.descent``). A goal is read as ``(zeta_g, z_g, vx_g)``, ``zeta_g``
-where the ascent to it crossed ``l0`` over the same cell (``ball.liftoff_for_goal``). In these
+virtual-ground touchdown, ``frame.descent``). A goal is read as ``(zeta_g, z_g, vx_g)``, ``zeta_g``
+where the ascent to it crossed ``l0`` over the same cell (``frame.liftoff_for_goal``). In these
 coordinates a stride's flight is factored out: ``zeta_g - zeta`` is the stance's own travel,
 a few decimetres, whatever the heights.
 
@@ -50,14 +50,14 @@ from typing import Any
 
 import numpy as np
 
-from ..control import deadbeat_batch
-from ..dynamics import flight
-from ..exact.batch import step_batch
-from ..layouts import APEX, CONTROL, EVENT, FRAME
-from ..quantities import Params
-from ..symbolic import evaluate_batch
-from . import ball
-from .slip_families import SlipFamilies
+from ...control import deadbeat_batch
+from ...dynamics import flight
+from ...exact.batch import step_batch
+from ...layouts import APEX, CONTROL, EVENT, FRAME
+from ...quantities import Params
+from ...symbolic import evaluate_batch
+from ..core import frame
+from .families import SlipFamilies
 
 __all__ = ["Template", "solve_template", "build", "paths", "descent_zeta", "ascent_zeta", "state_of",
            "goal_of", "SAMPLES", "samples", "sample_order", "solve_pairs"]
@@ -80,16 +80,16 @@ def descent_zeta(X: np.ndarray, h, params: Params) -> dict:
     """``zeta`` [m] (``x_td``), ``z`` [m] and the fall ``t_fall`` [s] of apexes ``X`` over cells at
     height(s) ``h``: the ball's descent onto the virtual ground ``h + l0``."""
     c = APEX.columns(X)
-    d = evaluate_batch(ball.descent(), len(X), x=c["x"], y=c["y"], vx=c["vx"], y_ground=h,
+    d = evaluate_batch(frame.descent(), len(X), x=c["x"], y=c["y"], vx=c["vx"], y_ground=h,
                        l0=params.l0, **_pr(params))
     return dict(zeta=d["x_td"], z=d["drop"], t_fall=d["t_fall"])
 
 
 def ascent_zeta(X: np.ndarray, h, params: Params) -> np.ndarray:
     """``zeta_g`` [m] of goal apexes ``X`` over cells at height(s) ``h``: where the ascent that
-    rises to each crossed ``h + l0`` (``ball.liftoff_for_goal``)."""
+    rises to each crossed ``h + l0`` (``frame.liftoff_for_goal``)."""
     c = APEX.columns(X)
-    return evaluate_batch(ball.liftoff_for_goal(), len(X), x_g=c["x"], y_g=c["y"], vx_g=c["vx"],
+    return evaluate_batch(frame.liftoff_for_goal(), len(X), x_g=c["x"], y_g=c["y"], vx_g=c["vx"],
                           y_ground=h, l0=params.l0, **_pr(params))["x_lo"]
 
 
@@ -308,7 +308,7 @@ def sources_key() -> str:
     CasADi's version."""
     import casadi as ca
 
-    from ..sources import sources_hash
+    from ...sources import sources_hash
 
     return hashlib.sha256((sources_hash(__name__) + ca.CasadiMeta.version()).encode()).hexdigest()[:16]
 
@@ -326,7 +326,7 @@ def _template_arrays(t: Template) -> dict[str, Any]:
 
 
 def _save(path: Path, arrays: dict[str, Any]) -> None:
-    from ..cache_files import write_checked
+    from ...cache_files import write_checked
 
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
@@ -338,7 +338,7 @@ def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> P
     else ``slip_templates/`` in slipopt's cache folder (``jit.cache_dir``)."""
     import os
 
-    from ..jit import cache_dir
+    from ...jit import cache_dir
 
     key = _key(fam.as_key(), repr(params), str(band), str(level))
     given = os.environ.get("SLIPOPT_TEMPLATES")
@@ -349,7 +349,7 @@ def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> P
 def load_template(path: Path) -> Template | None:
     """The template cached at ``path``; None when there is none, or when it or its record is
     damaged (``cache_files``: a warning, and it is solved again)."""
-    from ..cache_files import read_checked, warn_damaged
+    from ...cache_files import read_checked, warn_damaged
 
     data = read_checked(path, "SLIP template")
     if data is None:
@@ -380,7 +380,7 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
     """Every template of ``fam``, from the disk cache where it is there (keyed by the families,
     the parameters and slipopt's sources), else solved here or on the Dask ``scheduler``
     (``ADDRESS``), one job per template, each written to the cache as it lands."""
-    from ..runner import Runner, progress_bar
+    from ...runner import Runner, progress_bar
 
     out: dict[tuple[int, int], Template] = {}
     jobs = []

@@ -19,8 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..layouts import APEX
-from ..terrain import SOLID_TOL, Segment, Terrain
+from ...layouts import APEX
+from ...terrain import SOLID_TOL, Segment, Terrain
 
 __all__ = ["Ground", "EdgeMargin", "raised", "span_shifted"]
 

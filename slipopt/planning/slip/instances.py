@@ -1,4 +1,4 @@
-"""The SLIP policies on one terrain (stage 2 of ``slip_templates``' module docstring): every
+"""The SLIP policies on one terrain (stage 2 of ``slip.templates``' module docstring): every
 template placed on every cell at every slice offset, kept where the toe lands inside the cell,
 the paths clear the terrain and the goal is an apex the SLIP can be at; each instance's goal set
 is the union of the lattice boxes whose eight corners are kept.
@@ -11,13 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..layouts import APEX, FRAME
-from ..quantities import Params
-from ..terrain import Terrain
-from .cells import cells_of
-from .geometry import Ground
-from .slip_families import SlipFamilies
-from .slip_templates import TOL, Template, goal_of
+from ...layouts import APEX, FRAME
+from ...quantities import Params
+from ...terrain import Terrain
+from ..core.cells import cells_of
+from ..core.geometry import Ground
+from .families import SlipFamilies
+from .templates import TOL, Template, goal_of
 
 __all__ = ["Instances", "instantiate", "BOXES", "terrain_top"]
 

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..layouts import APEX
-from ..quantities import Apex
+from ...layouts import APEX
+from ...quantities import Apex
 from .protocols import PolicySet, as_apex
 
 __all__ = ["PreparesGraph", "Order", "plan"]

@@ -1,6 +1,6 @@
 """The SLIP hopper's single-step policies on one terrain (the planner's, i.e. the sensed one):
 the planning core's ``PolicySet``, its domains and feasible goal sets computed numerically by
-``slip_templates`` (module docstring there for the coordinates and the guarantee).
+``slip.templates`` (module docstring there for the coordinates and the guarantee).
 
 A policy lands on one cell from a domain that is a box in the cell's descent coordinates
 ``(zeta, z, vx)``: one ``zeta`` slice of its speed band's width at the policy's offset from the
@@ -12,25 +12,25 @@ index arithmetic and a sorted-key lookup.
 Its control is the deadbeat of the families' modes in turn on their stance map
 (``deadbeat_batch`` over the cell's flat ground, within ``U(Phi)``), valid only when the exact
 step (``step_batch``) puts the toe inside the cell (half the build's margin) and every path of
-the step clears the planner's terrain (``slip_templates``'s paths, half the build's clearance).
+the step clears the planner's terrain (``slip.templates``'s paths, half the build's clearance).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..control import deadbeat_batch
-from ..exact.batch import step_batch
-from ..layouts import APEX, CONTROL, FRAME
-from ..quantities import Params
-from ..terrain import Terrain
-from .cells import cells_of
-from .geometry import Ground
-from .protocols import Candidates, Controls, Membership, StateBox
-from .slip_families import SlipFamilies
-from .slip_goal import goal_reached
-from .slip_instances import BOXES, instantiate
-from .slip_templates import Template, ascent_zeta, build, descent_zeta, goal_of, paths, state_of
+from ...control import deadbeat_batch
+from ...exact.batch import step_batch
+from ...layouts import APEX, CONTROL, FRAME
+from ...quantities import Params
+from ...terrain import Terrain
+from ..core.cells import cells_of
+from ..core.geometry import Ground
+from ..core.protocols import Candidates, Controls, Membership, StateBox
+from .families import SlipFamilies
+from .goal import goal_reached
+from .instances import BOXES, instantiate
+from .templates import Template, ascent_zeta, build, descent_zeta, goal_of, paths, state_of
 
 __all__ = ["SlipPolicies"]
 
@@ -41,7 +41,7 @@ TOL = 1e-9
 class SlipPolicies:
     """The SLIP's policies on ``terrain`` (a ``PolicySet``); ``families`` a ``SlipFamilies``, a
     planning file or ``None`` (``slip_hopper``). The templates are built or read from the disk
-    cache (``slip_templates.build``: ``scheduler`` a Dask address, ``progress`` a bar)."""
+    cache (``slip.templates.build``: ``scheduler`` a Dask address, ``progress`` a bar)."""
 
     control_layout = CONTROL
 
@@ -100,7 +100,7 @@ class SlipPolicies:
                         (float(self._band_lo.min()), float(self._band_hi.max())))
 
     def model_world(self):
-        from .slip_world import SlipWorld
+        from .world import SlipWorld
 
         return SlipWorld(self.terrain, self.params)
 
@@ -220,7 +220,7 @@ class SlipPolicies:
         """Table 6.2's FindGoalPolicies: the policies whose goal set holds the global goal apex
         ``goal`` (``APEX``), increasing: those of a goal box holding it (``in_goal``), and
         those that reach it from their whole domain by eq. 6.2 solved at the point
-        (``slip_goal``; a few hundred to a few thousand deadbeat solves, once per goal)."""
+        (``slip.goal``; a few hundred to a few thousand deadbeat solves, once per goal)."""
         goal = np.asarray(goal, dtype=float).reshape(APEX.size)
         key = goal.tobytes()
         if key not in self._goal_policies:
@@ -253,7 +253,7 @@ class SlipPolicies:
 
     def goal_boxes(self, policy: int) -> tuple[np.ndarray, np.ndarray]:
         """The goal set of ``policy`` as boxes ``(lo, hi)``, each ``(n, 3)`` in the cell's ascent
-        coordinates ``zeta_g, z_g, vx_g`` [m, m, m/s] (``slip_templates.goal_of`` makes apexes
+        coordinates ``zeta_g, z_g, vx_g`` [m, m, m/s] (``slip.templates.goal_of`` makes apexes
         of them)."""
         a, b = np.searchsorted(self.keys, [policy * BOXES, (policy + 1) * BOXES])
         lo = self._box_frames(self.keys[a:b])

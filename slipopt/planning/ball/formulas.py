@@ -12,8 +12,9 @@ Eq. 6.3 read with spec-notes erratum 7: ``A`` acts on ``[x, y, vx, vy]``; its ve
 tangential velocity is kept, the normal one reversed and scaled by ``k``), and with ``B`` the
 body lifts off at ``(x_td + dx, y_td)``.
 
-Every formula is one SX Function; the flight parts are ``slipopt.dynamics.flight``'s
-(the ball is a body on a vertical "leg" of length ``l0``: ``theta_td = 0``, ``r_td = l0``).
+Every formula is one SX Function; the flight parts are ``slipopt.dynamics.flight``'s, the
+descent onto and the ascent from the virtual ground the planner's frame
+(``planning.core.frame``: a body on a vertical "leg" of length ``l0``, which both hoppers use).
 """
 
 from __future__ import annotations
@@ -22,11 +23,11 @@ from functools import cache
 
 import casadi as ca
 
-from ..dynamics import flight
-from ..symbolic import function, sym
+from ...dynamics import flight
+from ...symbolic import function, sym
+from ..core.frame import liftoff_for_goal, touchdown
 
-__all__ = ["stance", "descent", "apex_map", "gain_terms", "reflection_inverse", "inverse", "goal_gain",
-           "liftoff_for_goal"]
+__all__ = ["stance", "apex_map", "gain_terms", "reflection_inverse", "inverse", "goal_gain"]
 
 
 @cache
@@ -45,27 +46,6 @@ def stance() -> ca.Function:
                     dict(x_lo=x + dx, y_lo=y, vx_lo=v_lo[0], vy_lo=v_lo[1]))
 
 
-def _touchdown(x, y, vx, y_ground, m, g, l0, fw):
-    """The ball's touchdown on the virtual ground ``y_ground + l0`` (eq. 2.5 with a vertical
-    leg of length ``l0``): ``apex_to_touchdown``'s outputs."""
-    return flight.apex_to_touchdown().call(dict(x=x, y=y, vx=vx, theta_td=0, r_td=l0,
-                                                y_ground=y_ground, m=m, g=g, f_wind=fw))
-
-
-@cache
-def descent() -> ca.Function:
-    """The ball's fall from apex ``x, y, vx`` onto the virtual ground of a segment at
-    ``y_ground``: ``x_td``, ``t_fall`` and ``drop`` (the fall height; ``<= 0``: it is not
-    above) of ``apex_to_touchdown``, and the path's coefficients ``cx, cy`` of
-    ``path_coefficients``, in one evaluation."""
-    x, y, vx, yg, m, g, l0, fw = sym("x", "y", "vx", "y_ground", "m", "g", "l0", "f_wind")
-    td = _touchdown(x, y, vx, yg, m, g, l0, fw)
-    pc = flight.path_coefficients().call(dict(x0=x, y0=y, vx0=vx, vy0=0, m=m, g=g, f_wind=fw))
-    return function("ball_descent", dict(x=x, y=y, vx=vx, y_ground=yg, m=m, g=g, l0=l0, f_wind=fw),
-                    dict(x_td=td["x_td"], t_fall=td["t_fall"], drop=td["drop"], cx=pc["cx"],
-                         cy=pc["cy"]))
-
-
 @cache
 def apex_map() -> ca.Function:
     """The apex return map ``F_a(X_n, u)`` of the ball hopper landing on a flat segment at
@@ -77,7 +57,7 @@ def apex_map() -> ca.Function:
     """
     x, y, vx, dx, th, k, yg, m, g, l0, fw = sym("x", "y", "vx", "dx", "theta", "k", "y_ground",
                                                 "m", "g", "l0", "f_wind")
-    td = _touchdown(x, y, vx, yg, m, g, l0, fw)
+    td = touchdown(x, y, vx, yg, m, g, l0, fw)
     lo = stance().call(dict(x_td=td["x_td"], y_td=td["y_td"], vx_td=td["vx_td"],
                             vy_td=td["vy_td"], dx=dx, theta=th, k=k))
     ap = flight.liftoff_to_apex().call(dict(x=lo["x_lo"], y=lo["y_lo"], vx=lo["vx_lo"],
@@ -120,24 +100,6 @@ def reflection_inverse() -> ca.Function:
 
 
 @cache
-def liftoff_for_goal() -> ca.Function:
-    """The lift-off state that rises to the apex ``x_g, y_g, vx_g`` from the virtual ground
-    ``y_ground + l0``: the ballistic flight (``flight.ballistic``) run back from the apex for
-    the rise time ``t_rise = sqrt(2 (y_g - y_ground - l0) / g)`` [s]. Outputs ``x_lo, vx_lo,
-    vy_lo, t_rise``; ``valid = 0`` when the apex is not above the virtual ground."""
-    xg, yg_, vxg, yg, m, g, l0, fw = sym("x_g", "y_g", "vx_g", "y_ground", "m", "g", "l0",
-                                         "f_wind")
-    rise = yg_ - (yg + l0)
-    t = ca.sqrt(2 * ca.fmax(rise, 0) / g)
-    back = flight.ballistic().call(dict(x0=xg, y0=yg_, vx0=vxg, vy0=0, t=-t, m=m, g=g,
-                                        f_wind=fw))
-    return function("ball_liftoff_for_goal",
-                    dict(x_g=xg, y_g=yg_, vx_g=vxg, y_ground=yg, m=m, g=g, l0=l0, f_wind=fw),
-                    dict(x_lo=back["x"], vx_lo=back["vx"], vy_lo=back["vy"], t_rise=t,
-                         valid=rise > 0))
-
-
-@cache
 def inverse() -> ca.Function:
     """The one-step deadbeat inverse ``u = F_a^-1(X_n, X_g)`` (section 6.2.1) for a landing on
     the flat segment at ``y_ground``: the control ``dx, theta, k`` that takes apex ``x, y, vx``
@@ -148,7 +110,7 @@ def inverse() -> ca.Function:
     """
     x, y, vx, xg, yg_, vxg, yg, m, g, l0, fw = sym("x", "y", "vx", "x_g", "y_g", "vx_g",
                                                    "y_ground", "m", "g", "l0", "f_wind")
-    td = _touchdown(x, y, vx, yg, m, g, l0, fw)
+    td = touchdown(x, y, vx, yg, m, g, l0, fw)
     lo = liftoff_for_goal().call(dict(x_g=xg, y_g=yg_, vx_g=vxg, y_ground=yg, m=m, g=g, l0=l0,
                                       f_wind=fw))
     r = reflection_inverse().call(dict(vx_td=td["vx_td"], vy_td=td["vy_td"], vx_lo=lo["vx_lo"],

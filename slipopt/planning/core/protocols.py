@@ -1,7 +1,7 @@
 """What the planning core needs of a hopper: its policy set and its world, as
 ``typing.Protocol``s, and the small results they return. The prepares graph, the order, the
 executors, the Monte-Carlo and the figures use these and nothing else; the ball hopper
-(``ball_policies.BallPolicies``, ``ball_world.BallWorld``) is one implementation, the toy
+(``ball.policies.BallPolicies``, ``ball.world.BallWorld``) is one implementation, the toy
 hoppers of ``tests/test_planning_core.py`` are others.
 
 States are apexes ``X (n, 3)`` in the ``APEX`` layout (``x, y, vx`` [m, m, m/s], absolute
@@ -19,9 +19,9 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from ..layouts import APEX, Layout
-from ..quantities import Apex, Params
-from ..terrain import Terrain
+from ...layouts import APEX, Layout
+from ...quantities import Apex, Params
+from ...terrain import Terrain
 from .cells import Cell
 from .settings import PlannerSettings
 

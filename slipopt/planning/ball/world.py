@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import flight
-from ..layouts import APEX, BALL_CONTROL
-from ..quantities import Params
-from ..symbolic import evaluate
-from ..terrain import QuadraticPath, Terrain
-from . import ball
-from .geometry import Ground, raised
-from .protocols import Flight, as_start
+from ...dynamics import flight
+from ...layouts import APEX, BALL_CONTROL
+from ...quantities import Params
+from ...symbolic import evaluate
+from ...terrain import QuadraticPath, Terrain
+from ..core.geometry import Ground, raised
+from ..core.protocols import Flight, as_start
+from . import formulas as ball
 
 __all__ = ["BallWorld"]
 

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple, TypeVar
 
-from ..quantities import check_fields, check_finite, check_positive, read_toml
+from ...quantities import check_fields, check_finite, check_positive, read_toml
 
 _T = TypeVar("_T")
 
@@ -82,7 +82,7 @@ class PlannerSettings:
 def load_planning(spec: str | os.PathLike[str], from_dict: Callable[[dict], _T]) -> _T:
     """A hopper's planning file (a path, or the name of a shipped one in ``problems/planning/``)
     read by its ``from_dict``; ``ValueError`` naming the file and what is wrong in it."""
-    from ..resources import resolve
+    from ...resources import resolve
 
     path = resolve("planning", spec)
     d = read_toml(path, "planning")

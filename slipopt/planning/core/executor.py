@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..layouts import APEX
-from ..quantities import Apex
+from ...layouts import APEX
+from ...quantities import Apex
 from .graph import Order
 from .protocols import PolicySet, World
 

@@ -18,16 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics import flight
-from ..layouts import APEX, BALL_CONTROL
-from ..quantities import Params, check_fields, check_finite, check_positive
-from ..symbolic import evaluate_batch
-from ..terrain import Terrain
-from . import ball
-from .cells import cells_of
-from .geometry import Ground, raised, span_shifted
-from .protocols import Candidates, Controls, Membership, StateBox
-from .settings import PLANNER_TABLES, PlannerSettings, load_planning
+from ...dynamics import flight
+from ...layouts import APEX, BALL_CONTROL
+from ...quantities import Params, check_fields, check_finite, check_positive
+from ...symbolic import evaluate_batch
+from ...terrain import Terrain
+from ..core import frame
+from ..core.cells import cells_of
+from ..core.geometry import Ground, raised, span_shifted
+from ..core.protocols import Candidates, Controls, Membership, StateBox
+from ..core.settings import PLANNER_TABLES, PlannerSettings, load_planning
+from . import formulas as ball
 
 __all__ = ["Level", "Kind", "BallFamilies", "BallPolicies", "GoalMask"]
 
@@ -206,7 +207,7 @@ class BallPolicies:
                         (float(v[:, 0].min()), float(v[:, 1].max())))
 
     def model_world(self):
-        from .ball_world import BallWorld
+        from .world import BallWorld
 
         return BallWorld(self.terrain, self.params)
 
@@ -216,9 +217,9 @@ class BallPolicies:
         return dict(m=p.m, g=p.g, f_wind=p.f_wind)
 
     def _descent(self, X, h):
-        """``ball.descent`` of each state onto the virtual ground of height ``h``."""
+        """``frame.descent`` of each state onto the virtual ground of height ``h``."""
         c = APEX.columns(X)
-        return evaluate_batch(ball.descent(), len(X), x=c["x"], y=c["y"], vx=c["vx"],
+        return evaluate_batch(frame.descent(), len(X), x=c["x"], y=c["y"], vx=c["vx"],
                               y_ground=h, l0=self.params.l0, **self._pr())
 
     def _path(self, x, y, vx, vy):
@@ -351,7 +352,7 @@ class BallPolicies:
         h = self._h[cell]
         c = APEX.columns(X)
         # per point: the lift-off that rises to it, and the ascent T_A clear of the ground
-        lo = evaluate_batch(ball.liftoff_for_goal(), n, x_g=c["x"], y_g=c["y"], vx_g=c["vx"],
+        lo = evaluate_batch(frame.liftoff_for_goal(), n, x_g=c["x"], y_g=c["y"], vx_g=c["vx"],
                             y_ground=h, l0=pr.l0, **self._pr())
         z = c["y"] - h - pr.l0
         x_lo, y_lo = lo["x_lo"], np.full(n, h + pr.l0)
@@ -396,7 +397,7 @@ class BallPolicies:
         zz, vv = grid_z.ravel(), grid_v.ravel()
         y = cl.height + pr.l0 + zz
         # where an apex at x = 0 lifts off: the shift from lift-off to apex, from the flight
-        shift = evaluate_batch(ball.liftoff_for_goal(), zz.size, x_g=0.0, y_g=y, vx_g=vv,
+        shift = evaluate_batch(frame.liftoff_for_goal(), zz.size, x_g=0.0, y_g=y, vx_g=vv,
                                y_ground=cl.height, l0=pr.l0, **self._pr())["x_lo"]
         X = APEX.stack(x=(xs[:, None] - shift[None, :]).ravel(), y=np.tile(y, xs.size),
                        vx=np.tile(vv, xs.size))

@@ -13,8 +13,8 @@ from itertools import pairwise
 
 import numpy as np
 
-from ..layouts import APEX
-from ..terrain import Terrain
+from ...layouts import APEX
+from ...terrain import Terrain
 from .executor import Disturbance, Run, run_open_loop, run_reactive
 from .graph import Order, PreparesGraph, shortest_strides
 from .protocols import PolicySet, World

@@ -11,12 +11,12 @@ import math
 
 import numpy as np
 
-from ..exact.reference import step
-from ..quantities import Apex, Control, Params
-from ..results import Status
-from ..terrain import Terrain
-from .geometry import Ground
-from .protocols import Flight, as_start
+from ...exact.reference import step
+from ...quantities import Apex, Control, Params
+from ...results import Status
+from ...terrain import Terrain
+from ..core.geometry import Ground
+from ..core.protocols import Flight, as_start
 
 __all__ = ["SlipWorld"]
 

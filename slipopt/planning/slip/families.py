@@ -14,12 +14,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..control import Bounds
-from ..control.modes import get_mode
-from ..layouts import CONTROL
-from ..maps.catalog import get_map
-from ..quantities import Params, check_fields, check_finite, check_positive
-from .settings import PLANNER_TABLES, PlannerSettings, load_planning
+from ...control import Bounds
+from ...control.modes import get_mode
+from ...layouts import CONTROL
+from ...maps.catalog import get_map
+from ...quantities import Params, check_fields, check_finite, check_positive
+from ..core.settings import PLANNER_TABLES, PlannerSettings, load_planning
 
 __all__ = ["Band", "Level", "SlipFamilies"]
 

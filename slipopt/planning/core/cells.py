@@ -9,7 +9,7 @@ from itertools import pairwise
 
 import numpy as np
 
-from ..terrain import Terrain
+from ...terrain import Terrain
 
 __all__ = ["Cell", "cells_of", "check_plannable", "MAX_CELLS", "CELL_LENGTH"]
 

@@ -2,16 +2,16 @@
 itself (docs/planning.md, "The SLIP hopper").
 
 A goal set is a union of lattice boxes, each kept when its eight corners are reached from every
-sample of the domain (``slip_instances``): an inner approximation, which leaves out a point
+sample of the domain (``slip.instances``): an inner approximation, which leaves out a point
 reached from the whole domain whenever one corner of its box is not. Near the goal that loss
 is the plan's: on ``rough`` the boxes hold the goal of ``slip_hopper``'s benchmark in 7 goal
 sets, the slow band's at two slice offsets only, and a stride a few centimetres short of them
 (a wrong map of the ground) meets only slices that, by the boxes, cannot reach it. The point test asks
 eq. 6.2 of the goal alone, with the build's own rules: from each of the domain's 27 samples
-(``slip_templates``), the deadbeat of the families' modes inside ``U`` shrunk by ``shrink``
+(``slip.templates``), the deadbeat of the families' modes inside ``U`` shrunk by ``shrink``
 reaches the goal, the exact step ends within ``miss``, its toe lands ``margin`` inside the cell
 and its paths clear the walls by ``clearance``. The guarantee rests on the same samples as the
-boxes' (``slip_templates``' module docstring), and ``tests/test_slip_policies.py`` checks it on
+boxes' (``slip.templates``' module docstring), and ``tests/test_slip_policies.py`` checks it on
 random and corner states of every such policy with the exact simulator.
 """
 
@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exact.batch import step_batch
-from ..layouts import APEX, CONTROL, FRAME
-from ..quantities import Params
-from .geometry import Ground
-from .slip_families import SlipFamilies
-from .slip_instances import terrain_top
-from .slip_templates import TOL, ascent_zeta, paths, sample_order, samples, solve_pairs, state_of
+from ...exact.batch import step_batch
+from ...layouts import APEX, CONTROL, FRAME
+from ...quantities import Params
+from ..core.geometry import Ground
+from .families import SlipFamilies
+from .instances import terrain_top
+from .templates import TOL, ascent_zeta, paths, sample_order, samples, solve_pairs, state_of
 
 __all__ = ["goal_reached"]
 

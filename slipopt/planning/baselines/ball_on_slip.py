@@ -1,6 +1,6 @@
 """The 2012 baseline (Arslan and Saranli, IEEE T-RO): the ball hopper's plan flown by the SLIP.
 The policies, domains, goal sets, prepares graph and order are the ball's
-(``ball_policies.BallPolicies``); only the control differs: at every apex the SLIP's deadbeat
+(``ball.policies.BallPolicies``); only the control differs: at every apex the SLIP's deadbeat
 takes the ball's goal point of the chosen policy as its own next apex target.
 
 How a ball goal becomes a SLIP target: both hoppers' states are the body's apex ``x, y, vx`` over
@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control import Deadbeat
-from ..layouts import CONTROL
-from ..quantities import Apex, Params
-from ..terrain import Segment, Terrain
-from .ball_policies import BallFamilies, BallPolicies
-from .protocols import Controls
-from .slip_families import SlipFamilies
+from ...control import Deadbeat
+from ...layouts import CONTROL
+from ...quantities import Apex, Params
+from ...terrain import Segment, Terrain
+from ..ball.policies import BallFamilies, BallPolicies
+from ..core.protocols import Controls
+from ..slip.families import SlipFamilies
 
 __all__ = ["BallOnSlip"]
 
@@ -43,7 +43,7 @@ class BallOnSlip(BallPolicies):
                                       max_candidates=1) for m in self.slip.modes]
 
     def model_world(self):
-        from .slip_world import SlipWorld
+        from ..slip.world import SlipWorld
 
         return SlipWorld(self.terrain, self.params)
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_write import atomic_path
-from ..layouts import APEX
-from ..terrain import Terrain
+from ...atomic_write import atomic_path
+from ...layouts import APEX
+from ...terrain import Terrain
 from .executor import Run
 from .graph import Order
 from .protocols import PolicySet
