@@ -206,12 +206,13 @@ def test_a_least_squares_minimum_is_closest_and_its_prediction_misses():
 def test_equal_settings_are_one_controller():
     """Settings written differently but equal (bounds as a dictionary or as Bounds, "k" for
     both stiffnesses) compare and hash alike, so the JSON-lines service builds one controller
-    for them; a different margin is another controller; bad settings are refused by name."""
+    for them (the one cache, `control.controllers`); a different margin is another controller; bad
+    settings are refused by name."""
     from dataclasses import replace
 
     from slipopt.control.bounds import Bounds
+    from slipopt.control.controllers import _BUILT
     from slipopt.control.settings import Settings
-    from slipopt.jsonl.deadbeat_service import _CONTROLLERS
 
     a = Settings("LSC", "momentum_vs", Params(), {"k": [200, 2000]})
     b = Settings("LSC", "momentum_vs", Params(), Bounds.from_dict({"k_c": [200.0, 2000.0],
@@ -223,13 +224,13 @@ def test_equal_settings_are_one_controller():
         Settings(solver="newton")
     with pytest.raises(ValueError, match="max_candidates"):
         Settings(max_candidates=0)
-    before = len(_CONTROLLERS.built)
+    before = len(_BUILT)
     lines = [json.dumps({"mode": "LSC", "apex": A.as_dict(), "target": T.as_dict(), "bounds": bd})
              for bd in ({"k": [200, 2000]}, {"k_c": [200, 2000], "k_d": [200.0, 2000.0]})]
     out = io.StringIO()
     run_lines(lines, out, DEADBEAT)
     assert [json.loads(s)["status"] for s in out.getvalue().splitlines()] == ["ok", "ok"]
-    assert len(_CONTROLLERS.built) == before + 1
+    assert len(_BUILT) == before + 1
 
 
 @pytest.mark.parametrize("apex,far", [

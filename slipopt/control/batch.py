@@ -29,10 +29,14 @@ from ..jit import RowKernel
 from ..layouts import APEX, CONTROL
 from ..quantities import Apex, Params, check_positive
 from .bounds import Bounds
+from .builder import problem_spec
 from .c_solver import pack_setup
+from .controllers import controller
 from .deadbeat import Deadbeat
+from .gauss_newton import GaussNewton
 from .judge import STATUSES
 from .modes import DB_PARAM, get_mode
+from .settings import Settings
 
 __all__ = ["deadbeat_batch", "DeadbeatBatch", "STATUSES"]
 
@@ -91,18 +95,11 @@ def _rows(name: str, a: ArrayLike) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-_CONTROLLERS: dict[tuple[object, ...], Deadbeat] = {}
-
-
-def _controller(mode: str, model: str, params: Params, bounds: Bounds | dict[str, Any] | None,
-                k_nom: float | None, options: dict[str, Any]) -> Deadbeat:
-    key = (mode, model, params, None if bounds is None else repr(bounds), k_nom, tuple(sorted(options.items())))
-    ctrl = _CONTROLLERS.get(key)
-    if ctrl is None:
-        # Gauss-Newton alone, as in C (no IPOPT rescue), for the fallback without a compiler
-        ctrl = _CONTROLLERS[key] = Deadbeat(mode, model, params, bounds, "gauss_newton",
-                                            k_nom=k_nom, **options)
-    return ctrl
+@cache
+def _solver(settings: Settings) -> GaussNewton:
+    """The compiled solver of ``settings``' problem (``builder.problem_spec``), loaded once: the
+    batch needs the driver, not a controller."""
+    return problem_spec(settings).compiled()
 
 
 @cache
@@ -117,7 +114,7 @@ def _free_of(mode_name: str) -> RowKernel:
     return RowKernel(f"slipopt_free_of_{mode_name}", ("free_of", mode_name), build, __name__)
 
 
-def _starts(ctrl: Deadbeat, start: Any, n: int, kk: np.ndarray) -> np.ndarray:
+def _starts(settings: Settings, start: Any, n: int, kk: np.ndarray) -> np.ndarray:
     """The warm starts ``(n, nz)`` of the controls ``start`` (``(n, 5)``, ``CONTROL`` layout,
     or a ``DeadbeatBatch``: its controls); a row with NaN is solved cold."""
     u = start.control if isinstance(start, DeadbeatBatch) else np.asarray(start, dtype=float)
@@ -127,12 +124,12 @@ def _starts(ctrl: Deadbeat, start: Any, n: int, kk: np.ndarray) -> np.ndarray:
         raise ValueError(f"start must be an ({n}, 5) array of controls (theta_td, r_td, r_lo, k_c, k_d) "
                          f"or a DeadbeatBatch of {n} rows, got shape {u.shape}")
     u = np.broadcast_to(u, (n, CONTROL.size))
-    pr = ctrl.params
+    pr = settings.params
     p = DB_PARAM.stack(x=np.zeros(n), y=np.ones(n), vx=np.zeros(n), x_target=np.zeros(n),
                        y_target=np.ones(n), vx_target=np.zeros(n), k=kk, y_ground=np.zeros(n),
                        m=np.full(n, pr.m), l0=np.full(n, pr.l0), g=np.full(n, pr.g),
-                       f_wind=np.full(n, pr.f_wind), k_nom=np.full(n, ctrl.k_nom))
-    (z,) = _free_of(ctrl.mode.name)(np.ascontiguousarray(u), p)
+                       f_wind=np.full(n, pr.f_wind), k_nom=np.full(n, settings.k_nom))
+    (z,) = _free_of(settings.mode)(np.ascontiguousarray(u), p)
     return np.ascontiguousarray(z)
 
 
@@ -159,33 +156,35 @@ def deadbeat_batch(mode: str, model: str, apex: ArrayLike, target: ArrayLike, k:
         raise ValueError("deadbeat_batch covers LLC, LSC and TPSC: the free mode's least effort "
                          "needs sqpmethod, whose generated code is not re-entrant (one at a time: "
                          "Deadbeat('free', ...).make_step, or slipopt codegen --mode free)")
-    ctrl = _controller(mode, model, params, bounds, k_nom, options)
+    # Gauss-Newton alone, as in C (no IPOPT rescue): the settings of the fallback's controller
+    settings = Settings(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, options=tuple(options.items()))
+    gn, takes_k = _solver(settings), get_mode(mode).takes_k
     a, t = _rows("apex", apex), _rows("target", target)
     n = max(len(a), len(t))
     if len(a) != len(t) and 1 not in (len(a), len(t)):
         raise ValueError(f"apex has {len(a)} rows and target {len(t)}: give as many, or one")
     a, t = (np.ascontiguousarray(np.broadcast_to(x, (n, APEX.size))) for x in (a, t))
-    if ctrl.mode.takes_k:
+    if takes_k:
         if k is None:
             raise ValueError("mode LLC needs the leg stiffness k [N/m]")
         kk = np.broadcast_to(np.asarray(k, dtype=float), (n,))
         for v in kk[~(np.isfinite(kk) & (kk > 0))][:1]:
             check_positive("k", float(v))
     elif k is not None:
-        raise ValueError(f"k is LLC's fixed stiffness; mode {ctrl.mode.name} chooses its own")
+        raise ValueError(f"k is LLC's fixed stiffness; mode {mode} chooses its own")
     else:
         kk = np.zeros(n)
     low = t[:, APEX.y] <= 0
     if low.any():
         i = int(np.argmax(low))
         raise ValueError(f"target[{i}].y = {t[i, APEX.y]!r} is not above the ground (height 0)")
-    z0 = None if start is None else _starts(ctrl, start, n, kk)
-    if not ctrl.gauss_newton.compiled:
+    z0 = None if start is None else _starts(settings, start, n, kk)
+    if not gn.compiled:
         warnings.warn("slipopt: deadbeat_batch without compiled code solves row by row in Python",
                       RuntimeWarning, stacklevel=2)
-        return _loop(ctrl, a, t, kk, z0)
-    u, nxt, res, st, it = ctrl.gauss_newton.solve_deadbeat(a, t, kk, pack_setup(ctrl.params, ctrl.bounds,
-                                                                       ctrl.k_nom), z0)
+        return _loop(controller(settings), a, t, kk, z0)
+    u, nxt, res, st, it = gn.solve_deadbeat(a, t, kk, pack_setup(settings.params, settings.bounds,
+                                                                  settings.k_nom), z0)
     return DeadbeatBatch(np.array(STATUSES, dtype=object)[st].astype(str), u, nxt, res, it)
 
 

@@ -13,7 +13,6 @@ from ..terrain import Terrain
 from .transport import Service, error_line, safely
 
 if TYPE_CHECKING:  # loaded on the first deadbeat line: slipopt step need not import control/
-    from ..control.deadbeat import Deadbeat
     from ..control.settings import Settings
 
 __all__ = ["DeadbeatRequest", "parse_deadbeat", "answer_deadbeats", "DEADBEAT"]
@@ -79,26 +78,10 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     return DeadbeatRequest(setting, apex, target, k, terrain)
 
 
-class _Controllers:
-    """The deadbeat controllers the requests have asked for, built once each; each solve is
-    cold, so an answer does not depend on the lines before it."""
-
-    def __init__(self) -> None:
-        self.built: dict[Settings, Deadbeat] = {}
-
-    def get(self, key: Settings) -> Deadbeat:
-        if key not in self.built:
-            from ..control.deadbeat import Deadbeat as _Deadbeat
-
-            self.built[key] = _Deadbeat.from_settings(key)
-        return self.built[key]
-
-
-_CONTROLLERS = _Controllers()
-
-
 def _answer_deadbeat(req: DeadbeatRequest) -> dict:
-    res = _CONTROLLERS.get(req.key).make_step(req.apex, req.target, k=req.k, terrain=req.terrain)
+    from ..control.controllers import controller
+
+    res = controller(req.key).make_step(req.apex, req.target, k=req.k, terrain=req.terrain)
     return res.as_dict()
 
 
