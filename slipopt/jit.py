@@ -56,7 +56,7 @@ CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-fno-trapping-math",
 #: (``benchmarks/bench_compile.py``); the small kernels (maps, the exact step) keep -O3
 LARGE_SOURCE = 512 * 1024
 #: the code generator's options for all C slipopt writes: the runtime kernels here, the deadbeat
-#: driver's Functions (``control.c_solver``) and the standalone export (``codegen.export``), so
+#: driver's Functions (``control.driver``) and the standalone export (``codegen.export``), so
 #: that generated names and types are the same whatever writes them (the header is written
 #: beside the source; the source is the same with or without it)
 C_OPTIONS: dict[str, str | bool] = {"casadi_real": "double", "casadi_int": "long long int",

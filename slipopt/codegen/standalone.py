@@ -12,7 +12,7 @@ What is written into the output folder:
 ``slipopt_db.c/h``         the deadbeat problem's Functions (``gn_parts``): on ``exact`` the
                            multiple-shooting problem (fixed RK8 steps, the bottom and liftoff
                            conditions, the physical stance rows)
-``slipopt_db_config.h``    their names, sizes and layouts for the driver (``c_solver``)
+``slipopt_db_config.h``    their names, sizes and layouts for the driver (``driver``)
 ``slipopt_deadbeat.c/h``   the driver: ``slipopt_db_solve``, ``slipopt_db_solve_warm`` (the same
                            code the Python controllers and ``deadbeat_batch`` run)
 ``slipopt_guideN*``        the guides (``control.guides``): a cheaper problem's Functions,
@@ -47,8 +47,9 @@ import casadi as ca
 
 from ..atomic_write import pending
 from ..control.builder import ProblemSpec, problem_spec
-from ..control.c_solver import GRID_ANGLES, GRID_SECOND, GuideParts, write_solver
-from ..control.gauss_newton import Guide, gn_parts, least_effort_solver, solver_config
+from ..control.driver import GRID_ANGLES, GRID_SECOND, GuideParts, solver_config, write_solver
+from ..control.gauss_newton import gn_parts, least_effort_solver
+from ..control.guides import Guide
 from ..control.modes import DB_PARAM
 from ..control.modes import MODES as _MODES
 from ..control.settings import Settings

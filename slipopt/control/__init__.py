@@ -3,7 +3,7 @@
 studies that use it, tracking and the thesis's nested searches, are ``slipopt.studies``). A
 controller is built once and
 called per step, ``make_step(apex, target)``; ``deadbeat_batch`` solves many problems at once
-in compiled C (``batch``, the driver in ``c_solver``)."""
+in compiled C (``batch``, the driver in ``driver``)."""
 
 from .batch import DeadbeatBatch, deadbeat_batch
 from .bounds import Bounds

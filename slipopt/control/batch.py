@@ -1,7 +1,7 @@
 """Many deadbeat problems at once, in compiled code: ``deadbeat_batch`` (for the planner's
 domains and goal sets, and for studies of where a controller reaches).
 
-Each row is solved by the C driver of ``slipopt.control.c_solver``, the same code the Python
+Each row is solved by the C driver of ``slipopt.control.driver``, the same code the Python
 controller's Gauss-Newton runs and ``slipopt codegen`` ships: the three best points of the
 controller's grid, projected Gauss-Newton from each in turn until one reaches the target, and
 the status from the solution (``judge.Judge`` on flat ground). The rows are spread over the
@@ -30,10 +30,9 @@ from ..layouts import APEX, CONTROL
 from ..quantities import Apex, Params, check_positive
 from .bounds import Bounds
 from .builder import problem_spec
-from .c_solver import pack_setup
 from .controllers import controller
 from .deadbeat import Deadbeat
-from .gauss_newton import GaussNewton
+from .driver import GaussNewton, pack_setup
 from .judge import STATUSES
 from .modes import DB_PARAM, get_mode
 from .settings import Settings

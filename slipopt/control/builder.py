@@ -11,8 +11,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..maps.catalog import get_map
-from .gauss_newton import GaussNewton, Guide
-from .guides import guide_of
+from .driver import GaussNewton
+from .guides import Guide, guide_of
 from .modes import Mode, get_mode
 from .problem import Problem, exact_problem, map_problem
 from .settings import Settings

@@ -2,7 +2,7 @@
 
 A map with a ``guide`` (``StanceMap.guide``: ``momentum_vs`` has ``simple_vs``, ``momentum``
 has ``geyer``) starts from the guide's point: Gauss-Newton on the guide from its grid's best
-point for a few iterations (``c_solver.GUESS_ITER``), then on the map itself; only if that
+point for a few iterations (``driver.GUESS_ITER``), then on the map itself; only if that
 does not reach the target does the map's own grid follow. The guide's grid costs a fifth of the
 map's, and its point is a few iterations from the map's root. The exact problem starts from its
 guide map's whole solve (``EXACT_GUIDE``, itself guided) with the stance durations.
@@ -13,12 +13,47 @@ where the solution is unique every start that reaches it gives the same control.
 
 from __future__ import annotations
 
-from ..maps.catalog import get_map
-from .gauss_newton import Guide
-from .modes import Mode
-from .problem import map_problem
+from collections.abc import Callable
+from dataclasses import dataclass
 
-__all__ = ["EXACT_GUIDE", "guide_of", "map_guide"]
+from ..maps.catalog import get_map
+from .driver import GuideParts, solver_config
+from .gauss_newton import gn_parts, least_effort_solver
+from .modes import Mode
+from .problem import Problem, map_problem
+
+__all__ = ["Guide", "EXACT_GUIDE", "guide_of", "map_guide"]
+
+
+@dataclass(frozen=True)
+class Guide:
+    """A cheaper problem whose solution starts a deadbeat problem's cold solve in C (its driver
+    is ``slipopt_deadbeat.c`` compiled again with its own configuration, ``driver.write_solver``):
+    ``name`` the prefix of its names, ``key`` what identifies its definition (in the cache key
+    of the library that holds it), ``build`` its ``Problem`` (called only when C is written),
+    ``guide`` its own guide; ``full``: the guide's whole solve is used (the exact problem's
+    guide), the free mode's least effort included. ``control.guides`` says which problem guides
+    which."""
+
+    name: str
+    key: tuple
+    build: Callable[[], Problem]
+    guide: Guide | None = None
+    full: bool = False
+
+    def chain(self) -> tuple:
+        """The keys of this guide and of the guides below it."""
+        return (self.key, self.full) + (self.guide.chain() if self.guide is not None else ())
+
+    def parts(self) -> GuideParts:
+        """The generated Functions and configuration of the chain, for ``write_solver``."""
+        problem = self.build()
+        fns = gn_parts(problem, self.name)
+        if self.full and problem.mode.least_effort:
+            fns["nlp"] = least_effort_solver(problem, self.name)
+        return GuideParts(self.name, fns, solver_config(problem),
+                          None if self.guide is None else self.guide.parts())
+
 
 #: the map whose solution starts the exact-dynamics controller
 EXACT_GUIDE = "momentum_vs"

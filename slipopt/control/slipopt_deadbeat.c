@@ -1,7 +1,7 @@
 /* slipopt's deadbeat solver in C (slipopt_deadbeat.h): the driver of the generated Functions of
    one deadbeat problem. slipopt_db_config.h, written by slipopt for one mode and one map, names
    those Functions, their sizes and output positions, the layouts' positions and the constants
-   (slipopt.control.c_solver); everything else is here, once, for the Python controllers, the
+   (slipopt.control.driver); everything else is here, once, for the Python controllers, the
    batch solver and the standalone program alike.
 
    Projected Gauss-Newton (slipopt.control.gauss_newton): at z, clipped into its box, the

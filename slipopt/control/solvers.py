@@ -15,9 +15,8 @@ from typing import Protocol
 import numpy as np
 
 from .bounds import Bounds
-from .c_solver import GRID_ANGLES, GRID_SECOND, N_STARTS
 from .candidates import Candidate
-from .gauss_newton import GaussNewton
+from .driver import GRID_ANGLES, GRID_SECOND, N_STARTS, GaussNewton
 from .judge import MIRROR, Solution
 from .nlp import NLP
 

@@ -4,7 +4,7 @@ bounds that gives a second opinion, and the exact problem's start from a guide m
 
 ``slipopt_deadbeat.c`` makes the same grid (``db_grid``) and the same order (``db_rank``) in C:
 the constants ``GRID_ANGLES``, ``GRID_SECOND`` and ``N_STARTS`` are the C driver's
-(``c_solver``), and ``geomspace`` computes as its ``db_geomspace`` does.
+(``driver``), and ``geomspace`` computes as its ``db_geomspace`` does.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ import numpy as np
 from ..layouts import CONTROL
 from ..quantities import Params
 from .bounds import Bounds
-from .c_solver import GRID_ANGLES, GRID_SECOND
 from .candidates import Candidate, start_order, toe_inside
+from .driver import GRID_ANGLES, GRID_SECOND
 from .judge import Solution
 from .modes import Mode, energy_change
 

@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .c_solver import N_STARTS
 from .candidates import Candidate
+from .driver import N_STARTS
 from .judge import Solution
 from .modes import Mode
 from .solvers import GaussNewtonSolver, Solver, Task, in_turn

@@ -194,7 +194,7 @@ STEP_OK = _OK
 def write_step_library(folder: Path) -> list[str]:
     """Write the whole exact step as C (``slipopt_step.c`` with its header, exporting
     ``slipopt_step_rows``) into ``folder``: the batch simulator's library, and the check of
-    the exact-dynamics controller's every ok (``control.c_solver``). Returns the sources."""
+    the exact-dynamics controller's every ok (``control.driver``). Returns the sources."""
     driver = (Path(__file__).with_name("step_rows.c")).read_text()
     fs = _step_functions()
     write_function(list(fs.values()), folder, "slipopt_step.c",
