@@ -364,3 +364,57 @@ def test_a_warm_start_carried_onto_another_foothold_gives_the_cold_answer():
     z, info, ev = ctrl.gauss_newton.solve_cold(p, np.array(left), ctrl.bounds.lo, ctrl.bounds.hi, ctrl.consistent)
     x_toe = float(ev["x_toe"][0, 0])
     assert STATUSES[info["status"]] != "ok" or left[0] <= x_toe <= left[1]
+
+
+def _far_minimum():
+    """The certified least-squares minimum of a far LSC target on momentum_vs (4 m in one hop:
+    infeasible, a bound held) by Gauss-Newton alone, with its parameters and evaluation."""
+    ctrl = controller("LSC", "momentum_vs")
+    p = ctrl._p(A, Apex(4.0, 1.3, 2.5), 0.0, 0.0)
+    sol = ctrl.solvers["gauss_newton"].solve(Task(p, FLAT), [])
+    assert sol.status == "infeasible"  # certified by Gauss-Newton's stationarity
+    return ctrl, p, sol
+
+
+def test_a_point_short_of_stationary_is_not_a_certified_minimum():
+    """STATIONARY (1e-6, the largest cosine between the residual and a free control's column of
+    the Jacobian) is the certificate of a least-squares minimum: a point moved off the far
+    target's minimum along the free angle until its stationarity is 1e-4 (100 times the limit,
+    still a residual within 1e-6 of the minimum's) is failed, not infeasible."""
+    from slipopt.control.judge import STATIONARY
+
+    ctrl, p, sol = _far_minimum()
+    gn, lo, hi = ctrl.gauss_newton, ctrl.bounds.lo, ctrl.bounds.hi
+    held = np.isclose(sol.z, ctrl.starts.box(p)[0]) | np.isclose(sol.z, ctrl.starts.box(p)[1])
+    free = int(np.flatnonzero(~held)[0])
+
+    def stationarity(d):
+        z = sol.z.copy()
+        z[free] += d
+        return float(gn.evaluate(z, p, lo, hi)["stationarity"][0, 0]), z
+
+    lo_d, hi_d = 0.0, 1e-2  # bisect on the step for a stationarity of 1e-4
+    assert stationarity(hi_d)[0] > 1e-4
+    for _ in range(60):
+        mid = (lo_d + hi_d) / 2
+        lo_d, hi_d = (mid, hi_d) if stationarity(mid)[0] < 1e-4 else (lo_d, mid)
+    s, z = stationarity(hi_d)
+    assert 50 * STATIONARY < s < 200 * STATIONARY
+    short = ctrl.judge.judge_at(z, p, FLAT, 0, "gauss_newton")
+    assert short.status == "failed" and "stopped short" in short.message
+    assert abs(short.residual - sol.residual) <= 1e-6 * sol.residual
+
+
+def test_a_minimum_with_the_toe_on_its_segment_edge_needs_multipliers():
+    """The far target's certified minimum, judged for a foothold whose toe interval ends exactly
+    where its toe lands: the toe's constraint is active, and Gauss-Newton's stationarity (which
+    knows only the box) certifies nothing about it: failed until the NLP's multipliers say
+    whether the edge holds the solution."""
+    ctrl, p, sol = _far_minimum()
+    x_toe = float(sol.ev["x_toe"][0, 0])
+    edge = Candidate(0, 0.0, (x_toe - 1.0, x_toe))
+    judged = ctrl.judge.judge_at(sol.z, p, edge, 0, "gauss_newton")
+    assert judged.status == "failed" and "no multipliers certify" in judged.message
+    # the same point with the edge a millimetre further is the box's certified minimum again
+    assert ctrl.judge.judge_at(sol.z, p, Candidate(0, 0.0, (x_toe - 1.0, x_toe + 1e-3)), 0,
+                               "gauss_newton").status == "infeasible"

@@ -157,20 +157,16 @@ def deadbeat_batch(mode: str, model: str, apex: ArrayLike, target: ArrayLike, k:
                          "Deadbeat('free', ...).make_step, or slipopt codegen --mode free)")
     # Gauss-Newton alone, as in C (no IPOPT rescue): the settings of the fallback's controller
     settings = Settings(mode, model, params, bounds, "gauss_newton", k_nom=k_nom, options=tuple(options.items()))
-    gn, takes_k = _solver(settings), get_mode(mode).takes_k
+    gn = _solver(settings)
     a, t = _rows("apex", apex), _rows("target", target)
     n = max(len(a), len(t))
     if len(a) != len(t) and 1 not in (len(a), len(t)):
         raise ValueError(f"apex has {len(a)} rows and target {len(t)}: give as many, or one")
     a, t = (np.ascontiguousarray(np.broadcast_to(x, (n, APEX.size))) for x in (a, t))
-    if takes_k:
-        if k is None:
-            raise ValueError("mode LLC needs the leg stiffness k [N/m]")
+    if get_mode(mode).given_k(k) is not None:
         kk = np.broadcast_to(np.asarray(k, dtype=float), (n,))
         for v in kk[~(np.isfinite(kk) & (kk > 0))][:1]:
             check_positive("k", float(v))
-    elif k is not None:
-        raise ValueError(f"k is LLC's fixed stiffness; mode {mode} chooses its own")
     else:
         kk = np.zeros(n)
     low = t[:, APEX.y] <= 0

@@ -123,12 +123,8 @@ def _checked_request(mode: Mode, params: Params, apex: Apex, target: Apex, k: fl
     ``ValueError`` naming what is wrong (the target's ground is checked with the footholds)."""
     if not isinstance(apex, Apex) or not isinstance(target, Apex):
         raise ValueError("apex and target must be Apex states")
-    if mode.takes_k:
-        if k is None:
-            raise ValueError("mode LLC needs the leg stiffness k [N/m]")
+    if mode.given_k(k) is not None:
         k = check_stiffness("k", k, params)
-    elif k is not None:
-        raise ValueError(f"k is LLC's fixed stiffness; mode {mode.name} chooses its own")
     under = terrain.height_at(apex.x)
     if apex.y <= under:  # bad input, as for a step (slipopt step answers it with an error)
         raise ValueError(f"apex.y = {apex.y:g} is at or below the ground at x = {apex.x:g} "

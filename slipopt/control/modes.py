@@ -33,7 +33,7 @@ boxes only; TPSC's ``k_d`` depends on the bottom length and stays a constraint.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import casadi as ca
 
@@ -83,6 +83,18 @@ class Mode:
     least_effort: ClassVar[bool] = False
     bottom_dependent: ClassVar[bool] = False
     rest_legs: ClassVar[tuple[str, ...]] = ()
+
+    def given_k(self, k: Any) -> Any:
+        """``k`` as the caller gives it: required by a mode that ``takes_k`` (LLC's fixed
+        stiffness [N/m], a number or an array, checked by the caller), refused by the others
+        (``ValueError`` naming why); None for them."""
+        if self.takes_k:
+            if k is None:
+                raise ValueError(f"mode {self.name} needs the leg stiffness k [N/m]")
+            return k
+        if k is not None:
+            raise ValueError(f"k is LLC's fixed stiffness; mode {self.name} chooses its own")
+        return None
 
     @property
     def layout(self) -> Layout:

@@ -62,13 +62,9 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     margin = check_finite("margin", request.get("margin", 0.02))
     if not 0 <= margin <= params.l0:
         raise ValueError(f"margin = {margin:g} is outside the documented range [0, l0 = {params.l0:g}] m")
-    k = request.get("k")
-    if get_mode(mode).takes_k:
-        if k is None:
-            raise ValueError("mode LLC needs the leg stiffness k [N/m]")
+    k = get_mode(mode).given_k(request.get("k"))
+    if k is not None:
         k = check_stiffness("k", k, params)
-    elif k is not None:
-        raise ValueError(f"k is LLC's fixed stiffness; mode {mode} chooses its own")
     apex = Apex.from_dict(request["apex"])
     target = Apex.from_dict(request["target"], "target")
     terrain = Terrain.load(request.get("terrain"))
