@@ -418,3 +418,84 @@ def test_a_minimum_with_the_toe_on_its_segment_edge_needs_multipliers():
     # the same point with the edge a millimetre further is the box's certified minimum again
     assert ctrl.judge.judge_at(sol.z, p, Candidate(0, 0.0, (x_toe - 1.0, x_toe + 1e-3)), 0,
                                "gauss_newton").status == "infeasible"
+
+
+def test_every_candidate_keeps_the_margin_from_both_ends_of_its_segment():
+    """A foothold candidate's toe interval is its segment less the margin at both ends
+    (``Deadbeat(margin=...)``), wherever the step starts."""
+    from slipopt.control.bounds import Bounds
+    from slipopt.control.candidates import foothold_candidates
+
+    terrain, seen = Terrain.load("stairs"), 0
+    for x in (0.3, 1.8, 3.2, 4.6, 6.0):
+        apex = Apex(x, terrain.height_at(x) + 1.2, 3.0)
+        for c in foothold_candidates(apex, terrain, Bounds.default(Params()), Params(), 0.05, 4):
+            s = terrain.segments[c.segment]
+            assert c.toe == pytest.approx((s.x0 + 0.05, s.x1 - 0.05), abs=1e-12)
+            seen += 1
+    assert seen >= 8  # several footholds from every start
+
+
+def test_a_toe_that_lands_past_its_candidate_is_a_blocked_flight():
+    """``flight_blocked``: the exact descent (``find_foothold``, independent of the solve) must
+    land the toe on the candidate's own segment, whether the toe lands beyond it or short."""
+    from slipopt.control.candidates import flight_blocked
+    from slipopt.dynamics.footholds import find_foothold
+    from slipopt.layouts import BODY
+    from slipopt.results import Status
+
+    terrain, u = Terrain.load("stairs"), Control(0.3, 1.0, 1.0, 500.0, 500.0)
+    apex = next(a for x in np.linspace(1.0, 3.0, 41)
+                if (fh := find_foothold(a := Apex(float(x), 1.3, 3.0), u, Params(), terrain)).status is Status.OK
+                and fh.segment == 1)
+    no_ascent = np.full(BODY.size, np.nan)  # only the descent is asked about
+    row = np.array(u.as_list())
+    assert flight_blocked(apex, row, no_ascent, terrain, Candidate(1, 0.1), Params()) == ""
+    for other in (0, 2):
+        why = flight_blocked(apex, row, no_ascent, terrain, Candidate(other, terrain.segments[other].height), Params())
+        assert why == f"the toe lands on segment 1, not {other}"
+
+
+def test_a_returned_control_is_inside_u_whatever_the_solver_left(monkeypatch):
+    """The guard after the solve: an answer whose control lies outside ``U`` (here the solver's
+    ok answer moved 0.5 % past the touchdown angle's bound) offers no control."""
+    from slipopt.layouts import CONTROL
+
+    ctrl = Deadbeat("LSC", "momentum_vs")
+    real = ctrl.strategy.solve_at
+
+    def outside(p, c, guess, fallback=True):
+        sol = real(p, c, guess, fallback)
+        u = sol.ev["u"].copy()
+        u[0, CONTROL.theta_td] = ctrl.bounds.hi[CONTROL.theta_td] * 1.005
+        sol.ev = dict(sol.ev, u=u)
+        return sol
+
+    assert ctrl.make_step(A, T).status == "ok"
+    monkeypatch.setattr(ctrl.strategy, "solve_at", outside)
+    res = ctrl.make_step(A, T)
+    assert res.status == "failed" and res.control is None and "no allowed control" in res.message
+
+
+def test_infeasible_is_a_claim_about_every_foothold(monkeypatch):
+    """A far target from between two footholds: both solves are infeasible. When one foothold's
+    solve fails instead, nothing is certified about that foothold, so the answer is failed and
+    names it (not the other foothold's infeasible)."""
+    from slipopt.control.judge import Solution
+
+    terrain, apex, far = Terrain.load("stairs"), Apex(1.0, 1.3, 3.0), Apex(12.0, 1.6, 2.5)
+    ctrl = Deadbeat("LSC", "momentum_vs")
+    segments = {c.segment for c in ctrl._candidates(apex, terrain)}
+    assert {0, 1} <= segments
+    assert ctrl.make_step(apex, far, terrain=terrain).status == "infeasible"
+    real = ctrl.strategy.solve_at
+
+    def fails_on_1(p, c, guess, fallback=True):
+        sol = real(p, c, guess, fallback)
+        if c.segment != 1:
+            return sol
+        return Solution("failed", sol.z, sol.ev, sol.iterations, sol.solver, "a solve that failed")
+
+    monkeypatch.setattr(ctrl.strategy, "solve_at", fails_on_1)
+    res = ctrl.make_step(apex, far, terrain=terrain)
+    assert res.status == "failed" and "segment 1 failed (a solve that failed)" in res.message

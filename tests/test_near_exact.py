@@ -67,3 +67,18 @@ def test_a_deadbeat_solve_on_the_near_exact_map_reaches_an_exact_target():
     assert r.status == "ok"
     got = reference.step(start, r.control).apex
     assert abs(got.y - target.y) < 1e-9 and abs(got.vx - target.vx) < 1e-9
+
+
+def test_a_stance_whose_events_are_not_met_is_not_valid():
+    """``valid`` holds where both events (the bottom's ``r_dot = 0``, lift-off's ``r = r_lo``) are
+    met to ``EVENT_TOL`` after the Newton corrections: with one correction instead of the
+    default's, the same touchdowns leave events missed and are not valid."""
+    from slipopt.maps.functions import functions_of
+    from slipopt.maps.near_exact import NEWTON, NearExact
+
+    states = ([0.3, -3.0, 1.0, -1.5], [0.4, -4.0, 1.0, -2.5])  # polar touchdown states
+    u = [0.3, 1.0, 1.0, 500.0, 500.0]
+    for newton, valid in ((NEWTON, 1.0), (1, 0.0)):
+        f = functions_of(NearExact(newton=newton)).td_to_lo
+        for q in states:
+            assert float(f(q_td=q, u=u, m=1.0, l0=1.0, g=9.81)["valid"]) == valid, (newton, q)

@@ -300,3 +300,72 @@ def test_a_pair_that_misses_by_more_than_the_families_allow_is_not_a_pair():
         r = step(Apex(*X[i]), Control.from_array(u[i]))
         # (the reference and the batch simulator agree to 1e-10)
         assert np.all(np.abs(np.array(r.apex.as_list()) - G[i]) <= tol + 1e-10)
+
+
+def test_a_control_whose_toe_misses_its_cell_is_not_offered(policies):
+    """``SlipPolicies.control`` keeps a control only where the exact step's toe lands on the
+    policy's cell, half the families' margin inside both ends: from states moved back and
+    forward out of a domain's slice, the deadbeat still finds controls to the policy's goal
+    set, and every one whose toe lands off either end is refused."""
+    from slipopt.exact.batch import step_batch
+
+    pol, fam = policies, policies.families
+    rng = np.random.default_rng(11)
+    half, refused, kept = fam.margin / 2, {"before": 0, "after": 0}, 0
+    for p in rng.choice(pol.size, 16, replace=False):
+        cell = pol.cells[pol.cell_of[p]]
+        band, level = fam.bands[pol.band[p]], fam.levels[pol.level[p]]
+        zeta = cell.x0 + pol.offset[p] + np.linspace(-0.6, band.slice + 0.6, 25)
+        X = state_of(FRAME.stack(zeta=zeta, z=np.full(zeta.size, np.mean(level.z)),
+                                 vx=np.full(zeta.size, np.mean(band.vx))), cell.height, pol.params)
+        (G, _, _) = _random_goal(pol, p, rng)
+        c = pol.control(X, np.repeat(G[None], len(X), axis=0), np.full(len(X), p))
+        solved = np.isfinite(c.u).all(axis=1)
+        lift = np.zeros(3)
+        lift[1] = cell.height
+        toe = np.full(len(X), np.nan)
+        toe[solved] = step_batch(X[solved] - lift, c.u[solved], pol.params).x_toe  # independent
+        assert np.allclose(toe[solved], c.x_td[solved], rtol=0, atol=1e-12)
+        before, after = solved & (toe < cell.x0 + half), solved & (toe > cell.x1 - half)
+        assert not c.ok[before | after].any()
+        refused["before"] += int(before.sum())
+        refused["after"] += int(after.sum())
+        kept += int(c.ok.sum())
+    # (from ahead of the slice the goal is seldom reachable at all: few or no "after" cases)
+    assert refused["before"] > 0 and kept > 0, (refused, kept)
+
+
+def test_a_control_that_grazes_a_wall_in_flight_is_not_offered(policies):
+    """``SlipPolicies.control`` keeps a control only where the flight clears the ground above
+    the cell (the walls ahead) by half the families' clearance. Two policies before a rise,
+    asked for goals beyond it: some controls are refused for the wall, and every control kept,
+    flown by the exact world over the actual ground (``SlipWorld.stride``, independent of the
+    map's path), clears the walls by half the clearance, less a millimetre of map error."""
+    pol, fam = policies, policies.families
+    world, rng = SlipWorld("rough"), np.random.default_rng(5)
+    ground = pol.terrain
+    refused = kept = 0
+    for p, q in ((66, 671), (196, 571)):
+        cell = pol.cells[pol.cell_of[p]]
+        band, level = fam.bands[pol.band[p]], fam.levels[pol.level[p]]
+        X = state_of(FRAME.stack(zeta=cell.x0 + pol.offset[p] + rng.uniform(0, band.slice, 8),
+                                 z=rng.uniform(*level.z, 8), vx=rng.uniform(*band.vx, 8)), cell.height, pol.params)
+        lo, hi = pol.goal_boxes(q)
+        for i in range(min(4, len(lo))):
+            (G,) = goal_of(lo[i] + rng.uniform(size=3) * (hi[i] - lo[i]), pol.cells[pol.cell_of[q]].height, pol.params)
+            c = pol.control(X, np.repeat(G[None], len(X), axis=0), np.full(len(X), p))
+            for x, u, ok, x_td in zip(X, c.u, c.ok, c.x_td, strict=True):
+                inside = cell.x0 + fam.margin / 2 <= x_td <= cell.x1 - fam.margin / 2
+                if not (np.isfinite(u).all() and inside):
+                    continue
+                f = world.stride(x, u)
+                path = f.path[f.path[:, 0] > f.x_lo] if len(f.path) else f.path  # the ascent
+                top = np.array([ground.height_at(px) for px in path[:, 0]])
+                wall = np.isfinite(top) & (top > cell.height + 1e-9)
+                gap = np.min(path[wall, 1] - top[wall]) if wall.any() else np.inf
+                if ok:
+                    kept += 1
+                    assert f.status == "ok" and gap >= fam.clearance / 2 - 1e-3, (p, x, G, gap)
+                else:
+                    refused += 1
+    assert refused > 0 and kept > 0, (refused, kept)
