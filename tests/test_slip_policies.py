@@ -337,10 +337,13 @@ def test_a_control_whose_toe_misses_its_cell_is_not_offered(policies):
 
 def test_a_control_that_grazes_a_wall_in_flight_is_not_offered(policies):
     """``SlipPolicies.control`` keeps a control only where the flight clears the ground above
-    the cell (the walls ahead) by half the families' clearance. Two policies before a rise,
-    asked for goals beyond it: some controls are refused for the wall, and every control kept,
-    flown by the exact world over the actual ground (``SlipWorld.stride``, independent of the
-    map's path), clears the walls by half the clearance, less a millimetre of map error."""
+    the cell (the walls ahead) by half the families' clearance, on the map's path. Two policies
+    before a rise, asked for goals beyond it (found by a search over every policy): some
+    controls are refused for the wall, and every control kept, flown by the exact world over
+    the actual ground (``SlipWorld.stride``, independent of the map's path), clears the walls
+    by half the clearance, less a millimetre of map error. (The check is conservative: with the
+    guard off, the controls it refused here still clear by the exact flight, so the refusals
+    are what fire it.)"""
     pol, fam = policies, policies.families
     world, rng = SlipWorld("rough"), np.random.default_rng(5)
     ground = pol.terrain
