@@ -94,11 +94,17 @@ def _rows(name: str, a: ArrayLike) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-@cache
+_SOLVERS: dict[tuple[Any, ...], GaussNewton] = {}
+
+
 def _solver(settings: Settings) -> GaussNewton:
-    """The compiled solver of ``settings``' problem (``builder.problem_spec``), loaded once: the
-    batch needs the driver, not a controller."""
-    return problem_spec(settings).compiled()
+    """The compiled solver of ``settings``' problem (``builder.problem_spec``), loaded once per
+    problem (its key: the mode, the map and its options): the batch needs the driver, not a
+    controller, and bounds and parameters are the driver's inputs."""
+    spec = problem_spec(settings)
+    if spec.key not in _SOLVERS:
+        _SOLVERS[spec.key] = spec.compiled()
+    return _SOLVERS[spec.key]
 
 
 @cache
