@@ -33,10 +33,14 @@ def _digest(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def record_of(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The record of the file at ``path``: its size [bytes] and SHA-256."""
-    data = Path(path).read_bytes()
+def _record(data: bytes) -> dict[str, Any]:
+    """The record of ``data``: its size [bytes] and SHA-256."""
     return {"size": len(data), "sha256": _digest(data)}
+
+
+def record_of(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The record of the file at ``path`` (``_record``)."""
+    return _record(Path(path).read_bytes())
 
 
 def matches(path: str | os.PathLike[str], record: Any) -> bool:
@@ -67,7 +71,7 @@ def write_checked(path: str | os.PathLike[str], data: bytes) -> None:
         tmp.write_bytes(data)
     rec = path.with_name(path.name + CHECK)
     with atomic_path(rec) as tmp:
-        tmp.write_text(json.dumps({"size": len(data), "sha256": _digest(data)}))
+        tmp.write_text(json.dumps(_record(data)))
 
 
 def read_checked(path: str | os.PathLike[str], what: str) -> bytes | None:
@@ -81,7 +85,7 @@ def read_checked(path: str | os.PathLike[str], what: str) -> bytes | None:
         data = path.read_bytes()
     except (OSError, ValueError, UnicodeDecodeError):
         record, data = None, b""
-    if not isinstance(record, dict) or record != {"size": len(data), "sha256": _digest(data)}:
+    if not isinstance(record, dict) or record != _record(data):
         warn_damaged(what, path)
         return None
     return data

@@ -68,7 +68,7 @@ _VP = ctypes.c_void_p
 _LL = ctypes.POINTER(ctypes.c_longlong)
 
 
-#: the private temporary folder used instead of a cache folder that cannot be used, and why
+#: the private temporary folder used instead of each cache folder that cannot be used
 _FALLBACK: dict[str, Path] = {}
 
 
@@ -195,6 +195,7 @@ def _checked(lib: Path, meta_path: Path, warn: bool = True) -> dict | None:
     for f in (lib, meta_path):
         f.unlink(missing_ok=True)
     return None
+
 
 @contextmanager
 def _file_lock(path: Path) -> Iterator[None]:

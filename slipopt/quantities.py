@@ -113,6 +113,7 @@ def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
     from pathlib import Path
 
     path = Path(path)
+    too_deep = f"{what} file {str(path)!r} nests tables or arrays deeper than {MAX_NESTING} levels"
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)  # a special file or a huge one is not read whole
@@ -121,11 +122,10 @@ def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
                              "largest data file slipopt reads")
         data = tomllib.loads(raw.decode("utf-8"))
         if nesting(data) > MAX_NESTING:
-            raise ValueError(f"{what} file {str(path)!r} nests tables or arrays deeper than {MAX_NESTING} levels")
+            raise ValueError(too_deep)
         return data
     except RecursionError:
-        raise ValueError(f"{what} file {str(path)!r} nests tables or arrays deeper than {MAX_NESTING} "
-                         "levels") from None
+        raise ValueError(too_deep) from None
     except FileNotFoundError:
         raise ValueError(f"{what} file {str(path)!r} does not exist") from None
     except IsADirectoryError:

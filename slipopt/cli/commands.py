@@ -144,17 +144,18 @@ def _cmd_plan(args) -> int:
     import json
     from pathlib import Path
 
+    from ..planning.core.cells import check_plannable
     from ..planning.core.figures import animate_run, run_figure
-    from ..planning.planner import Planner
+    from ..planning.hoppers import hopper
+    from ..planning.planner import Planner, check_goal
+    from ..quantities import Params
+    from ..terminal import on_terminal
     from ..terrain import Terrain
 
     start = parse_state("--start", args.start)
     goal = parse_state("--goal", args.goal)
-    from ..planning.hoppers import hopper
-    from ..quantities import Params
-
     try:
-        hopper(args.hopper)
+        chosen = hopper(args.hopper)
     except ValueError as e:
         raise CommandError(f"--hopper: {e}") from None
 
@@ -176,14 +177,9 @@ def _cmd_plan(args) -> int:
     # from empty caches): the output folder, the start over the actual ground, the goal over
     # the sensed one, the size of the ground to plan on
     _folder_can_be_made("the figure (--out)", args.out)
-    from ..planning.core.cells import check_plannable
-    from ..planning.planner import check_goal
-
     check_plannable(sensed)
     check_goal(sensed, goal)
-    hopper(args.hopper).world(actual, Params(), 0.0).check_start(start)
-    from ..terminal import on_terminal
-
+    chosen.world(actual, Params(), 0.0).check_start(start)
     report = (lambda what: _say(f"slipopt plan: {what}")) if on_terminal() else None
     try:
         planner = Planner(sensed, args.families, hopper=args.hopper, scheduler=args.scheduler, report=report)

@@ -339,17 +339,17 @@ class Deadbeat:
         if len(cands) > 1:
             cands = self._rank(apex, target, k or 0.0, cands)
         ctrl = self._guide or self
+        p0 = ctrl._p(apex, target, k or 0.0, cands[0].height)
         if guess is None and ctrl.solver in ("auto", "gauss_newton"):
             # the first candidate is first solved cold on the map (the exact controller's guide)
             # by its compiled driver, which the solve below finds kept; its evaluation holds
             # the box the next line asks for (an explicit NLP solver would not use the solve)
-            p0 = ctrl._p(apex, target, k or 0.0, cands[0].height)
             first = ctrl.gn_solver.cold(Task(p0, cands[0]))
             if first is not None:
                 ctrl.starts.remember_box(p0, first.ev["lbz"][0], first.ev["ubz"][0])
         # the mode's free controls lead z (the exact problem's stance durations follow), and
         # the exact controller's guide map has the same relation: its box is the cheaper one
-        empty = ctrl.starts.empty_box(ctrl._p(apex, target, k or 0.0, cands[0].height))
+        empty = ctrl.starts.empty_box(p0)
         if empty:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver, empty)

@@ -45,11 +45,16 @@ def cells_of(terrain: Terrain, length: float) -> tuple[Cell, ...]:
     for j, s in enumerate(terrain.merged().segments):
         if not s.foothold:
             continue
-        n = max(1, round((s.x1 - s.x0) / length))
-        edges = np.linspace(s.x0, s.x1, n + 1)
+        edges = np.linspace(s.x0, s.x1, _count(s.x1 - s.x0, length) + 1)
         out += [Cell(len(out) + i, float(a), float(b), s.height, j)
                 for i, (a, b) in enumerate(pairwise(edges))]
     return tuple(out)
+
+
+def _count(span: float, length: float) -> int:
+    """How many equal cells of about ``length`` a foothold of ``span`` [m] is cut into (one at
+    least)."""
+    return max(1, round(span / length))
 
 
 def check_plannable(terrain: Terrain, length: float = CELL_LENGTH) -> int:
@@ -63,7 +68,7 @@ def check_plannable(terrain: Terrain, length: float = CELL_LENGTH) -> int:
         if not (math.isfinite(s.x0) and math.isfinite(s.x1)):
             raise ValueError(f"terrain segment [{s.x0}, {s.x1}) is endless: the planner needs a "
                              f"terrain with finite ends")
-        n += max(1, round((s.x1 - s.x0) / length))
+        n += _count(s.x1 - s.x0, length)
         if n > MAX_CELLS:
             raise ValueError(f"the terrain's footholds make more than {MAX_CELLS} cells of {length:g} m, "
                              f"the most a planner is built on (docs/conventions.md, input ranges)")
