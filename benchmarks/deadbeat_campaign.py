@@ -17,8 +17,10 @@ apart by ``map_step``, misses by more than ``TOL`` in the weighted residual); fa
 ``infeasible`` (for ``exact`` every one, as the known control reaches the target; for a map,
 a fresh controller started from the known control reaches it); the achieved miss on the exact
 simulator (median, max); median solve times over all targets, on flat ground and on the
-terrains, and the p90; and for the unreachable targets, how many were not ``infeasible`` or
-``failed``.
+terrains, and the p90, each solve timed after the exact simulator's check of the one before
+(cold caches, as in a loop that does other work between steps); the same medians for the same
+solves run again back to back (warm: the controller's own cost); and for the unreachable
+targets, how many were not ``infeasible`` or ``failed``.
 """
 
 from __future__ import annotations
@@ -160,6 +162,15 @@ def run(mode: str, model: str, targets, unreachable, rng, params: Params, show: 
         elif show and res.status != "ok" and model == "exact":
             print(f"  {res.status}: {mode} {model} {apex} -> {target} k={k} terrain={terrain} "
                   f"known {u}: {res.message}", flush=True)
+    # the same solves again back to back, in the same order: the times above each follow the
+    # exact simulator's check of the previous answer, which evicts the caches (a robot's loop
+    # does other work between steps too); these are the controller's own, warm
+    warm: dict[bool, list[float]] = {True: [], False: []}
+    for i in order:
+        apex, target, u, terrain = targets[i]
+        t0 = time.perf_counter()
+        ctrl.make_step(apex, target, k=u.k_c if mode == "LLC" else None, terrain=terrain)
+        warm[terrain is None].append(time.perf_counter() - t0)
     not_refused = 0
     for apex, target, u, terrain in unreachable:
         k = u.k_c if mode == "LLC" else None
@@ -173,6 +184,9 @@ def run(mode: str, model: str, targets, unreachable, rng, params: Params, show: 
                 median_ms=1e3 * statistics.median(ms), p90_ms=1e3 * ms[int(0.9 * (len(ms) - 1))],
                 flat_ms=1e3 * statistics.median(by_ground[True]) if by_ground[True] else np.nan,
                 terrain_ms=1e3 * statistics.median(by_ground[False]) if by_ground[False] else np.nan,
+                warm_ms=1e3 * statistics.median(warm[True] + warm[False]),
+                warm_flat_ms=1e3 * statistics.median(warm[True]) if warm[True] else np.nan,
+                warm_terrain_ms=1e3 * statistics.median(warm[False]) if warm[False] else np.nan,
                 unreachable=len(unreachable), unreachable_not_refused=not_refused)
 
 
@@ -188,8 +202,9 @@ def main():
     params = Params()
     rng = np.random.default_rng(args.seed)
     print("| mode | model (targets by) | targets | statuses | false ok | false infeasible | miss on the exact "
-          "SLIP, median / max | median: all / flat / terrain, p90 [ms] | unreachable not refused |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "SLIP, median / max | median: all / flat / terrain, p90 [ms] | back to back: all / flat / terrain [ms] "
+          "| unreachable not refused |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for mode in args.modes.split(","):
         targets = make_targets(mode, args.per_mode, rng, params)
         unreachable = [(a, Apex(t.x + 5.0, t.y, t.vx), u, terr)
@@ -204,7 +219,8 @@ def main():
             sts = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
             print(f"| {mode} | {model} ({maker}) | {r['n']} | {sts} | {r['false_ok']} | {r['false_infeasible']} | "
                   f"{r['miss_median']:.1e} / {r['miss_max']:.1e} | {r['median_ms']:.2f} / {r['flat_ms']:.2f} / "
-                  f"{r['terrain_ms']:.2f}, {r['p90_ms']:.2f} | "
+                  f"{r['terrain_ms']:.2f}, {r['p90_ms']:.2f} | {r['warm_ms']:.2f} / {r['warm_flat_ms']:.2f} / "
+                  f"{r['warm_terrain_ms']:.2f} | "
                   f"{r['unreachable_not_refused']} of {r['unreachable']} |", flush=True)
 
 

@@ -22,6 +22,8 @@ layout         fields                                                          t
 ``BALL_CONTROL``  the ball hopper's stance control ``dx, theta, k`` [m, rad, -]     eq. 6.3
 ``FRAME``      ``zeta, z, vx``: an apex in a ground cell's frame (the SLIP planner's
                domains and goal sets, ``planning.slip.templates``) [m, m, m/s]
+``REACH_APEX`` ``x, y, vx, m, g, f_wind``: a deadbeat step's toe-reach grid, shared
+``REACH_POINT`` ``theta_td, r_td, y_ground``: one point of that grid (eq. 2.5)
 =============  ==============================================================  ============
 """
 
@@ -36,7 +38,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["Layout", "APEX", "CONTROL", "POLAR", "BODY", "VELOCITY", "EVENT", "STANCE_STATE",
-           "STANCE_PARAM", "PARAMS", "BALL_CONTROL", "FRAME"]
+           "STANCE_PARAM", "PARAMS", "BALL_CONTROL", "FRAME", "REACH_APEX", "REACH_POINT"]
+
+#: the symbolic types a packed vector may hold (then it is an SX or MX column)
+_SYMBOLIC = (ca.SX, ca.MX)
 
 
 class Layout:
@@ -48,6 +53,7 @@ class Layout:
         self.name = name
         self.fields = tuple(fields)
         self._index = {f: i for i, f in enumerate(self.fields)}
+        self._names = frozenset(self.fields)
 
     def __getattr__(self, field: str) -> int:
         try:
@@ -93,13 +99,14 @@ class Layout:
         """The vector of ``values`` (a mapping, or keywords) in this layout's order: an SX
         column when any value is symbolic, else a float numpy array."""
         values = dict(values or {}, **kwargs)
-        missing = [f for f in self.fields if f not in values]
-        extra = sorted(set(values) - set(self.fields))
-        if missing or extra:
+        if values.keys() != self._names:
+            missing = [f for f in self.fields if f not in values]
+            extra = sorted(set(values) - self._names)
             raise ValueError(f"layout {self.name}: missing {missing}, unknown {extra}")
         items = [values[f] for f in self.fields]
-        if any(isinstance(x, (ca.SX, ca.MX)) for x in items):
-            return ca.vertcat(*items)
+        for x in items:
+            if isinstance(x, _SYMBOLIC):
+                return ca.vertcat(*items)
         return np.array(items, dtype=float)
 
     def stack(self, values: Mapping[str, ArrayLike] | None = None, /, **kwargs: ArrayLike) -> np.ndarray:
@@ -130,3 +137,8 @@ BALL_CONTROL = Layout("BALL_CONTROL", ("dx", "theta", "k"))
 #: an apex in a ground cell's frame: where its descent (or, for a goal, the ascent to it)
 #: crosses the height l0 above the cell, its height above l0 there and its speed
 FRAME = Layout("FRAME", ("zeta", "z", "vx"))
+#: the toe-reach grid of a deadbeat step on a terrain (``control.candidates``): the apex and
+#: the parameters of its flight, shared by the grid's points ...
+REACH_APEX = Layout("REACH_APEX", APEX.fields + ("m", "g", "f_wind"))
+#: ... and one point: the touchdown angle, the leg length, the ground height
+REACH_POINT = Layout("REACH_POINT", ("theta_td", "r_td", "y_ground"))

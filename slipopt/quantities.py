@@ -12,6 +12,7 @@ import numbers
 import os
 from collections.abc import Iterable
 from dataclasses import MISSING, asdict, dataclass, fields
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -190,11 +191,14 @@ class _Interval:
     why: str
 
     def holds(self, a: ArrayLike) -> np.ndarray:
-        """Elementwise test (numbers or arrays; a number gives a 0-d array)."""
+        """Elementwise test (numbers or arrays; a number gives a numpy boolean)."""
+        if isinstance(a, float):  # a number: the same test without an array
+            return np.bool_(a > self.low and (a <= self.high if self.high_closed else a < self.high))
         v = np.asarray(a)
         return (v > self.low) & ((v <= self.high) if self.high_closed else (v < self.high))
 
 
+@lru_cache(maxsize=32)
 def _control_rules(params: Params | None) -> dict[str, _Interval]:
     """The bounds of every control field, written once (``Control`` and ``check_batch``). Leg
     lengths and stiffnesses are checked against ``params`` when they are known (``l0``, the

@@ -105,7 +105,8 @@ class _Flat:
         self.g = _Buffered(ca.Function(f.name() + "_flat", [ca.vertcat(*ins)],
                                        [ca.vertcat(*[ca.densify(o) for o in outs])],
                                        {"cse": True} if sx else {}))
-        self.start = dict(zip(f.name_in(), np.cumsum([0] + [f.size1_in(i) for i in range(f.n_in())]), strict=False))
+        self.start = {k: int(i) for k, i in zip(f.name_in(), np.cumsum([0] + [f.size1_in(i) for i in range(f.n_in())]),
+                                                 strict=False)}
         self.size_in = {f.name_in(i): f.size1_in(i) for i in range(f.n_in())}
         self.n_in = int(sum(self.size_in.values()))
         ends = np.cumsum([0] + [f.size1_out(i) for i in range(f.n_out())])
@@ -115,6 +116,9 @@ class _Flat:
         x = np.zeros(self.n_in)  # an input not given is 0, as in a call by name
         for k, v in kwargs.items():
             n = self.size_in.get(k)
+            if n == 1 and type(v) is float:  # most inputs: a number, without an array
+                x[self.start[k]] = v
+                continue
             a = np.asarray(v, dtype=float)
             if n is None or a.size != n:
                 return None  # the call by name says what is wrong

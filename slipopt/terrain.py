@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+from bisect import bisect_right
 from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import cached_property
@@ -99,6 +100,8 @@ class Terrain:
                 )
         self.segments: tuple[Segment, ...] = tuple(segs)
         self._edges = np.array([s.x0 for s in segs] + [segs[-1].x1])
+        # the same edges as floats: a scalar lookup by bisection costs a fraction of numpy's
+        self._edge_list = [float(e) for e in self._edges]
 
     # construction ---------------------------------------------------------------------------
     @classmethod
@@ -127,12 +130,9 @@ class Terrain:
         if isinstance(spec, Terrain):
             return spec
         if isinstance(spec, (str, Path)):
-            from .resources import resolve
-
-            path = resolve("terrains", spec)
+            path, st = _resolved(str(spec))
             # a terrain is immutable: a file read once serves every later step until it changes
             # (parsing the TOML cost more than a deadbeat solve)
-            st = path.stat()
             key = (str(path), st.st_mtime_ns, st.st_size)
             if key not in _LOADED:
                 if len(_LOADED) >= 64:
@@ -169,7 +169,7 @@ class Terrain:
     # queries --------------------------------------------------------------------------------
     def segment_index(self, x: float) -> int | None:
         """Index of the segment with ``x0 <= x < x1``, or ``None`` beyond the ends."""
-        i = int(np.searchsorted(self._edges, x, side="right")) - 1
+        i = bisect_right(self._edge_list, float(x)) - 1
         return i if 0 <= i < len(self.segments) else None
 
     def height_at(self, x: float) -> float:
@@ -199,6 +199,18 @@ class Terrain:
             out.append(Segment(s.x0, s.x1, rim, False))
         return Terrain(out)
 
+    @cached_property
+    def lowest(self) -> float:
+        """The lowest segment height [m] (a hole's floor included)."""
+        return min(s.height for s in self.segments)
+
+    @cached_property
+    def footholds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The indices of the foothold segments and their heights [m] (made once: every
+        deadbeat step on the terrain asks)."""
+        feet = np.array([i for i, s in enumerate(self.segments) if s.foothold], dtype=int)
+        return feet, np.array([self.segments[i].height for i in feet], dtype=float)
+
     def is_solid(self, x: float, y: float, tol: float = SOLID_TOL) -> bool:
         """Whether the point ``(x, y)`` lies strictly inside the ground."""
         return y < self.height_at(x) - tol
@@ -206,12 +218,12 @@ class Terrain:
     def first_entry(self, path: QuadraticPath, t_max: float) -> Entry | None:
         """First time in ``[0, t_max]`` a point moving on ``path`` enters the ground.
 
-        Candidate times are the exact roots of the path crossing every segment height and
-        edge; the first interval between candidates whose middle lies in the solid starts the
-        entry. Returns ``None`` if the path stays clear.
+        Candidate times are the exact roots of the path crossing the heights and edges of the
+        segments under it (``_levels_under``); the first interval between candidates whose
+        middle lies in the solid starts the entry. Returns ``None`` if the path stays clear.
         """
         cand = {0.0, float(t_max)}
-        heights, edges = self._levels
+        heights, edges = self._levels_under(path, t_max)
         for h in heights:
             cand.update(path.crossings(1, h, t_max))
         for e in edges:
@@ -231,10 +243,30 @@ class Terrain:
                 return Entry(t0, x, y, i, face)
         return None
 
+    def _levels_under(self, path: QuadraticPath, t_max: float) -> tuple[Iterable[float], list[float]]:
+        """The segment heights and finite edges where ``path`` can enter the ground over
+        ``[0, t_max]``: only those of the segments under its x range (a quadratic's ends and
+        vertex, widened by a rounding margin). They are every time solidity can change, so the
+        entry is the one all the terrain's levels would give, at a fraction of the roots."""
+        a0, a1, a2 = path.x
+        xs = [a0, a0 + t_max * (a1 + t_max * a2)]
+        if a2 != 0.0 and 0.0 < -a1 / (2 * a2) < t_max:
+            xs.append(a0 - a1 * a1 / (4 * a2))
+        lo, hi = min(xs), max(xs)
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            return self._levels
+        pad = 1e-9 * (1.0 + abs(lo) + abs(hi))
+        lo, hi = lo - pad, hi + pad
+        edges = self._edge_list
+        first = max(bisect_right(edges, lo) - 1, 0)
+        last = min(bisect_right(edges, hi) - 1, len(self.segments) - 1)
+        return ({self.segments[i].height for i in range(first, last + 1)},
+                [e for e in edges[first:last + 2] if lo <= e <= hi and math.isfinite(e)])
+
     @cached_property
     def _levels(self) -> tuple[list[float], list[float]]:
         """The distinct segment heights and the finite edges: where a path can enter the
-        ground (made once: every descent and ascent check asks)."""
+        ground (made once)."""
         return (sorted({s.height for s in self.segments}),
                 [float(e) for e in self._edges if math.isfinite(e)])
 
@@ -246,6 +278,28 @@ class Terrain:
 _FLAT = Terrain.flat()
 #: terrain files read by ``Terrain.load``, by (path, modification time, size); oldest dropped first
 _LOADED: dict[tuple[str, int, int], Terrain] = {}
+#: the file each spec ``Terrain.load`` was given resolved to (``resources.resolve``)
+_RESOLVED: dict[str, Path] = {}
+
+
+def _resolved(text: str) -> tuple[Path, os.stat_result]:
+    """The file ``text`` names and its status, as ``resources.resolve`` finds it, remembered:
+    a deadbeat step on a named terrain loads it, and the search costs several file-system
+    calls. A remembered name is looked up again when a file of that name has appeared (a path
+    that exists wins over a name) or its file is gone."""
+    from .resources import resolve
+
+    path = _RESOLVED.get(text)
+    if path is not None and (str(path) == text or not os.path.exists(text)):
+        try:
+            return path, path.stat()
+        except OSError:
+            pass
+    path = resolve("terrains", text)
+    if len(_RESOLVED) >= 64:
+        _RESOLVED.pop(next(iter(_RESOLVED)))
+    _RESOLVED[text] = path
+    return path, path.stat()
 
 
 @dataclass(frozen=True)
@@ -257,6 +311,12 @@ class QuadraticPath:
 
     x: tuple[float, float, float]
     y: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        # Python floats (the same values): every check does its root finding on them, and
+        # numpy scalars' arithmetic costs several times as much
+        object.__setattr__(self, "x", tuple(map(float, self.x)))
+        object.__setattr__(self, "y", tuple(map(float, self.y)))
 
     def at(self, t: float) -> tuple[float, float]:
         """Position at time ``t`` [s]."""

@@ -79,10 +79,11 @@ def test_the_candidates_ranked_in_c_follow_the_python_rule(monkeypatch):
         cands = ctrl._candidates(a, terrain)
         if len(cands) < 2:
             continue
-        c_order = [c.segment for c in ctrl._rank(a, t, 0.0, cands)]
+        P = ctrl._on(ctrl._p(a, t, 0.0), *(c.height for c in cands))
+        c_order = [c.segment for c in ctrl.starts.rank(P, cands)]
         with monkeypatch.context() as m:
             m.setattr(type(ctrl.gauss_newton), "compiled", property(lambda self: False))
-            py_order = [c.segment for c in ctrl._rank(a, t, 0.0, cands)]
+            py_order = [c.segment for c in ctrl.starts.rank(P, cands)]
         orders.append(c_order)
         assert c_order == py_order
     assert orders  # some requests had a choice to make

@@ -113,3 +113,36 @@ def test_segments_must_meet_to_a_picometre():
     Terrain([Segment(0.0, 1.0, 0.0), Segment(1.0 + 1e-13, 2.0, 0.5)])  # rounding: accepted
     with pytest.raises(ValueError, match="not contiguous"):
         Terrain([Segment(0.0, 1.0, 0.0), Segment(1.0005, 2.0, 0.5)])  # a 0.5 mm gap
+
+
+def test_first_entry_matches_a_dense_scan_of_the_path():
+    """``first_entry`` looks only at the levels of the segments under the path's x range
+    (``_levels_under``): on random flights over the shipped terrains (and their covers) its
+    entry is where a dense scan of the path first finds it inside the ground, to the scan's
+    step; a path the scan finds clear has none. Independent of the root finding: the scan
+    only asks ``is_solid`` at sample points."""
+    import numpy as np
+
+    rng = np.random.default_rng(7)
+    n_scan = 1201
+    checked = entered = 0
+    for name in ("rough", "steps", "stairs"):
+        for terrain in (Terrain.load(name), Terrain.load(name).covered()):
+            for _ in range(100):
+                path = QuadraticPath((rng.uniform(-1, 11), rng.uniform(-4, 4), rng.uniform(-6, 6)),
+                                     (rng.uniform(0.0, 1.5), rng.uniform(-3, 3), -4.905))
+                t_max = rng.uniform(0.05, 1.2)
+                hit = terrain.first_entry(path, t_max)
+                ts = np.linspace(0.0, t_max, n_scan)
+                inside = [terrain.is_solid(*path.at(t), tol=0.0) for t in ts]
+                first = next((t for t, s in zip(ts, inside, strict=True) if s), None)
+                checked += 1
+                if first is None:
+                    # clear at every sample: an entry, if any, is shorter than a step
+                    assert hit is None or any(terrain.is_solid(*path.at(hit.t + f * t_max / n_scan), tol=0.0)
+                                              for f in (0.25, 0.5, 0.75))
+                    continue
+                entered += 1
+                assert hit is not None, (name, path, t_max)
+                assert first - t_max / (n_scan - 1) - 1e-12 <= hit.t <= first + 1e-12
+    assert entered > checked // 4  # the scan saw both kinds of path

@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
+import casadi as ca
 import numpy as np
 
 from ..dynamics import flight
 from ..dynamics.footholds import find_foothold
-from ..layouts import BODY, CONTROL
+from ..jit import RowKernel
+from ..layouts import BODY, CONTROL, REACH_APEX, REACH_POINT
 from ..quantities import Apex, Control, Params
 from ..results import Status
-from ..symbolic import evaluate_batch
 from ..terrain import Terrain
 from .bounds import Bounds
 from .judge import Solution
@@ -53,6 +55,38 @@ def start_order(cost: dict[str, np.ndarray], c: Candidate | None) -> np.ndarray:
     return np.lexsort((key, ~(valid & inside)))
 
 
+def _reach_function() -> ca.Function:
+    """The toe's touchdown position of ``apex_to_touchdown`` (eq. 2.5) and whether the leg
+    reaches, as a function of a ``REACH_APEX`` column and a ``REACH_POINT`` column."""
+    f = flight.apex_to_touchdown()
+    shared, point = REACH_APEX.sym("apex"), REACH_POINT.sym("point")
+    td = f.call(dict(REACH_APEX.unpack(shared), **REACH_POINT.unpack(point)))
+    return ca.Function("slipopt_toe_reach", [shared, point], [td["x_toe"], td["valid"]],
+                       ["apex", "point"], ["x_toe", "valid"])
+
+
+@lru_cache(maxsize=1)
+def _reach_kernel() -> RowKernel:
+    # compiled (cached on disk): the grid is evaluated once per deadbeat step on a terrain
+    return RowKernel("slipopt_toe_reach", ("toe_reach",), _reach_function, __name__, shared=("apex",),
+                     what="the deadbeat's toe-reach grid")
+
+
+@lru_cache(maxsize=64)
+def _reach_grid(th_lo: float, r_lo: float, th_hi: float, r_hi: float, heights: tuple[float, ...]) -> np.ndarray:
+    """The points (``REACH_POINT`` rows) of ``foothold_candidates``' grid: for each foothold
+    height in turn, the touchdown angles by the leg lengths (made once per bounds and terrain)."""
+    # the toe moves smoothly with the angle and the leg (eq. 2.5): a coarse grid gives each
+    # segment's reach interval to millimetres (an interior extreme is flat)
+    th = np.linspace(th_lo, th_hi, 9)
+    r = np.array([r_lo, r_hi])
+    per = th.size * r.size
+    grid = REACH_POINT.stack(theta_td=np.tile(np.repeat(th, r.size), len(heights)),
+                             r_td=np.tile(r, th.size * len(heights)), y_ground=np.repeat(heights, per))
+    grid.setflags(write=False)  # shared by every later call
+    return grid
+
+
 def foothold_candidates(apex: Apex, terrain: Terrain, bounds: Bounds, params: Params, margin: float,
                         max_candidates: int) -> list[Candidate]:
     """The foothold segments the toe can reach under the bounds, nearest first: for each, the
@@ -61,23 +95,16 @@ def foothold_candidates(apex: Apex, terrain: Terrain, bounds: Bounds, params: Pa
     segs = terrain.segments
     if len(segs) == 1:
         return [Candidate(0, segs[0].height)] if segs[0].foothold else []
-    b, pr = bounds, params
-    feet = np.array([i for i, s in enumerate(segs) if s.foothold], dtype=int)
+    pr, u_lo, u_hi = params, bounds.lo, bounds.hi
+    feet, heights = terrain.footholds
     if not feet.size:
         return []
-    # the toe moves smoothly with the angle and the leg (eq. 2.5): a coarse grid gives each
-    # segment's reach interval to millimetres (an interior extreme is flat); one row of the
-    # grid per foothold segment
-    th = np.linspace(b.lo[CONTROL.theta_td], b.hi[CONTROL.theta_td], 9)
-    r = np.array([b.lo[CONTROL.r_td], b.hi[CONTROL.r_td]])
-    per = th.size * r.size
-    heights = np.array([s.height for s in segs])[feet]
-    td = evaluate_batch(flight.apex_to_touchdown(), feet.size * per, x=apex.x, y=apex.y, vx=apex.vx,
-                        theta_td=np.tile(np.repeat(th, r.size), feet.size),
-                        r_td=np.tile(r, th.size * feet.size), y_ground=np.repeat(heights, per),
-                        m=pr.m, g=pr.g, f_wind=pr.f_wind)
-    x = td["x_toe"].reshape(feet.size, per)
-    valid = td["valid"].reshape(feet.size, per) > 0.5
+    grid = _reach_grid(float(u_lo[CONTROL.theta_td]), float(u_lo[CONTROL.r_td]), float(u_hi[CONTROL.theta_td]),
+                       float(u_hi[CONTROL.r_td]), tuple(heights.tolist()))
+    x_toe, ok = _reach_kernel()(REACH_APEX.pack(x=apex.x, y=apex.y, vx=apex.vx, m=pr.m, g=pr.g, f_wind=pr.f_wind),
+                                grid)
+    x = x_toe.reshape(feet.size, -1)
+    valid = ok.reshape(feet.size, -1) > 0.5
     reach_lo = np.where(valid, x, np.inf).min(axis=1)
     reach_hi = np.where(valid, x, -np.inf).max(axis=1)
     out = []

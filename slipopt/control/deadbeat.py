@@ -222,12 +222,21 @@ class Deadbeat:
             self._guide.prepare()
         return self
 
-    def _p(self, apex: Apex, target: Apex, k: float, height: float) -> np.ndarray:
+    def _p(self, apex: Apex, target: Apex, k: float, height: float = 0.0) -> np.ndarray:
+        """The problem's parameter vector (``DB_PARAM``) with the ground at ``height`` [m]; the
+        exact controller's guide has the same (its settings differ only in the model)."""
         pr = self.params
         p: np.ndarray = DB_PARAM.pack(x=apex.x, y=apex.y, vx=apex.vx, x_target=target.x,
                                       y_target=target.y, vx_target=target.vx, k=k, y_ground=height,
                                       m=pr.m, l0=pr.l0, g=pr.g, f_wind=pr.f_wind, k_nom=self.k_nom)
         return p
+
+    @staticmethod
+    def _on(p: np.ndarray, *heights: float) -> np.ndarray:
+        """``p`` with the ground at each of ``heights``: one row per height."""
+        rows = np.repeat(p[None, :], len(heights), axis=0)
+        rows[:, DB_PARAM.y_ground] = heights
+        return rows
 
     # --- one step ------------------------------------------------------------------------------
 
@@ -336,10 +345,11 @@ class Deadbeat:
             return DeadbeatResult("infeasible", None, None, math.inf, None, 0,
                                   time.perf_counter() - t0, self.solver,
                                   "no foothold segment is within reach of the leg")
-        if len(cands) > 1:
-            cands = self._rank(apex, target, k or 0.0, cands)
         ctrl = self._guide or self
-        p0 = ctrl._p(apex, target, k or 0.0, cands[0].height)
+        base = self._p(apex, target, k or 0.0)
+        if len(cands) > 1:
+            cands = ctrl.starts.rank(self._on(base, *(c.height for c in cands)), cands)
+        p0 = self._on(base, cands[0].height)[0]
         if guess is None and ctrl.solver in ("auto", "gauss_newton"):
             # the first candidate is first solved cold on the map (the exact controller's guide)
             # by its compiled driver, which the solve below finds kept; its evaluation holds
@@ -362,7 +372,7 @@ class Deadbeat:
         for second in (False, True):
             for c, sol in (((c, None) for c in cands) if not second else tried):
                 if sol is None:
-                    p = self._p(apex, target, k or 0.0, c.height)
+                    p = self._on(base, c.height)[0]
                     sol = self.strategy.solve_at(p, c, guess, fallback=False)
                     tried.append((c, sol))
                     iters += sol.iterations
@@ -419,9 +429,3 @@ class Deadbeat:
     def _candidates(self, apex: Apex, terrain: Terrain) -> list[Candidate]:
         """The foothold segments the toe can reach (``candidates.foothold_candidates``)."""
         return foothold_candidates(apex, terrain, self.bounds, self.params, self.margin, self.max_candidates)
-
-    def _rank(self, apex: Apex, target: Apex, k: float, cands: list[Candidate]) -> list[Candidate]:
-        """The candidates, most promising first (``Starts.rank``; the exact controller asks its
-        guide map)."""
-        ctrl = self._guide or self
-        return ctrl.starts.rank(np.vstack([ctrl._p(apex, target, k, c.height) for c in cands]), cands)

@@ -75,8 +75,11 @@ class Settings:
             raise ValueError("params must be a Params")
         if self.solver not in SOLVER_NAMES:
             raise ValueError(f"unknown solver {excerpt(self.solver)}; solvers: {', '.join(SOLVER_NAMES)}")
-        bounds = self.bounds if isinstance(self.bounds, Bounds) else Bounds.from_dict(self.bounds, self.params)
-        bounds.check_against(self.params)
+        if isinstance(self.bounds, Bounds):
+            bounds = self.bounds
+            bounds.check_against(self.params)
+        else:  # read and checked in one (a JSON line's dictionary, or None for the default)
+            bounds = Bounds.from_dict(self.bounds, self.params)
         object.__setattr__(self, "bounds", bounds)
         object.__setattr__(self, "margin", check_positive("margin", self.margin) if self.margin != 0 else 0.0)
         n = self.max_candidates

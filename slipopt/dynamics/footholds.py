@@ -57,7 +57,7 @@ def find_foothold(apex: Apex, control: Control, params: Params, terrain: Terrain
             f"{control.theta_td!r} and r_td = {control.r_td!r} the toe would start at "
             f"y = {toe_y!r}, under the ground at height {terr.height_at(toe_x)!r}"
         )
-    lowest = min(s.height for s in terr.segments)
+    lowest = terr.lowest
     # long enough to fall from the toe's start to a leg length below the lowest ground
     t_max = math.sqrt(2 * max(toe_y - (lowest - p.l0), 0.0) / p.g) + 1.0
     toe_hit = terr.covered().first_entry(toe, t_max)

@@ -37,10 +37,9 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     input. Fields: ``mode`` (required), ``model`` (default ``"momentum_vs"``; ``"exact"`` for
     the exact-dynamics controller), ``params``, ``apex``, ``target``, ``k`` (LLC only),
     ``terrain``, ``bounds``, ``solver``, ``margin``."""
-    from ..control.bounds import Bounds
-    from ..control.deadbeat import SOLVER_NAMES
     from ..control.modes import get_mode
-    from ..quantities import check_finite, check_stiffness
+    from ..control.settings import Settings as _Settings
+    from ..quantities import check_stiffness
 
     if not isinstance(request, dict):
         raise ValueError(f"a request must be a JSON object, got {type(request).__name__}")
@@ -55,23 +54,26 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     if model != "exact":
         models.get(model)
     params = Params.from_dict(request.get("params"))
-    bounds = Bounds.from_dict(request.get("bounds"), params)
-    solver = request.get("solver", "auto")
-    if not isinstance(solver, str) or solver not in SOLVER_NAMES:
-        raise ValueError(f"unknown solver {excerpt(solver)}; solvers: {', '.join(SOLVER_NAMES)}")
-    margin = check_finite("margin", request.get("margin", 0.02))
-    if not 0 <= margin <= params.l0:
-        raise ValueError(f"margin = {margin:g} is outside the documented range [0, l0 = {params.l0:g}] m")
+    # the bounds (a dictionary, read and checked once) and the solver's name are the settings'
+    setting = _Settings(mode, model, params, request.get("bounds"), request.get("solver", "auto"),
+                        _margin(request, params))
     k = get_mode(mode).given_k(request.get("k"))
     if k is not None:
         k = check_stiffness("k", k, params)
     apex = Apex.from_dict(request["apex"])
     target = Apex.from_dict(request["target"], "target")
     terrain = Terrain.load(request.get("terrain"))
-    from ..control.settings import Settings as _Settings
-
-    setting = _Settings(mode, model, params, bounds, solver, margin)
     return DeadbeatRequest(setting, apex, target, k, terrain)
+
+
+def _margin(request: dict, params: Params) -> float:
+    """The request's ``margin`` [m], in its documented range ``[0, l0]``."""
+    from ..quantities import check_finite
+
+    margin = check_finite("margin", request.get("margin", 0.02))
+    if not 0 <= margin <= params.l0:
+        raise ValueError(f"margin = {margin:g} is outside the documented range [0, l0 = {params.l0:g}] m")
+    return margin
 
 
 def _answer_deadbeat(req: DeadbeatRequest) -> dict:
