@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from ..quantities import Params
 from ..terminal import on_terminal
 from ..terrain import Terrain
-from .core.protocols import PolicySet, World
+from .core.protocols import FullPolicySet, World
 
 __all__ = ["Hopper", "HOPPERS", "hopper"]
 
@@ -23,12 +23,12 @@ class Hopper:
     ``world(terrain, params, wind)`` its true motion."""
 
     name: str
-    policies: Callable[[Terrain, object, Params, str | None], PolicySet]
+    policies: Callable[[Terrain, object, Params, str | None], FullPolicySet]
     world: Callable[[Terrain, Params, float], World]
 
 
 def _ball_policies(terrain: Terrain, families: object, params: Params,
-                   scheduler: str | None = None) -> PolicySet:
+                   scheduler: str | None = None) -> FullPolicySet:
     from .ball.policies import BallFamilies, BallPolicies
 
     fam = families if families is None or isinstance(families, BallFamilies) else str(families)
@@ -42,7 +42,7 @@ def _ball_world(terrain: Terrain, params: Params, wind: float) -> World:
 
 
 def _slip_policies(terrain: Terrain, families: object, params: Params,
-                   scheduler: str | None = None) -> PolicySet:
+                   scheduler: str | None = None) -> FullPolicySet:
 
     from .slip.families import SlipFamilies
     from .slip.policies import SlipPolicies
@@ -58,7 +58,7 @@ def _slip_world(terrain: Terrain, params: Params, wind: float) -> World:
 
 
 def _ball_on_slip_policies(terrain: Terrain, families: object, params: Params,
-                           scheduler: str | None = None) -> PolicySet:
+                           scheduler: str | None = None) -> FullPolicySet:
     from .baselines.ball_on_slip import BallOnSlip
 
     return BallOnSlip(terrain, families, params)

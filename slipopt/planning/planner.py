@@ -18,7 +18,7 @@ from ..quantities import Apex, Params
 from ..terrain import Terrain
 from .core.executor import Disturbance, Run, run_open_loop, run_reactive
 from .core.graph import Order, PreparesGraph, plan
-from .core.protocols import PolicySet, World, as_apex
+from .core.protocols import FullPolicySet, World, as_apex
 from .hoppers import hopper as find_hopper
 
 __all__ = ["Planner", "check_goal"]
@@ -57,7 +57,7 @@ class Planner:
         self.params = params or Params()
         t0 = time.perf_counter()
         say(f"building the {self.hopper.name} hopper's policies")
-        self.policies: PolicySet = self.hopper.policies(self.terrain, families, self.params,
+        self.policies: FullPolicySet = self.hopper.policies(self.terrain, families, self.params,
                                                         scheduler)
         say(f"{self.policies.size} policies in {time.perf_counter() - t0:.1f} s; building their prepares graph")
         self.graph = PreparesGraph.build(self.policies)

@@ -25,7 +25,7 @@ import numpy as np
 from ...layouts import APEX
 from ...quantities import Apex
 from .graph import Order
-from .protocols import PolicySet, World
+from .protocols import ModelledPolicySet, PolicySet, World
 
 __all__ = ["Disturbance", "Fallback", "Run", "run_reactive", "run_open_loop"]
 
@@ -189,7 +189,7 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         apexes.append(apex)
 
 
-def run_open_loop(order: Order, policies: PolicySet, world: World, start: object,
+def run_open_loop(order: Order, policies: ModelledPolicySet, world: World, start: object,
                   max_steps: int | None = None, hopper: str = "") -> Run:
     """Replays in ``world`` the controls the reactive controller chooses in the policies' own
     model (``PolicySet.model_world``: their ground, no wind, no noise) from ``start``: a plan

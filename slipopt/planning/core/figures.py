@@ -17,7 +17,7 @@ from ...layouts import APEX
 from ...terrain import Terrain
 from .executor import Run
 from .graph import Order
-from .protocols import PolicySet
+from .protocols import BoundedPolicySet, PolicySet
 
 __all__ = ["run_figure", "coverage_figure", "animate_run", "cross_section"]
 
@@ -52,7 +52,7 @@ def _ground(ax, terrain: Terrain, l0: float, style="-", label="ground", fill=Tru
         ax.plot(xs, np.array(ys) + l0, ":", color="0.5", lw=0.8, label="virtual ground (+l0)")
 
 
-def cross_section(policies: PolicySet, policy: int, vx: float, which: str = "domain",
+def cross_section(policies: BoundedPolicySet, policy: int, vx: float, which: str = "domain",
                   goal=None, nx: int = 90, ny: int = 60):
     """``(xs, ys, mask)``: the slice at apex speed ``vx`` of one policy's domain or goal set
     (``which``) over the positions and heights near its cell."""
@@ -71,7 +71,7 @@ def cross_section(policies: PolicySet, policy: int, vx: float, which: str = "dom
     return xs, ys, mask.reshape(gx.shape)
 
 
-def run_figure(path, policies: PolicySet, order: Order, run: Run, actual: Terrain,
+def run_figure(path, policies: BoundedPolicySet, order: Order, run: Run, actual: Terrain,
                title: str = "", sections: bool = True) -> Path:
     """The run over the ground (Fig. 6.7): the actual ground (and the planner's, dashed, when
     it differs), the body's path, apexes and footholds, the goal, and at each apex the slice
@@ -129,7 +129,7 @@ def run_figure(path, policies: PolicySet, order: Order, run: Run, actual: Terrai
     return _save(fig, path, plt)
 
 
-def coverage_figure(path, policies: PolicySet, order: Order, speeds=(-1.0, 0.0, 1.0),
+def coverage_figure(path, policies: BoundedPolicySet, order: Order, speeds=(-1.0, 0.0, 1.0),
                     n: int = 120) -> Path:
     """Global domain ``D_g`` (the union of the ordered policies' domains, Figs. 6.4, 6.5) and
     global goal coverage ``G_g = D_g & union of their goal sets`` (Fig. 6.6), as slices at

@@ -17,7 +17,7 @@ from ...layouts import APEX
 from ...terrain import Terrain
 from .executor import Disturbance, Run, run_open_loop, run_reactive
 from .graph import Order, PreparesGraph, shortest_strides
-from .protocols import PolicySet, World
+from .protocols import BoundedPolicySet, ModelledPolicySet, PolicySet, World
 
 __all__ = ["sample_starts", "sample_box", "BoxSample", "wilson", "Tally", "run_many",
            "detours", "Detours"]
@@ -64,14 +64,14 @@ def _draw(order, policies, n, rng, box, world):
     return np.concatenate(out), drawn
 
 
-def _y_range(policies: PolicySet, x: tuple[float, float] | None = None) -> tuple[float, float]:
+def _y_range(policies: BoundedPolicySet, x: tuple[float, float] | None = None) -> tuple[float, float]:
     box = policies.state_box()
     hs = [c.height for c in policies.cells
           if x is None or (c.x1 > x[0] and c.x0 < x[1])] or [c.height for c in policies.cells]
     return min(hs) + box.height[0], max(hs) + box.height[1]
 
 
-def sample_starts(order: Order, policies: PolicySet, n: int, seed: int,
+def sample_starts(order: Order, policies: BoundedPolicySet, n: int, seed: int,
                   world: World | None = None) -> np.ndarray:
     """``n`` apex states drawn uniformly from the global domain ``D_g``, the union of the
     domains of the ordered policies (Fig. 6.4), by rejection from its bounding box
@@ -98,7 +98,7 @@ class BoxSample:
         return self.drawn - len(self.starts)
 
 
-def sample_box(order: Order, policies: PolicySet, n: int, seed: int,
+def sample_box(order: Order, policies: BoundedPolicySet, n: int, seed: int,
                x: tuple[float, float] = (0.0, 4.0), y: tuple[float, float] | None = None,
                vx: tuple[float, float] | None = None, world: World | None = None) -> BoxSample:
     """``n`` apex states drawn uniformly over the box ``x`` x ``y`` x ``vx`` (default ``y``:
@@ -230,7 +230,7 @@ class Tally:
         return float(self.strides[ok].mean()), float(self.shortest[ok].mean())
 
 
-def run_many(order: Order, policies: PolicySet, world: World, starts: np.ndarray,
+def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np.ndarray,
              mode: str = "reactive", disturbance: Disturbance = Disturbance(),
              progress: bool = False, failures: list | None = None,
              graph: PreparesGraph | None = None) -> Tally:

@@ -25,7 +25,8 @@ from ...terrain import Terrain
 from .cells import Cell
 from .settings import PlannerSettings
 
-__all__ = ["as_apex", "as_start", "Membership", "Candidates", "Controls", "Flight", "StateBox", "PolicySet", "World"]
+__all__ = ["as_apex", "as_start", "Membership", "Candidates", "Controls", "Flight", "StateBox", "PolicySet",
+           "BoundedPolicySet", "ModelledPolicySet", "FullPolicySet", "World"]
 
 
 def as_apex(what: str, value: object) -> np.ndarray:
@@ -176,14 +177,31 @@ class PolicySet(Protocol):
         """The deadbeat control of ``policy[i]`` from ``X[i]`` to ``goal[i]``."""
         ...
 
+
+
+class BoundedPolicySet(PolicySet, Protocol):
+    """A ``PolicySet`` that also says the bounds of its state space: what the Monte Carlo's
+    samplers draw starts from and the coverage figures span (OMPL keeps a state space's bounds
+    apart from its planner in the same way)."""
+
     def state_box(self) -> StateBox:
         """Bounds of every domain, for the samplers and the figures."""
         ...
+
+
+class ModelledPolicySet(PolicySet, Protocol):
+    """A ``PolicySet`` that also gives the world its policies assume: what the open loop plans
+    in (a propagation model, as OMPL's)."""
 
     def model_world(self) -> World:
         """The hopper's world on the planner's own ground, undisturbed: what the open loop
         plans in."""
         ...
+
+
+class FullPolicySet(BoundedPolicySet, ModelledPolicySet, Protocol):
+    """Every part: what the shipped hoppers write and ``Planner`` takes (its open loop, the
+    Monte Carlo and the figures use the two extras)."""
 
 
 class World(Protocol):
