@@ -202,7 +202,8 @@ class _Interval:
 def _control_rules(params: Params | None) -> dict[str, _Interval]:
     """The bounds of every control field, written once (``Control`` and ``check_batch``). Leg
     lengths and stiffnesses are checked against ``params`` when they are known (``l0``, the
-    documented ``STIFFNESS_RANGE`` per kg), else only for being positive."""
+    documented ``STIFFNESS_RANGE`` per kg), else only for being positive. Made once per
+    ``params`` (every ``Control`` asks): the dictionary is shared, to be read only."""
     if params is None:
         leg = _Interval(0.0, math.inf, False, "must be positive")
         stiff = _Interval(0.0, math.inf, False, "must be positive")
