@@ -209,7 +209,10 @@ class Terrain:
         """The indices of the foothold segments and their heights [m] (made once: every
         deadbeat step on the terrain asks)."""
         feet = np.array([i for i, s in enumerate(self.segments) if s.foothold], dtype=int)
-        return feet, np.array([self.segments[i].height for i in feet], dtype=float)
+        heights = np.array([self.segments[i].height for i in feet], dtype=float)
+        for a in (feet, heights):
+            a.setflags(write=False)  # shared by every caller
+        return feet, heights
 
     def is_solid(self, x: float, y: float, tol: float = SOLID_TOL) -> bool:
         """Whether the point ``(x, y)`` lies strictly inside the ground."""

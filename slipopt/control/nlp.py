@@ -111,8 +111,8 @@ class NLP:
             if isinstance(self.problem.z, ca.MX):
                 # the exact problem (its stance integrated in MX): expanded to SX graphs once,
                 # its evaluations at each iteration run 2 to 3 times faster (the free mode's
-                # least effort, sqpmethod on this NLP: 16 ms a step instead of 40 ms under load,
-                # the same answers on 30 campaign targets), for about 1.5 s more to build
+                # least effort, sqpmethod on this NLP: 6.4 ms a step on the status campaign's
+                # median instead of 18 to 23, the same statuses), for about 1.5 s more to build
                 options["expand"] = True
             self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp, options)
         return self._solvers[kind]
