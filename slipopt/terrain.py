@@ -99,9 +99,8 @@ class Terrain:
                     f"segments {i} and {i + 1} are not contiguous: x1={a.x1!r} but next x0={b.x0!r}"
                 )
         self.segments: tuple[Segment, ...] = tuple(segs)
-        self._edges = np.array([s.x0 for s in segs] + [segs[-1].x1])
-        # the same edges as floats: a scalar lookup by bisection costs a fraction of numpy's
-        self._edge_list = [float(e) for e in self._edges]
+        # the segments' edges as floats: a scalar lookup by bisection costs a fraction of numpy's
+        self._edge_list = [float(s.x0) for s in segs] + [float(segs[-1].x1)]
 
     # construction ---------------------------------------------------------------------------
     @classmethod
@@ -271,7 +270,7 @@ class Terrain:
         """The distinct segment heights and the finite edges: where a path can enter the
         ground (made once)."""
         return (sorted({s.height for s in self.segments}),
-                [float(e) for e in self._edges if math.isfinite(e)])
+                [e for e in self._edge_list if math.isfinite(e)])
 
     def __repr__(self) -> str:
         return f"Terrain({len(self.segments)} segments)"

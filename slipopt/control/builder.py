@@ -14,7 +14,7 @@ from ..maps.catalog import get_map
 from .driver import GaussNewton
 from .guides import Guide, guide_of
 from .modes import Mode, get_mode
-from .problem import Problem, exact_problem, map_problem
+from .problem import Problem, exact_problem, map_key, map_problem, problem_name
 from .settings import Settings
 
 __all__ = ["ProblemSpec", "problem_spec"]
@@ -72,18 +72,14 @@ def problem_spec(settings: Settings) -> ProblemSpec:
             raise ValueError(f"the exact model takes no options, got {sorted(options)}")
         steps = settings.exact_steps
         key: tuple = ("exact", mode.name, steps)
-        return ProblemSpec(mode, "exact", _name(key), key, lambda: exact_problem(mode, steps),
+        return ProblemSpec(mode, "exact", problem_name(key), key, lambda: exact_problem(mode, steps),
                            guide_of(mode, "exact"), True)
     method = get_map(settings.model, **options)
     if mode.two_phase and not method.two_phase:
         raise ValueError(f"mode {mode.name} sets k_c and k_d apart: it needs a two-phase "
                          f"model (a *_vs map or exact), not {settings.model!r}")
-    key = ("map", mode.name) + method.key()
+    key = map_key(mode, method)
     # a map with options has no guide: the guides are the default maps'
     guide = None if options else guide_of(mode, settings.model)
-    return ProblemSpec(mode, settings.model, _name(key), key, lambda: map_problem(mode, method), guide,
+    return ProblemSpec(mode, settings.model, problem_name(key), key, lambda: map_problem(mode, method), guide,
                        method.energy_consistent)
-
-
-def _name(key: tuple) -> str:
-    return "slipopt_db_" + "_".join(str(k) for k in key)

@@ -30,6 +30,10 @@ from .judge import STATIONARY, TOL
 from .modes import DB_PARAM, Mode
 from .problem import Problem
 
+__all__ = ["GaussNewton", "solver_config", "SolverConfig", "GuideParts", "GUESS_ITER", "GUESS_GRID", "EXACT_WARM_MAX",
+           "write_solver", "config_header", "pack_setup", "SETUP", "DRIVER",
+           "HEADER", "N_STARTS", "GRID_ANGLES", "GRID_SECOND", "GN_INFO", "SOLVE_INFO"]
+
 
 class Guide(Protocol):
     """What the driver needs of a guide (``guides.Guide``, which builds on this module): the
@@ -39,9 +43,6 @@ class Guide(Protocol):
 
     def parts(self) -> GuideParts: ...
 
-__all__ = ["GaussNewton", "solver_config", "SolverConfig", "GuideParts", "GUESS_ITER", "GUESS_GRID", "EXACT_WARM_MAX",
-           "write_solver", "config_header", "pack_setup", "SETUP", "DRIVER",
-           "HEADER", "N_STARTS", "GRID_ANGLES", "GRID_SECOND", "GN_INFO", "SOLVE_INFO"]
 
 _HERE = Path(__file__).resolve().parent
 #: the driver's C source and its public header
@@ -366,9 +367,9 @@ class GaussNewton:
         ins = [np.atleast_2d(np.asarray(a, dtype=float)) for a in (z0, p, ulo, uhi)]
         n = max(a.shape[0] for a in ins)
         z0, p, ulo, uhi = (_n_rows(a, n) for a in ins)
-        z, info = np.empty((n, self.nz)), np.empty((n, GN_INFO.size))
         if self.lib is None:
             return self._solve_vm(z0, p, ulo, uhi, max_iter)
+        z, info = np.empty((n, self.nz)), np.empty((n, GN_INFO.size))
         ptrs = [a.ctypes.data for a in (z0, p, ulo, uhi, z, info)]
         tol = self.cost_tol
         run_rows(lambda i0, i1: self._solve_c(*ptrs, max_iter, STEP_TOL, tol, i0, i1), n,

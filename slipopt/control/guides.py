@@ -20,7 +20,7 @@ from ..maps.catalog import get_map
 from .driver import GuideParts, solver_config
 from .gauss_newton import gn_parts, least_effort_solver
 from .modes import Mode
-from .problem import Problem, map_problem
+from .problem import Problem, map_key, map_problem, problem_name
 
 __all__ = ["Guide", "EXACT_GUIDE", "guide_of", "map_guide"]
 
@@ -63,8 +63,8 @@ def map_guide(mode: Mode, model: str, full: bool = False) -> Guide:
     """``mode``'s problem on the map ``model`` (default options) as a guide, with the map's own
     guide below it; ``full``: its whole solve is used (``Guide.full``)."""
     method = get_map(model)
-    key = ("map", mode.name) + method.key()
-    return Guide("slipopt_db_" + "_".join(str(k) for k in key), key,
+    key = map_key(mode, method)
+    return Guide(problem_name(key), key,
                  lambda: map_problem(mode, method), guide_of(mode, model), full)
 
 

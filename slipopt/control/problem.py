@@ -31,7 +31,7 @@ from ..maps.functions import functions_of
 from .modes import DB_PARAM, Mode
 
 __all__ = ["Problem", "map_problem", "exact_problem", "forward_check", "physical_stance", "EXACT_STEPS",
-           "SUBPHASE_LIMIT", "STANCE_RULES", "constraint_labels", "effort"]
+           "SUBPHASE_LIMIT", "STANCE_RULES", "constraint_labels", "effort", "map_key", "problem_name"]
 
 #: RK8 steps per stance subphase in the exact-dynamics NLP (its integration error is ~1e-11)
 EXACT_STEPS = 16
@@ -68,6 +68,17 @@ class Problem:
     @property
     def inputs(self) -> dict:
         return dict(z=self.z, p=self.p, ulo=self.ulo, uhi=self.uhi)
+
+
+def map_key(mode: Mode, method: StanceMap) -> tuple:
+    """What identifies ``mode``'s problem on the map ``method`` (with its options): the key of
+    its compiled library, and of its guide's part in another's."""
+    return ("map", mode.name) + method.key()
+
+
+def problem_name(key: tuple) -> str:
+    """The C prefix and library name of the problem ``key`` identifies (``slipopt_db_...``)."""
+    return "slipopt_db_" + "_".join(str(k) for k in key)
 
 
 def _symbols(mode: Mode, extra_z=()):

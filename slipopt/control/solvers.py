@@ -17,13 +17,14 @@ import numpy as np
 from .bounds import Bounds
 from .candidates import Candidate
 from .driver import GRID_ANGLES, GRID_SECOND, N_STARTS, GaussNewton
-from .judge import MIRROR, Solution
+from .judge import MIRROR, Judge, Solution
 from .nlp import NLP
+from .starts import Starts
 
 #: the starting grid's points (``Starts.grid``)
 GRID_SIZE = GRID_ANGLES * GRID_SECOND
 
-__all__ = ["Task", "Solver", "GaussNewtonSolver", "NlpSolver", "Judge", "Starts", "in_turn"]
+__all__ = ["Task", "Solver", "GaussNewtonSolver", "NlpSolver", "in_turn"]
 
 
 @dataclass(frozen=True)
@@ -32,13 +33,6 @@ class Task:
 
     p: np.ndarray
     candidate: Candidate
-
-
-#: ``(z, task, iterations, solver name, multipliers or None[, evaluation at z]) -> Solution``
-Judge = Callable[..., Solution]
-#: ``(task, starts, count[, full grid]) -> the count best starting points``
-#: (``Starts.best``)
-Starts = Callable[..., np.ndarray]
 
 
 class Solver(Protocol):

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from .. import models
-from ..quantities import Apex, Params, excerpt
+from ..quantities import Apex, Params, check_finite, check_stiffness, excerpt
 from ..terrain import Terrain
 from .transport import Service, error_line, safely
 
@@ -39,7 +39,6 @@ def parse_deadbeat(request) -> DeadbeatRequest:
     ``terrain``, ``bounds``, ``solver``, ``margin``."""
     from ..control.modes import get_mode
     from ..control.settings import Settings as _Settings
-    from ..quantities import check_stiffness
 
     if not isinstance(request, dict):
         raise ValueError(f"a request must be a JSON object, got {type(request).__name__}")
@@ -68,8 +67,6 @@ def parse_deadbeat(request) -> DeadbeatRequest:
 
 def _margin(request: dict, params: Params) -> float:
     """The request's ``margin`` [m], in its documented range ``[0, l0]``."""
-    from ..quantities import check_finite
-
     margin = check_finite("margin", request.get("margin", 0.02))
     if not 0 <= margin <= params.l0:
         raise ValueError(f"margin = {margin:g} is outside the documented range [0, l0 = {params.l0:g}] m")
