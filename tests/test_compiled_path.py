@@ -2,15 +2,17 @@
 driver's whole cold solve (``GaussNewtonSolver.cold``), the candidates are ranked in C
 (``slipopt_db_rank``), and small CasADi evaluations go through the buffer interface
 (``symbolic.evaluate``). Each is checked against the path it replaces, run on the same
-requests: the Python grid and starts, ``Starts.rank``'s Python rule, a CasADi call by name."""
+requests: the Python grid and starts, ``Starts.rank``'s Python rule, a CasADi call by name; the
+exact free mode's least effort runs CasADi's sqpmethod as generated C (``ProblemSpec.
+least_effort``), checked against the same sqpmethod in CasADi's virtual machine."""
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from slipopt import Apex, Control, Params, Terrain
+from slipopt import Apex, Control, Params, Terrain, step
 from slipopt.control import Deadbeat
-from slipopt.control.solvers import GaussNewtonSolver
+from slipopt.control.solvers import GaussNewtonSolver, NlpSolver
 from slipopt.dynamics import flight
 from slipopt.maps import map_step
 from slipopt.symbolic import evaluate, evaluate_batch
@@ -106,3 +108,41 @@ def test_a_buffer_evaluation_equals_a_call_by_name():
     for i, a in enumerate(th):
         one = evaluate(flight.apex_to_touchdown(), **dict(args, theta_td=a))
         assert all(batch[k][i] == one[k] for k in one)
+
+
+def test_the_exact_free_modes_compiled_least_effort_is_casadis(monkeypatch):
+    """The exact free mode with its least effort compiled and with CasADi's own sqpmethod (the
+    same algorithm from the same start: the guide map's answer): the same status and control,
+    to 1e-8 relative (both converge to 1e-12 in the constraints; the graphs differ in
+    evaluation order only), on targets the exact simulator reached from known controls, flat
+    and on ``stairs``, and on a target 5 m further (where the sqpmethod fails and IPOPT follows)."""
+    rng = np.random.default_rng(11)
+    reqs = []
+    while len(reqs) < 4:
+        terrain = (None, "stairs")[len(reqs) % 2]
+        x0 = 0.0 if terrain is None else float(rng.uniform(0.0, 6.0))
+        ground = Terrain.load(terrain).height_at(x0)
+        k = float(rng.uniform(400, 700))
+        u = Control(float(rng.uniform(0.2, 0.3)), float(rng.uniform(0.95, 0.99)),
+                    float(rng.uniform(0.95, 0.99)), k, k * float(rng.uniform(0.95, 1.1)))
+        a = Apex(x0, ground + float(rng.uniform(1.15, 1.25)), float(rng.uniform(2.8, 3.2)))
+        r = step(a, u, terrain=terrain)
+        if r.ok:
+            reqs.append((a, r.apex, terrain))
+    reqs.append((reqs[0][0], Apex(reqs[0][1].x + 5.0, reqs[0][1].y, reqs[0][1].vx), None))
+    fast = Deadbeat("free", "exact")
+    assert fast.solvers["sqpmethod"].kernel is not None  # the compiled call is what is compared
+    answers = [fast.make_step(a, t, terrain=terr) for a, t, terr in reqs]
+    monkeypatch.setattr(NlpSolver, "kernel", property(lambda self: None))
+    slow = Deadbeat("free", "exact")
+    for (a, t, terr), got in zip(reqs, answers, strict=True):
+        ref = slow.make_step(a, t, terrain=terr)
+        assert (got.status, got.solver, got.segment) == (ref.status, ref.solver, ref.segment), (a, t, terr)
+        assert (got.control is None) == (ref.control is None)
+        if got.control is not None:
+            u, v = np.array(got.control.as_list()), np.array(ref.control.as_list())
+            assert np.all(np.abs(u - v) <= 1e-8 * np.maximum(1.0, np.abs(v))), (u, v)
+    # the far target: no least effort reaches it, and the free mode certifies no closest
+    # control (its objective is the effort), so it is failed, as before the compiled call
+    assert [r.status for r in answers] == ["ok"] * 4 + ["failed"]
+    assert sum(r.solver == "sqpmethod" for r in answers) >= 3  # reached by the compiled call itself

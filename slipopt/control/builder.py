@@ -10,8 +10,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from ..jit import RowKernel
 from ..maps.catalog import get_map
 from .driver import GaussNewton
+from .gauss_newton import least_effort_solver
 from .guides import Guide, guide_of
 from .modes import Mode, get_mode
 from .problem import Problem, exact_problem, map_key, map_problem, problem_name
@@ -60,6 +62,21 @@ class ProblemSpec:
         on a miss)."""
         return GaussNewton(self.name, self.key, self.build, __name__, self.guide, exact=self.exact,
                            what=f"the {self.mode.name} deadbeat solver for {self.model}")
+
+    def least_effort(self) -> RowKernel | None:
+        """The exact free mode's least effort as one compiled call, ``(z0, p, ulo, uhi, toe) ->
+        z`` (``NLP.solve_function``: CasADi's sqpmethod with qrqp as generated C, its library
+        from the cache, compiled on a miss); None for any other problem. A map's free mode has
+        its generated sqpmethod inside its driver's library already (``GaussNewton``); the
+        exact controller's sequence starts it from the guide map's answer instead
+        (``Strategy._solve_exact``), so it is called on its own: 2.8 ms a solve instead of 6.2
+        ms for the same sqpmethod in CasADi's virtual machine."""
+        if not (self.exact and self.mode.least_effort):
+            return None
+        name = f"{self.name}_least_effort"
+        return RowKernel(name, self.key + ("least_effort",), lambda: least_effort_solver(self.build(), name),
+                         __name__, shared=("p", "ulo", "uhi", "toe"),
+                         what=f"the {self.mode.name} least effort for {self.model}")
 
 
 def problem_spec(settings: Settings) -> ProblemSpec:

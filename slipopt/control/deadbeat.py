@@ -199,7 +199,8 @@ class Deadbeat:
                                            self.consistent)
         self.solvers: dict[str, Solver] = {"gauss_newton": self.gn_solver}
         for kind in ("ipopt", "sqpmethod"):
-            self.solvers[kind] = NlpSolver(kind, lambda: self.nlp, self.bounds, self.judge, self.starts)
+            self.solvers[kind] = NlpSolver(kind, lambda: self.nlp, self.bounds, self.judge, self.starts,
+                                           spec.least_effort if kind == "sqpmethod" and not verbose else None)
         self.strategy: Strategy = Strategy(self.mode, self.solver, self.solvers, self.starts,
                                  None if self._guide is None else self._guide.strategy)
 
@@ -218,6 +219,7 @@ class Deadbeat:
         ready from construction. Returns the controller."""
         for kind in ("ipopt", "sqpmethod"):
             self.nlp.solver(kind)
+            getattr(self.solvers[kind], "kernel", None)  # a compiled call's library, loaded now
         if self._guide is not None:
             self._guide.prepare()
         return self

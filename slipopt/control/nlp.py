@@ -101,29 +101,36 @@ class NLP:
                                   [pr.lbz, pr.ubz, glo, ghi])
         self._solvers: dict = {}
 
-    def solver(self, kind: str) -> ca.Function:
+    def solver(self, kind: str, expand: bool = True) -> ca.Function:
+        """The ``nlpsol`` of ``kind`` on this NLP. ``expand``: the exact problem's MX graphs
+        expanded to SX (for CasADi's virtual machine); without it they keep the stance's
+        ``mapaccum`` loops, which generated code holds once (``solve_function``)."""
         if kind not in SOLVERS:
             raise ValueError(f"unknown solver {kind!r}; solvers: {', '.join(SOLVERS)}")
-        if kind not in self._solvers:
+        expand = expand and isinstance(self.problem.z, ca.MX)
+        if (kind, expand) not in self._solvers:
             options = _options(kind, self.verbose)
             if kind == "sqpmethod" and self.free_mode and isinstance(self.problem.z, ca.SX):
                 options.update(MAP_SQP)
-            if isinstance(self.problem.z, ca.MX):
+            if expand:
                 # the exact problem (its stance integrated in MX): expanded to SX graphs once,
-                # its evaluations at each iteration run 2 to 3 times faster (the free mode's
-                # least effort, sqpmethod on this NLP: 6.4 ms a step on the status campaign's
-                # median instead of 18 to 23, the same statuses), for about 1.5 s more to build
+                # its evaluations at each iteration run 2 to 3 times faster in the virtual
+                # machine (the free mode's least effort, sqpmethod on this NLP: 6.4 ms a step
+                # on the status campaign's median instead of 18 to 23, the same statuses), for
+                # about 1.5 s more to build
                 options["expand"] = True
-            self._solvers[kind] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp, options)
-        return self._solvers[kind]
+            self._solvers[(kind, expand)] = ca.nlpsol(f"{self.name}_{kind}", kind, self.nlp, options)
+        return self._solvers[(kind, expand)]
 
     def solve_function(self, kind: str = "sqpmethod", name: str | None = None) -> ca.Function:
         """``(z0, p, ulo, uhi, toe) -> z``: one solve from ``z0`` with the toe kept in
         ``[toe[0], toe[1]]`` [m] (``-inf, inf`` on flat ground), bounds and all, as one MX
         Function: what the C driver calls for the free mode's least effort, in ``slipopt
         codegen``'s code and in the Python controller's compiled library (``sqpmethod`` with
-        ``qrqp`` generates libm-only C). Its solver's own flag is not returned: the caller
-        judges ``z``."""
+        ``qrqp`` generates libm-only C), and the exact free mode's compiled least effort
+        (``ProblemSpec.least_effort``). Its solver's own flag and iterations are not returned:
+        the caller judges ``z``. The exact problem is not expanded here: its generated code
+        keeps the stance's loops (1.7 MB of C, 9 s to compile at -O1, instead of 11 MB)."""
         pr = self.problem
         z0, toe = ca.MX.sym("z0", pr.z.numel()), ca.MX.sym("toe", 2)
         p, ulo, uhi = (ca.MX.sym(n, v.numel()) for n, v in (("p", pr.p), ("ulo", pr.ulo), ("uhi", pr.uhi)))
@@ -131,7 +138,7 @@ class NLP:
         zeros = ca.MX.zeros
         lbg = ca.vertcat(zeros(self.n_events), glo, toe[0], zeros(self.n_target))
         ubg = ca.vertcat(zeros(self.n_events), ghi, toe[1], zeros(self.n_target))
-        sol = self.solver(kind)(x0=ca.fmin(ca.fmax(z0, lbz), ubz), p=ca.vertcat(p, ulo, uhi),
+        sol = self.solver(kind, expand=False)(x0=ca.fmin(ca.fmax(z0, lbz), ubz), p=ca.vertcat(p, ulo, uhi),
                                 lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
         return ca.Function(name or f"{self.name}_{kind}_solve", [z0, p, ulo, uhi, toe], [sol["x"]],
                            ["z0", "p", "ulo", "uhi", "toe"], ["z"])

@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
+from ..jit import RowKernel
 from .bounds import Bounds
 from .candidates import Candidate
 from .driver import GRID_ANGLES, GRID_SECOND, N_STARTS, GaussNewton
@@ -144,12 +145,34 @@ class GaussNewtonSolver:
 
 class NlpSolver:
     """IPOPT or sqpmethod on the problem's NLP (``nlp``): from the first start, then the three
-    best of the grid, the first that reaches the target or the best."""
+    best of the grid, the first that reaches the target or the best.
 
-    def __init__(self, kind: str, nlp: Callable[[], NLP], bounds: Bounds, judge: Judge, best: Starts) -> None:
+    ``compiled``, where given, makes the same solver's compiled call on first use
+    (``ProblemSpec.least_effort``, the exact free mode's sqpmethod): a solve from one point is
+    then that call, its answer judged as any other; without a compiler, CasADi's own (the
+    controller passes none when ``verbose``: CasADi's prints its iterations). The compiled call
+    does not say its iterations: its answers count none."""
+
+    def __init__(self, kind: str, nlp: Callable[[], NLP], bounds: Bounds, judge: Judge, best: Starts,
+                 compiled: Callable[[], RowKernel | None] | None = None) -> None:
         self.name, self._nlp, self.bounds, self.judge, self.best = kind, nlp, bounds, judge, best
+        self._make = compiled
+        self._kernel: RowKernel | None = None
+
+    @property
+    def kernel(self) -> RowKernel | None:
+        """The compiled call (made on first use), or None."""
+        if self._make is not None:
+            self._kernel, self._make = self._make(), None
+        return self._kernel if self._kernel is not None and self._kernel.compiled else None
 
     def polish(self, task: Task, z0: np.ndarray) -> Solution:
+        kernel = self.kernel
+        if kernel is not None:
+            # the call clips z0 into the box itself, as NLP.solve does
+            (z,) = kernel(np.asarray(z0, dtype=float).reshape(1, -1), task.p, self.bounds.lo, self.bounds.hi,
+                          np.asarray(task.candidate.toe, dtype=float))
+            return self.judge(z[0], task, 0, self.name, None)
         z, it, _, lam = self._nlp().solve(self.name, z0, task.p, self.bounds.lo, self.bounds.hi,
                                           task.candidate.toe)
         return self.judge(z, task, it, self.name, lam)
