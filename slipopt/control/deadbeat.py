@@ -81,7 +81,8 @@ class DeadbeatResult:
     segment : int or None
         Index of the terrain segment the toe lands on.
     iterations : int
-        Solver iterations (summed over the solves the step needed).
+        Solver iterations (summed over the solves the step needed; the exact free mode's
+        compiled sqpmethod does not report its own: ``NlpSolver``).
     solve_time_s : float
         Wall time of the step [s].
     solver : str

@@ -1,0 +1,180 @@
+"""How far the MuJoCo hopper is from the SLIP the controllers plan with, and what a correction
+buys back (the plants issue's measurement).
+
+    python benchmarks/plant_mismatch.py [--out docs/plants] [--steps 40]
+
+1. One stride from (0, 1.2, 3.0) with theta_td = 0.3, k = 500 (legs at l0): MuJoCo minus
+   ``slipopt.step`` in x, y [mm] and vx [mm/s], over the leg's mass (0.01 % to 10 % of the body's)
+   and three contact settings (the stiff default, a 2 ms time constant, MuJoCo's own defaults);
+   then 18 random controls at 0.01 % for three timesteps (the convergence of the model itself).
+2. Closed loop: LSC on ``split_vs`` tracking a 40-step speed profile at 1.2 m (2.5 to 3.5 to
+   1.5 m/s; each target a stride of 0.6 s of its speed ahead) on the hopper at 1, 5 and 10 %,
+   with no correction, the bias and the ratio estimators: the median and largest per-step miss
+   from the fourth step on, falls, and the wall time per MuJoCo stride.
+Writes ``mismatch.md`` and ``tracking.png`` into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from slipopt import Apex, Control, Deadbeat, step
+from slipopt.layouts import APEX
+from slipopt.plants import MujocoHopper, track
+
+A, U = Apex(0.0, 1.2, 3.0), Control(0.3, 1.0, 1.0, 500.0, 500.0)
+CONTACTS = {"stiff (default)": {}, "2 ms time constant": dict(solref=(0.002, 1.0)),
+            "MuJoCo's defaults": dict(solref=(0.02, 1.0), solimp=(0.9, 0.95, 0.001, 0.5, 2.0))}
+LEG_MASSES = (1e-4, 1e-3, 0.01, 0.05, 0.1)
+
+
+def one_stride(leg_mass: float, **settings) -> np.ndarray | str:
+    plant = MujocoHopper(leg_mass=leg_mass, **settings)
+    plant.reset(A)
+    s = plant.stride(U)
+    if not s.ok:
+        return s.status
+    return 1e3 * (np.array(s.apex.as_list()) - np.array(step(A, U).apex.as_list()))
+
+
+def random_misses(timestep: float, n: int = 18) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    out = []
+    plant = MujocoHopper(leg_mass=1e-4, timestep=timestep, solref=(4 * timestep, 1.0))
+    while len(out) < n:
+        a = Apex(0.0, float(rng.uniform(1.1, 1.4)), float(rng.uniform(1.0, 4.0)))
+        k = float(rng.uniform(300, 2000))
+        u = Control(float(rng.uniform(0.1, 0.4)), float(rng.uniform(0.9, 1.0)), float(rng.uniform(0.9, 1.0)),
+                    k, k * float(rng.uniform(0.8, 1.2)))
+        ref = step(a, u)
+        if not ref.ok:
+            continue
+        plant.reset(a)
+        s = plant.stride(u)
+        out.append(np.abs(1e3 * (np.array(s.apex.as_list()) - np.array(ref.apex.as_list()))) if s.ok
+                   else np.full(3, np.inf))
+    return np.array(out)
+
+
+def profile(n: int) -> tuple[Apex, list[Apex]]:
+    """The speed profile's start and targets: up from 2.5 to 3.5 m/s, then down to 1.5."""
+    up = max(2, n // 3)
+    speeds = np.r_[np.linspace(2.5, 3.5, up + 1)[1:], np.linspace(3.5, 1.5, n - up + 1)[1:]]
+    x, targets = 0.0, []
+    for v in speeds:
+        x += 0.6 * v
+        targets.append(Apex(x, 1.2, float(v)))
+    return Apex(0.0, 1.2, 2.5), targets
+
+
+def fmt(v, sign: bool = True) -> str:
+    return v if isinstance(v, str) else " / ".join(f"{x:+.1f}" if sign else f"{x:.1f}" for x in v)
+
+
+class Timed:
+    """A plant whose strides are timed (the wall time MuJoCo and its event layer take)."""
+
+    def __init__(self, plant) -> None:
+        self.plant, self.seconds, self.strides = plant, 0.0, 0
+        self.terrain = plant.terrain
+
+    def reset(self, apex) -> None:
+        self.plant.reset(apex)
+
+    def stride(self, control):
+        t0 = time.perf_counter()
+        s = self.plant.stride(control)
+        self.seconds += time.perf_counter() - t0
+        self.strides += 1
+        return s
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="docs/plants")
+    ap.add_argument("--steps", type=int, default=40)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["# The MuJoCo hopper against the SLIP", "",
+             "Written by `benchmarks/plant_mismatch.py`.", "",
+             "## One stride: MuJoCo minus `slipopt.step`, x / y [mm] and vx [mm/s]", "",
+             "from (0, 1.2, 3.0), theta_td = 0.3, k = 500 N/m, legs at l0", "",
+             "| leg mass | " + " | ".join(CONTACTS) + " |", "|---|" + "---|" * len(CONTACTS)]
+    for lm in LEG_MASSES:
+        lines.append(f"| {100 * lm:g} % | " + " | ".join(fmt(one_stride(lm, **c)) for c in CONTACTS.values()) + " |")
+    lines += ["", "18 random controls (theta_td 0.1-0.4, legs 0.9-1, k 300-2000 N/m) at 0.01 %: "
+              "median and largest |miss|, x / y [mm] / vx [mm/s]", "",
+              "| MuJoCo timestep | median | largest |", "|---|---|---|"]
+    for dt in (1e-4, 5e-5, 2.5e-5):
+        m = random_misses(dt)
+        lines.append(f"| {1e3 * dt:g} ms | {fmt(np.median(m, axis=0), False)} | {fmt(m.max(axis=0), False)} |")
+    start, targets = profile(args.steps)
+    ctrl = Deadbeat("LSC", "split_vs").prepare()
+    lines += ["", f"## Closed loop: LSC on `split_vs`, {len(targets)} targets (2.5 to 3.5 to 1.5 m/s at 1.2 m)", "",
+              "per-step miss from the fourth step on, x / y [mm] / vx [mm/s]; MuJoCo time per stride", "",
+              "| leg mass | correction | completed | median | largest | ms per stride |", "|---|---|---|---|---|---|"]
+    runs = {}
+    for lm in (0.01, 0.05, 0.1):
+        for corr in ("none", "bias", "ratio"):
+            plant = Timed(MujocoHopper(leg_mass=lm, record=True))
+            run = track(plant, ctrl, start, targets, correct=corr)
+            e = 1e3 * np.abs(run.errors[3:])
+            med = np.median(e, axis=0) if len(e) else np.full(3, np.nan)
+            big = e.max(axis=0) if len(e) else np.full(3, np.nan)
+            ms = 1e3 * plant.seconds / max(plant.strides, 1)
+            done = "yes" if run.completed else f"no ({run.statuses[-1]} at step {len(run.statuses)})"
+            lines.append(f"| {100 * lm:g} % | {corr} | {done} | {fmt(med, False)} | {fmt(big, False)} | {ms:.0f} |")
+            runs[(lm, corr)] = run
+            print(lines[-1], flush=True)
+    (out / "mismatch.md").write_text("\n".join(lines) + "\n")
+    _figure(runs, out / "tracking.png")
+    print("\n".join(lines))
+
+
+def _figure(runs: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    for ax, (i, name, unit) in zip(axes.flat[:3], [(APEX.x, "x", "mm"), (APEX.y, "y", "mm"), (APEX.vx, "vx", "mm/s")],
+                                   strict=True):
+        for corr, style in (("none", "-"), ("bias", "--"), ("ratio", "-")):
+            run = runs[(0.05, corr)]
+            ax.semilogy(np.arange(1, len(run.errors) + 1), 1e3 * np.abs(run.errors[:, i]) + 1e-3, style,
+                        label=f"{corr}", lw=1.5 if corr == "ratio" else 1.0)
+        ax.set_xlabel("step")
+        ax.set_ylabel(f"|miss in {name}| [{unit}]")
+        ax.set_title(f"5 % leg mass: miss in {name}")
+        ax.legend(title="correction")
+    ax = axes.flat[3]
+    run = runs[(0.05, "ratio")]
+    for s in run.strides[:6]:
+        tr = s.trajectory
+        if tr is None or s.x_toe is None:
+            continue
+        ax.plot(tr.x, tr.y, "k-", lw=0.8)
+        stance = np.flatnonzero((tr.phase == 1) | (tr.phase == 2))
+        for i, colour in ((stance[0], "tab:red"), (stance[-1], "tab:green")):
+            ax.plot([tr.x[i], s.x_toe], [tr.y[i], 0.0], "-", color=colour, lw=1.2)
+    ax.plot([a.x for a in run.apexes[:7]], [a.y for a in run.apexes[:7]], "o", color="tab:blue", ms=4, label="apex")
+    ax.plot([], [], "k-", label="body (MuJoCo, 5 %, ratio)")
+    ax.plot([], [], "-", color="tab:red", label="leg at touchdown")
+    ax.plot([], [], "-", color="tab:green", label="leg at liftoff")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_ylim(-0.05, 1.6)
+    ax.set_title("the first six strides")
+    ax.legend(fontsize=8, loc="upper right", ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == "__main__":
+    main()
