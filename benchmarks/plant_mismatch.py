@@ -9,8 +9,10 @@ buys back (the plants issue's measurement).
    then 18 random controls at 0.01 % for three timesteps (the convergence of the model itself).
 2. Closed loop: LSC on ``split_vs`` tracking a 40-step speed profile at 1.2 m (2.5 to 3.5 to
    1.5 m/s; each target a stride of 0.6 s of its speed ahead) on the hopper at 1, 5 and 10 %,
-   with no correction, the bias and the ratio estimators: the median and largest per-step miss
-   from the fourth step on, falls, and the wall time per MuJoCo stride.
+   with no correction, the bias and the ratio estimators, the leg-mass model
+   (``plants.LegMassAware``) alone and with the ratio estimator: the first stride's miss, the
+   median and largest per-step miss from the fourth step on, falls, and the wall time per
+   MuJoCo stride.
 Writes ``mismatch.md`` and ``tracking.png`` into ``--out``.
 """
 
@@ -24,12 +26,14 @@ import numpy as np
 
 from slipopt import Apex, Control, Deadbeat, step
 from slipopt.layouts import APEX
-from slipopt.plants import MujocoHopper, track
+from slipopt.plants import LegMassAware, MujocoHopper, track
 
 A, U = Apex(0.0, 1.2, 3.0), Control(0.3, 1.0, 1.0, 500.0, 500.0)
 CONTACTS = {"stiff (default)": {}, "2 ms time constant": dict(solref=(0.002, 1.0)),
             "MuJoCo's defaults": dict(solref=(0.02, 1.0), solimp=(0.9, 0.95, 0.001, 0.5, 2.0))}
 LEG_MASSES = (1e-4, 1e-3, 0.01, 0.05, 0.1)
+#: the rows of the closed-loop table: the controller and the correction
+WHO = {"model": "leg-mass model, none", "model+ratio": "leg-mass model, ratio"}
 
 
 def one_stride(leg_mass: float, **settings) -> np.ndarray | str:
@@ -117,18 +121,24 @@ def main(argv=None) -> None:
     ctrl = Deadbeat("LSC", "split_vs").prepare()
     lines += ["", f"## Closed loop: LSC on `split_vs`, {len(targets)} targets (2.5 to 3.5 to 1.5 m/s at 1.2 m)", "",
               "per-step miss from the fourth step on, x / y [mm] / vx [mm/s]; MuJoCo time per stride", "",
-              "| leg mass | correction | completed | median | largest | ms per stride |", "|---|---|---|---|---|---|"]
+              "| leg mass | controller, correction | completed | first stride | median | largest | ms per stride |",
+              "|---|---|---|---|---|---|---|"]
     runs = {}
     for lm in (0.01, 0.05, 0.1):
-        for corr in ("none", "bias", "ratio"):
+        for corr in ("none", "bias", "ratio", "model", "model+ratio"):
             plant = Timed(MujocoHopper(leg_mass=lm, record=True))
-            run = track(plant, ctrl, start, targets, correct=corr)
+            c = LegMassAware(ctrl, lm) if corr.startswith("model") else ctrl
+            run = track(plant, c, start, targets, correct="ratio" if corr.endswith("ratio") else
+                        "bias" if corr == "bias" else "none")
             e = 1e3 * np.abs(run.errors[3:])
             med = np.median(e, axis=0) if len(e) else np.full(3, np.nan)
             big = e.max(axis=0) if len(e) else np.full(3, np.nan)
             ms = 1e3 * plant.seconds / max(plant.strides, 1)
             done = "yes" if run.completed else f"no ({run.statuses[-1]} at step {len(run.statuses)})"
-            lines.append(f"| {100 * lm:g} % | {corr} | {done} | {fmt(med, False)} | {fmt(big, False)} | {ms:.0f} |")
+            first = fmt(1e3 * np.abs(run.errors[0]), False) if len(run.errors) else "-"
+            who = WHO.get(corr, f"split_vs, {corr}")
+            lines.append(f"| {100 * lm:g} % | {who} | {done} | {first} | {fmt(med, False)} | {fmt(big, False)} "
+                         f"| {ms:.0f} |")
             runs[(lm, corr)] = run
             print(lines[-1], flush=True)
     (out / "mismatch.md").write_text("\n".join(lines) + "\n")
@@ -145,16 +155,16 @@ def _figure(runs: dict, path: Path) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     for ax, (i, name, unit) in zip(axes.flat[:3], [(APEX.x, "x", "mm"), (APEX.y, "y", "mm"), (APEX.vx, "vx", "mm/s")],
                                    strict=True):
-        for corr, style in (("none", "-"), ("bias", "--"), ("ratio", "-")):
+        for corr, style in (("none", "-"), ("bias", "--"), ("ratio", "-"), ("model", ":"), ("model+ratio", "-")):
             run = runs[(0.05, corr)]
             ax.semilogy(np.arange(1, len(run.errors) + 1), 1e3 * np.abs(run.errors[:, i]) + 1e-3, style,
-                        label=f"{corr}", lw=1.5 if corr == "ratio" else 1.0)
+                        label=corr.replace("model", "leg model"), lw=1.5 if corr.endswith("ratio") else 1.0)
         ax.set_xlabel("step")
         ax.set_ylabel(f"|miss in {name}| [{unit}]")
         ax.set_title(f"5 % leg mass: miss in {name}")
         ax.legend(title="correction")
     ax = axes.flat[3]
-    run = runs[(0.05, "ratio")]
+    run = runs[(0.05, "model+ratio")]
     for s in run.strides[:6]:
         tr = s.trajectory
         if tr is None or s.x_toe is None:
@@ -164,7 +174,7 @@ def _figure(runs: dict, path: Path) -> None:
         for i, colour in ((stance[0], "tab:red"), (stance[-1], "tab:green")):
             ax.plot([tr.x[i], s.x_toe], [tr.y[i], 0.0], "-", color=colour, lw=1.2)
     ax.plot([a.x for a in run.apexes[:7]], [a.y for a in run.apexes[:7]], "o", color="tab:blue", ms=4, label="apex")
-    ax.plot([], [], "k-", label="body (MuJoCo, 5 %, ratio)")
+    ax.plot([], [], "k-", label="body (MuJoCo, 5 %, leg model + ratio)")
     ax.plot([], [], "-", color="tab:red", label="leg at touchdown")
     ax.plot([], [], "-", color="tab:green", label="leg at liftoff")
     ax.set_xlabel("x [m]")

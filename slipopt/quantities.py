@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike
 
 from .layouts import APEX, CONTROL
 
-__all__ = ["Params", "Control", "Apex", "check_number", "check_finite", "check_positive", "column",
+__all__ = ["Params", "Control", "Apex", "check_number", "check_finite", "check_positive", "check_leg_mass",
+           "LEG_MASS_MAX", "column",
            "check_rows", "check_batch", "check_fields", "check_stiffness", "read_toml", "MAX_FILE_BYTES",
            "MAX_NESTING", "nesting", "excerpt",
            "excerpt_path", "clearance_of",
@@ -77,6 +78,20 @@ def check_finite(name: str, value: object) -> float:
     v = check_number(name, value)
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {v!r}")
+    return v
+
+
+#: the largest leg mass the leg-mass model and the MuJoCo hopper take, as a share of the body's
+LEG_MASS_MAX = 0.5
+
+
+def check_leg_mass(value: object, zero: bool = True) -> float:
+    """``value`` as a leg's mass, a share of the body's: in ``[0, LEG_MASS_MAX)`` (``(0, ...)``
+    without ``zero``); ``ValueError`` naming it otherwise."""
+    v = check_finite("leg_mass", value)
+    if not (0.0 <= v < LEG_MASS_MAX) or (v == 0.0 and not zero):
+        raise ValueError(f"leg_mass is a share of the body's mass in {'[' if zero else '('}0, {LEG_MASS_MAX:g}), "
+                         f"got {value!r}")
     return v
 
 

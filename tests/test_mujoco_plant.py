@@ -134,3 +134,27 @@ def test_a_correction_removes_most_of_the_leg_mass_mismatch_in_closed_loop():
     med_fix = np.median(np.abs(fixed.errors[3:]), axis=0)
     assert med_raw[APEX.vx] > 0.05
     assert np.all(med_fix <= med_raw / 10), (med_raw, med_fix)
+
+
+def test_the_leg_mass_model_predicts_the_hoppers_first_stride():
+    """The exact step with the leg-mass model (the leg latched at liftoff) lands within 1 mm,
+    2 mm and 3 mm/s of the 5 % MuJoCo hopper's first stride over random controls, where the
+    massless SLIP misses by centimetres (the rest is the model's 0.1 ms step and the stance's
+    small leg-mass effects)."""
+    rng = np.random.default_rng(8)
+    plant = MujocoHopper(leg_mass=0.05)
+    model, slip = [], []
+    while len(model) < 5:
+        a = Apex(0.0, float(rng.uniform(1.1, 1.4)), float(rng.uniform(1.5, 4.0)))
+        k = float(rng.uniform(300, 2000))
+        u = Control(float(rng.uniform(0.1, 0.4)), float(rng.uniform(0.9, 1.0)), float(rng.uniform(0.9, 1.0)),
+                    k, k * float(rng.uniform(0.8, 1.2)))
+        ref = step(a, u, P, leg_mass=0.05)
+        if not ref.ok:
+            continue
+        plant.reset(a)
+        s = plant.stride(u)
+        model.append(np.abs(np.array(s.apex.as_list()) - np.array(ref.apex.as_list())))
+        slip.append(np.abs(np.array(s.apex.as_list()) - np.array(step(a, u, P).apex.as_list())))
+    assert np.all(np.max(model, axis=0) <= [1e-3, 2e-3, 3e-3]), model
+    assert np.min(np.max(slip, axis=1)) > 0.02

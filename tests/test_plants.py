@@ -2,6 +2,7 @@
 drives any ``reset``/``stride`` object with any ``make_step`` controller, and each correction
 removes a synthetic mismatch of its own form in one stride."""
 
+import json
 import math
 
 import numpy as np
@@ -134,3 +135,89 @@ def test_get_correction_names_and_refusals():
     with pytest.raises(ValueError, match="gain must be in"):
         Bias(gain=0.0)
     assert math.isclose(Ratio().target(Apex(0, 1.2, 3.0), Apex(1.0, 1.2, 3.0)).x, 1.0)
+
+
+def test_the_ball_planner_refuses_a_plant(rough, rough_order):
+    """A plant flies the SLIP's controls: the ball hopper's (its own layout) are refused by
+    name, and so is a plant with the planner's own ground or wind (the plant has its own)."""
+    with pytest.raises(ValueError, match="flies the SLIP's controls"):
+        rough.run(rough_order, (1.0, 1.6, 1.0), plant=ExactSLIP("rough"))
+    for kw in (dict(actual="rough_sensed"), dict(wind=0.02)):
+        with pytest.raises(ValueError, match="its own ground"):
+            rough.run(rough_order, (1.0, 1.6, 1.0), plant=ExactSLIP("rough"), **kw)
+
+
+def test_slipopt_track_json_replays_on_the_exact_simulator(tmp_path, capsys):
+    """``slipopt track --json`` on the exact plant: its controls, flown again by
+    ``slipopt.step`` from its apexes, land on its next apexes (bit for bit: the plant is the
+    reference simulator), and its errors are those apexes minus the scenario's targets."""
+    from slipopt.cli import main
+
+    assert main(["track", "--scenario", "speed_up", "--model", "momentum_vs", "--correct", "none",
+                 "--out", str(tmp_path), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["completed"] and got["plant"] == "exact" and (tmp_path / "track.png").stat().st_size > 0
+    apexes = [Apex(*a) for a in got["apexes"]]
+    for a, u, nxt in zip(apexes, got["controls"], apexes[1:], strict=False):
+        assert step(a, Control(*u)).apex == nxt
+    err = np.array(got["apexes"][1:]) - np.array(got["targets"])
+    assert np.array_equal(err, np.array(got["errors"]))
+    assert np.max(np.abs(err)) < 1e-2  # momentum_vs's own error, a few mm at most
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["track", "--scenario", "speed_up", "--leg-mass", "0.05"], "--plant mujoco"),
+    (["track", "--scenario", "nope"], "no deadbeat named 'nope'"),
+    (["track", "--scenario", "speed_up", "--correct", "kalman"], "unknown correction"),
+    (["track", "--scenario", "speed_up", "--plant", "mujoco", "--leg-mass", "2"], "leg_mass"),
+    (["track", "--scenario", "speed_up", "--model", "nope"], "--model"),
+    (["plan", "--terrain", "rough", "--start", "1,1.6,1", "--goal", "10.6,1.7,0", "--plant", "mujoco"],
+     "not the ball hopper's"),
+    (["plan", "--terrain", "rough", "--start", "1,1.6,1", "--goal", "10.6,1.7,0", "--hopper", "slip",
+      "--plant", "exact", "--wind", "0.02"], "--wind"),
+])
+def test_plant_options_are_checked_before_any_work(argv, words, tmp_path, capfd):
+    from slipopt.cli import main
+
+    assert main(argv + ["--out", str(tmp_path / "out")]) == 2
+    assert words in capfd.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_leg_mass_model_shares_the_liftoff_momentum():
+    """``step(..., leg_mass=mu)``: the stance is the massless leg's (the same liftoff), then the
+    body flies on with ``v / (1 + mu)`` (momentum): the next apex's speed is the liftoff's
+    ``vx / (1 + mu)`` and its height above the liftoff ``(vy / (1 + mu))^2 / 2g``; ``mu = 0`` is
+    the default step, bit for bit; a leg mass out of [0, 0.5) is refused by name."""
+    u = Control(0.3, 0.97, 0.98, 600.0, 650.0)
+    a = Apex(0.0, 1.25, 3.0)
+    base = step(a, u, P)
+    assert step(a, u, P, leg_mass=0.0) == base
+    for mu in (0.01, 0.1):
+        r = step(a, u, P, leg_mass=mu)
+        assert r.ok and r.liftoff == base.liftoff
+        lo = r.liftoff
+        assert math.isclose(r.apex.vx, lo.vx / (1 + mu), rel_tol=1e-12)
+        assert math.isclose(r.apex.y - lo.y, (lo.vy / (1 + mu)) ** 2 / (2 * P.g), rel_tol=1e-12)
+        assert math.isclose(r.apex.x - lo.x, lo.vx * lo.vy / (1 + mu) ** 2 / P.g, rel_tol=1e-12)
+    for bad in (-0.01, 0.5, float("nan"), True):
+        with pytest.raises(ValueError, match="leg_mass"):
+            step(a, u, P, leg_mass=bad)
+
+
+def test_a_controller_that_knows_the_leg_mass_reaches_a_plant_with_it(exact_lsc):
+    """``LegMassAware`` around the exact LSC controller, on the exact plant with a 5 % leg: every
+    target within its 1e-4 tolerance with no correction at all (without it every stride misses
+    by several cm), each ``ok`` with its prediction the leg-mass step of its control."""
+    from slipopt.plants import LegMassAware
+
+    ctrl = LegMassAware(exact_lsc, 0.05)
+    raw = track(ExactSLIP(leg_mass=0.05), exact_lsc, SC.start, SC.targets[:4], correct=False)
+    assert np.min(np.abs(raw.errors[:, APEX.vx])) > 0.05
+    run = track(ExactSLIP(leg_mass=0.05), ctrl, SC.start, SC.targets[:4], correct=False)
+    assert run.completed and set(run.solves) == {"ok"}
+    assert np.max(np.abs(run.errors)) <= 1e-4
+    for a, u, pred in zip(run.apexes, run.controls, run.predicted, strict=False):
+        assert step(a, u, P, leg_mass=0.05).apex == pred
+    with pytest.raises(ValueError, match="leg_mass"):
+        LegMassAware(exact_lsc, 0.7)

@@ -164,6 +164,32 @@ def test_reactive_run_reaches_the_goal_on_rough_ground(policies, graph):
             assert cell.x0 <= x_td < cell.x1
 
 
+def test_a_plant_world_flies_the_runs_of_the_slips_world(policies, graph):
+    """The executor's strides flown by a plant (``PlantWorld`` over ``plants.ExactSLIP``, which
+    keeps its own state between strides) give the runs of the SLIP's own world, apex for apex
+    (both are the reference simulator): the plant is reset once, at the start."""
+    from slipopt.planning.core.executor import run_reactive
+    from slipopt.planning.core.plant_world import PlantWorld
+    from slipopt.plants import ExactSLIP
+
+    order = plan(graph, GOAL)
+    world = SlipWorld("rough")
+    resets = []
+
+    class Counted(ExactSLIP):
+        def reset(self, apex):
+            resets.append(apex)
+            super().reset(apex)
+
+    for s in sample_box(order, policies, 2, seed=3, x=(0.0, 2.0), world=world).starts:
+        resets.clear()
+        ref = run_reactive(order, policies, world, s, hopper="slip")
+        got = run_reactive(order, policies, PlantWorld(Counted("rough")), s, hopper="slip")
+        assert (got.status, got.reason) == (ref.status, ref.reason) == ("reached", "goal")
+        assert np.array_equal(got.apexes, ref.apexes) and got.footholds == ref.footholds
+        assert len(resets) == 1
+
+
 def test_json_controls_replay_on_the_exact_simulator(tmp_path):
     start = "0.082,1.937,1.594"
     out = subprocess.run([sys.executable, "-m", "slipopt", "plan", "--terrain", "rough", "--hopper", "slip",

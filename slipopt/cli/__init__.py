@@ -21,7 +21,7 @@ from typing import NoReturn
 __all__ = ["main", "parse_state"]
 
 from .checks import CommandError, _interrupted, _join_signed, _remove_temporary, _say, parse_state
-from .commands import _cmd_accuracy, _cmd_codegen, _cmd_demo, _cmd_models, _cmd_plan, _cmd_step
+from .commands import _cmd_accuracy, _cmd_codegen, _cmd_demo, _cmd_models, _cmd_plan, _cmd_step, _cmd_track
 
 # --- the command line ---------------------------------------------------------------------
 
@@ -117,6 +117,19 @@ class _Parser(argparse.ArgumentParser):
             quiet_exit(2)  # nothing more is flushed into the stream that failed
 
 
+def _scenarios() -> list[str]:
+    from ..resources import names
+
+    return names("deadbeat")
+
+
+def _plant_arguments(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--plant", choices=("exact", "mujoco"), default=None,
+                   help=f"what flies the strides: the exact SLIP or the MuJoCo hopper (default {default})")
+    p.add_argument("--leg-mass", type=float, default=None,
+                   help="the MuJoCo hopper's leg mass as a share of the body's (default 0.01; --plant mujoco)")
+
+
 def _parser() -> argparse.ArgumentParser:
     from .. import __version__
 
@@ -176,7 +189,21 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/plan", help="folder of the figure (default out/plan)")
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
     p.add_argument("--animate", help="also write an animation of the run to FILE.gif")
+    _plant_arguments(p, "the hopper's own world")
     p.set_defaults(func=_cmd_plan, interrupt="slipopt plan: interrupted")
+    p = sub.add_parser("track", help="track a deadbeat scenario's apex targets on a plant "
+                                     "(the exact SLIP or a MuJoCo hopper)")
+    p.add_argument("--scenario", required=True,
+                   help="a scenario of problems/deadbeat/ (" + ", ".join(_scenarios()) + ") or a TOML path")
+    p.add_argument("--mode", default="LSC", help="LLC, LSC, TPSC or free (default LSC)")
+    p.add_argument("--model", default="split_vs", help="the controller's model: a stance map or exact "
+                                                       "(default split_vs)")
+    p.add_argument("--correct", default="ratio", help="the model-mismatch correction: none, bias or ratio "
+                                                      "(default ratio)")
+    p.add_argument("--out", default="out/track", help="folder of the figure (default out/track)")
+    p.add_argument("--json", action="store_true", help="print the run as one JSON object")
+    _plant_arguments(p, "exact")
+    p.set_defaults(func=_cmd_track, interrupt="slipopt track: interrupted")
     p = sub.add_parser("demo", help="hop across a terrain under deadbeat control, write a figure")
     p.add_argument("--out", default="demo.png", help="figure file (default demo.png)")
     p.add_argument("--terrain", default="steps",

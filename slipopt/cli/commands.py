@@ -171,6 +171,13 @@ def _cmd_plan(args) -> int:
         if not args.animate.lower().endswith(".gif"):
             raise CommandError(f"--animate writes a GIF: the file must end in .gif, got {args.animate!r}")
         _writable("the animation (--animate)", args.animate)
+    if args.plant is not None:
+        if not chosen.slip_controls:
+            raise CommandError(f"--plant: a plant flies the SLIP's controls, not the {chosen.name} hopper's "
+                               f"(use --hopper slip or ball-on-slip)")
+        if args.wind:
+            raise CommandError("--wind: a plant has no wind of the planner's (the MuJoCo hopper none)")
+    plant_of = _plant_maker(args)
     actual = Terrain.load(args.terrain)
     sensed = Terrain.load(args.sensed) if args.sensed else actual
     # everything a run needs is checked before the policies are built (minutes for the SLIP's
@@ -187,8 +194,12 @@ def _cmd_plan(args) -> int:
         raise CommandError(str(e)) from None
     order = planner.order(goal)
     out = _out_folder(args.out)  # made once the input is known to be good
-    run = planner.run(order, start, actual, wind=args.wind or 0.0, open_loop=args.open_loop,
-                      noise=args.noise, seed=args.seed)
+    if plant_of is not None:
+        run = planner.run(order, start, open_loop=args.open_loop, noise=args.noise, seed=args.seed,
+                          plant=plant_of(actual))
+    else:
+        run = planner.run(order, start, actual, wind=args.wind or 0.0, open_loop=args.open_loop,
+                          noise=args.noise, seed=args.seed)
     mode = "open-loop" if args.open_loop else "reactive"
     try:
         fig = run_figure(Path(out) / "plan.png", planner.policies, order, run, actual,
@@ -205,4 +216,77 @@ def _cmd_plan(args) -> int:
         print(f"{mode}: {run.status} ({run.reason}) after {run.steps} steps; "
               f"{len(planner.policies.names)} policies, {planner.graph.size} edges, "
               f"{len(order)} ordered; figure written to {fig}")
+    return 0
+
+
+def _plant_maker(args):
+    """``terrain -> plant`` for ``--plant`` and ``--leg-mass`` (checked now, made later), or None
+    for the hopper's own world."""
+    if args.leg_mass is not None and args.plant != "mujoco":
+        raise CommandError("--leg-mass is the MuJoCo hopper's: give it with --plant mujoco")
+    if args.plant is None:
+        return None
+    if args.plant == "exact":
+        from ..plants import ExactSLIP
+
+        return lambda terrain: ExactSLIP(terrain, record=True)
+    from ..plants import HopperSettings, MujocoHopper
+
+    leg = 0.01 if args.leg_mass is None else args.leg_mass
+    try:
+        HopperSettings(leg_mass=leg)
+        import mujoco  # noqa: F401 - the extra, checked before any work
+    except ValueError as e:
+        raise CommandError(f"--leg-mass: {e}") from None
+    except ImportError:
+        raise CommandError("--plant mujoco needs the mujoco package: pip install 'slipopt[mujoco]'") from None
+    return lambda terrain: MujocoHopper(leg_mass=leg, terrain=terrain, record=True)
+
+
+def _cmd_track(args) -> int:
+    import json
+    from pathlib import Path
+
+    from ..control.deadbeat import Deadbeat
+    from ..control.modes import get_mode
+    from ..plants import get_correction, track
+    from ..plants.figures import track_figure
+    from ..studies.tracking import Scenario
+
+    try:
+        scenario = Scenario.load(args.scenario)
+        mode = get_mode(args.mode)
+        correct = get_correction(args.correct)
+    except ValueError as e:
+        raise CommandError(str(e)) from None
+    plant_of = _plant_maker(args)
+    if plant_of is None:  # the default plant: the exact SLIP
+        from ..plants import ExactSLIP
+
+        plant_of = lambda terrain: ExactSLIP(terrain, record=True)  # noqa: E731 - as _plant_maker's
+    _folder_can_be_made("the figure (--out)", args.out)
+    try:
+        ctrl = Deadbeat(mode.name, args.model, scenario.params).prepare()
+    except ValueError as e:
+        raise CommandError(f"--model: {e}") from None
+    plant = plant_of(scenario.terrain)
+    run = track(plant, ctrl, scenario.start, scenario.targets, correct=correct,
+                k=scenario.k if mode.takes_k else None, terrain=scenario.terrain)
+    out = _out_folder(args.out)
+    leg = 0.01 if args.leg_mass is None else args.leg_mass
+    what = "the exact SLIP" if args.plant in (None, "exact") else f"the MuJoCo hopper ({leg:g} leg mass)"
+    title = f"{scenario.name}: {mode.name} on {args.model}, flown by {what}, correction {args.correct}"
+    try:
+        fig = track_figure(Path(out) / "track.png", run, scenario.terrain, title)
+    except OSError as e:
+        raise _os_error(e, "write the figure") from None
+    if args.json:
+        print(json.dumps(dict(run.to_json(), scenario=scenario.name, mode=mode.name, model=args.model,
+                              plant=args.plant or "exact", correction=args.correct)))
+    else:
+        st = run.error_stats(first=3)
+        med = {f: st[f]["median"] for f in ("x", "y", "vx")}
+        print(f"{scenario.name}: {len(run.strides)} of {len(scenario.targets)} strides, "
+              f"{'completed' if run.completed else 'stopped: ' + run.statuses[-1]}; median miss from the "
+              f"fourth step: x {med['x']:.2e} m, y {med['y']:.2e} m, vx {med['vx']:.2e} m/s; figure written to {fig}")
     return 0

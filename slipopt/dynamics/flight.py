@@ -138,6 +138,21 @@ def touchdown_polar() -> ca.Function:
 
 
 @cache
+def leg_latch() -> ca.Function:
+    """The leg's mass at liftoff (slipopt's leg-mass model; the thesis's leg has none): the leg,
+    of mass ``leg_mass * m`` at the foot and at rest on the ground, is latched to the body when
+    it reaches ``r_lo`` and flies rigidly with it, a perfectly inelastic collision. The body's
+    velocity becomes ``v / (1 + leg_mass)`` (momentum ``m v`` shared by ``m (1 + leg_mass)``);
+    the kinetic energy ``leg_mass / (1 + leg_mass)`` of it is lost.
+
+    Inputs: the body's ``vx, vy`` just before the latch [m/s], ``leg_mass`` (a share of the
+    body's mass). Outputs: ``vx, vy`` just after."""
+    vx, vy, mu = sym("vx", "vy", "leg_mass")
+    return function("leg_latch", dict(vx=vx, vy=vy, leg_mass=mu),
+                    dict(vx_after=vx / (1 + mu), vy_after=vy / (1 + mu)))
+
+
+@cache
 def liftoff_to_apex() -> ca.Function:
     """Liftoff to apex map ``f_{lo->a}`` (eq. 2.8, corrected by spec-notes erratum 2).
 

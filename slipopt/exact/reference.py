@@ -25,7 +25,7 @@ from ..dynamics.events import MAX_PERIODS, STATUS_OF_EVENT, Event, event_state, 
 from ..dynamics.footholds import face_word, find_foothold, low_apex_message
 from ..dynamics.stance import stance_rhs
 from ..layouts import BODY, POLAR
-from ..quantities import Apex, Control, Params, clearance_of
+from ..quantities import Apex, Control, Params, check_leg_mass, clearance_of
 from ..results import NO_ASCENT, EventState, Status, StepResult, Trajectory
 from ..symbolic import evaluate, evaluate_batch
 from ..terrain import Terrain
@@ -43,7 +43,7 @@ _EVENT_WORDS = {Event.FALL_FWD: "the leg angle passes +pi/2",
 def step(apex: Apex, control: Control, params: Params = Params(),
          terrain: Terrain | str | list[Any] | None = None, *,
          dense: bool = False, clearance: float | None = None,
-         rtol: float = 1e-12, atol: float = 1e-12) -> StepResult:
+         rtol: float = 1e-12, atol: float = 1e-12, leg_mass: float = 0.0) -> StepResult:
     """Simulate one step of the exact SLIP from ``apex`` with control ``u`` (eq. 5.1).
 
     Parameters
@@ -61,6 +61,11 @@ def step(apex: Apex, control: Control, params: Params = Params(),
     clearance : float, optional
         Minimum height of the next apex above the ground under it [m]; default ``l0``
         (room to swing a rest-length leg vertically). Below it the status is ``LOW_APEX``.
+    leg_mass : float
+        A leg of this mass (a share of ``m``, in [0, 0.5)) latched to the body at liftoff
+        (``flight.leg_latch``): the body flies on with its velocity divided by ``1 +
+        leg_mass``. 0 (the default) is the thesis's massless leg. ``liftoff`` is the state
+        before the latch.
 
     Returns
     -------
@@ -71,11 +76,12 @@ def step(apex: Apex, control: Control, params: Params = Params(),
         raise ValueError("apex must be an Apex and control a Control")
     control.check_against(params)
     clearance = clearance_of(clearance, params)
+    leg_mass = check_leg_mass(leg_mass)
     rec = _Record(dense, params)
     # in the frame of the starting apex: no digits are lost to a large x
     local = Apex(0.0, apex.y, apex.vx)
     return _run(local, control, params, terrain.shifted(apex.x), clearance, rec,
-                (rtol, atol), apex.x).translated(apex.x)
+                (rtol, atol), apex.x, leg_mass).translated(apex.x)
 
 
 class _Record:
@@ -113,7 +119,7 @@ class _Record:
 
 
 def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance: float, rec: _Record,
-         tol: tuple[float, float], frame_x: float) -> StepResult:
+         tol: tuple[float, float], frame_x: float, leg_mass: float = 0.0) -> StepResult:
     """The step from ``a`` in the frame that starts at ``x = frame_x`` (messages give world x)."""
     fh = find_foothold(a, u, p, terr, frame_x)
     rec.flight(dict(x=a.x, y=a.y, vx=a.vx, vy=0.0), 0.0, fh.t, _DESCENT)
@@ -151,15 +157,19 @@ def _run(a: Apex, u: Control, p: Params, terr: Terrain, clearance: float, rec: _
     lo = event_state(t_lo, q_lo, x_toe, yg)
     rec.events["liftoff"] = lo
     base["stance_time"] = float(t_lo - t_td)
-    return _ascent(lo, p, terr, yg, clearance, rec, base, frame_x)
+    return _ascent(lo, p, terr, yg, clearance, rec, base, frame_x, leg_mass)
 
 
 def _ascent(lo: EventState, p: Params, terr: Terrain, yg: float, clearance: float, rec: _Record,
-            base: dict[str, Any], frame_x: float) -> StepResult:
-    """Liftoff to the next apex (eq. 2.8, corrected), with the body checked against the terrain."""
+            base: dict[str, Any], frame_x: float, leg_mass: float = 0.0) -> StepResult:
+    """Liftoff to the next apex (eq. 2.8, corrected), with the body checked against the terrain;
+    with a ``leg_mass``, from the velocity after the leg's latch (``flight.leg_latch``)."""
     if lo.vy <= 0:
         return rec.result(Status.LOW_APEX, NO_ASCENT, **base)
     body = {f: getattr(lo, f) for f in BODY.fields}
+    if leg_mass:
+        after = evaluate(flight.leg_latch(), vx=body["vx"], vy=body["vy"], leg_mass=leg_mass)
+        body.update(vx=after["vx_after"], vy=after["vy_after"])
     ap = evaluate(flight.liftoff_to_apex(), **body, m=p.m, g=p.g, f_wind=p.f_wind)
     path = flight.flight_path(body["x"], body["y"], body["vx"], body["vy"], p.m, p.g, p.f_wind)
     body_hit = terr.first_entry(path, ap["t_rise"])

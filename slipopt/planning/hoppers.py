@@ -25,6 +25,8 @@ class Hopper:
     name: str
     policies: Callable[[Terrain, object, Params, str | None], FullPolicySet]
     world: Callable[[Terrain, Params, float], World]
+    #: its controls are the SLIP's (``CONTROL``): a plant can fly them (``Planner.run(plant=)``)
+    slip_controls: bool = False
 
 
 def _ball_policies(terrain: Terrain, families: object, params: Params,
@@ -66,9 +68,9 @@ def _ball_on_slip_policies(terrain: Terrain, families: object, params: Params,
 
 HOPPERS: dict[str, Hopper] = {
     "ball": Hopper("ball", _ball_policies, _ball_world),
-    "slip": Hopper("slip", _slip_policies, _slip_world),
+    "slip": Hopper("slip", _slip_policies, _slip_world, slip_controls=True),
     # the 2012 baseline: the ball's plan, flown by the SLIP's deadbeat (ball_on_slip.py)
-    "ball-on-slip": Hopper("ball-on-slip", _ball_on_slip_policies, _slip_world),
+    "ball-on-slip": Hopper("ball-on-slip", _ball_on_slip_policies, _slip_world, slip_controls=True),
 }
 
 

@@ -14,10 +14,13 @@ import math
 import time
 from collections.abc import Callable
 
+from ..layouts import CONTROL
+from ..plants.base import Plant
 from ..quantities import Apex, Params
 from ..terrain import Terrain
 from .core.executor import Disturbance, Run, run_open_loop, run_reactive
 from .core.graph import Order, PreparesGraph, plan
+from .core.plant_world import PlantWorld
 from .core.protocols import FullPolicySet, World, as_apex
 from .hoppers import hopper as find_hopper
 
@@ -74,10 +77,22 @@ class Planner:
 
     def run(self, order: Order, start: Apex | tuple[float, float, float],
             actual: Terrain | str | None = None, wind: float = 0.0, open_loop: bool = False,
-            noise: float = 0.0, seed: int = 0) -> Run:
+            noise: float = 0.0, seed: int = 0, plant: Plant | None = None) -> Run:
         """One run from the apex ``start`` over ``actual`` ground in ``wind`` [N]: reactive
-        (with apex measurement ``noise`` drawn from ``seed``) or the open-loop replay."""
-        world = self.world(actual, wind)
+        (with apex measurement ``noise`` drawn from ``seed``) or the open-loop replay.
+        ``plant``: the strides flown by a ``slipopt.plants`` plant over its own ground (the
+        MuJoCo hopper) instead of the hopper's world; for hoppers with the SLIP's controls,
+        without ``actual`` or ``wind`` (the plant has its own)."""
+        if plant is not None:
+            if actual is not None or wind:
+                raise ValueError("a plant flies over its own ground without the planner's wind: "
+                                 "give its terrain to the plant, not actual or wind")
+            if self.policies.control_layout.fields != CONTROL.fields:
+                raise ValueError(f"a plant flies the SLIP's controls; the {self.hopper.name} hopper's are "
+                                 f"{', '.join(self.policies.control_layout.fields)}")
+            world: World = PlantWorld(plant)
+        else:
+            world = self.world(actual, wind)
         if open_loop:
             return run_open_loop(order, self.policies, world, start, hopper=self.hopper.name)
         return run_reactive(order, self.policies, world, start,

@@ -12,9 +12,10 @@ from __future__ import annotations
 from .base import Plant, PlantStride
 from .correction import Bias, Correction, NoCorrection, Ratio, get_correction
 from .ideal import ExactSLIP
+from .leg_model import LegMassAware
 from .mjcf import HopperSettings
 from .mujoco_hopper import MujocoHopper
 from .track import Track, track
 
-__all__ = ["Plant", "PlantStride", "ExactSLIP", "MujocoHopper", "HopperSettings", "Correction", "NoCorrection",
-           "Bias", "Ratio", "get_correction", "Track", "track"]
+__all__ = ["Plant", "PlantStride", "ExactSLIP", "LegMassAware", "MujocoHopper", "HopperSettings", "Correction",
+           "NoCorrection", "Bias", "Ratio", "get_correction", "Track", "track"]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ..quantities import Params
+from ..quantities import Params, check_leg_mass
 from ..terrain import Terrain
 
 __all__ = ["HopperSettings", "hopper_xml", "terrain_geoms", "DEPTH"]
@@ -67,8 +67,7 @@ class HopperSettings:
             for x in (v if isinstance(v, tuple) else (v,)):
                 if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
                     raise ValueError(f"{f.name} must be finite numbers, got {v!r}")
-        if not 0.0 < self.leg_mass < 0.5:
-            raise ValueError(f"leg_mass is a share of the body's mass in (0, 0.5), got {self.leg_mass!r}")
+        check_leg_mass(self.leg_mass, zero=False)
         if not 0.0 <= self.foot_share <= 1.0:
             raise ValueError(f"foot_share must be in [0, 1], got {self.foot_share!r}")
         if not 0.0 < self.foot_radius <= 0.05:

@@ -59,6 +59,16 @@ class Track:
         """Every target's stride made and ``ok``."""
         return len(self.statuses) == len(self.targets) and all(s == "ok" for s in self.statuses)
 
+    def to_json(self) -> dict:
+        """The run as JSON-ready lists: apexes, targets, asked, controls (``CONTROL`` order),
+        statuses, solves, errors (``APEX`` order) and each stride's toe."""
+        return {"completed": self.completed, "steps": len(self.strides),
+                "statuses": list(self.statuses), "solves": list(self.solves),
+                "apexes": [a.as_list() for a in self.apexes], "targets": [t.as_list() for t in self.targets],
+                "asked": [a.as_list() for a in self.asked], "controls": [u.as_list() for u in self.controls],
+                "errors": self.errors.tolist(), "x_toe": [s.x_toe for s in self.strides],
+                "error_stats_from_step_4": self.error_stats(first=3)}
+
     def error_stats(self, first: int = 0) -> dict[str, dict[str, float]]:
         """The median and the largest ``|error|`` of each apex coordinate over the strides from
         ``first`` (0-based) on: ``{"x": {"median": ..., "max": ...}, ...}`` [m, m/s]; NaN over no
