@@ -19,7 +19,7 @@ from .quantities import excerpt, excerpt_path
 __all__ = ["resolve", "names", "folder", "is_name", "KINDS"]
 
 #: the kinds of problem file, each a folder of ``problems/``
-KINDS = ("terrains", "studies", "deadbeat", "planning")
+KINDS = ("terrains", "studies", "deadbeat", "planning", "plants")
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}$")
 
 

@@ -158,3 +158,17 @@ def test_the_leg_mass_model_predicts_the_hoppers_first_stride():
         slip.append(np.abs(np.array(s.apex.as_list()) - np.array(step(a, u, P).apex.as_list())))
     assert np.all(np.max(model, axis=0) <= [1e-3, 2e-3, 3e-3]), model
     assert np.min(np.max(slip, axis=1)) > 0.02
+
+
+def test_the_shipped_model_is_the_default_hoppers():
+    """``problems/plants/hopper.xml`` is what the default settings write (so it cannot drift from
+    the code), and MuJoCo loads it: the body has the SLIP's mass, the foot the default leg's."""
+    import mujoco
+
+    from slipopt.plants.mjcf import REFERENCE, reference_xml
+    from slipopt.resources import folder
+
+    path = folder("plants") / REFERENCE
+    assert path.read_text() == reference_xml()
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert math.isclose(m.body("body").mass[0], P.m) and math.isclose(m.body("foot").mass[0], 0.01 * P.m)

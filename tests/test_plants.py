@@ -11,6 +11,7 @@ import pytest
 from slipopt import Apex, Control, Params, step
 from slipopt.control import Deadbeat
 from slipopt.layouts import APEX
+from slipopt.maps.map_step import map_step
 from slipopt.plants import Bias, ExactSLIP, NoCorrection, PlantStride, Ratio, get_correction, track
 from slipopt.studies.tracking import Scenario
 
@@ -203,6 +204,14 @@ def test_the_leg_mass_model_shares_the_liftoff_momentum():
     for bad in (-0.01, 0.5, float("nan"), True):
         with pytest.raises(ValueError, match="leg_mass"):
             step(a, u, P, leg_mass=bad)
+        with pytest.raises(ValueError, match="leg_mass"):
+            map_step("split_vs", a, u, P, leg_mass=bad)
+    # the maps take the same model: the latch on the map's own liftoff, and the exact step's
+    # apex within split_vs's error (0.4 % of the control box's, here 1e-5)
+    assert map_step("split_vs", a, u, P, leg_mass=0.0) == map_step("split_vs", a, u, P)
+    r, e = map_step("split_vs", a, u, P, leg_mass=0.1), step(a, u, P, leg_mass=0.1)
+    assert math.isclose(r.apex.vx, r.liftoff.vx / 1.1, rel_tol=1e-12)
+    assert np.max(np.abs(np.array(r.apex.as_list()) - np.array(e.apex.as_list()))) <= 2e-5
 
 
 def test_a_controller_that_knows_the_leg_mass_reaches_a_plant_with_it(exact_lsc):

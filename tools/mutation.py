@@ -42,12 +42,13 @@ FAST = ["tests/test_planning.py", "tests/test_planning_core.py", "tests/test_fli
         "tests/test_layout.py", "tests/test_front_door.py", "tests/test_split.py"]
 #: the sets a mutant's ``tests`` names: the fast tests; the control layer's (its compiled
 #: mutants); the SLIP planner's (its templates are solved in compiled code); the near-exact
-#: map's (its deadbeat solve, compiled)
+#: map's (its deadbeat solve, compiled); the plants' (the ideal and the MuJoCo hopper)
 SETS = {"fast": FAST,
         "control": ["tests/test_deadbeat.py", "tests/test_honest_statuses.py", "tests/test_compiled_path.py",
                     "tests/test_codegen.py", "tests/test_robot_c.py", "tests/test_tracking.py"],
         "slip": ["tests/test_slip_policies.py"],
-        "near_exact": ["tests/test_near_exact.py", "tests/test_split.py"]}
+        "near_exact": ["tests/test_near_exact.py", "tests/test_split.py"],
+        "plants": ["tests/test_plants.py", "tests/test_mujoco_plant.py"]}
 #: tests left out of mutation runs: one builds a virtual environment; the other checks each
 #: mutant's text against the unmutated sources, which a copy with a mutant planted is not
 DESELECT = ["tests/test_interfaces.py::test_installed_package_works_from_an_empty_folder",

@@ -64,10 +64,15 @@ def _stance_function(name, method_fn, in_name, out_name):
                        [in_name, "u", "m", "l0", "g"], [out_name, "t", "valid"], {"cse": True})
 
 
-def _apex_inputs():
+def _apex_inputs(leg: bool = False):
+    """The inputs of an apex map; with ``leg``, the leg-mass model's ``leg_mass`` too (the
+    detailed map of ``map_step``; the compiled batch kernels keep the massless leg)."""
     apex, u = APEX.sym("apex"), CONTROL.sym("u")
     yg, m, l0, g, fw = (ca.SX.sym(n) for n in ("y_ground", "m", "l0", "g", "f_wind"))
-    return dict(apex=apex, u=u, y_ground=yg, m=m, l0=l0, g=g, f_wind=fw)
+    ins = dict(apex=apex, u=u, y_ground=yg, m=m, l0=l0, g=g, f_wind=fw)
+    if leg:
+        ins["leg_mass"] = ca.SX.sym("leg_mass")
+    return ins
 
 
 def _apex_expressions(method: StanceMap, detail: bool, ins=None):
@@ -84,7 +89,11 @@ def _apex_expressions(method: StanceMap, detail: bool, ins=None):
     guard = Guard()
     q_lo, t_st = method.td_to_lo(guard, q_td, ud, par)
     lo = polar_to_cartesian().call(dict(q=q_lo, x_toe=td["x_toe"], y_ground=yg))
-    ap = flight.liftoff_to_apex().call(dict({f: lo[f] for f in BODY.fields}, m=m, g=g, f_wind=fw))
+    body = {f: lo[f] for f in BODY.fields}
+    if "leg_mass" in ins:  # the leg latched at liftoff (flight.leg_latch)
+        after = flight.leg_latch().call(dict(vx=lo["vx"], vy=lo["vy"], leg_mass=ins["leg_mass"]))
+        body.update(vx=after["vx_after"], vy=after["vy_after"])
+    ap = flight.liftoff_to_apex().call(dict(body, m=m, g=g, f_wind=fw))
     valid = ca.logic_and(ca.logic_and(guard.valid, td["valid"]), ap["valid"])
     x0 = a["x"]
     outs = dict(apex_next=APEX.pack(x=x0 + ap["x_apex"], y=ap["y_apex"], vx=ap["vx_apex"]),
@@ -145,7 +154,7 @@ def _build(key: tuple, method: StanceMap) -> MapFunctions:
               bottom_to_lo=_stance_function(f"{base}_bottom_to_lo", method.bottom_to_lo, "q_b", "q_lo"),
               td_to_lo=_stance_function(f"{base}_td_to_lo", method.td_to_lo, "q_td", "q_lo"))
     for name, detail in (("apex_map", False), ("apex_detail", True)):
-        fs[name] = _function(f"{base}_{name}", *_apex_expressions(method, detail))
+        fs[name] = _function(f"{base}_{name}", *_apex_expressions(method, detail, _apex_inputs(leg=detail)))
     return MapFunctions(**fs, method=method)
 
 

@@ -19,12 +19,14 @@ from dataclasses import dataclass, fields
 from ..quantities import Params, check_leg_mass
 from ..terrain import Terrain
 
-__all__ = ["HopperSettings", "hopper_xml", "terrain_geoms", "DEPTH"]
+__all__ = ["HopperSettings", "hopper_xml", "terrain_geoms", "reference_xml", "DEPTH", "REFERENCE"]
 
 #: how far below the lowest ground the boxes of the terrain reach [m]
 DEPTH = 2.0
 #: where a terrain without an end is cut [m]
 _FAR = 1000.0
+#: the shipped reference model: the default hopper on flat ground (``reference_xml``)
+REFERENCE = "hopper.xml"
 
 
 @dataclass(frozen=True)
@@ -168,3 +170,10 @@ def hopper_xml(params: Params, settings: HopperSettings, terrain: Terrain | None
   </actuator>
 </mujoco>
 """
+
+
+def reference_xml() -> str:
+    """The reference model shipped as ``problems/plants/hopper.xml``: the default settings and
+    parameters on flat ground (a test holds the shipped file to this; to write it again,
+    ``Path("problems/plants/hopper.xml").write_text(reference_xml())``)."""
+    return hopper_xml(Params(), HopperSettings())
