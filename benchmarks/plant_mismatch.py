@@ -1,7 +1,7 @@
 """How far the MuJoCo hopper is from the SLIP the controllers plan with, and what a correction
 buys back (the plants issue's measurement).
 
-    python benchmarks/plant_mismatch.py [--out docs/plants] [--steps 40]
+    python benchmarks/plant_mismatch.py [--out docs/plants] [--steps 40] [--planner 0]
 
 1. One stride from (0, 1.2, 3.0) with theta_td = 0.3, k = 500 (legs at l0): MuJoCo minus
    ``slipopt.step`` in x, y [mm] and vx [mm/s], over the leg's mass (0.01 % to 10 % of the body's)
@@ -10,9 +10,14 @@ buys back (the plants issue's measurement).
 2. Closed loop: LSC on ``split_vs`` tracking a 40-step speed profile at 1.2 m (2.5 to 3.5 to
    1.5 m/s; each target a stride of 0.6 s of its speed ahead) on the hopper at 1, 5 and 10 %,
    with no correction, the bias and the ratio estimators, the leg-mass model
-   (``plants.LegMassAware``) alone and with the ratio estimator: the first stride's miss, the
-   median and largest per-step miss from the fourth step on, falls, and the wall time per
-   MuJoCo stride.
+   (``plants.LegMassAware``: the latch at liftoff; with ``swing``, the leg's swing in flight too)
+   alone and with the ratio estimator: the first stride's miss, the median and largest per-step
+   miss from the fourth step on, falls, and the wall time per MuJoCo stride.
+3. With ``--planner N``: the reactive SLIP planner (``Planner("rough", hopper="slip")``, goals
+   (10.55, 1.6, 1.0) and (10.0, 1.6, 0.5)) from N starts drawn from its global domain, its
+   strides flown by the MuJoCo hopper at 1, 5 and 10 % as it is and through
+   ``plants.Compensated`` (the free mode on the exact model with the leg-mass model, latch and
+   swing, and the ratio estimator); about 4 s a compensated run.
 Writes ``mismatch.md`` and ``tracking.png`` into ``--out``.
 """
 
@@ -33,7 +38,10 @@ CONTACTS = {"stiff (default)": {}, "2 ms time constant": dict(solref=(0.002, 1.0
             "MuJoCo's defaults": dict(solref=(0.02, 1.0), solimp=(0.9, 0.95, 0.001, 0.5, 2.0))}
 LEG_MASSES = (1e-4, 1e-3, 0.01, 0.05, 0.1)
 #: the rows of the closed-loop table: the controller and the correction
-WHO = {"model": "leg-mass model, none", "model+ratio": "leg-mass model, ratio"}
+WHO = {"model": "leg-mass model (latch), none", "model+ratio": "leg-mass model (latch), ratio",
+       "swing": "leg-mass model (latch, swing), none", "swing+ratio": "leg-mass model (latch, swing), ratio"}
+#: the planner's goals: the SLIP Monte Carlo's (docs/planning.md) and the SLIP-planner issue's "B"
+PLANNER_GOALS = ((10.55, 1.6, 1.0), (10.0, 1.6, 0.5))
 
 
 def one_stride(leg_mass: float, **settings) -> np.ndarray | str:
@@ -101,6 +109,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/plants")
     ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--planner", type=int, default=0, help="starts of the planner section (0: skip it)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -125,9 +134,10 @@ def main(argv=None) -> None:
               "|---|---|---|---|---|---|---|"]
     runs = {}
     for lm in (0.01, 0.05, 0.1):
-        for corr in ("none", "bias", "ratio", "model", "model+ratio"):
+        for corr in ("none", "bias", "ratio", "model", "model+ratio", "swing", "swing+ratio"):
             plant = Timed(MujocoHopper(leg_mass=lm, record=True))
-            c = LegMassAware(ctrl, lm) if corr.startswith("model") else ctrl
+            c = (LegMassAware(ctrl, lm, swing=corr.startswith("swing"))
+                 if corr.startswith(("model", "swing")) else ctrl)
             run = track(plant, c, start, targets, correct="ratio" if corr.endswith("ratio") else
                         "bias" if corr == "bias" else "none")
             e = 1e3 * np.abs(run.errors[3:])
@@ -141,9 +151,57 @@ def main(argv=None) -> None:
                          f"| {ms:.0f} |")
             runs[(lm, corr)] = run
             print(lines[-1], flush=True)
+    if args.planner:
+        lines += planner_section(args.planner)
     (out / "mismatch.md").write_text("\n".join(lines) + "\n")
     _figure(runs, out / "tracking.png")
     print("\n".join(lines))
+
+
+def planner_section(n: int) -> list[str]:
+    """The SLIP planner's runs on the MuJoCo hopper, as it is and compensated (module docstring)."""
+    from slipopt.planning.core.montecarlo import sample_starts
+    from slipopt.planning.planner import Planner
+
+    planner = Planner("rough", hopper="slip")
+    free = Deadbeat("free", "exact").prepare()
+    lines = ["", "## The reactive SLIP planner on the hopper over `rough`, starts from its global domain (seed 1)", "",
+             "| goal | leg mass | strides flown by | reached | 95 % interval | failures | s per run |",
+             "|---|---|---|---|---|---|---|"]
+    for goal in PLANNER_GOALS:
+        order = planner.order(goal)
+        try:
+            starts = sample_starts(order, planner.policies, n, 1, planner.world())
+        except ValueError as e:
+            lines.append(f"| {goal} | | | {e} | | | |")
+            continue
+        lines += _planner_rows(planner, order, goal, starts, free)
+    return lines
+
+
+def _planner_rows(planner, order, goal, starts, free) -> list[str]:
+    from slipopt.planning.core.montecarlo import wilson
+    from slipopt.plants import Compensated
+
+    lines, n = [], len(starts)
+    for lm in (0.01, 0.05, 0.1):
+        for how in ("the hopper", "the hopper, compensated"):
+            t0, got, fails = time.perf_counter(), 0, {}
+            for s in starts:
+                plant = MujocoHopper(leg_mass=lm, terrain="rough")
+                if how.endswith("compensated"):
+                    plant = Compensated(plant, LegMassAware(free, lm, swing=True))
+                r = planner.run(order, s, plant=plant)
+                if r.status == "reached":
+                    got += 1
+                else:
+                    fails[r.reason] = fails.get(r.reason, 0) + 1
+            lo, hi = wilson(got, n)
+            lines.append(f"| {goal} | {100 * lm:g} % | {how} | {got} of {n} | {100 * lo:.0f}-{100 * hi:.0f} % | "
+                         f"{', '.join(f'{k} {v}' for k, v in sorted(fails.items())) or '-'} | "
+                         f"{(time.perf_counter() - t0) / n:.1f} |")
+            print(lines[-1], flush=True)
+    return lines
 
 
 def _figure(runs: dict, path: Path) -> None:
@@ -155,16 +213,17 @@ def _figure(runs: dict, path: Path) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     for ax, (i, name, unit) in zip(axes.flat[:3], [(APEX.x, "x", "mm"), (APEX.y, "y", "mm"), (APEX.vx, "vx", "mm/s")],
                                    strict=True):
-        for corr, style in (("none", "-"), ("bias", "--"), ("ratio", "-"), ("model", ":"), ("model+ratio", "-")):
+        for corr, style in (("none", "-"), ("bias", "--"), ("ratio", "-"), ("model", ":"), ("swing", "-.")):
             run = runs[(0.05, corr)]
             ax.semilogy(np.arange(1, len(run.errors) + 1), 1e3 * np.abs(run.errors[:, i]) + 1e-3, style,
-                        label=corr.replace("model", "leg model"), lw=1.5 if corr.endswith("ratio") else 1.0)
+                        label={"model": "leg model (latch)", "swing": "leg model (latch, swing)"}.get(corr, corr),
+                        lw=1.5 if corr in ("ratio", "swing") else 1.0)
         ax.set_xlabel("step")
         ax.set_ylabel(f"|miss in {name}| [{unit}]")
         ax.set_title(f"5 % leg mass: miss in {name}")
         ax.legend(title="correction")
     ax = axes.flat[3]
-    run = runs[(0.05, "model+ratio")]
+    run = runs[(0.05, "swing")]
     for s in run.strides[:6]:
         tr = s.trajectory
         if tr is None or s.x_toe is None:
@@ -174,7 +233,7 @@ def _figure(runs: dict, path: Path) -> None:
         for i, colour in ((stance[0], "tab:red"), (stance[-1], "tab:green")):
             ax.plot([tr.x[i], s.x_toe], [tr.y[i], 0.0], "-", color=colour, lw=1.2)
     ax.plot([a.x for a in run.apexes[:7]], [a.y for a in run.apexes[:7]], "o", color="tab:blue", ms=4, label="apex")
-    ax.plot([], [], "k-", label="body (MuJoCo, 5 %, leg model + ratio)")
+    ax.plot([], [], "k-", label="body (MuJoCo, 5 %, leg model, no correction)")
     ax.plot([], [], "-", color="tab:red", label="leg at touchdown")
     ax.plot([], [], "-", color="tab:green", label="leg at liftoff")
     ax.set_xlabel("x [m]")

@@ -172,3 +172,24 @@ def test_the_shipped_model_is_the_default_hoppers():
     assert path.read_text() == reference_xml()
     m = mujoco.MjModel.from_xml_path(str(path))
     assert math.isclose(m.body("body").mass[0], P.m) and math.isclose(m.body("foot").mass[0], 0.01 * P.m)
+
+
+def test_the_leg_mass_model_with_the_swing_tracks_the_hopper_without_a_correction():
+    """LSC on ``split_vs`` through ``LegMassAware`` (the leg latched at liftoff, and with
+    ``swing`` its swing in flight) tracking a speed profile on the 5 % hopper with no correction:
+    with the swing, from the fourth stride on, within 2 mm, 2 mm and 3 mm/s; the latch alone
+    leaves the swing's centimetres in x."""
+    from slipopt.plants import LegMassAware
+
+    ctrl = Deadbeat("LSC", "split_vs").prepare()
+    speeds = np.r_[np.linspace(2.5, 3.5, 5), np.linspace(3.3, 2.2, 5)]
+    targets, x = [], 0.0
+    for v in speeds:
+        x += 0.6 * v
+        targets.append(Apex(x, 1.2, float(v)))
+    plant = MujocoHopper(leg_mass=0.05)
+    latch = track(plant, LegMassAware(ctrl, 0.05), Apex(0.0, 1.2, 2.5), targets, correct=False)
+    both = track(plant, LegMassAware(ctrl, 0.05, swing=True), Apex(0.0, 1.2, 2.5), targets, correct=False)
+    assert latch.completed and both.completed
+    assert np.median(np.abs(latch.errors[3:, APEX.x])) > 0.01
+    assert np.all(np.abs(both.errors[3:]).max(axis=0) <= [2e-3, 2e-3, 3e-3]), both.errors

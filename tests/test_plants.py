@@ -176,6 +176,8 @@ def test_slipopt_track_json_replays_on_the_exact_simulator(tmp_path, capsys):
      "not the ball hopper's"),
     (["plan", "--terrain", "rough", "--start", "1,1.6,1", "--goal", "10.6,1.7,0", "--hopper", "slip",
       "--plant", "exact", "--wind", "0.02"], "--wind"),
+    (["plan", "--terrain", "rough", "--start", "1,1.6,1", "--goal", "10.6,1.7,0", "--hopper", "slip",
+      "--plant", "exact", "--raw"], "--raw is for --plant mujoco"),
 ])
 def test_plant_options_are_checked_before_any_work(argv, words, tmp_path, capfd):
     from slipopt.cli import main
@@ -230,3 +232,24 @@ def test_a_controller_that_knows_the_leg_mass_reaches_a_plant_with_it(exact_lsc)
         assert step(a, u, P, leg_mass=0.05).apex == pred
     with pytest.raises(ValueError, match="leg_mass"):
         LegMassAware(exact_lsc, 0.7)
+
+
+def test_a_compensated_plant_flies_as_the_slip():
+    """``Compensated`` around the exact plant with a 5 % leg, with the free mode on the exact
+    model planning for that leg: each control given lands where the massless SLIP's step of it
+    lands (to the controller's 1e-4), though the plant alone misses by centimetres."""
+    from slipopt.plants import Compensated, LegMassAware
+
+    free = LegMassAware(Deadbeat("free", "exact").prepare(), 0.05)
+    plant = Compensated(ExactSLIP(leg_mass=0.05), free, correct=False)
+    a = Apex(0.0, 1.2, 3.0)
+    plant.reset(a)
+    raw = ExactSLIP(leg_mass=0.05)
+    for u in (Control(0.3, 1.0, 1.0, 500.0, 500.0), Control(0.25, 0.97, 0.98, 700.0, 650.0)):
+        want = step(a, u, P).apex
+        raw.reset(a)
+        assert np.max(np.abs(np.array(raw.stride(u).apex.as_list()) - np.array(want.as_list()))) > 0.02
+        s = plant.stride(u)
+        assert s.ok and plant.last.status == "ok"
+        assert np.max(np.abs(np.array(s.apex.as_list()) - np.array(want.as_list()))) <= 1e-4
+        a = s.apex

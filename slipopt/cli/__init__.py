@@ -190,6 +190,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
     p.add_argument("--animate", help="also write an animation of the run to FILE.gif")
     _plant_arguments(p, "the hopper's own world")
+    p.add_argument("--raw", action="store_true",
+                   help="fly the planner's controls on the MuJoCo hopper as they are (default: compensated, "
+                        "each control's SLIP apex solved for on the hopper with the leg-mass model)")
     p.set_defaults(func=_cmd_plan, interrupt="slipopt plan: interrupted")
     p = sub.add_parser("track", help="track a deadbeat scenario's apex targets on a plant "
                                      "(the exact SLIP or a MuJoCo hopper)")

@@ -178,6 +178,8 @@ def _cmd_plan(args) -> int:
         if args.wind:
             raise CommandError("--wind: a plant has no wind of the planner's (the MuJoCo hopper none)")
     plant_of = _plant_maker(args)
+    if args.raw and args.plant != "mujoco":
+        raise CommandError("--raw is for --plant mujoco (the exact plant is the SLIP itself)")
     actual = Terrain.load(args.terrain)
     sensed = Terrain.load(args.sensed) if args.sensed else actual
     # everything a run needs is checked before the policies are built (minutes for the SLIP's
@@ -195,8 +197,15 @@ def _cmd_plan(args) -> int:
     order = planner.order(goal)
     out = _out_folder(args.out)  # made once the input is known to be good
     if plant_of is not None:
+        plant = plant_of(actual)
+        if args.plant == "mujoco" and not args.raw:
+            from ..control.deadbeat import Deadbeat
+            from ..plants import Compensated, LegMassAware
+
+            leg = plant.settings.leg_mass
+            plant = Compensated(plant, LegMassAware(Deadbeat("free", "exact").prepare(), leg, swing=True))
         run = planner.run(order, start, open_loop=args.open_loop, noise=args.noise, seed=args.seed,
-                          plant=plant_of(actual))
+                          plant=plant)
     else:
         run = planner.run(order, start, actual, wind=args.wind or 0.0, open_loop=args.open_loop,
                           noise=args.noise, seed=args.seed)

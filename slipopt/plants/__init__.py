@@ -10,6 +10,7 @@ controller on a plant through a sequence of apex targets, with a model-mismatch 
 from __future__ import annotations
 
 from .base import Plant, PlantStride
+from .compensated import Compensated
 from .correction import Bias, Correction, NoCorrection, Ratio, get_correction
 from .ideal import ExactSLIP
 from .leg_model import LegMassAware
@@ -17,5 +18,5 @@ from .mjcf import HopperSettings
 from .mujoco_hopper import MujocoHopper
 from .track import Track, track
 
-__all__ = ["Plant", "PlantStride", "ExactSLIP", "LegMassAware", "MujocoHopper", "HopperSettings", "Correction",
-           "NoCorrection", "Bias", "Ratio", "get_correction", "Track", "track"]
+__all__ = ["Plant", "PlantStride", "Compensated", "ExactSLIP", "LegMassAware", "MujocoHopper", "HopperSettings",
+           "Correction", "NoCorrection", "Bias", "Ratio", "get_correction", "Track", "track"]

@@ -111,6 +111,8 @@ def track(plant: Plant, controller: Any, start: Apex, targets: Sequence[Apex],
     targets = [_apex(t, f"targets[{i}]") for i, t in enumerate(targets)]
     corr = get_correction(correct)
     corr.reset()
+    if callable(getattr(controller, "reset", None)):
+        controller.reset()  # a controller that keeps a run's state (LegMassAware with swing)
     terrain = getattr(plant, "terrain", None) if terrain is None else terrain
     plant.reset(start)
     apex = start
