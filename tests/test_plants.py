@@ -122,6 +122,7 @@ def test_a_step_without_a_control_ends_the_run(exact_lsc):
     run = track(ExactSLIP(), exact_lsc, SC.start, [far, SC.targets[1]], correct=False)
     assert run.statuses == ("no_control",) and run.solves[0] in ("infeasible", "failed")
     assert run.controls == () and not run.completed and len(run.apexes) == 1
+    assert json.loads(json.dumps(run.to_json(), allow_nan=False))["error_stats_from_step_4"]["x"]["median"] is None
 
 
 def test_get_correction_names_and_refusals():

@@ -67,7 +67,9 @@ class Track:
                 "apexes": [a.as_list() for a in self.apexes], "targets": [t.as_list() for t in self.targets],
                 "asked": [a.as_list() for a in self.asked], "controls": [u.as_list() for u in self.controls],
                 "errors": self.errors.tolist(), "x_toe": [s.x_toe for s in self.strides],
-                "error_stats_from_step_4": self.error_stats(first=3)}
+                # no stride from the fourth on: null, not NaN (which JSON does not have)
+                "error_stats_from_step_4": {f: {k: v if np.isfinite(v) else None for k, v in d.items()}
+                                            for f, d in self.error_stats(first=3).items()}}
 
     def error_stats(self, first: int = 0) -> dict[str, dict[str, float]]:
         """The median and the largest ``|error|`` of each apex coordinate over the strides from
