@@ -15,6 +15,7 @@ from helpers import controller
 from slipopt import Apex, Control, Params, Terrain, step
 from slipopt.control import Deadbeat
 from slipopt.control.bounds import Bounds
+from slipopt.control.judge import TOL
 from slipopt.dynamics import flight
 from slipopt.jsonl import DEADBEAT, run_lines
 from slipopt.layouts import CONTROL
@@ -403,3 +404,43 @@ def test_llc_says_infeasible_only_after_a_second_solver():
         res = ctrl.make_step(a, r.apex, k=k)
         assert res.status == "ok" and res.residual <= 1e-9, (a, u, res)
     assert n == 53
+
+
+def test_targets_of_height_and_speed_leave_x_free():
+    """``free_x``: the target's x is not read (two targets that differ only in x get the same
+    control, bit for bit), the map's own step of the answer lands on the height and the speed
+    (to TOL), and the free mode's answer is the least effort over x: no fixed-x target near
+    the x it chose costs less (and at that x the fixed-x free mode finds the same effort)."""
+    import casadi as ca
+
+    from slipopt.control.modes import DB_PARAM
+    from slipopt.control.problem import effort
+    from slipopt.layouts import CONTROL
+    from slipopt.maps.map_step import map_step
+
+    a = Apex(0.0, 1.2, 3.0)
+    lsc = Deadbeat("LSC", "momentum_vs", free_x=True)
+    r1, r2 = lsc.make_step(a, Apex(5.0, 1.3, 2.8)), lsc.make_step(a, Apex(-40.0, 1.3, 2.8))
+    assert r1.status == r2.status == "ok" and r1.control == r2.control
+    m = map_step("momentum_vs", a, r1.control)
+    assert abs(m.apex.y - 1.3) <= TOL and abs(m.apex.vx - 2.8) <= TOL and m.apex.x == pytest.approx(r1.predicted.x)
+    u, p = CONTROL.sym("u"), DB_PARAM.sym("p")
+    cost = ca.Function("effort", [u, p], [effort(CONTROL.unpack(u), p)])
+    free, fixed = Deadbeat("free", "momentum_vs", free_x=True), Deadbeat("free", "momentum_vs")
+    target = Apex(0.0, 1.3, 2.8)
+    best = free.make_step(a, target)
+    assert best.status == "ok"
+    pp = free._p(a, target, 0.0)
+    e_best = float(cost(best.control.as_list(), pp))
+    x = best.predicted.x
+    for dx in (-0.1, -0.03, 0.0, 0.03, 0.1):
+        r = fixed.make_step(a, Apex(x + dx, target.y, target.vx))
+        assert r.status == "ok"
+        e = float(cost(r.control.as_list(), pp))
+        assert e >= e_best - 1e-9 * max(1.0, e_best), (dx, e, e_best)
+        if dx == 0.0:
+            assert e == pytest.approx(e_best, rel=1e-6, abs=1e-12)
+    with pytest.raises(ValueError, match="free_x"):
+        Deadbeat("LSC", "exact", free_x=True)
+    with pytest.raises(ValueError, match="free_x must be"):
+        Deadbeat("LSC", "momentum_vs", free_x="yes")

@@ -95,8 +95,8 @@ def problem_spec(settings: Settings) -> ProblemSpec:
     if mode.two_phase and not method.two_phase:
         raise ValueError(f"mode {mode.name} sets k_c and k_d apart: it needs a two-phase "
                          f"model (a *_vs map or exact), not {settings.model!r}")
-    key = map_key(mode, method)
-    # a map with options has no guide: the guides are the default maps'
-    guide = None if options else guide_of(mode, settings.model)
-    return ProblemSpec(mode, settings.model, problem_name(key), key, lambda: map_problem(mode, method), guide,
-                       method.energy_consistent)
+    key = map_key(mode, method) + (("free_x",) if settings.free_x else ())
+    # a map with options has no guide: the guides are the default maps'; nor targets without x
+    guide = None if options or settings.free_x else guide_of(mode, settings.model)
+    return ProblemSpec(mode, settings.model, problem_name(key), key,
+                       lambda: map_problem(mode, method, settings.free_x), guide, method.energy_consistent)

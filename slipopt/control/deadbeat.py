@@ -133,6 +133,16 @@ def _checked_request(mode: Mode, params: Params, apex: Apex, target: Apex, k: fl
     return k
 
 
+def _forward_kernel(s: Settings) -> RowKernel:
+    """The map's own forward check of a control (``forward_check``), compiled like the maps'
+    batch kernels (on first use, cached on disk)."""
+    method = get_map(s.model, **dict(s.options))
+    key = method.key() + (("free_x",) if s.free_x else ())
+    name = "slipopt_forward_" + "_".join(str(k) for k in key)
+    return RowKernel(name, ("forward",) + key, lambda: forward_check(method, name, s.free_x), __name__,
+                     what=f"the {s.model} map's forward check")
+
+
 class Deadbeat:
     """A deadbeat controller for one mode on one model (module docstring).
 
@@ -153,6 +163,8 @@ class Deadbeat:
         The free mode's nominal stiffness [N/m], default ``bounds.nominal_stiffness`` (500 N/m per kg).
     verbose : bool
         Let IPOPT and sqpmethod print their iterations (silent by default).
+    free_x : bool
+        Targets of height and speed only, the next apex's ``x`` free (``Settings.free_x``).
     **options
         Options of the stance map (``iterations``, ``bottom`` for the iterative maps).
     """
@@ -160,9 +172,9 @@ class Deadbeat:
     def __init__(self, mode: str = "LSC", model: str = "momentum_vs", params: Params = Params(),
                  bounds: Bounds | dict[str, Any] | None = None, solver: str = "auto", margin: float = 0.02,
                  max_candidates: int = 4, k_nom: float | None = None, exact_steps: int = EXACT_STEPS,
-                 verbose: bool = False, **options: Any) -> None:
+                 verbose: bool = False, free_x: bool = False, **options: Any) -> None:
         self._setup(Settings(mode, model, params, bounds, solver, margin, max_candidates, k_nom,
-                             exact_steps, options=tuple(options.items())), verbose)
+                             exact_steps, options=tuple(options.items()), free_x=free_x), verbose)
 
     @classmethod
     def from_settings(cls, settings: Settings, verbose: bool = False) -> Deadbeat:
@@ -307,11 +319,7 @@ class Deadbeat:
         if self._guide is not None:
             return self._exact_miss(apex, res.control, terrain, res.segment, target)
         if self._forward is None:
-            method = get_map(self.model, **dict(self.settings.options))
-            name = "slipopt_forward_" + "_".join(str(k) for k in method.key())
-            # compiled like the maps' batch kernels (on first use, cached on disk)
-            self._forward = RowKernel(name, ("forward",) + method.key(), lambda: forward_check(method, name),
-                                      __name__, what=f"the {self.model} map's forward check")
+            self._forward = _forward_kernel(self.settings)
         seg = terrain.segments[res.segment if res.segment is not None else 0]
         residual, valid = self._forward(self._p(apex, target, k or 0.0, seg.height)[None, :],
                                         np.array([res.control.as_list()]))
@@ -341,7 +349,7 @@ class Deadbeat:
         ground = terrain.height_at(target.x)
         if not math.isfinite(ground):
             ground = max(c.height for c in cands) if cands else -math.inf
-        if target.y <= ground:
+        if target.y <= ground and not self.settings.free_x:  # with a free x, no ground to be above yet
             raise ValueError(f"target.y = {target.y:g} is below the ground at x = {target.x:g} "
                              f"(height {ground:g})")
         if not cands:

@@ -86,12 +86,14 @@ def _symbols(mode: Mode, extra_z=()):
     return zl, zl.sym("z"), DB_PARAM.sym("p"), CONTROL.sym("ulo"), CONTROL.sym("uhi")
 
 
-def _target_residual(apex_next, p):
+def _target_residual(apex_next, p, free_x: bool = False):
+    """The target's rows of the residual, scaled: ``x``, ``y`` by ``l0``, ``vx`` by ``sqrt(g
+    l0)``; without the ``x`` row with ``free_x`` (targets of height and speed only)."""
     P = DB_PARAM.unpack(p)
     l0, g = P["l0"], P["g"]
     a = APEX.unpack(apex_next)
-    return ca.vertcat((a["x"] - P["x_target"]) / l0, (a["y"] - P["y_target"]) / l0,
-                      (a["vx"] - P["vx_target"]) / ca.sqrt(g * l0))
+    rows = [(a["y"] - P["y_target"]) / l0, (a["vx"] - P["vx_target"]) / ca.sqrt(g * l0)]
+    return ca.vertcat(*([] if free_x else [(a["x"] - P["x_target"]) / l0]), *rows)
 
 
 def effort(u: dict, p) -> ca.SX:
@@ -109,8 +111,9 @@ def _apex_args(p, u: dict) -> dict:
                 y_ground=P["y_ground"], m=P["m"], l0=P["l0"], g=P["g"], f_wind=P["f_wind"])
 
 
-def map_problem(mode: Mode, method: StanceMap) -> Problem:
-    """The deadbeat problem of ``mode`` on the stance map ``method``."""
+def map_problem(mode: Mode, method: StanceMap, free_x: bool = False) -> Problem:
+    """The deadbeat problem of ``mode`` on the stance map ``method`` (``free_x``: the target's
+    ``x`` left free)."""
     zl, z, p, ulo, uhi = _symbols(mode)
     F = functions_of(method).apex_detail
     r_b = None
@@ -124,12 +127,13 @@ def map_problem(mode: Mode, method: StanceMap) -> Problem:
     d = F.call(_apex_args(p, u))
     lbz, ubz = mode.box(p, ulo, uhi)
     return Problem(mode, method.energy_consistent, z, p, ulo, uhi, zl, CONTROL.pack(u),
-                   d["apex_next"], d["x_toe"], d["valid"], _target_residual(d["apex_next"], p), 3,
+                   d["apex_next"], d["x_toe"], d["valid"], _target_residual(d["apex_next"], p, free_x),
+                   2 if free_x else 3,
                    lbz, ubz, mode.constraints(u, ulo, uhi),
                    dict(liftoff=d["liftoff"], t_b=d["t_b"], stance_time=d["stance_time"]))
 
 
-def forward_check(method: StanceMap, name: str = "forward_check") -> ca.Function:
+def forward_check(method: StanceMap, name: str = "forward_check", free_x: bool = False) -> ca.Function:
     """``(p, u) -> (residual, valid)``: the weighted target residual of the map's own forward
     step of the full control ``u`` (``CONTROL`` layout) from the apex in ``p`` (``DB_PARAM``) to
     its target, with no mode relation in between: the check a map controller's ``ok`` passes
@@ -139,7 +143,7 @@ def forward_check(method: StanceMap, name: str = "forward_check") -> ca.Function
     if not method.two_phase:
         U = dict(U, k_d=U["k_c"])
     d = functions_of(method).apex_detail.call(_apex_args(p, U))
-    return ca.Function(name, [p, u], [ca.norm_2(_target_residual(d["apex_next"], p)), d["valid"]],
+    return ca.Function(name, [p, u], [ca.norm_2(_target_residual(d["apex_next"], p, free_x)), d["valid"]],
                        ["p", "u"], ["residual", "valid"])
 
 

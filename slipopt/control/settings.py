@@ -53,6 +53,9 @@ class Settings:
         [m, m/s].
     options : tuple
         The stance map's options as sorted ``(name, value)`` pairs.
+    free_x : bool
+        Targets of height and speed only: the next apex's ``x`` is left free (the target's
+        ``x`` is not read); the free mode chooses it by its least effort. Stance maps only.
     """
 
     mode: str = "LSC"
@@ -66,6 +69,7 @@ class Settings:
     exact_steps: int = EXACT_STEPS
     exact_verify: float = EXACT_VERIFY
     options: tuple[tuple[str, Any], ...] = ()
+    free_x: bool = False
 
     def __post_init__(self) -> None:
         get_mode(self.mode)
@@ -92,6 +96,10 @@ class Settings:
             raise ValueError(f"exact_steps must be an integer of at least 2, got {excerpt(steps)}")
         object.__setattr__(self, "exact_verify", check_positive("exact_verify", self.exact_verify))
         object.__setattr__(self, "options", tuple(sorted(dict(self.options).items())))
+        if not isinstance(self.free_x, bool):
+            raise ValueError(f"free_x must be true or false, got {excerpt(self.free_x)}")
+        if self.free_x and self.model == "exact":
+            raise ValueError("free_x (targets of height and speed only) is for the stance maps, not exact")
         self._check_rest_legs()
 
     def _check_rest_legs(self) -> None:
