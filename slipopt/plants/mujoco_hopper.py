@@ -40,6 +40,9 @@ __all__ = ["MujocoHopper", "MAX_STRIDE_TIME"]
 
 #: simulated time after which a stride gives up [s]
 MAX_STRIDE_TIME = 10.0
+#: a first contact whose normal is less vertical than this (45 degrees) is a wall's side: the
+#: foot met a step's face, not its top
+_WALL_NORMAL = math.cos(math.pi / 4)
 # the phases of a stride, as Trajectory.phase numbers them
 _DESCENT, _COMPRESSION, _DECOMPRESSION, _ASCENT = 0, 1, 2, 3
 
@@ -210,7 +213,7 @@ class MujocoHopper:
                     if touched is not None and touched in self._holes:
                         status, message = Status.HOLE, f"the foot came down on a hole at x = {foot_x:.4g}"
                         break
-                    if touched is not None and up < 0.7:
+                    if touched is not None and up < _WALL_NORMAL:
                         status, message = Status.TOE_WALL, f"the foot met a wall at x = {foot_x:.4g}"
                         break
                     # touchdown within this step: the spring pushes the body over the share of
