@@ -254,3 +254,21 @@ def test_a_compensated_plant_flies_as_the_slip():
         assert s.ok and plant.last.status == "ok"
         assert np.max(np.abs(np.array(s.apex.as_list()) - np.array(want.as_list()))) <= 1e-4
         a = s.apex
+
+
+def test_the_plants_load_on_first_use():
+    """``slipopt.plants`` names every export in ``__all__`` and loads each on first use: the
+    planner (and with it the command line's parser) names ``Plant`` without importing a
+    simulator (the parser's start-up is what a Ctrl-C test of every command races against)."""
+    import subprocess
+    import sys
+
+    import slipopt.plants as plants
+
+    assert sorted(plants.__all__) == sorted(plants._EXPORTS)
+    code = ("import sys, slipopt.cli; slipopt.cli._parser(); "
+            "print(sorted(m for m in sys.modules if m.startswith('slipopt.plants')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['slipopt.plants', 'slipopt.plants.base']"
+    with pytest.raises(AttributeError, match="no attribute 'Nope'"):
+        plants.Nope  # noqa: B018 - the lookup is what is tested
