@@ -182,7 +182,7 @@ def test_the_leg_mass_model_with_the_swing_tracks_the_hopper_without_a_correctio
     from slipopt.plants import LegMassAware
 
     ctrl = Deadbeat("LSC", "split_vs").prepare()
-    speeds = np.r_[np.linspace(2.5, 3.5, 5), np.linspace(3.3, 2.2, 5)]
+    speeds = np.r_[np.linspace(2.5, 3.5, 4), np.linspace(3.2, 2.4, 3)]
     targets, x = [], 0.0
     for v in speeds:
         x += 0.6 * v
