@@ -181,7 +181,7 @@ def planner_section(n: int) -> list[str]:
 
 def _planner_rows(planner, order, goal, starts, free) -> list[str]:
     from slipopt.planning.core.montecarlo import wilson
-    from slipopt.plants import Compensated
+    from slipopt.plants import compensated_for_leg
 
     lines, n = [], len(starts)
     for lm in (0.01, 0.05, 0.1):
@@ -190,7 +190,7 @@ def _planner_rows(planner, order, goal, starts, free) -> list[str]:
             for s in starts:
                 plant = MujocoHopper(leg_mass=lm, terrain="rough")
                 if how.endswith("compensated"):
-                    plant = Compensated(plant, LegMassAware(free, lm, swing=True))
+                    plant = compensated_for_leg(plant, lm, free)
                 r = planner.run(order, s, plant=plant)
                 if r.status == "reached":
                     got += 1

@@ -193,3 +193,20 @@ def test_the_leg_mass_model_with_the_swing_tracks_the_hopper_without_a_correctio
     assert latch.completed and both.completed
     assert np.median(np.abs(latch.errors[3:, APEX.x])) > 0.01
     assert np.all(np.abs(both.errors[3:]).max(axis=0) <= [2e-3, 2e-3, 3e-3]), both.errors
+
+
+def test_the_default_compensation_makes_the_hopper_fly_as_the_slip():
+    """``compensated_for_leg`` around the 5 % hopper: each control given lands within 1 mm and
+    1 mm/s of where the massless SLIP's step of it lands (the hopper alone: centimetres), its
+    own solve ``ok``, through a swing (the second stride's leg comes from the first's liftoff)."""
+    from slipopt.plants import compensated_for_leg
+
+    plant = compensated_for_leg(MujocoHopper(leg_mass=0.05), 0.05, Deadbeat("free", "exact").prepare())
+    a = Apex(0.0, 1.2, 3.0)
+    plant.reset(a)
+    for u in (U, Control(0.25, 0.97, 0.98, 700.0, 650.0)):
+        want = step(a, u, P).apex
+        s = plant.stride(u)
+        assert s.ok and plant.last.status == "ok"
+        assert np.all(np.abs(np.array(s.apex.as_list()) - np.array(want.as_list())) <= 1e-3), (s.apex, want)
+        a = s.apex

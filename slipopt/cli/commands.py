@@ -199,11 +199,9 @@ def _cmd_plan(args) -> int:
     if plant_of is not None:
         plant = plant_of(actual)
         if args.plant == "mujoco" and not args.raw:
-            from ..control.deadbeat import Deadbeat
-            from ..plants import Compensated, LegMassAware
+            from ..plants import compensated_for_leg
 
-            leg = plant.settings.leg_mass
-            plant = Compensated(plant, LegMassAware(Deadbeat("free", "exact").prepare(), leg, swing=True))
+            plant = compensated_for_leg(plant, plant.settings.leg_mass)
         run = planner.run(order, start, open_loop=args.open_loop, noise=args.noise, seed=args.seed,
                           plant=plant)
     else:
@@ -228,20 +226,21 @@ def _cmd_plan(args) -> int:
     return 0
 
 
-def _plant_maker(args):
-    """``terrain -> plant`` for ``--plant`` and ``--leg-mass`` (checked now, made later), or None
-    for the hopper's own world."""
-    if args.leg_mass is not None and args.plant != "mujoco":
+def _plant_maker(args, default: str | None = None):
+    """``terrain -> plant`` for ``--plant`` (``default`` without it) and ``--leg-mass`` (checked
+    now, made later), or None for the hopper's own world."""
+    kind = args.plant or default
+    if args.leg_mass is not None and kind != "mujoco":
         raise CommandError("--leg-mass is the MuJoCo hopper's: give it with --plant mujoco")
-    if args.plant is None:
+    if kind is None:
         return None
-    if args.plant == "exact":
+    if kind == "exact":
         from ..plants import ExactSLIP
 
         return lambda terrain: ExactSLIP(terrain, record=True)
     from ..plants import HopperSettings, MujocoHopper
 
-    leg = 0.01 if args.leg_mass is None else args.leg_mass
+    leg = HopperSettings.leg_mass if args.leg_mass is None else args.leg_mass
     try:
         HopperSettings(leg_mass=leg)
         import mujoco  # noqa: F401 - the extra, checked before any work
@@ -268,11 +267,8 @@ def _cmd_track(args) -> int:
         correct = get_correction(args.correct)
     except ValueError as e:
         raise CommandError(str(e)) from None
-    plant_of = _plant_maker(args)
-    if plant_of is None:  # the default plant: the exact SLIP
-        from ..plants import ExactSLIP
-
-        plant_of = lambda terrain: ExactSLIP(terrain, record=True)  # noqa: E731 - as _plant_maker's
+    plant_of = _plant_maker(args, default="exact")
+    assert plant_of is not None  # the exact SLIP without --plant
     _folder_can_be_made("the figure (--out)", args.out)
     try:
         ctrl = Deadbeat(mode.name, args.model, scenario.params).prepare()
@@ -282,8 +278,8 @@ def _cmd_track(args) -> int:
     run = track(plant, ctrl, scenario.start, scenario.targets, correct=correct,
                 k=scenario.k if mode.takes_k else None, terrain=scenario.terrain)
     out = _out_folder(args.out)
-    leg = 0.01 if args.leg_mass is None else args.leg_mass
-    what = "the exact SLIP" if args.plant in (None, "exact") else f"the MuJoCo hopper ({leg:g} leg mass)"
+    settings = getattr(plant, "settings", None)
+    what = "the exact SLIP" if settings is None else f"the MuJoCo hopper ({settings.leg_mass:g} leg mass)"
     title = f"{scenario.name}: {mode.name} on {args.model}, flown by {what}, correction {args.correct}"
     try:
         fig = track_figure(Path(out) / "track.png", run, scenario.terrain, title)

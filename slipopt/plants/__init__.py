@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the names as the type checker sees them; at run time each on first use
     from .base import Plant, PlantStride
-    from .compensated import Compensated
+    from .compensated import Compensated, compensated_for_leg
     from .correction import Bias, Correction, NoCorrection, Ratio, get_correction
     from .ideal import ExactSLIP
     from .leg_model import LegMassAware
@@ -27,13 +27,14 @@ if TYPE_CHECKING:  # the names as the type checker sees them; at run time each o
 
 #: public name -> the module (relative to this package) that defines it
 _EXPORTS = {
-    "Plant": "base", "PlantStride": "base", "Compensated": "compensated", "ExactSLIP": "ideal",
+    "Plant": "base", "PlantStride": "base", "Compensated": "compensated",
+    "compensated_for_leg": "compensated", "ExactSLIP": "ideal",
     "LegMassAware": "leg_model", "MujocoHopper": "mujoco_hopper", "HopperSettings": "mjcf",
     "Correction": "correction", "NoCorrection": "correction", "Bias": "correction", "Ratio": "correction",
     "get_correction": "correction", "Track": "track", "track": "track",
 }
-__all__ = ["Plant", "PlantStride", "Compensated", "ExactSLIP", "LegMassAware", "MujocoHopper", "HopperSettings",
-           "Correction", "NoCorrection", "Bias", "Ratio", "get_correction", "Track", "track"]
+__all__ = ["Plant", "PlantStride", "Compensated", "compensated_for_leg", "ExactSLIP", "LegMassAware", "MujocoHopper",
+           "HopperSettings", "Correction", "NoCorrection", "Bias", "Ratio", "get_correction", "Track", "track"]
 
 
 def __getattr__(name: str) -> object:

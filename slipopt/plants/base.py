@@ -4,12 +4,12 @@ stride reports (``PlantStride``)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from ..quantities import Apex, Control
 from ..results import Status, Trajectory
 
-__all__ = ["Plant", "PlantStride"]
+__all__ = ["Plant", "PlantStride", "check_plant", "check_controller"]
 
 
 @dataclass(frozen=True)
@@ -58,3 +58,20 @@ class Plant(Protocol):
 
     def stride(self, control: Control) -> PlantStride:
         """Apply ``control`` (eq. 5.1) from the current apex to the next."""
+
+
+def check_plant(plant: Any) -> Plant:
+    """``plant`` if it has ``reset`` and ``stride`` (any object with them is a plant);
+    ``ValueError`` naming the one it lacks otherwise."""
+    for name in ("reset", "stride"):
+        if not callable(getattr(plant, name, None)):
+            raise ValueError(f"plant must have reset(apex) and stride(control); {type(plant).__name__} has no {name}")
+    return plant
+
+
+def check_controller(controller: Any) -> Any:
+    """``controller`` if it has ``make_step`` (a ``Deadbeat`` or one like it); ``ValueError``
+    otherwise."""
+    if not callable(getattr(controller, "make_step", None)):
+        raise ValueError(f"controller must have make_step(apex, target, ...); {type(controller).__name__} has none")
+    return controller

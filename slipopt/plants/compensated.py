@@ -13,10 +13,10 @@ from typing import Any
 
 from ..exact.reference import step
 from ..quantities import Apex, Control, Params
-from .base import Plant, PlantStride
+from .base import Plant, PlantStride, check_controller, check_plant
 from .correction import Correction, get_correction
 
-__all__ = ["Compensated"]
+__all__ = ["Compensated", "compensated_for_leg"]
 
 
 class Compensated:
@@ -28,13 +28,7 @@ class Compensated:
 
     def __init__(self, plant: Plant, controller: Any, correct: bool | str | Correction | None = True,
                  params: Params | None = None) -> None:
-        for name in ("reset", "stride"):
-            if not callable(getattr(plant, name, None)):
-                raise ValueError(f"plant must have reset(apex) and stride(control); {type(plant).__name__} "
-                                 f"has no {name}")
-        if not callable(getattr(controller, "make_step", None)):
-            raise ValueError(f"controller must have make_step; {type(controller).__name__} has none")
-        self.plant, self.controller = plant, controller
+        self.plant, self.controller = check_plant(plant), check_controller(controller)
         self.correction = get_correction(correct)
         self.terrain = getattr(plant, "terrain", None)
         self.params = params or getattr(plant, "params", None) or Params()
@@ -66,3 +60,16 @@ class Compensated:
             self.correction.update(apex, res.predicted, s.apex)
         self.apex = s.apex
         return s
+
+
+def compensated_for_leg(plant: Plant, leg_mass: float, controller: Any = None) -> Compensated:
+    """``plant`` (a hopper with a leg of ``leg_mass``, a share of the body's mass, that holds the
+    leg at its liftoff angle and swings it in the descent: the MuJoCo hopper) compensated the
+    default way: the free mode on the exact model (``controller``, built here if None: every
+    control free, so any SLIP apex can be asked for) planning with the leg-mass model, latch and
+    swing (``LegMassAware``), and the ratio estimator on the rest."""
+    from ..control.deadbeat import Deadbeat
+    from .leg_model import LegMassAware
+
+    free = Deadbeat("free", "exact").prepare() if controller is None else controller
+    return Compensated(plant, LegMassAware(free, leg_mass, swing=True))

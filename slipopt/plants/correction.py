@@ -27,8 +27,6 @@ from ..quantities import Apex
 
 __all__ = ["Correction", "NoCorrection", "Bias", "Ratio", "get_correction", "CORRECTIONS"]
 
-#: the estimators by name (``get_correction``)
-CORRECTIONS = ("none", "bias", "ratio")
 #: a ratio is estimated only over a predicted stride at least this long [m] or a predicted speed at
 #: least this fast [m/s]; below, the offset is used (a stride in place has no length to scale)
 _MIN_LENGTH, _MIN_SPEED = 0.01, 0.05
@@ -87,29 +85,30 @@ class Bias:
         return Apex.computed_from(np.array(target.as_list()) - self.offset)
 
     def update(self, apex: Apex, predicted: Apex, actual: Apex) -> None:
+        self._learn_offset(predicted, actual)
+
+    def _learn_offset(self, predicted: Apex, actual: Apex) -> bool:
+        """Learn ``actual - predicted``; False (nothing learnt) when it is not finite."""
         e = np.array(actual.as_list()) - np.array(predicted.as_list())
-        if np.isfinite(e).all():
-            self.offset = self.offset + self.gain * (e - self.offset)
+        if not np.isfinite(e).all():
+            return False
+        self.offset = self.offset + self.gain * (e - self.offset)
+        return True
 
 
 @dataclass
-class Ratio:
+class Ratio(Bias):
     """The mismatch as ratios of the stride length (``x - apex.x``) and the speed ``vx``
-    (``actual / predicted``) and an offset in ``y`` [m], learnt with ``gain`` (as ``Bias``). Over
-    a stride shorter than 1 cm or slower than 0.05 m/s the offset form is used for that
-    coordinate instead."""
+    (``actual / predicted``) and an offset in ``y`` [m] (``Bias``'s), learnt with ``gain`` (as
+    ``Bias``). Over a stride shorter than 1 cm or slower than 0.05 m/s the offset form is used
+    for that coordinate instead."""
 
-    gain: float = 1.0
     ratio_x: float = 1.0
     ratio_vx: float = 1.0
-    offset: np.ndarray = field(default_factory=lambda: np.zeros(APEX.size))
-
-    def __post_init__(self) -> None:
-        self.gain = _gain(self.gain)
 
     def reset(self) -> None:
+        super().reset()
         self.ratio_x = self.ratio_vx = 1.0
-        self.offset = np.zeros(APEX.size)
 
     def target(self, apex: Apex, target: Apex) -> Apex:
         length = target.x - apex.x
@@ -118,16 +117,19 @@ class Ratio:
         return Apex.computed(x, target.y - self.offset[APEX.y], vx)
 
     def update(self, apex: Apex, predicted: Apex, actual: Apex) -> None:
-        e = np.array(actual.as_list()) - np.array(predicted.as_list())
-        if not np.isfinite(e).all():
+        if not self._learn_offset(predicted, actual):
             return
-        self.offset = self.offset + self.gain * (e - self.offset)
         lo, hi = _RATIO_RANGE
         length = predicted.x - apex.x
         if abs(length) >= _MIN_LENGTH and lo <= (r := (actual.x - apex.x) / length) <= hi:
             self.ratio_x += self.gain * (r - self.ratio_x)
         if abs(predicted.vx) >= _MIN_SPEED and lo <= (r := actual.vx / predicted.vx) <= hi:
             self.ratio_vx += self.gain * (r - self.ratio_vx)
+
+
+#: the estimators by name (``get_correction``)
+_BY_NAME = {"none": NoCorrection, "bias": Bias, "ratio": Ratio}
+CORRECTIONS = tuple(_BY_NAME)
 
 
 def get_correction(correct: bool | str | Correction | None) -> Correction:
@@ -141,7 +143,7 @@ def get_correction(correct: bool | str | Correction | None) -> Correction:
     if isinstance(correct, str):
         if correct not in CORRECTIONS:
             raise ValueError(f"unknown correction {correct!r}; corrections: {', '.join(CORRECTIONS)}")
-        return {"none": NoCorrection, "bias": Bias, "ratio": Ratio}[correct]()
+        return _BY_NAME[correct]()
     if all(callable(getattr(correct, m, None)) for m in ("reset", "target", "update")):
         return correct
     raise ValueError(f"correct must be True, False, one of {CORRECTIONS} or an object with reset, "

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..exact.reference import step
 from ..quantities import Apex, Params, check_leg_mass
+from .base import check_controller
 
 __all__ = ["LegMassAware"]
 
@@ -37,13 +38,11 @@ class LegMassAware:
 
     def __init__(self, controller: Any, leg_mass: float, params: Params | None = None,
                  solves: int = 4, tol: float = 1e-4, swing: bool = False) -> None:
-        if not callable(getattr(controller, "make_step", None)):
-            raise ValueError(f"controller must have make_step; {type(controller).__name__} has none")
         if isinstance(solves, bool) or not isinstance(solves, int) or not 1 <= solves <= 20:
             raise ValueError(f"solves must be a whole number in [1, 20], got {solves!r}")
         if not (isinstance(tol, (int, float)) and 0 < tol < 1):
             raise ValueError(f"tol must be in (0, 1), got {tol!r}")
-        self.inner, self.leg_mass = controller, check_leg_mass(leg_mass)
+        self.inner, self.leg_mass = check_controller(controller), check_leg_mass(leg_mass)
         self.solves, self.tol = solves, float(tol)
         self.params = params or getattr(controller, "params", None) or Params()
         self.swing = bool(swing)

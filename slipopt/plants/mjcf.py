@@ -121,7 +121,10 @@ def hopper_xml(params: Params, settings: HopperSettings, terrain: Terrain | None
     rho = s.foot_radius
     tiny = 1e-9 * params.m  # the inertia of point masses: MuJoCo needs some on a moving body
     lo, hi = 0.05 * params.l0, 1.5 * params.l0
-    contact = f'solref="{_f(s.solref[0])} {_f(s.solref[1])}" solimp="{" ".join(_f(v) for v in s.solimp)}"'
+    # the contact, the leg's stop and the toe's pin share one stiffness
+    ref, imp = f"{_f(s.solref[0])} {_f(s.solref[1])}", " ".join(_f(v) for v in s.solimp)
+    contact = f'solref="{ref}" solimp="{imp}"'
+    point = f'diaginertia="{_f(tiny)} {_f(tiny)} {_f(tiny)}"'
     ground = "\n    ".join(terrain_geoms(terrain, s))
     return f"""<mujoco model="slipopt_hopper">
   <compiler angle="radian" inertiafromgeom="false"/>
@@ -136,20 +139,20 @@ def hopper_xml(params: Params, settings: HopperSettings, terrain: Terrain | None
     <body name="body" pos="0 0 0">
       <joint name="x" type="slide" axis="1 0 0" limited="false"/>
       <joint name="z" type="slide" axis="0 0 1" limited="false"/>
-      <inertial pos="0 0 0" mass="{_f(m_body)}" diaginertia="{_f(tiny)} {_f(tiny)} {_f(tiny)}"/>
+      <inertial pos="0 0 0" mass="{_f(m_body)}" {point}/>
       <!-- the body touches the ground only where the SLIP's point body would: a small sphere -->
       <geom name="torso" type="sphere" size="{_f(rho)}" contype="2" conaffinity="0" rgba="0.2 0.4 0.8 1"/>
       <body name="thigh">
         <joint name="hip" type="hinge" axis="0 -1 0" limited="false"/>
-        <inertial pos="0 0 0" mass="{_f(tiny)}" diaginertia="{_f(tiny)} {_f(tiny)} {_f(tiny)}"/>
+        <inertial pos="0 0 0" mass="{_f(tiny)}" {point}/>
         <body name="shank">
           <joint name="leg" type="slide" axis="0 0 -1" range="{_f(lo)} {_f(hi)}" limited="true"
                  stiffness="0" springref="{_f(params.l0)}"
-                 solreflimit="{_f(s.solref[0])} {_f(s.solref[1])}" solimplimit="{" ".join(_f(v) for v in s.solimp)}"/>
-          <inertial pos="0 0 0" mass="{_f(m_slider)}" diaginertia="{_f(tiny)} {_f(tiny)} {_f(tiny)}"/>
+                 solreflimit="{ref}" solimplimit="{imp}"/>
+          <inertial pos="0 0 0" mass="{_f(m_slider)}" {point}/>
           <body name="foot">
             <joint name="ankle" type="hinge" axis="0 -1 0" limited="false"/>
-            <inertial pos="0 0 0" mass="{_f(m_foot)}" diaginertia="{_f(tiny)} {_f(tiny)} {_f(tiny)}"/>
+            <inertial pos="0 0 0" mass="{_f(m_foot)}" {point}/>
             <!-- frictionless: the pin holds the toe in stance, and a normal force through the
                  foot's centre puts no torque on the leg -->
             <geom name="foot" type="sphere" size="{_f(rho)}" condim="1" rgba="0.8 0.3 0.2 1"/>
@@ -162,7 +165,7 @@ def hopper_xml(params: Params, settings: HopperSettings, terrain: Terrain | None
     <!-- the toe pinned where it lands, from touchdown to liftoff (the SLIP's toe does not slip;
          MuJoCo's soft friction creeps by about a millimetre over a stance) -->
     <connect name="toe" body1="foot" body2="world" anchor="0 0 0" active="false"
-             solref="{_f(s.solref[0])} {_f(s.solref[1])}" solimp="{" ".join(_f(v) for v in s.solimp)}"/>
+             {contact}/>
   </equality>
   <actuator>
     <position name="hip_servo" joint="hip" kp="0" kv="0"/>

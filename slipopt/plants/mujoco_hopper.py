@@ -103,8 +103,7 @@ class MujocoHopper:
         self._foot_body = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "foot")
         self._pin = mj.mj_name2id(m, mj.mjtObj.mjOBJ_EQUALITY, "toe")
         names = [mj.mj_id2name(m, mj.mjtObj.mjOBJ_GEOM, i) or "" for i in range(m.ngeom)]
-        self._holes = {i for i, n in enumerate(names) if n.startswith("hole")}
-        self._grounds = {i for i, n in enumerate(names) if n.startswith("ground")} | self._holes
+        self._grounds = {i for i, n in enumerate(names) if n.startswith(("ground", "hole"))}
         self._lowest = self.terrain.lowest
         self._cover = self.terrain.covered()
         self._m_leg = self.settings.leg_mass * self.params.m
@@ -186,8 +185,6 @@ class MujocoHopper:
         t0, steps = float(d.time), int(math.ceil(MAX_STRIDE_TIME / s.timestep))
         spec = mj.mjtState.mjSTATE_INTEGRATION
         saved = np.empty(mj.mj_stateSize(m, spec))
-        y_ground = self._ground_under
-
         spring = self._spring
 
         prev = (float(d.qpos[qx]), float(d.qpos[qz]), float(d.qvel[vx_]), float(d.qvel[vz_]))
@@ -199,20 +196,18 @@ class MujocoHopper:
             x, y = float(d.qpos[qx]), float(d.qpos[qz])
             th, r, rd = float(d.qpos[qh]), float(d.qpos[ql]), float(d.qvel[vl])
             if phase == _DESCENT:
-                foot_x = x + r * math.sin(th)
-                h = y - r * math.cos(th) - y_ground(foot_x)
+                foot_x, foot_y = x + r * math.sin(th), y - r * math.cos(th)
+                h = foot_y - self.terrain.height_at(foot_x)
                 touched, _, up = self._contacts()
-                if not math.isfinite(h) and y - r * math.cos(th) < self._lowest:
+                if not math.isfinite(h) and foot_y < self._lowest:
                     status, message = Status.HOLE, f"the foot came down beyond the terrain at x = {foot_x:.4g}"
                     break
-                if self._into_hole(foot_x, y - r * math.cos(th)):
-                    # below a hole's rim: gone into it (as the exact simulator's covered terrain)
+                if self._into_hole(foot_x, foot_y):
+                    # below a hole's rim: gone into it (as the exact simulator's covered terrain);
+                    # a hole's floor, lower than its rim, is never reached before
                     status, message = Status.HOLE, f"the foot came down on a hole at x = {foot_x:.4g}"
                     break
                 if touched is not None or h <= 0.0 < h0:
-                    if touched is not None and touched in self._holes:
-                        status, message = Status.HOLE, f"the foot came down on a hole at x = {foot_x:.4g}"
-                        break
                     if touched is not None and up < _WALL_NORMAL:
                         status, message = Status.TOE_WALL, f"the foot met a wall at x = {foot_x:.4g}"
                         break
@@ -315,12 +310,6 @@ class MujocoHopper:
         """Whether the foot's centre at ``(x, y)`` is over a hole and below its rim."""
         i = self.terrain.segment_index(x)
         return i is not None and not self.terrain.segments[i].foothold and y <= self._cover.segments[i].height
-
-    def _ground_under(self, x: float) -> float:
-        """The height of the ground at ``x`` (a hole's floor over a hole; -inf beyond the
-        terrain's ends) [m]."""
-        i = self.terrain.segment_index(x)
-        return -math.inf if i is None else self.terrain.segments[i].height
 
     def _trajectory(self, ts: list, xs: list, ys: list, ph: list) -> Trajectory | None:
         return Trajectory(np.array(ts), np.array(xs), np.array(ys), np.array(ph, dtype=int)) if self.record else None

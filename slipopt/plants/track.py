@@ -11,7 +11,7 @@ import numpy as np
 
 from ..layouts import APEX
 from ..quantities import Apex, Control
-from .base import Plant, PlantStride
+from .base import Plant, PlantStride, check_controller, check_plant
 from .correction import Correction, get_correction
 
 __all__ = ["Track", "track"]
@@ -104,11 +104,8 @@ def track(plant: Plant, controller: Any, start: Apex, targets: Sequence[Apex],
     ``predicted`` (``slipopt.Deadbeat``); ``correct``: ``get_correction`` (True: ``Ratio``);
     ``k``: LLC's stiffness [N/m]; ``terrain``: the ground the controller plans on (default the
     plant's ``terrain``, if it has one)."""
-    for name in ("reset", "stride"):
-        if not callable(getattr(plant, name, None)):
-            raise ValueError(f"plant must have reset(apex) and stride(control); {type(plant).__name__} has no {name}")
-    if not callable(getattr(controller, "make_step", None)):
-        raise ValueError(f"controller must have make_step(apex, target, ...); {type(controller).__name__} has none")
+    check_plant(plant)
+    check_controller(controller)
     start = _apex(start, "start")
     targets = [_apex(t, f"targets[{i}]") for i, t in enumerate(targets)]
     corr = get_correction(correct)

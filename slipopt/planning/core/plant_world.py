@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ...plants.base import Plant
+from ...plants.base import Plant, check_plant
 from ...quantities import Apex, Control, Params
 from ...terrain import Terrain
 from .geometry import Ground
@@ -28,11 +28,7 @@ class PlantWorld:
     body is at least ``l0`` above the ground under it, as the SLIP's world."""
 
     def __init__(self, plant: Plant, terrain: Terrain | str | None = None, params: Params | None = None):
-        for name in ("reset", "stride"):
-            if not callable(getattr(plant, name, None)):
-                raise ValueError(f"plant must have reset(apex) and stride(control); {type(plant).__name__} "
-                                 f"has no {name}")
-        self.plant = plant
+        self.plant = check_plant(plant)
         own = getattr(plant, "terrain", None)
         self.terrain = Terrain.load(terrain if terrain is not None else own)
         self.params = params or getattr(plant, "params", None) or Params()
