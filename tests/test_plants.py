@@ -233,6 +233,13 @@ def test_a_controller_that_knows_the_leg_mass_reaches_a_plant_with_it(exact_lsc)
         assert step(a, u, P, leg_mass=0.05).apex == pred
     with pytest.raises(ValueError, match="leg_mass"):
         LegMassAware(exact_lsc, 0.7)
+    for bad, match in ((dict(solves=0), "solves"), (dict(solves=2.0), "solves"), (dict(tol=0.0), "tol")):
+        with pytest.raises(ValueError, match=match):
+            LegMassAware(exact_lsc, 0.05, **bad)
+    # one solve is the massless answer: its leg-mass prediction misses by centimetres, so the
+    # inner controller's ok is not passed on
+    once = LegMassAware(exact_lsc, 0.05, solves=1).make_step(SC.start, SC.targets[0])
+    assert once.status == "failed" and "misses the target" in once.message and once.control is not None
 
 
 def test_a_compensated_plant_flies_as_the_slip():
