@@ -6,7 +6,11 @@
   ``G_g = D_g & union of goal sets`` (red) at apex speeds -1, 0 and 1 m/s (Fig. 6.5 is the
   1 m/s slice).
 
-    python examples/planning_coverage.py [--out docs/planning]
+With ``--hopper slip``, the same for the SLIP hopper and its goal ``(10.55, 1.6, 1.0)``:
+``slip_domain_3d.png`` and ``slip_global_domain.png``, slices at -1.25, 0.75, 1.25 and
+1.75 m/s (the SLIP's bands start at 0.5 m/s: a slice at rest would be empty).
+
+    python examples/planning_coverage.py [--hopper ball|slip] [--out docs/planning]
 """
 
 import argparse
@@ -22,20 +26,25 @@ from slipopt.planning.core.figures import coverage_figure
 from slipopt.planning.core.montecarlo import sample_starts
 from slipopt.planning.planner import Planner
 
-GOAL = (10.6, 1.7, 0.0)
+#: per hopper: the goal, the speeds of the slices and the figures' names
+CASES = {"ball": ((10.6, 1.7, 0.0), (-1.0, 0.0, 1.0), "fig6_5_6_slices.png", "fig6_4_domain_3d.png"),
+         "slip": ((10.55, 1.6, 1.0), (-1.25, 0.75, 1.25, 1.75), "slip_global_domain.png",
+                  "slip_domain_3d.png")}
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="docs/planning")
     ap.add_argument("--points", type=int, default=6000, help="points of the 3-D view")
+    ap.add_argument("--hopper", default="ball", choices=tuple(CASES))
     args = ap.parse_args()
+    goal, speeds, slices, view = CASES[args.hopper]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    planner = Planner("rough")
-    order = planner.order(GOAL)
+    planner = Planner("rough", hopper=args.hopper)
+    order = planner.order(goal)
     pol = planner.policies
-    coverage_figure(out / "fig6_5_6_slices.png", pol, order, speeds=(-1.0, 0.0, 1.0))
+    coverage_figure(out / slices, pol, order, speeds=speeds)
     X = sample_starts(order, pol, args.points, seed=6)
     c = APEX.columns(X)
     fig = plt.figure(figsize=(11, 5))
@@ -46,10 +55,10 @@ def main():
     ax.set_xlabel("x [m]")
     ax.set_ylabel("vx [m/s]")
     ax.set_zlabel("y [m]")
-    ax.set_title(f"global domain D_g: {len(order)} ordered policies of {pol.size}, "
-                 f"{args.points} points drawn from it")
+    ax.set_title(f"{args.hopper} hopper, global domain D_g for the goal {goal}: {len(order)} ordered "
+                 f"policies of {pol.size}, {args.points} points drawn from it")
     fig.tight_layout()
-    fig.savefig(out / "fig6_4_domain_3d.png", dpi=100)
+    fig.savefig(out / view, dpi=100)
     print(f"{len(order)} of {pol.size} policies ordered; figures in {out}")
 
 

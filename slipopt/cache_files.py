@@ -6,7 +6,8 @@ cache heals on the next use instead of failing every later run the same way (a t
 compiled library would crash the process that loads it).
 
 Two forms: ``write_checked``/``read_checked`` for a file read back as bytes (a SLIP template, a
-study's chunk), its record beside it in ``NAME.check``; ``record_of``/``matches`` for a file
+study's chunk, a planner's policies and graph; ``save_arrays``/``load_arrays`` for numpy
+arrays in such a file), its record beside it in ``NAME.check``; ``record_of``/``matches`` for a file
 used in place (a compiled library, which ``ctypes`` loads by path), its record kept by the
 caller (the library's metadata, itself checked by ``dump_checked``/``load_checked``).
 """
@@ -14,16 +15,18 @@ caller (the library's metadata, itself checked by ``dump_checked``/``load_checke
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import warnings
+import zipfile
 from pathlib import Path
 from typing import Any
 
 from .atomic_write import atomic_path
 
 __all__ = ["record_of", "matches", "write_checked", "read_checked", "dump_checked", "load_checked",
-           "warn_damaged"]
+           "warn_damaged", "save_arrays", "load_arrays"]
 
 #: the ending of a file's record beside it
 CHECK = ".check"
@@ -89,6 +92,32 @@ def read_checked(path: str | os.PathLike[str], what: str) -> bytes | None:
         warn_damaged(what, path)
         return None
     return data
+
+
+def save_arrays(path: str | os.PathLike[str], arrays: dict[str, Any], compress: bool = False) -> None:
+    """Write the numpy ``arrays`` to ``path`` as one ``.npz`` (``compress``: zipped), checked as
+    ``write_checked``."""
+    import numpy as np
+
+    buf = io.BytesIO()
+    (np.savez_compressed if compress else np.savez)(buf, **arrays)
+    write_checked(path, buf.getvalue())
+
+
+def load_arrays(path: str | os.PathLike[str], what: str) -> dict[str, Any] | None:
+    """The arrays ``save_arrays`` wrote at ``path``; None when there is none, and None after a
+    warning (``warn_damaged``) when it is damaged, or whole but not an array file."""
+    import numpy as np
+
+    data = read_checked(path, what)
+    if data is None:
+        return None
+    try:
+        with np.load(io.BytesIO(data)) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        warn_damaged(what, path)
+        return None
 
 
 def dump_checked(path: str | os.PathLike[str], value: dict[str, Any]) -> None:

@@ -395,7 +395,7 @@ def test_plan_command_json_and_figure(tmp_path):
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
     assert set(obj) == {"status", "reason", "hopper", "apexes", "footholds", "policies",
-                        "controls", "fallbacks", "targets", "steps", "plan_time_s",
+                        "controls", "fallbacks", "recoveries", "targets", "steps", "plan_time_s",
                         "mean_decision_time_s"}
     assert obj["hopper"] == "ball" and len(obj["controls"]) == obj["steps"] == len(obj["targets"])
     assert set(obj["controls"][0]) == {"dx", "theta", "k"}
@@ -457,3 +457,22 @@ def test_the_virtual_ground_is_l0_above_the_cell():
         m = pol.domain(X)
         got = {pol.families.levels[int(pol.level[p])].name for p in m.policy}
         assert got == levels, l0
+
+
+def test_every_planner_figure_has_a_legend_for_its_patches(rough, rough_order, monkeypatch, tmp_path):
+    # the filled areas (domain and goal slices, the ground's footholds and holes) are named in
+    # the legend beside the lines and markers, on the run figure and on the global domain's
+    from slipopt.planning.core import figures
+
+    seen = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path, plt: seen.append(fig) or path)
+    run = rough.run(rough_order, (0.2, 2.2, 0.0))
+    figures.run_figure(tmp_path / "a.png", rough.policies, rough_order, run, rough.terrain)
+    figures.coverage_figure(tmp_path / "b.png", rough.policies, rough_order, speeds=(1.0,), n=20)
+    (run_fig, cov_fig) = seen
+    labels = [t.get_text() for t in run_fig.axes[0].get_legend().get_texts()]
+    for want in ("body", "goal", "active policy's domain (slice at the apex's speed)",
+                 "previous policy's goal set", "ground: foothold", "ground: hole"):
+        assert want in labels, labels
+    labels = [t.get_text() for t in cov_fig.axes[0].get_legend().get_texts()]
+    assert {"global domain D_g", "goal coverage G_g", "ground: foothold", "ground: hole"} <= set(labels)

@@ -527,6 +527,30 @@ def test_a_damaged_template_or_chunk_is_read_as_missing_with_a_warning(tmp_path)
     assert load_template(tmp_path / "none.npz") is None  # missing: quietly
 
 
+def test_the_planners_cache_files_round_trip_and_heal(tmp_path, monkeypatch):
+    from slipopt.cache_files import write_checked
+    from slipopt.planning.core import store
+
+    monkeypatch.setenv("SLIPOPT_PLANS", str(tmp_path))
+    arrays = {"source": np.arange(5), "witness": np.linspace(0.0, 1.0, 15).reshape(5, 3)}
+    store.save("graph", "k1", arrays)
+    got = store.load("graph", "k1")
+    assert set(got) == set(arrays) and all(np.array_equal(got[k], arrays[k]) for k in arrays)
+    assert store.load("graph", "k2") is None  # missing: quietly
+    f = tmp_path / "graph_k1.npz"
+    f.write_bytes(f.read_bytes()[:-10])  # truncated: its record no longer matches
+    with pytest.warns(RuntimeWarning, match="failed its check"):
+        assert store.load("graph", "k1") is None
+    write_checked(f, b"not an array file")  # whole and matching its record, yet not arrays
+    with pytest.warns(RuntimeWarning, match="failed its check"):
+        assert store.load("graph", "k1") is None
+    # a folder that cannot be written: the planner goes on without its cache
+    (tmp_path / "ro").write_text("a file where the folder should be")
+    monkeypatch.setenv("SLIPOPT_PLANS", str(tmp_path / "ro"))
+    store.save("graph", "k3", arrays)
+    assert store.load("graph", "k3") is None
+
+
 def test_a_damaged_study_chunk_is_computed_again(tmp_path, capfd, monkeypatch):
     out = tmp_path / "run"
     assert run_cli(capfd, monkeypatch, ["accuracy", "table3_1", "--quick", "--out", out], tmp_path)[0] == 0

@@ -13,6 +13,7 @@ import sys
 import numpy as np
 import pytest
 
+from helpers import run_cli
 from slipopt import Apex, Control, Params
 from slipopt.exact.reference import step
 from slipopt.layouts import APEX, CONTROL, FRAME
@@ -37,6 +38,42 @@ def policies():
 @pytest.fixture(scope="module")
 def graph(policies):
     return PreparesGraph.build(policies)
+
+
+def test_a_second_planner_on_the_same_ground_builds_nothing(policies, graph, monkeypatch, tmp_path):
+    # a first set on an empty planner cache builds its instances (from the cached templates)
+    # and keeps them; a second on the same ground and families reads them, and neither the
+    # templates nor the instances are made; the same for the graph and a goal's goal policies
+    from slipopt.planning.core import graph as core_graph
+    from slipopt.planning.slip import policies as slip_policies
+
+    def no_build(*a, **k):
+        raise AssertionError("built again")
+
+    monkeypatch.setenv("SLIPOPT_PLANS", str(tmp_path))
+    first = SlipPolicies("rough", QUICK)
+    goal = np.array(GOAL)
+    hits = first.goal_policies(goal)
+    g1 = PreparesGraph.build(first, cache=True)
+    for f in ("build", "instantiate", "goal_reached"):
+        monkeypatch.setattr(slip_policies, f, no_build)
+    monkeypatch.setattr(core_graph.PreparesGraph, "_build", no_build)
+    again = SlipPolicies("rough", QUICK)
+    assert not first.cached and again.cached and again.cache_key == first.cache_key == policies.cache_key
+    for f in ("cell_of", "band", "level", "offset", "keys", "_origin", "_boxes_along"):
+        assert np.array_equal(getattr(again, f), getattr(policies, f)), f
+    g2 = PreparesGraph.build(again, cache=True)
+    assert not g1.cached and g2.cached
+    # both equal the fixture's graph, built without the cache
+    for f in PreparesGraph._ARRAYS:
+        assert np.array_equal(getattr(g1, f), getattr(graph, f)), f
+        assert np.array_equal(getattr(g2, f), getattr(graph, f)), f
+    assert np.array_equal(again.goal_policies(goal), hits) and hits.size
+    # the same ground 1 mm higher on one segment is another key
+    moved = Terrain([s if i != 3 else type(s)(s.x0, s.x1, s.height + 1e-3, s.foothold)
+                     for i, s in enumerate(Terrain.load("rough").segments)])
+    with pytest.raises(AssertionError, match="built again"):
+        SlipPolicies(moved, QUICK)
 
 
 def _random_goal(pol, p, rng):
@@ -398,3 +435,138 @@ def test_a_control_that_grazes_a_wall_in_flight_is_not_offered(policies):
                 else:
                     refused += 1
     assert refused > 0 and kept > 0, (refused, kept)
+
+
+@pytest.mark.parametrize("goal, words", [
+    ("10.55,1.6,2.95", "no policy reaches the speed vx = 2.95"),
+    ("10.55,4.5,1.0", "no policy reaches that height"),
+    ("6.2,2.0,1.0", "over a hole"),
+    ("11.5,1.6,1.0", "past the terrain's ends"),
+])
+def test_a_refused_goal_is_refused_without_a_build(goal, words, capfd, monkeypatch, tmp_path):
+    from slipopt.planning.slip import policies as slip_policies
+
+    def no_build(*a, **k):
+        raise AssertionError("the policies were built for a goal the families refuse")
+
+    monkeypatch.setattr(slip_policies.SlipPolicies, "__init__", no_build)
+    code, out, err = run_cli(capfd, monkeypatch, ["plan", "--terrain", "rough", "--hopper", "slip", "--start",
+                                                  "0.11,1.71,1.16", "--goal", goal, "--out", tmp_path / "o"], tmp_path)
+    assert code == 2 and out == "" and words in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_families_refuse_no_goal_a_goal_set_holds(policies, graph):
+    # the check before the build is a necessary condition: every witness of the graph (a
+    # point of some goal set) and the goal passes it
+    from slipopt.planning.hoppers import hopper
+
+    check = hopper("slip").check_goal
+    rng = np.random.default_rng(3)
+    for w in graph.witness[rng.choice(graph.size, 300, replace=False)]:
+        check(policies.terrain, QUICK, policies.params, Apex(*w))
+    check(policies.terrain, QUICK, policies.params, Apex(*GOAL))
+
+
+def test_a_state_in_no_domain_recovers_into_one_and_the_run_records_it(policies, graph):
+    # starts too slow for every band of the quick families (0.8-0.95 m/s, the slowest band
+    # starting at 1.0) at a level's height over the first cells: in no domain, so the run
+    # without recovery is stuck at once; with it, the first stride is a recovery into an
+    # ordered domain, which the exact simulator over the actual ground confirms, and the
+    # run goes on to the goal
+    from slipopt.planning.core.executor import run_reactive
+
+    order = plan(graph, GOAL)
+    world = SlipWorld("rough")
+
+    class NoRecovery:
+        def __getattr__(self, name):
+            if name == "recover":
+                raise AttributeError(name)
+            return getattr(policies, name)
+
+    rng = np.random.default_rng(5)
+    recovered = 0
+    for _ in range(4):
+        s = np.array([rng.uniform(0.1, 0.6), rng.uniform(1.45, 1.75), rng.uniform(0.8, 0.95)])
+        assert policies.domain(s[None], depth=False).policy.size == 0
+        bare = run_reactive(order, NoRecovery(), world, s, hopper="slip")
+        assert (bare.status, bare.reason, bare.steps, bare.recoveries) == ("stuck", "out_of_every_domain", 0, ())
+        r = run_reactive(order, policies, world, s, hopper="slip")
+        assert r.recoveries and r.recoveries[0].step == 0 and r.policies[0] == "recovery", (s, r.reason)
+        assert r.recoveries[0].into != "goal"  # the goal is metres away
+        into = policies.names.index(r.recoveries[0].into)
+        # the apex after the recovery stride (the exact reference simulator on the actual
+        # ground) lies in the domain of the ordered policy it aimed at, within the map's miss
+        # of its target
+        _, after, *_ = r.apexes
+        assert into in policies.domain(after[None], depth=False).policy
+        assert order.rank[into] < len(order)
+        assert np.all(np.abs(after - r.targets[0]) <= np.asarray(policies.families.miss))
+        assert r.to_json()["recoveries"] == [{"step": x.step, "into": x.into} for x in r.recoveries]
+        recovered += r.status == "reached"
+    assert recovered == 4
+    # running off the end of the ground, nothing is ahead to recover into: no step, not an error
+    assert policies.recover(np.array([10.9, 1.8, 1.9]), order.policy, order.global_goal) is None
+
+
+def test_a_recovery_is_taken_only_when_its_exact_step_confirms_it(policies, graph, monkeypatch):
+    # the exact step is the judge: a solved, valid recovery whose exact apex misses its target
+    # (here moved by hand) is not offered, at the goal (by more than the families' miss) or
+    # into a domain (out of the domain aimed into)
+    order = plan(graph, GOAL)
+    step_on = SlipPolicies._step_on
+
+    def moved(by):
+        def wrapped(self, X, goal, cell):
+            u, ok, x_td, apex = step_on(self, X, goal, cell)
+            return u, ok, x_td, apex + by
+        return wrapped
+
+    near = np.array(GOAL) + [-1.0, -0.2, -0.1]  # a stride before the goal, in no domain
+    assert policies.domain(near[None], depth=False).policy.size == 0
+    s = np.array([0.5025, 1.6924, 0.8773])  # too slow for every band: recovers into a domain
+    got = policies.recover(s, order.policy, order.global_goal)
+    assert got is not None and got.policy >= 0
+    monkeypatch.setattr(SlipPolicies, "_step_on", moved(np.array([1.0, 0.0, 0.0])))
+    assert policies.recover(s, order.policy, order.global_goal) is None
+    # aimed at the goal: found as it is, refused when the exact apex is 2 cm off (miss 5 mm)
+    monkeypatch.setattr(SlipPolicies, "_step_on", step_on)
+    goal_step = policies.recover(near, order.policy, order.global_goal)
+    monkeypatch.setattr(SlipPolicies, "_step_on", moved(np.array([0.02, 0.0, 0.0])))
+    off = policies.recover(near, order.policy, order.global_goal)
+    assert goal_step is not None and goal_step.policy == -1
+    assert off is None or off.policy >= 0
+
+
+def test_a_goal_regions_policies_reach_the_goal_from_their_domains(policies, graph):
+    # with goal_region, a goal policy may aim at a point of its goal set within that fraction
+    # of the tolerance of the goal: each such aim is in its own goal set and in the region,
+    # and flown from random states of its domain by the exact simulator over the actual
+    # ground, the stride ends within the run's tolerance of the goal (the run is reached)
+    st = policies.settings
+    assert st.goal_region == 0.5
+    goal = np.array(GOAL)
+    order = plan(graph, goal)
+    region = order.policy[(order.successor < 0) & (order.priority > 0)]
+    aims = order.goal[(order.successor < 0) & (order.priority > 0)]
+    point = set(policies.goal_policies(goal).tolist())
+    assert region.size >= 2 and not point & set(region.tolist())
+    assert policies.in_goal(aims, region).all()
+    assert np.all(np.abs(aims - goal) <= np.asarray(st.tolerance) * st.goal_region + 1e-12)
+    world = SlipWorld("rough")
+    rng = np.random.default_rng(11)
+    fam = policies.families
+    for p, aim in zip(region, aims, strict=True):
+        cell = policies.cells[policies.cell_of[p]]
+        band, level = fam.bands[policies.band[p]], fam.levels[policies.level[p]]
+        lo = cell.x0 + policies.offset[p]
+        f = np.vstack([rng.uniform(size=(6, 3)), np.zeros(3), np.ones(3)])  # random, and two corners
+        X = state_of(FRAME.stack(zeta=lo + f[:, 0] * band.slice, z=level.z[0] + f[:, 1] * (level.z[1] - level.z[0]),
+                                 vx=band.vx[0] + f[:, 2] * (band.vx[1] - band.vx[0])), cell.height, policies.params)
+        for x in X:
+            c = policies.control(x[None], aim[None], [p])
+            (ok,), (u,) = c.ok, c.u
+            assert ok, (policies.names[p], x)
+            got = world.stride(x, u)
+            assert got.status == "ok" and np.all(np.abs(got.apex - goal) <= np.asarray(st.tolerance)), x

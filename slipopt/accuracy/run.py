@@ -11,16 +11,14 @@ every path computes the same numbers, chunk by chunk (``slipopt.runner``).
 from __future__ import annotations
 
 import hashlib
-import io
 import json
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..atomic_write import atomic_path, remove_stale
-from ..cache_files import read_checked, warn_damaged, write_checked
+from ..cache_files import load_arrays, save_arrays
 from ..exact.batch import step_batch
 from ..exact.neutral import neutral_angle_batch
 from ..layouts import APEX, BODY, CONTROL, EVENT, VELOCITY
@@ -130,27 +128,6 @@ def _open_cache(out, study: Study) -> Path | None:
     return out
 
 
-def _save_npz(path: Path, **arrays):
-    """Write ``arrays`` to ``path`` atomically, with its record (``cache_files``)."""
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    write_checked(path, buf.getvalue())
-
-
-def _load_npz(path: Path) -> dict | None:
-    """The arrays of the chunk at ``path``; None when there is none or it is damaged (then it
-    is computed again, after a warning)."""
-    data = read_checked(path, "study chunk")
-    if data is None:
-        return None
-    try:
-        with np.load(io.BytesIO(data)) as z:
-            return {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-        warn_damaged("study chunk", path)
-        return None
-
-
 def neutral_chunk(params: dict, definition: str, y, vx, k_c, k_ratio) -> dict:
     """Neutral angles of one chunk of ``(apex_height, speed, k_c, k_ratio)`` combos."""
     th = neutral_angle_batch(y, vx, k_c, k_c * k_ratio, Params(**params), definition=definition)
@@ -172,7 +149,7 @@ def _run_chunks(runner, fn, n_chunks, args_of, store, folder, desc, progress, st
     jobs = []
     for i in range(n_chunks):
         f = folder / f"{i:05d}.npz" if folder is not None else None
-        cached = _load_npz(f) if f is not None else None
+        cached = load_arrays(f, "study chunk") if f is not None else None
         if cached is not None:
             store(i, cached)
             continue
@@ -186,7 +163,7 @@ def _run_chunks(runner, fn, n_chunks, args_of, store, folder, desc, progress, st
     def keep(i, res):
         nonlocal fresh
         if folder is not None:
-            _save_npz(folder / f"{i:05d}.npz", **res)
+            save_arrays(folder / f"{i:05d}.npz", res)
         store(i, res)
         fresh += 1
         if stop_after is not None and fresh >= stop_after:

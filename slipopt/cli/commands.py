@@ -187,7 +187,7 @@ def _cmd_plan(args) -> int:
     # the sensed one, the size of the ground to plan on
     _folder_can_be_made("the figure (--out)", args.out)
     check_plannable(sensed)
-    check_goal(sensed, goal)
+    check_goal(sensed, goal, args.hopper, args.families)
     chosen.world(actual, Params(), 0.0).check_start(start)
     report = (lambda what: _say(f"slipopt plan: {what}")) if on_terminal() else None
     try:

@@ -7,7 +7,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..quantities import Params
+import numpy as np
+
+from ..quantities import Apex, Params
 from ..terminal import on_terminal
 from ..terrain import Terrain
 from .core.protocols import FullPolicySet, World
@@ -27,6 +29,10 @@ class Hopper:
     world: Callable[[Terrain, Params, float], World]
     #: its controls are the SLIP's (``CONTROL``): a plant can fly them (``Planner.run(plant=)``)
     slip_controls: bool = False
+    #: ``check_goal(terrain, families, params, goal)``: ``ValueError`` naming why when the
+    #: hopper's families cannot end a stride at ``goal`` (an ``Apex``), from the families
+    #: alone, before any policy is built; None when it has no such check
+    check_goal: Callable[[Terrain, object, Params, Apex], None] | None = None
 
 
 def _ball_policies(terrain: Terrain, families: object, params: Params,
@@ -53,6 +59,19 @@ def _slip_policies(terrain: Terrain, families: object, params: Params,
     return SlipPolicies(terrain, fam, params, scheduler=scheduler, progress=on_terminal())
 
 
+def _slip_goal(terrain: Terrain, families: object, params: Params, goal: Apex) -> None:
+    from .core.cells import cells_of
+    from .slip.families import SlipFamilies
+
+    fam = families if isinstance(families, SlipFamilies) else SlipFamilies.load(str(families or "slip_hopper"))
+    # the height above l0 over every cell height of the ground: a stride may end at the goal
+    # from a cell before or after it
+    heights = np.unique([c.height for c in cells_of(terrain, fam.cell_length)])
+    why = fam.refusal(goal.y - heights - params.l0, goal.vx)
+    if why is not None:
+        raise ValueError(f"goal (x = {goal.x:g}, y = {goal.y:g}, vx = {goal.vx:g}): {why}")
+
+
 def _slip_world(terrain: Terrain, params: Params, wind: float) -> World:
     from .slip.world import SlipWorld
 
@@ -68,7 +87,7 @@ def _ball_on_slip_policies(terrain: Terrain, families: object, params: Params,
 
 HOPPERS: dict[str, Hopper] = {
     "ball": Hopper("ball", _ball_policies, _ball_world),
-    "slip": Hopper("slip", _slip_policies, _slip_world, slip_controls=True),
+    "slip": Hopper("slip", _slip_policies, _slip_world, slip_controls=True, check_goal=_slip_goal),
     # the 2012 baseline: the ball's plan, flown by the SLIP's deadbeat (ball_on_slip.py)
     "ball-on-slip": Hopper("ball-on-slip", _ball_on_slip_policies, _slip_world, slip_controls=True),
 }

@@ -27,11 +27,22 @@ from .hoppers import hopper as find_hopper
 __all__ = ["Planner", "check_goal"]
 
 
-def check_goal(terrain: Terrain, goal: Apex | tuple[float, float, float]) -> Apex:
-    """``goal`` as an ``Apex`` if the ground can hold it: ``ValueError`` naming why when it is
-    past the terrain's ends, over a hole, or inside the solid ground (made before any policy
-    is built; whether a policy can stop there is the planner's ``order``)."""
+def check_goal(terrain: Terrain, goal: Apex | tuple[float, float, float], hopper: str | None = None,
+               families: object = None, params: Params | None = None) -> Apex:
+    """``goal`` as an ``Apex`` if the ground can hold it and the ``hopper``'s ``families`` may
+    end a stride there: ``ValueError`` naming why when it is past the terrain's ends, over a
+    hole, inside the solid ground, or (``Hopper.check_goal``) at a speed or height no policy
+    of the families reaches. Cheap: made before any policy is built (whether a policy's goal
+    set holds it is the planner's ``order``)."""
     g = Apex.from_array(as_apex("goal", goal))
+    _check_ground(terrain, g)
+    chosen = find_hopper(hopper) if hopper is not None else None
+    if chosen is not None and chosen.check_goal is not None:
+        chosen.check_goal(terrain, families, params or Params(), g)
+    return g
+
+
+def _check_ground(terrain: Terrain, g: Apex) -> None:
     i = terrain.segment_index(g.x)
     where = f"goal (x = {g.x:g}, y = {g.y:g})"
     if i is None or not math.isfinite(terrain.segments[i].height):
@@ -41,7 +52,6 @@ def check_goal(terrain: Terrain, goal: Apex | tuple[float, float, float]) -> Ape
         raise ValueError(f"{where} is over a hole ([{seg.x0:g}, {seg.x1:g}) m): the hopper cannot stay there")
     if not g.y > seg.height:
         raise ValueError(f"{where} is inside the solid ground (its top there is at y = {seg.height:g})")
-    return g
 
 
 class Planner:
@@ -58,16 +68,23 @@ class Planner:
         self.hopper = find_hopper(hopper)
         self.terrain = Terrain.load(terrain)
         self.params = params or Params()
+        self.families = families
         t0 = time.perf_counter()
         say(f"building the {self.hopper.name} hopper's policies")
         self.policies: FullPolicySet = self.hopper.policies(self.terrain, families, self.params,
                                                         scheduler)
-        say(f"{self.policies.size} policies in {time.perf_counter() - t0:.1f} s; building their prepares graph")
-        self.graph = PreparesGraph.build(self.policies)
-        say(f"{self.graph.size} edges in {self.graph.build_time_s:.1f} s")
+        kept = " (from the disk cache)" if getattr(self.policies, "cached", False) else ""
+        say(f"{self.policies.size} policies in {time.perf_counter() - t0:.1f} s{kept}; "
+            f"their prepares graph")
+        self.graph = PreparesGraph.build(self.policies, cache=True)
+        kept = " (from the disk cache)" if self.graph.cached else ""
+        say(f"{self.graph.size} edges in {self.graph.build_time_s:.1f} s{kept}")
 
     def order(self, goal: Apex | tuple[float, float, float]) -> Order:
-        """The total order of instantiated policies for the global goal apex (Table 6.2)."""
+        """The total order of instantiated policies for the global goal apex (Table 6.2);
+        ``ValueError`` naming why for a goal the hopper cannot stay at (``check_goal``, then
+        the policies' goal sets and domains)."""
+        check_goal(self.terrain, goal, self.hopper.name, self.families, self.params)
         return plan(self.graph, goal)
 
     def world(self, actual: Terrain | str | None = None, wind: float = 0.0) -> World:

@@ -12,6 +12,11 @@ control (``no_valid_control``), at the ``step_limit``, or (open loop) at the ``e
 A control that is not valid (``Controls.ok`` false: outside the policy's ``U``, or a
 numerical solve that failed) is never applied: the reactive executor falls back to the next
 policy of the order whose domain holds the state, and the run records each fallback.
+
+A state in no ordered domain is given one more chance when the policy set can recover
+(``RecoveringPolicySet.recover``, the SLIP's): a step its own model confirms ends inside an
+ordered domain is taken instead of giving up, and recorded (``Run.recoveries``); at most
+``MAX_RECOVERIES`` in a row, so a run that keeps falling out still ends.
 """
 
 from __future__ import annotations
@@ -27,7 +32,11 @@ from ...quantities import Apex
 from .graph import Order
 from .protocols import ModelledPolicySet, PolicySet, World
 
-__all__ = ["Disturbance", "Fallback", "Run", "run_reactive", "run_open_loop"]
+__all__ = ["Disturbance", "Fallback", "RecoveryStep", "Run", "run_reactive", "run_open_loop",
+           "MAX_RECOVERIES"]
+
+#: recovery steps in a row before a run is ``stuck`` (``out_of_every_domain``)
+MAX_RECOVERIES = 2
 
 
 @dataclass(frozen=True)
@@ -53,12 +62,29 @@ class Fallback:
 
 
 @dataclass(frozen=True)
+class RecoveryStep:
+    """A stride taken from a state in no ordered domain (``RecoveringPolicySet.recover``): at
+    stride ``step`` (0 = from the start), aimed into the domain of ``into`` (a policy's
+    name), or at the global goal itself (``"goal"``)."""
+
+    step: int
+    into: str
+
+
+#: the name a recovery stride is listed under in ``Run.policies``
+RECOVERY = "recovery"
+#: ``RecoveryStep.into`` of a recovery aimed at the global goal itself
+GOAL = "goal"
+
+
+@dataclass(frozen=True)
 class Run:
     """A run: ``status`` (``reached``, ``crashed``, ``stuck``) and its ``reason``; the apexes
     from the start (``(n, 3)``, ``APEX``), the touchdown ``footholds`` [m], the policies
     applied (names), the controls (``(m, width)`` in ``control_fields``), the body's path,
-    the decision times [s], the ``fallbacks`` and the ``targets`` ``(m, 3)`` (``APEX``): the
-    apex each stride's control was solved for in the policies' model, its prediction."""
+    the decision times [s], the ``fallbacks``, the ``recoveries`` (their strides are listed
+    as ``"recovery"`` in ``policies``) and the ``targets`` ``(m, 3)`` (``APEX``): the apex each
+    stride's control was solved for in the policies' model, its prediction."""
 
     status: str
     reason: str
@@ -73,6 +99,7 @@ class Run:
     fallbacks: tuple[Fallback, ...] = field(default=())
     hopper: str = ""
     targets: np.ndarray = field(default_factory=lambda: np.zeros((0, APEX.size)))
+    recoveries: tuple[RecoveryStep, ...] = field(default=())
 
     @property
     def steps(self) -> int:
@@ -106,6 +133,7 @@ class Run:
                              for u in self.controls],
                 "fallbacks": [{"step": f.step, "policy": f.policy, "instead": f.instead}
                               for f in self.fallbacks],
+                "recoveries": [{"step": r.step, "into": r.into} for r in self.recoveries],
                 "targets": [dict(zip(APEX.fields, map(float, a), strict=True)) for a in self.targets],
                 "steps": self.steps, "plan_time_s": float(self.plan_time_s),
                 "mean_decision_time_s": (float(np.mean(self.decision_times))
@@ -135,12 +163,15 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     times: list[float] = []
     falls: list[Fallback] = []
     aims: list[np.ndarray] = []
+    recs: list[RecoveryStep] = []
+    recover = getattr(policies, "recover", None)
+    in_a_row = 0
 
     def done(status: str, reason: str) -> Run:
         return Run(status, reason, np.array(apexes), feet, names,
                    np.array(us).reshape(-1, width), np.vstack(path), times,
                    order.plan_time_s, policies.control_layout.fields, tuple(falls), hopper,
-                   np.array(aims).reshape(-1, APEX.size))
+                   np.array(aims).reshape(-1, APEX.size), tuple(recs))
 
     while True:
         if _near(apex, order.global_goal, st.tolerance):
@@ -152,32 +183,24 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         members = policies.domain(seen[None, :], depth=False).policy
         ranks = order.ranks(members)
         if ranks.size == 0:
+            rec = (recover(seen, order.policy, order.global_goal)
+                   if recover is not None and in_a_row < MAX_RECOVERIES else None)
             times.append(time.perf_counter() - t0)
-            return done("stuck", "out_of_every_domain")
-        # the first choice alone, then (only if its control is not valid) the rest in order
-        ctl = policies.control(seen[None, :], order.goal[ranks[:1]], order.policy[ranks[:1]])
-        if not ctl.ok[0] and ranks.size > 1:
-            rest = policies.control(np.repeat(seen[None, :], ranks.size - 1, axis=0),
-                                    order.goal[ranks[1:]], order.policy[ranks[1:]])
-            ok = np.concatenate([ctl.ok, rest.ok])
-            u_all = np.vstack([ctl.u, rest.u])
+            if rec is None:
+                return done("stuck", "out_of_every_domain")
+            in_a_row += 1
+            recs.append(RecoveryStep(len(feet), policies.names[rec.policy] if rec.policy >= 0 else GOAL))
+            names.append(RECOVERY)
+            u, aim = rec.u, rec.target
         else:
-            ok, u_all = ctl.ok, ctl.u
-        valid = np.flatnonzero(ok)
-        times.append(time.perf_counter() - t0)
-        first_name = policies.names[int(order.policy[ranks[0]])]
-        if valid.size == 0:
-            falls.append(Fallback(len(feet), first_name, ""))
-            return done("stuck", "no_valid_control")
-        r = int(ranks[valid[0]])
-        p = int(order.policy[r])
-        if valid[0] > 0:
-            falls.append(Fallback(len(feet), first_name, policies.names[p]))
-        u = u_all[valid[0]]
+            in_a_row = 0
+            u, aim = _decide(order, policies, seen, ranks, falls, len(feet), names)
+            times.append(time.perf_counter() - t0)
+            if u is None:
+                return done("stuck", "no_valid_control")
         f = world.stride(apex, u)
-        names.append(policies.names[p])
         us.append(u)
-        aims.append(order.goal[r])
+        aims.append(aim)
         path.append(f.path)
         if f.status != "ok":
             if math.isfinite(f.x_td):
@@ -187,6 +210,33 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         assert f.apex is not None  # a stride that ends ok has its next apex
         apex = f.apex
         apexes.append(apex)
+
+
+def _decide(order: Order, policies: PolicySet, seen: np.ndarray, ranks: np.ndarray,
+            falls: list[Fallback], step: int, names: list[str]) -> tuple[np.ndarray | None, np.ndarray]:
+    """The reactive decision at the measured apex ``seen`` whose ordered policies are at
+    ``ranks``: the control and goal point of the first whose control is valid (its name
+    appended to ``names``, any fallback to ``falls``), or ``None`` when none is."""
+    # the first choice alone, then (only if its control is not valid) the rest in order
+    ctl = policies.control(seen[None, :], order.goal[ranks[:1]], order.policy[ranks[:1]])
+    if not ctl.ok[0] and ranks.size > 1:
+        rest = policies.control(np.repeat(seen[None, :], ranks.size - 1, axis=0),
+                                order.goal[ranks[1:]], order.policy[ranks[1:]])
+        ok = np.concatenate([ctl.ok, rest.ok])
+        u_all = np.vstack([ctl.u, rest.u])
+    else:
+        ok, u_all = ctl.ok, ctl.u
+    valid = np.flatnonzero(ok)
+    first_name = policies.names[int(order.policy[ranks[0]])]
+    if valid.size == 0:
+        falls.append(Fallback(step, first_name, ""))
+        return None, order.global_goal
+    r = int(ranks[valid[0]])
+    p = int(order.policy[r])
+    if valid[0] > 0:
+        falls.append(Fallback(step, first_name, policies.names[p]))
+    names.append(policies.names[p])
+    return u_all[valid[0]], order.goal[r]
 
 
 def run_open_loop(order: Order, policies: ModelledPolicySet, world: World, start: object,

@@ -39,12 +39,32 @@ def _save(fig, path, plt) -> Path:
     return path
 
 
+#: the colours and labels of the filled areas, for the legends (matplotlib's fills have no
+#: legend entry of their own)
+_FILLS = {"foothold": ("0.8", 1.0), "hole": ("0.45", 1.0)}
+
+
+def _patches(*items: tuple[str, str, float]) -> list:
+    """Legend proxies ``(label, colour, alpha)`` for filled areas."""
+    from matplotlib.patches import Patch
+
+    return [Patch(facecolor=c, alpha=a, label=label) for label, c, a in items]
+
+
+def _legend(ax, *fills: tuple[str, str, float], **kw) -> None:
+    """The axes' legend: its labelled lines and markers, then the filled areas ``fills`` and
+    the ground's."""
+    handles, labels = ax.get_legend_handles_labels()
+    extra = _patches(*fills, *((f"ground: {k}", c, a) for k, (c, a) in _FILLS.items()))
+    ax.legend(handles + extra, labels + [p.get_label() for p in extra], **kw)
+
+
 def _ground(ax, terrain: Terrain, l0: float, style="-", label="ground", fill=True):
     xs, ys = [], []
     for s in terrain.segments:
         if fill:
             ax.fill_between([s.x0, s.x1], [s.height] * 2, [-1.2] * 2,
-                            color="0.8" if s.foothold else "0.45", lw=0)
+                            color=_FILLS["foothold" if s.foothold else "hole"][0], lw=0)
         xs += [s.x0, s.x1]
         ys += [s.height] * 2
     ax.plot(xs, ys, style, color="k", lw=0.9, label=label)
@@ -87,6 +107,9 @@ def run_figure(path, policies: BoundedPolicySet, order: Order, run: Run, actual:
         prev = None
         # each policy with the apex it was chosen at (the last apex has none)
         for a, name in zip(run.apexes[:len(run.policies)], run.policies, strict=True):
+            if name not in policies.names:  # a recovery stride: no policy's sets to draw
+                prev = None
+                continue
             p = policies.names.index(name)
             c = APEX.unpack(a)
             xs, ys, m = cross_section(policies, p, c["vx"], "domain")
@@ -124,7 +147,13 @@ def run_figure(path, policies: BoundedPolicySet, order: Order, run: Run, actual:
     ax.set_xlim(lo, hi)
     ax.set_ylim(-1.2, max(ap[:, APEX.y].max(), g["y"]) + 0.8)
     ax.set_aspect("equal")
-    ax.legend(loc="upper left", fontsize=7, ncol=4)
+    if run.recoveries:
+        rec = [r.step for r in run.recoveries]
+        ax.plot(ap[rec, APEX.x], ap[rec, APEX.y], "s", mfc="none", color="tab:purple", ms=9,
+                label="recovery step from here")
+    fills = (("active policy's domain (slice at the apex's speed)", "tab:green", 0.25),
+             ("previous policy's goal set", "tab:red", 0.3)) if sections else ()
+    _legend(ax, *fills, loc="upper left", fontsize=7, ncol=4)
     fig.tight_layout()
     return _save(fig, path, plt)
 
@@ -173,6 +202,8 @@ def coverage_figure(path, policies: BoundedPolicySet, order: Order, speeds=(-1.0
         ax.set_ylabel("y [m]")
         ax.set_xlim(x0, x1)
         ax.set_ylim(-1.2, y1 + 0.2)
+        _legend(ax, ("global domain D_g", "tab:green", 0.35), ("goal coverage G_g", "tab:red", 0.45),
+                loc="upper right", fontsize=7, ncol=3)
     axes[-1, 0].set_xlabel("x [m]")
     fig.tight_layout()
     return _save(fig, path, plt)
@@ -240,16 +271,21 @@ def animate_run(path, policies: PolicySet, run: Run, actual: Terrain,
             leg.set_data([x, x], [y, max(y - pr.l0, actual.height_at(x))])
         s = int(np.clip(stride[k], 0, len(run.policies) - 1)) if run.policies else -1
         if s >= 0 and s not in sections:
-            p = policies.names.index(run.policies[s])
-            sections[s] = cross_section(policies, p, APEX.unpack(ap[min(s, len(ap) - 1)])["vx"],
-                                        nx=60, ny=40)
+            if run.policies[s] in policies.names:  # not a recovery stride, which has no domain
+                p = policies.names.index(run.policies[s])
+                sections[s] = cross_section(policies, p, APEX.unpack(ap[min(s, len(ap) - 1)])["vx"],
+                                            nx=60, ny=40)
+            else:
+                sections[s] = None
         if s >= 0:
             if shade[0] is not None:
                 for c in shade[0].collections if hasattr(shade[0], "collections") else [shade[0]]:
                     c.remove()
-            xs, ys, m = sections[s]
-            shade[0] = ax.contourf(xs, ys, m.astype(float), levels=[0.5, 1.5],
-                                   colors=["tab:green"], alpha=0.25) if m.any() else None
+            shade[0] = None
+            if sections[s] is not None:
+                xs, ys, m = sections[s]
+                shade[0] = ax.contourf(xs, ys, m.astype(float), levels=[0.5, 1.5],
+                                       colors=["tab:green"], alpha=0.25) if m.any() else None
         return trail, body, leg
 
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)

@@ -35,6 +35,7 @@ import numpy as np
 
 from ...layouts import APEX
 from ...quantities import Apex
+from . import store
 from .protocols import PolicySet, as_apex
 
 __all__ = ["PreparesGraph", "Order", "plan"]
@@ -54,10 +55,32 @@ class PreparesGraph:
     cost: np.ndarray
     build_time_s: float
 
+    #: read from the planner's disk cache, not built (``build(cache=True)``)
+    cached: bool = False
+
+    _ARRAYS = ("source", "target", "witness", "depth", "cost")
+
     @classmethod
-    def build(cls, policies: PolicySet) -> PreparesGraph:
-        """Try every candidate goal point of every cell's policies against every domain."""
+    def build(cls, policies: PolicySet, cache: bool = False) -> PreparesGraph:
+        """Try every candidate goal point of every cell's policies against every domain.
+        ``cache``: for a policy set with a ``cache_key`` (the SLIP's), read the graph from the
+        planner's disk cache (``store``) when it is there, else keep it there once built;
+        ``build_time_s`` is then the time of the read."""
         t0 = time.perf_counter()
+        key = getattr(policies, "cache_key", None) if cache else None
+        if key is not None:
+            key = store.key_of(key, store.sources_key(__name__))
+            got = store.load("graph", key)
+            if got is not None:
+                return cls(policies, got["source"], got["target"], got["witness"], got["depth"], got["cost"],
+                           time.perf_counter() - t0, cached=True)
+        graph = cls._build(policies, t0)
+        if key is not None:
+            store.save("graph", key, {a: getattr(graph, a) for a in cls._ARRAYS})
+        return graph
+
+    @classmethod
+    def _build(cls, policies: PolicySet, t0: float) -> PreparesGraph:
         st = policies.settings
         src, tgt, wit, dep, cst = [], [], [], [], []
         for cell in range(len(policies.cells)):
@@ -169,11 +192,20 @@ def plan(graph: PreparesGraph, goal) -> Order:
     goal = as_apex("goal", goal)
     n = pol.size
     named = dict(zip(APEX.fields, goal.tolist(), strict=True))
-    # FindGoalPolicies: every policy whose feasible goal set holds the goal
+    # FindGoalPolicies: every policy whose feasible goal set holds the goal (or, with a goal
+    # region, a point of it: aimed at that point)
     hits = pol.goal_policies(goal)
+    aim = {int(j): goal for j in hits}
+    rank0 = dict.fromkeys(aim, 0.0)
+    if pol.settings.goal_region > 0:
+        for j, point, d in zip(*_region_policies(pol, goal), strict=True):
+            if int(j) not in aim:
+                aim[int(j)] = point
+                rank0[int(j)] = _REGION_PRIORITY * d
+        hits = np.array(sorted(aim), dtype=int)
     if hits.size == 0:
-        raise ValueError(f"goal {named} is in no policy's feasible goal set: no policy can "
-                         f"stop there")
+        raise ValueError(f"goal {named} is in no policy's feasible goal set: no policy's "
+                         f"stride ends there")
     # and the hopper must be able to stay: some policy can act from the goal, coming down on
     # a foothold clear of walls
     if pol.domain(goal[None, :], depth=False).policy.size == 0:
@@ -184,11 +216,11 @@ def plan(graph: PreparesGraph, goal) -> Order:
     prio = np.full(n, np.inf)
     succ = np.full(n, -1)
     edge = np.full(n, -1)
-    prio[hits] = 0.0
+    prio[hits] = [rank0[int(j)] for j in hits]
     # incoming edges of every policy, for backchaining
     order = np.argsort(graph.target, kind="stable")
     starts = np.searchsorted(graph.target[order], np.arange(n + 1))
-    heap = [(0.0, int(j)) for j in hits]
+    heap = [(float(prio[j]), int(j)) for j in hits]
     heapq.heapify(heap)
     done = np.zeros(n, dtype=bool)
     while heap:
@@ -208,12 +240,42 @@ def plan(graph: PreparesGraph, goal) -> Order:
                 heapq.heappush(heap, (float(cj), int(j)))
     reached = np.flatnonzero(np.isfinite(prio))
     ranked = reached[np.lexsort((reached, prio[reached]))]
-    goals = np.where((edge[ranked] >= 0)[:, None], graph.witness[np.maximum(edge[ranked], 0)],
-                     goal[None, :])
+    own = np.array([aim.get(int(j), goal) for j in ranked]).reshape(-1, APEX.size)
+    goals = np.where((edge[ranked] >= 0)[:, None], graph.witness[np.maximum(edge[ranked], 0)], own)
     rank = np.full(n, len(ranked))
     rank[ranked] = np.arange(len(ranked))
     return Order(goal, ranked, prio[ranked], goals, succ[ranked], rank,
                  time.perf_counter() - t0)
+
+
+#: a goal region's policy's priority per unit of its aim's distance from the goal (in
+#: tolerances, the largest over the axes): after the policies that aim at the goal itself, and
+#: far below a stride's cost
+_REGION_PRIORITY = 0.01
+#: points of the goal region per axis tried against the goal sets
+_REGION_POINTS = 5
+#: how far [m] from the goal a cell's policies are tried for the goal region: a stride's reach
+_REGION_REACH = 2.5
+
+
+def _region_policies(pol: PolicySet, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The policies whose goal sets hold a point of the goal region (``settings.goal_region``
+    of the tolerance about ``goal``, a grid of ``_REGION_POINTS`` per axis), each with the
+    point nearest the goal (in tolerances, the largest over the axes) and that distance."""
+    st = pol.settings
+    tol = np.asarray(st.tolerance) * st.goal_region
+    axes = [g + t * np.linspace(-1.0, 1.0, _REGION_POINTS) for g, t in zip(goal, tol, strict=True)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, APEX.size)
+    dist = np.max(np.abs(pts - goal) / np.asarray(st.tolerance), axis=1)
+    near = [c.index for c in pol.cells if abs(0.5 * (c.x0 + c.x1) - goal[APEX.x]) <= _REGION_REACH]
+    cand = np.concatenate([pol.policies_of(c) for c in near]) if near else np.zeros(0, int)
+    if cand.size == 0:
+        return cand, np.zeros((0, APEX.size)), np.zeros(0)
+    hit = pol.in_goal(np.repeat(pts, cand.size, axis=0), np.tile(cand, len(pts))).reshape(len(pts), cand.size)
+    d = np.where(hit, dist[:, None], np.inf)
+    best = d.argmin(axis=0)
+    ok = np.isfinite(d[best, np.arange(cand.size)])
+    return cand[ok], pts[best[ok]], d[best[ok], np.arange(cand.size)[ok]]
 
 
 def _away(pol: PolicySet, graph: PreparesGraph, goal: np.ndarray) -> np.ndarray:

@@ -195,7 +195,8 @@ class Tally:
     per run ``reached_mask``, ``strides`` and the prepares graph's ``shortest`` strides from
     the start's policy (-1 where no policy acted); runs with avoidable ``detours``, runs with
     forced ones (``run_ups``, ``Detours.forced``); ``fallbacks``; ``errors`` ``(k, 3)``, every
-    stride's ``Run.prediction_errors``."""
+    stride's ``Run.prediction_errors``; ``recoveries`` (recovery strides, ``Run.recoveries``)
+    and ``recovered`` (runs that reached the goal after at least one)."""
 
     n: int
     reached: int
@@ -208,6 +209,8 @@ class Tally:
     run_ups: int = 0
     fallbacks: int = 0
     errors: np.ndarray = field(default_factory=lambda: np.zeros((0, APEX.size)))
+    recoveries: int = 0
+    recovered: int = 0
 
     @property
     def rate(self) -> float:
@@ -245,7 +248,7 @@ def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np
     reached = np.zeros(len(starts), dtype=bool)
     strides = np.zeros(len(starts), dtype=int)
     shortest = np.full(len(starts), -1)
-    n_detours = n_forced = n_falls = 0
+    n_detours = n_forced = n_falls = n_recs = recovered = 0
     errors: list[np.ndarray] = []
     it: Iterable[np.ndarray] = starts
     if progress:
@@ -263,8 +266,10 @@ def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np
         reached[i] = r.status == "reached"
         strides[i] = r.steps
         n_falls += len(r.fallbacks)
+        n_recs += len(r.recoveries)
+        recovered += bool(r.recoveries) and reached[i]
         errors.append(r.prediction_errors)
-        if hops is not None and r.policies:
+        if hops is not None and r.policies and r.policies[0] in index:
             shortest[i] = hops[index[r.policies[0]]]
         if reached[i]:
             d = detours(r, order, policies, world.terrain)
@@ -273,4 +278,5 @@ def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np
         if failures is not None and r.status != "reached":
             failures.append((i, r))
     return Tally(len(starts), int(reached.sum()), outcomes, times, reached, strides, shortest,
-                 n_detours, n_forced, n_falls, np.vstack(errors) if errors else np.zeros((0, APEX.size)))
+                 n_detours, n_forced, n_falls, np.vstack(errors) if errors else np.zeros((0, APEX.size)),
+                 n_recs, int(recovered))

@@ -25,8 +25,8 @@ from ...terrain import Terrain
 from .cells import Cell
 from .settings import PlannerSettings
 
-__all__ = ["as_apex", "as_start", "Membership", "Candidates", "Controls", "Flight", "StateBox", "PolicySet",
-           "BoundedPolicySet", "ModelledPolicySet", "FullPolicySet", "World"]
+__all__ = ["as_apex", "as_start", "Membership", "Candidates", "Controls", "Flight", "Recovery", "StateBox",
+           "PolicySet", "BoundedPolicySet", "ModelledPolicySet", "RecoveringPolicySet", "FullPolicySet", "World"]
 
 
 def as_apex(what: str, value: object) -> np.ndarray:
@@ -101,6 +101,19 @@ class Controls:
     u: np.ndarray
     ok: np.ndarray
     x_td: np.ndarray
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """A recovery step (``RecoveringPolicySet.recover``) from a state in no ordered domain:
+    the control ``u`` (the policy set's layout) whose step, in the policies' own model, ends at
+    the global goal (``policy`` -1) or at an apex inside the domain of the ordered policy
+    ``policy``, aimed at ``target`` (``APEX``); ``x_td`` the planned touchdown [m]."""
+
+    u: np.ndarray
+    target: np.ndarray
+    policy: int
+    x_td: float
 
 
 @dataclass(frozen=True)
@@ -196,6 +209,17 @@ class ModelledPolicySet(PolicySet, Protocol):
     def model_world(self) -> World:
         """The hopper's world on the planner's own ground, undisturbed: what the open loop
         plans in."""
+        ...
+
+
+class RecoveringPolicySet(PolicySet, Protocol):
+    """A ``PolicySet`` that can also try to bring a state in no ordered domain back into one:
+    the reactive executor asks it before it gives up (``out_of_every_domain``)."""
+
+    def recover(self, X: np.ndarray, ordered: np.ndarray, goal: np.ndarray) -> Recovery | None:
+        """A step from ``X`` (``(3,)``, ``APEX``) to the global ``goal`` or into the domain of
+        one of the ``ordered`` policies (best first), confirmed in the policies' own model;
+        None when it finds none."""
         ...
 
 

@@ -45,7 +45,9 @@ class PlannerSettings:
     ``cost_away``: the cost per metre a hop moves away from the goal (goal-dependent, added
     when the order is made); ``depth_scale``: ``DepthScale``; ``tolerance``: a run has reached its goal at an apex
     within ``[x, y, vx]`` of it [m, m, m/s]; ``max_steps``: a run stops after that many
-    strides."""
+    strides; ``goal_region``: the goal policies are also those whose goal set holds a point
+    within this fraction of the ``tolerance`` of the goal, aimed at that point (0: the goal
+    point alone), for a hopper whose goal sets are too thin to hold a given point often."""
 
     cost_step: float = 1.0
     cost_depth: float = 2.0
@@ -54,6 +56,7 @@ class PlannerSettings:
     depth_scale: DepthScale = DepthScale(0.05, 0.1, 0.25, 0.1)
     tolerance: tuple[float, float, float] = (0.05, 0.05, 0.05)
     max_steps: int = 200
+    goal_region: float = 0.0
 
     @classmethod
     def from_dict(cls, d: dict) -> PlannerSettings:
@@ -62,10 +65,13 @@ class PlannerSettings:
         base = cls()
         cost = check_fields("cost", d.get("cost", {}), ("step", "depth", "min_depth", "away"))
         scale = check_fields("depth", d.get("depth", {}), DepthScale._fields)
-        run = check_fields("run", d.get("run", {}), ("tolerance", "max_steps"))
+        run = check_fields("run", d.get("run", {}), ("tolerance", "max_steps", "goal_region"))
         tol = tuple(check_positive("run tolerance", t) for t in run.get("tolerance", base.tolerance))
         if len(tol) != 3:
             raise ValueError(f"run tolerance must be [x, y, vx], got {run['tolerance']!r}")
+        region = check_finite("run goal_region", run.get("goal_region", base.goal_region))
+        if not 0 <= region < 1:
+            raise ValueError(f"run goal_region must be in [0, 1): a fraction of the tolerance, got {region}")
         steps = run.get("max_steps", base.max_steps)
         if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
             raise ValueError(f"run max_steps must be a whole number of at least 1, got {steps!r}")
@@ -76,7 +82,7 @@ class PlannerSettings:
             cost_away=_non_negative("cost away", cost.get("away", base.cost_away)),
             depth_scale=DepthScale(*(check_positive(f"depth {k}", scale.get(k, v))
                                      for k, v in base.depth_scale._asdict().items())),
-            tolerance=(tol[0], tol[1], tol[2]), max_steps=steps)
+            tolerance=(tol[0], tol[1], tol[2]), max_steps=steps, goal_region=region)
 
 
 def load_planning(spec: str | os.PathLike[str], from_dict: Callable[[dict], _T]) -> _T:

@@ -194,6 +194,35 @@ class SlipFamilies:
 
         return json.dumps(d, sort_keys=True, default=list)
 
+    def goal_speeds(self, band: int) -> tuple[float, float]:
+        """The goal speeds [m/s] a policy of ``band`` may reach: its band's within ``reach_v``,
+        inside the lattice's ``vx_g``."""
+        b = self.bands[band]
+        return max(self.vx_g[0], b.vx[0] - self.reach_v), min(self.vx_g[1], b.vx[1] + self.reach_v)
+
+    def goal_heights(self, level: int) -> tuple[float, float]:
+        """The goal heights [m above ``l0`` over the cell] a policy of ``level`` may reach: its
+        level's within ``reach_z``, inside the lattice's ``z_g``."""
+        lv = self.levels[level]
+        return max(self.z_g[0], lv.z[0] - self.reach_z[0]), min(self.z_g[1], lv.z[1] + self.reach_z[1])
+
+    def refusal(self, z: np.ndarray, vx: float) -> str | None:
+        """Why no policy of these families can end a stride at an apex of speed ``vx`` [m/s]
+        and height ``z`` above ``l0`` over each cell it may land on (``(n,)`` [m]), or None
+        when some may. From the families alone, before anything is built: a necessary
+        condition (the goal sets hold less)."""
+        speeds = [self.goal_speeds(b) for b in range(len(self.bands))]
+        if not any(lo - 1e-9 <= vx <= hi + 1e-9 for lo, hi in speeds):
+            span = ", ".join(f"[{lo:g}, {hi:g}]" for lo, hi in sorted(speeds))
+            return f"no policy reaches the speed vx = {vx:g} m/s (the families' goals have {span} m/s)"
+        heights = [self.goal_heights(lv) for lv in range(len(self.levels))]
+        z = np.atleast_1d(np.asarray(z, dtype=float))
+        if not any(np.any((z >= lo - 1e-9) & (z <= hi + 1e-9)) for lo, hi in heights):
+            lo, hi = min(h[0] for h in heights), max(h[1] for h in heights)
+            return (f"no policy reaches that height: {', '.join(f'{v:.3g}' for v in z)} m above l0 over "
+                    f"the cells it may land on, the families' goals {lo:g} to {hi:g} m")
+        return None
+
     def lattice(self, lo: float, hi: float, step: float, origin: float = 0.0) -> np.ndarray:
         """The points ``origin + i step`` in ``[lo, hi]`` (to rounding)."""
         i0 = math.ceil((lo - origin) / step - 1e-9)

@@ -45,17 +45,15 @@ def goal_reached(fam: SlipFamilies, params: Params, ground: Ground, start: np.nd
     ok &= ground.clear(goal[None, :], params.l0 + fam.miss[APEX.y]).repeat(n)
     zeta_g = ascent_zeta(np.repeat(goal[None, :], n, axis=0), h, params)
     # only a policy whose lattice spans the goal can have it between its nodes
-    bands = [fam.bands[b] for b in band]
-    levels = [fam.levels[lv] for lv in level]
+    reach = np.array([fam.bands[b].reach for b in band]).reshape(n, 2)
     d = zeta_g - start
+    ok &= (d >= reach[:, 0] - TOL) & (d <= reach[:, 1] + TOL)
+    z_lim = np.array([fam.goal_heights(lv) for lv in level]).reshape(n, 2)
     z_g = goal[APEX.y] - h - params.l0
-    ok &= (d >= np.array([b.reach[0] for b in bands]) - TOL) & (d <= np.array([b.reach[1] for b in bands]) + TOL)
-    ok &= (z_g >= np.maximum(fam.z_g[0], np.array([lv.z[0] for lv in levels]) - fam.reach_z[0]) - TOL)
-    ok &= (z_g <= np.minimum(fam.z_g[1], np.array([lv.z[1] for lv in levels]) + fam.reach_z[1]) + TOL)
+    ok &= (z_g >= z_lim[:, 0] - TOL) & (z_g <= z_lim[:, 1] + TOL)
+    v_lim = np.array([fam.goal_speeds(b) for b in band]).reshape(n, 2)
     v = goal[APEX.vx]
-    ok &= bool(fam.vx_g[0] - TOL <= v <= fam.vx_g[1] + TOL)
-    ok &= (v >= np.array([b.vx[0] for b in bands]) - fam.reach_v - TOL)
-    ok &= (v <= np.array([b.vx[1] for b in bands]) + fam.reach_v + TOL)
+    ok &= (v >= v_lim[:, 0] - TOL) & (v <= v_lim[:, 1] + TOL)
     S = {(b, lv): samples(fam, b, lv) for b, lv in set(zip(band.tolist(), level.tolist(), strict=True))}
     warm = np.full((n, CONTROL.size), np.nan)
     for j, s in enumerate(sample_order()):

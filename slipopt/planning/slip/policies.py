@@ -24,24 +24,34 @@ from ...exact.batch import step_batch
 from ...layouts import APEX, CONTROL, FRAME
 from ...quantities import Params
 from ...terrain import Terrain
+from ..core import store
 from ..core.cells import cells_of
 from ..core.geometry import Ground
-from ..core.protocols import Candidates, Controls, Membership, StateBox
+from ..core.protocols import Candidates, Controls, Membership, Recovery, StateBox
 from .families import SlipFamilies
 from .goal import goal_reached
-from .instances import BOXES, instantiate
-from .templates import Template, ascent_zeta, build, descent_zeta, goal_of, paths, state_of
+from .instances import BOXES, Instances, instantiate
+from .templates import ascent_zeta, build, descent_zeta, goal_of, paths, state_of
 
 __all__ = ["SlipPolicies"]
 
 #: how far past a bound an inclusion still counts [m, m/s]: rounding
 TOL = 1e-9
+#: the most (target apex, cell) pairs a recovery solves, the best ordered first, and how many
+#: at a time (it stops at the first batch with a step that passes)
+RECOVERY_TARGETS = 96
+RECOVERY_BATCH = 24
+#: a recovery's candidate targets from the state: a stride ahead in x [m], up or down in y
+#: [m], faster or slower [m/s] (low, high, points): the reach of one stance
+_RECOVERY_GRID = ((0.3, 1.6, 14), (-0.5, 0.5, 11), (-0.6, 0.6, 13))
 
 
 class SlipPolicies:
     """The SLIP's policies on ``terrain`` (a ``PolicySet``); ``families`` a ``SlipFamilies``, a
     planning file or ``None`` (``slip_hopper``). The templates are built or read from the disk
-    cache (``slip.templates.build``: ``scheduler`` a Dask address, ``progress`` a bar)."""
+    cache (``slip.templates.build``: ``scheduler`` a Dask address, ``progress`` a bar); the
+    instances on the terrain and each goal's goal policies are kept in the planner's disk cache
+    (``core.store``), so a second set on the same ground builds nothing."""
 
     control_layout = CONTROL
 
@@ -55,8 +65,13 @@ class SlipPolicies:
         self.cells = cells_of(self.terrain, fam.cell_length)
         self.ground = Ground(self.terrain)
         self.bounds = fam.control_bounds(self.params)
-        self.templates: list[Template] = build(fam, self.params, scheduler, progress)
-        inst = instantiate(self.templates, fam, self.terrain, self.params)
+        # the instances depend on the families' build, not on the planner's settings
+        self._instances_key = store.key_of("slip policies", store.terrain_key(self.terrain), fam.as_key(),
+                                           repr(self.params), store.sources_key(__name__))
+        #: the disk cache's key of everything these policies answer (``core.store``): the
+        #: planner keeps their prepares graph and goal policies under it
+        self.cache_key = store.key_of(self._instances_key, repr(fam.settings), repr(fam.ground_error))
+        inst, self._origin, self._boxes_along, self.cached = self._instances(scheduler, progress)
         self.instances = inst
         self.cell_of, self.band, self.level, self.offset = inst.cell, inst.band, inst.level, inst.offset
         self.size = int(self.cell_of.size)
@@ -70,12 +85,6 @@ class SlipPolicies:
         self._x1 = np.array([c.x1 for c in self.cells])
         self._h = np.array([c.height for c in self.cells])
         self._heights = np.unique(self._h)
-        # the goal lattice of every template (FRAME layout): its first node, its boxes along
-        # each axis, and the step; a box's index is (i * nz + j) * nv + k
-        by = {(t.band, t.level): t for t in self.templates}
-        lats = [(by[k].delta, by[k].zg, by[k].vg) for k in fam.templates]
-        self._origin = np.array([[ax[0] if ax.size else 0.0 for ax in lat] for lat in lats])
-        self._boxes_along = np.array([[max(ax.size - 1, 0) for ax in lat] for lat in lats], dtype=int)
         self._step = FRAME.pack(zeta=fam.step, z=fam.height, vx=fam.speed)
         # the domain's lookup: (cell, band, level, slice index - its least) -> policy
         k = np.rint(2 * self.offset / self.slice).astype(int)  # offsets are whole half-slices
@@ -88,7 +97,30 @@ class SlipPolicies:
         self._level_lo, self._level_hi = (np.array(v) for v in zip(*(lv.z for lv in fam.levels), strict=True))
         self._band_slice = np.array([b.slice for b in fam.bands])
         self._live: np.ndarray | None = None
+        self._middles: np.ndarray | None = None
         self._goal_policies: dict[bytes, np.ndarray] = {}
+
+    def _instances(self, scheduler: str | None, progress: bool) -> tuple[Instances, np.ndarray, np.ndarray, bool]:
+        """The instances, and the goal lattice of every template (``FRAME`` layout: its first
+        node and its boxes along each axis; a box's index is ``(i * nz + j) * nv + k``): from
+        the disk cache (``cached`` true), else the templates built (``slip.templates.build``)
+        and placed on the terrain, then kept there."""
+        got = store.load("slip_policies", self._instances_key)
+        if got is not None:
+            inst = Instances(got["cell"], got["band"], got["level"], got["offset"], got["keys"],
+                             int(got["nodes"]), int(got["kept"]))
+            return inst, got["origin"], got["boxes_along"], True
+        fam = self.families
+        templates = build(fam, self.params, scheduler, progress)
+        inst = instantiate(templates, fam, self.terrain, self.params)
+        by = {(t.band, t.level): t for t in templates}
+        lats = [(by[k].delta, by[k].zg, by[k].vg) for k in fam.templates]
+        origin = np.array([[ax[0] if ax.size else 0.0 for ax in lat] for lat in lats])
+        along = np.array([[max(ax.size - 1, 0) for ax in lat] for lat in lats], dtype=int)
+        store.save("slip_policies", self._instances_key,
+                   {**{f: np.asarray(getattr(inst, f)) for f in Instances.__dataclass_fields__},
+                    "origin": origin, "boxes_along": along})
+        return inst, origin, along, False
 
     def policies_of(self, cell: int) -> np.ndarray:
         return self._by_cell[cell]
@@ -224,12 +256,18 @@ class SlipPolicies:
         goal = np.asarray(goal, dtype=float).reshape(APEX.size)
         key = goal.tobytes()
         if key not in self._goal_policies:
+            got = store.load("slip_goal", store.key_of(self.cache_key, key.hex()))
+            if got is not None:
+                self._goal_policies[key] = got["policies"]
+                return got["policies"]
             n = self.size
             box = self.in_goal(np.repeat(goal[None, :], n, axis=0), np.arange(n))
             c = self.cell_of
             point = goal_reached(self.families, self.params, self.ground, self._x0[c] + self.offset,
                                  self._x0[c], self._x1[c], self._h[c], self.band, self.level, goal)
             self._goal_policies[key] = np.flatnonzero(box | point)
+            store.save("slip_goal", store.key_of(self.cache_key, key.hex()),
+                       {"policies": self._goal_policies[key]})
         return self._goal_policies[key]
 
     def goal_candidates(self, cell: int) -> Candidates:
@@ -281,12 +319,9 @@ class SlipPolicies:
         pr = self.params
         cell = self.cell_of[p]
         h = self._h[cell]
-        mid = FRAME.stack(zeta=self._x0[cell] + self.offset[p] + self.slice[p] / 2,
-                          z=(self._level_lo[self.level[p]] + self._level_hi[self.level[p]]) / 2,
-                          vx=(self._band_lo[self.band[p]] + self._band_hi[self.band[p]]) / 2)
         lift = np.zeros((n, APEX.size))
         lift[:, APEX.y] = h
-        start = state_of(mid, h, pr)
+        start = self.middles[p]
         u = self._deadbeat(start - lift, X - lift)
         found = np.isfinite(u).all(axis=1)
         floor = self.settings.min_depth
@@ -342,22 +377,32 @@ class SlipPolicies:
         """The deadbeat control of each policy from ``X[i]`` to ``goal[i]`` (module docstring);
         ``x_td`` the exact step's toe."""
         X, goal = np.atleast_2d(np.asarray(X, dtype=float)), np.atleast_2d(np.asarray(goal, dtype=float))
+        p = np.broadcast_to(np.asarray(policy, dtype=int), (len(X),))
+        u, ok, x_td, _ = self._step_on(X, goal, self.cell_of[p])
+        return Controls(u, ok, x_td)
+
+    def _step_on(self, X: np.ndarray, goal: np.ndarray,
+                 cell: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The deadbeat control from ``X[i]`` to ``goal[i]`` over the flat ground of ``cell[i]``,
+        whether it is valid there (its exact step puts the toe inside the cell, half the
+        build's margin in, and every path clears the walls by half the clearance), the exact
+        step's toe and its apex (``(n, 3)``, absolute heights; NaN where not valid)."""
         n = len(X)
-        p = np.broadcast_to(np.asarray(policy, dtype=int), (n,))
         fam, pr = self.families, self.params
-        h = self._h[self.cell_of[p]]
+        h = self._h[cell]
         lift = np.zeros((n, APEX.size))
         lift[:, APEX.y] = h
         Xl, Gl = X - lift, goal - lift
         u = self._deadbeat(Xl, Gl)
         ok = np.isfinite(u).all(axis=1)
         x_td = np.full(n, np.nan)
+        apex = np.full((n, APEX.size), np.nan)
         rows = np.flatnonzero(ok)
         if rows.size:
             e = step_batch(Xl[rows], u[rows], pr)
             toe = e.x_toe
             x_td[rows] = toe
-            c = self.cell_of[p[rows]]
+            c = cell[rows]
             half = fam.margin / 2
             good = e.ok & (toe >= self._x0[c] + half - TOL) & (toe <= self._x1[c] - half + TOL)
             if good.any():
@@ -369,4 +414,103 @@ class SlipPolicies:
                 wall = np.isfinite(top) & (top > TOL)
                 good[good] = np.all(~wall | (py - top >= fam.clearance / 2), axis=1)
             ok[rows] = good
-        return Controls(u, ok, x_td)
+            apex[rows[good]] = e.apex[good] + lift[rows[good]]
+        return u, ok, x_td, apex
+
+    # -- recovery ----------------------------------------------------------------------------
+    def recover(self, X: np.ndarray, ordered: np.ndarray, goal: np.ndarray) -> Recovery | None:
+        """From a state ``X`` (``APEX``) in no ordered domain, a step to the global ``goal`` or
+        into an ordered domain (the reactive executor's fallback before it gives up): the goal
+        first, then candidate apexes on a grid a stride ahead of ``X`` (``_RECOVERY_GRID``),
+        kept where they lie at least ``min_depth`` deep in the domain of one of the
+        ``ordered`` policies, best ordered first, ``RECOVERY_BATCH`` at a time and at most
+        ``RECOVERY_TARGETS`` in all. Each is solved by the deadbeat over the cell its stance
+        would stand on (``_step_on``: valid as ``control``'s), and confirmed by the exact step:
+        its apex within the families' ``miss`` of the goal, or inside the domain of the policy
+        aimed into. The first that passes; None when none does. A fallback, not a policy: no
+        domain or goal set of its own, so no guarantee beyond that one confirmed stride."""
+        X = np.asarray(X, dtype=float).reshape(APEX.size)
+        ordered = np.asarray(ordered, dtype=int)
+        goal = np.asarray(goal, dtype=float).reshape(APEX.size)
+        if ordered.size == 0 or not self.cells or not self.ground.clear(X[None, :], self.params.l0)[0]:
+            return None
+        miss = np.asarray(self.families.miss)
+        got = self._recover_to(X, goal[None, :], np.array([-1]),
+                               lambda apex, _: np.all(np.abs(apex - goal) <= miss, axis=1))
+        if got is not None:
+            return got
+        rank = np.full(self.size, ordered.size)
+        rank[ordered] = np.arange(ordered.size)
+        step, rise, speed = (np.linspace(lo, hi, k) for lo, hi, k in _RECOVERY_GRID)
+        way = np.sign(X[APEX.vx]) or 1.0
+        grid = np.stack(np.meshgrid(X[APEX.x] + way * step, X[APEX.y] + rise, X[APEX.vx] + speed,
+                                    indexing="ij"), axis=-1).reshape(-1, APEX.size)
+        m = self.domain(grid)
+        keep = (rank[m.policy] < ordered.size) & (m.depth >= self.settings.min_depth)
+        pt, pol = m.point[keep], m.policy[keep]
+        by = np.lexsort((-m.depth[keep], rank[pol]))
+        pt, pol = pt[by], pol[by]
+        _, first = np.unique(pt, return_index=True)  # each candidate once, for its best policy
+        first = np.sort(first)
+
+        def inside(apex: np.ndarray, policy: np.ndarray) -> np.ndarray:
+            hit = self.domain(apex, depth=False)
+            out = np.zeros(len(apex), dtype=bool)
+            out[hit.point[hit.policy == policy[hit.point]]] = True
+            return out
+
+        return self._recover_to(X, grid[pt[first]], pol[first], inside)
+
+    def _recover_to(self, X: np.ndarray, targets: np.ndarray, policy: np.ndarray,
+                        confirm) -> Recovery | None:
+        """``recover``'s step from ``X`` to the first of ``targets`` (best first, each aimed
+        into ``policy``) that one stance reaches over the cell it would stand on and whose
+        exact apex ``confirm(apex, policy)`` accepts."""
+        pr = self.params
+        nc = len(self.cells)
+        if len(targets) == 0:
+            return None
+        # the cell each target's stance would stand on, for each height of the ground: the toe
+        # near the middle of where the descent and the ascent cross l0 over it (a stance is
+        # nearly symmetric), and a travel between them one stance can make
+        lo, hi = (f(b.reach[i] for b in self.families.bands) for f, i in ((min, 0), (max, 1)))
+        t_list, c_list = [], []
+        for h in self._heights:
+            zd = descent_zeta(X[None, :], h, pr)
+            if not zd["z"][0] > 0:
+                continue
+            zg = ascent_zeta(targets, np.full(len(targets), h), pr)
+            mid = (zd["zeta"][0] + zg) / 2
+            c = np.clip(np.searchsorted(self._x0, mid, side="right") - 1, 0, nc - 1)
+            fits = ((self._h[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
+                    & (zg - zd["zeta"][0] >= lo) & (zg - zd["zeta"][0] <= hi))
+            t_list.append(np.flatnonzero(fits))
+            c_list.append(c[fits])
+        if not t_list:
+            return None
+        t, c = np.concatenate(t_list), np.concatenate(c_list)
+        pick = np.argsort(t, kind="stable")[:RECOVERY_TARGETS]  # the best first
+        t, c = t[pick], c[pick]
+        for a in range(0, t.size, RECOVERY_BATCH):
+            tt, cc = t[a:a + RECOVERY_BATCH], c[a:a + RECOVERY_BATCH]
+            u, ok, x_td, apex = self._step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc)
+            rows = np.flatnonzero(ok)
+            if rows.size == 0:
+                continue
+            good = rows[confirm(apex[rows], policy[tt[rows]])]
+            if good.size:
+                best = good[np.argmin(tt[good])]
+                return Recovery(u[best], targets[tt[best]], int(policy[tt[best]]), float(x_td[best]))
+        return None
+
+    @property
+    def middles(self) -> np.ndarray:
+        """``(size, 3)``: the apex at the middle of every policy's domain (its slice's, its
+        band's and its level's middles; computed once)."""
+        if self._middles is None:
+            h = self._h[self.cell_of]
+            mid = FRAME.stack(zeta=self._x0[self.cell_of] + self.offset + self.slice / 2,
+                              z=(self._level_lo[self.level] + self._level_hi[self.level]) / 2,
+                              vx=(self._band_lo[self.band] + self._band_hi[self.band]) / 2)
+            self._middles = state_of(mid, h, self.params)
+        return self._middles

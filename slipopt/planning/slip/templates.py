@@ -41,9 +41,7 @@ samples with the exact simulator on the terrain.
 from __future__ import annotations
 
 import hashlib
-import io
 import math
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -325,14 +323,6 @@ def _template_arrays(t: Template) -> dict[str, Any]:
     return {f: np.asarray(getattr(t, f)) for f in Template.__dataclass_fields__}
 
 
-def _save(path: Path, arrays: dict[str, Any]) -> None:
-    from ...cache_files import write_checked
-
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    write_checked(path, buf.getvalue())
-
-
 def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> Path:
     """Where the template of ``band`` and ``level`` is cached: ``$SLIPOPT_TEMPLATES`` if set,
     else ``slip_templates/`` in slipopt's cache folder (``jit.cache_dir``)."""
@@ -349,15 +339,14 @@ def template_path(fam: SlipFamilies, params: Params, band: int, level: int) -> P
 def load_template(path: Path) -> Template | None:
     """The template cached at ``path``; None when there is none, or when it or its record is
     damaged (``cache_files``: a warning, and it is solved again)."""
-    from ...cache_files import read_checked, warn_damaged
+    from ...cache_files import load_arrays, warn_damaged
 
-    data = read_checked(path, "SLIP template")
-    if data is None:
+    arrays = load_arrays(path, "SLIP template")
+    if arrays is None:
         return None
     try:
-        with np.load(io.BytesIO(data)) as z:
-            return _from_arrays({f: z[f] for f in z.files})
-    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile):
+        return _from_arrays(arrays)
+    except (ValueError, KeyError, TypeError):
         # whole and matching its record, yet not a template of this code: written by another
         warn_damaged("SLIP template", path)
         return None
@@ -393,7 +382,9 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
             out[(band, level)] = t
 
     def store(key, arrays):
-        _save(template_path(fam, params, *key), arrays)
+        from ...cache_files import save_arrays
+
+        save_arrays(template_path(fam, params, *key), arrays, compress=True)
         out[key] = _from_arrays(arrays)
 
     runner = Runner(1, scheduler)

@@ -1,0 +1,201 @@
+"""The SLIP planner on goals drawn at random among those it accepts (the issue "the SLIP planner
+as a tool"): for each goal, three conditions (ideal; a 0.02 N wind; the planner told a map
+off by up to 0.1 m), starts drawn from the planner's own ordered domains (the global
+sampler), each run reactive (with the recovery step), reactive without it (the ablation) and
+open loop; Wilson intervals, failures by cause, recovery steps; the worst goal first. Also
+per goal the coverage of random starts a user might try (``x`` in [0, 4] m, 1.2-2.5 m above
+the ground under it, ``vx`` in [-0.5, 2] m/s): in an ordered domain, or one recovery step
+from one; and the reactive decision times (median, 99th percentile, largest; over every
+decision and over those that were not recoveries).
+
+``--terrain`` is the actual ground. The sensed map is ``rough_sensed`` for ``rough``, and for
+another ground a copy with about a third of its cells off by up to ``--sensed-error`` (seeded).
+Goals are the prepares graph's witnesses (points of some goal set and deep in some domain)
+drawn at random (seeded), kept where both planners accept them; ``--backward`` of them run
+towards -x.
+
+    python benchmarks/slip_goals.py [--terrain rough] [--goals 10] [--backward 3] [--n 200]
+        [--seed 1] [--out FILE.md]
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from slipopt.layouts import APEX
+from slipopt.planning.core.executor import Disturbance
+from slipopt.planning.core.montecarlo import run_many, sample_starts, wilson
+from slipopt.planning.planner import Planner
+from slipopt.terrain import Segment, Terrain
+
+CONDITIONS = ("ideal", "wind", "sensed")
+WIND = 0.02
+#: the random starts of a user (the issue's box)
+USER_X, USER_ABOVE, USER_VX = (0.0, 4.0), (1.2, 2.5), (-0.5, 2.0)
+
+
+class NoRecovery:
+    """The policy set without its recovery step (the ablation)."""
+
+    def __init__(self, policies):
+        self._p = policies
+
+    def __getattr__(self, name):
+        if name == "recover":
+            raise AttributeError(name)
+        return getattr(self._p, name)
+
+
+def sensed_of(terrain: Terrain, error: float, seed: int, cell: float = 0.25) -> Terrain:
+    """``terrain`` with about a third of its foothold cells off by up to ``error`` [m]."""
+    rng = np.random.default_rng(seed)
+    segs = []
+    for s in terrain.merged().segments:
+        n = max(1, round((s.x1 - s.x0) / cell)) if np.isfinite(s.x1 - s.x0) else 1
+        edges = np.linspace(s.x0, s.x1, n + 1) if n > 1 else [s.x0, s.x1]
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            off = rng.uniform(-error, error) if s.foothold and rng.uniform() < 1 / 3 else 0.0
+            segs.append(Segment(float(a), float(b), s.height + off, s.foothold))
+    return Terrain(segs)
+
+
+def user_starts(terrain: Terrain, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        x = rng.uniform(*USER_X)
+        i = terrain.segment_index(x)
+        if i is None or not terrain.segments[i].foothold:
+            continue
+        out.append((x, terrain.segments[i].height + rng.uniform(*USER_ABOVE), rng.uniform(*USER_VX)))
+    return np.array(out)
+
+
+def draw_goals(ideal: Planner, sensed: Planner, k: int, backward: int, seed: int) -> list:
+    rng = np.random.default_rng(seed)
+    w = ideal.graph.witness
+    goals = []
+    for want, count in ((1, k - backward), (-1, backward)):
+        pool = np.flatnonzero(np.sign(w[:, APEX.vx]) == want)
+        rng.shuffle(pool)
+        got = 0
+        for i in pool:
+            g = tuple(float(v) for v in np.round(w[i], 3))
+            try:
+                ideal.order(g)
+                sensed.order(g)
+            except ValueError:
+                continue
+            goals.append(g)
+            got += 1
+            if got == count:
+                break
+    return goals
+
+
+def rate(k: int, n: int) -> str:
+    lo, hi = wilson(k, n)
+    return f"{k / n:.1%} ({lo:.1%}-{hi:.1%})" if n else "-"
+
+
+def fails(t) -> str:
+    return ", ".join(f"{k.split('/')[1]} {v}" for k, v in sorted(t.outcomes.items())
+                     if not k.startswith("reached")) or "none"
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--terrain", default="rough")
+    ap.add_argument("--goals", type=int, default=10)
+    ap.add_argument("--backward", type=int, default=3)
+    ap.add_argument("--n", type=int, default=200, help="starts per goal and condition")
+    ap.add_argument("--users", type=int, default=300, help="random user starts per goal (coverage)")
+    ap.add_argument("--sensed-error", type=float, default=0.1)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", help="also write the tables as Markdown here (and the numbers as FILE.json)")
+    args = ap.parse_args()
+    actual = Terrain.load(args.terrain)
+    t0 = time.perf_counter()
+    ideal = Planner(actual, hopper="slip")
+    t_ideal = time.perf_counter() - t0
+    sensed_map = "rough_sensed" if args.terrain == "rough" else sensed_of(actual, args.sensed_error, args.seed)
+    sensed = Planner(sensed_map, hopper="slip")
+    goals = draw_goals(ideal, sensed, args.goals, args.backward, args.seed)
+    numbers = []
+    times, plain = [], []
+    for g in goals:
+        per = []
+        for cond in CONDITIONS:
+            planner = sensed if cond == "sensed" else ideal
+            wind = WIND if cond == "wind" else 0.0
+            order = planner.order(g)
+            world = planner.world(actual, wind)
+            try:
+                S = sample_starts(order, planner.policies, args.n, args.seed, world)
+            except ValueError as e:  # a domain too thin to draw from
+                per.append(dict(cond=cond, error=str(e), ordered=len(order)))
+                continue
+            dist = Disturbance(wind=wind)
+            rec = run_many(order, planner.policies, world, S, disturbance=dist)
+            bare = run_many(order, NoRecovery(planner.policies), world, S, disturbance=dist)
+            ol = run_many(order, planner.policies, world, S, mode="open_loop")
+            times += rec.decision_times
+            plain += bare.decision_times
+            per.append(dict(cond=cond, n=rec.n, reached=rec.reached, bare=bare.reached, open=ol.reached,
+                            fails=fails(rec), bare_fails=fails(bare), recoveries=rec.recoveries,
+                            recovered=rec.recovered, strides=float(rec.strides[rec.reached_mask].mean())
+                            if rec.reached else float("nan"), ordered=len(order)))
+        # coverage of a user's random starts, for the ideal planner's order
+        order = ideal.order(g)
+        U = user_starts(actual, args.users, args.seed)
+        free = ideal.world(actual).free(U)
+        m = ideal.policies.domain(U[free], depth=False)
+        inside = np.zeros(int(free.sum()), bool)
+        inside[m.point[order.rank[m.policy] < len(order)]] = True
+        back = sum(ideal.policies.recover(u, order.policy, order.global_goal) is not None
+                   for u in U[free][~inside])
+        cov = dict(n=int(free.sum()), domain=int(inside.sum()), recoverable=int(inside.sum() + back))
+        worst = min((p["reached"] / p["n"] if "n" in p else 0.0) for p in per)
+        numbers.append(dict(goal=g, conditions=per, coverage=cov, worst=worst))
+        print(json.dumps(numbers[-1]), flush=True)
+    numbers.sort(key=lambda d: d["worst"])
+    dt, dp = np.array(times) * 1e3, np.array(plain) * 1e3
+    what = "rough_sensed" if args.terrain == "rough" else f"a sensed copy off by up to {args.sensed_error:g} m"
+    lines = [f"`{args.terrain}` ({what}), {len(goals)} goals drawn among accepted ones (seed {args.seed}), "
+             f"{args.n} starts per goal and condition from the ordered domains; policies built or read in "
+             f"{t_ideal:.1f} s", "",
+             "| goal (x, y, vx) | condition | reactive (95 % interval) | without recovery | open loop | "
+             "reactive failures | recoveries (runs saved) | strides | ordered |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for d in numbers:
+        for p in d["conditions"]:
+            if "error" in p:
+                lines.append(f"| {d['goal']} | {p['cond']} | no starts: {p['error']} | | | | | | {p['ordered']} |")
+                continue
+            lines.append(f"| {d['goal']} | {p['cond']} | {rate(p['reached'], p['n'])} | {p['bare'] / p['n']:.1%} | "
+                         f"{p['open'] / p['n']:.1%} | {p['fails']} | {p['recoveries']} ({p['recovered']}) | "
+                         f"{p['strides']:.1f} | {p['ordered']} |")
+    lines += ["", "coverage of random user starts (x in [0, 4] m, 1.2-2.5 m above the ground, vx in "
+              "[-0.5, 2] m/s), ideal planner:", "", "| goal | starts | in an ordered domain | or one recovery "
+              "step from one |", "|---|---|---|---|"]
+    for d in numbers:
+        c = d["coverage"]
+        lines.append(f"| {d['goal']} | {c['n']} | {rate(c['domain'], c['n'])} | {rate(c['recoverable'], c['n'])} |")
+    if dt.size:
+        lines += ["", f"reactive decision times: every decision (with recoveries) median {np.median(dt):.2f} ms, "
+                  f"p99 {np.percentile(dt, 99):.2f} ms, max {dt.max():.1f} ms over {dt.size}; without recovery "
+                  f"median {np.median(dp):.2f} ms, p99 {np.percentile(dp, 99):.2f} ms, max {dp.max():.1f} ms "
+                  f"over {dp.size}"]
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        with open(args.out, "w") as f:
+            f.write(text + "\n")
+        with open(args.out.rsplit(".", 1)[0] + ".json", "w") as f:
+            json.dump(numbers, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
