@@ -515,7 +515,7 @@ def test_a_recovery_is_taken_only_when_its_exact_step_confirms_it(policies, grap
     # (here moved by hand) is not offered, at the goal (by more than the families' miss) or
     # into a domain (out of the domain aimed into)
     order = plan(graph, GOAL)
-    step_on = SlipPolicies._step_on
+    step_on = SlipPolicies.step_on
 
     def moved(by):
         def wrapped(self, X, goal, cell):
@@ -528,12 +528,12 @@ def test_a_recovery_is_taken_only_when_its_exact_step_confirms_it(policies, grap
     s = np.array([0.5025, 1.6924, 0.8773])  # too slow for every band: recovers into a domain
     got = policies.recover(s, order.policy, order.global_goal)
     assert got is not None and got.policy >= 0
-    monkeypatch.setattr(SlipPolicies, "_step_on", moved(np.array([1.0, 0.0, 0.0])))
+    monkeypatch.setattr(SlipPolicies, "step_on", moved(np.array([1.0, 0.0, 0.0])))
     assert policies.recover(s, order.policy, order.global_goal) is None
     # aimed at the goal: found as it is, refused when the exact apex is 2 cm off (miss 5 mm)
-    monkeypatch.setattr(SlipPolicies, "_step_on", step_on)
+    monkeypatch.setattr(SlipPolicies, "step_on", step_on)
     goal_step = policies.recover(near, order.policy, order.global_goal)
-    monkeypatch.setattr(SlipPolicies, "_step_on", moved(np.array([0.02, 0.0, 0.0])))
+    monkeypatch.setattr(SlipPolicies, "step_on", moved(np.array([0.02, 0.0, 0.0])))
     off = policies.recover(near, order.policy, order.global_goal)
     assert goal_step is not None and goal_step.policy == -1
     assert off is None or off.policy >= 0

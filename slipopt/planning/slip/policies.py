@@ -378,11 +378,11 @@ class SlipPolicies:
         ``x_td`` the exact step's toe."""
         X, goal = np.atleast_2d(np.asarray(X, dtype=float)), np.atleast_2d(np.asarray(goal, dtype=float))
         p = np.broadcast_to(np.asarray(policy, dtype=int), (len(X),))
-        u, ok, x_td, _ = self._step_on(X, goal, self.cell_of[p])
+        u, ok, x_td, _ = self.step_on(X, goal, self.cell_of[p])
         return Controls(u, ok, x_td)
 
-    def _step_on(self, X: np.ndarray, goal: np.ndarray,
-                 cell: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def step_on(self, X: np.ndarray, goal: np.ndarray,
+                cell: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The deadbeat control from ``X[i]`` to ``goal[i]`` over the flat ground of ``cell[i]``,
         whether it is valid there (its exact step puts the toe inside the cell, half the
         build's margin in, and every path clears the walls by half the clearance), the exact
@@ -425,7 +425,7 @@ class SlipPolicies:
         kept where they lie at least ``min_depth`` deep in the domain of one of the
         ``ordered`` policies, best ordered first, ``RECOVERY_BATCH`` at a time and at most
         ``RECOVERY_TARGETS`` in all. Each is solved by the deadbeat over the cell its stance
-        would stand on (``_step_on``: valid as ``control``'s), and confirmed by the exact step:
+        would stand on (``step_on``: valid as ``control``'s), and confirmed by the exact step:
         its apex within the families' ``miss`` of the goal, or inside the domain of the policy
         aimed into. The first that passes; None when none does. A fallback, not a policy: no
         domain or goal set of its own, so no guarantee beyond that one confirmed stride."""
@@ -461,18 +461,16 @@ class SlipPolicies:
 
         return self._recover_to(X, grid[pt[first]], pol[first], inside)
 
-    def _recover_to(self, X: np.ndarray, targets: np.ndarray, policy: np.ndarray,
-                        confirm) -> Recovery | None:
-        """``recover``'s step from ``X`` to the first of ``targets`` (best first, each aimed
-        into ``policy``) that one stance reaches over the cell it would stand on and whose
-        exact apex ``confirm(apex, policy)`` accepts."""
+    def stance_cells(self, X: np.ndarray, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (target, cell) pairs worth a deadbeat solve from the apex ``X`` to each of
+        ``targets`` (``(n, 3)``, ``APEX``): for each height of the ground, the cell the stance
+        would stand on, the toe near the middle of where the descent and the ascent cross
+        ``l0`` over it (a stance is nearly symmetric), when the travel between them is one a
+        stance can make. ``(t, c)``: target rows in increasing order, and their cells."""
         pr = self.params
         nc = len(self.cells)
-        if len(targets) == 0:
-            return None
-        # the cell each target's stance would stand on, for each height of the ground: the toe
-        # near the middle of where the descent and the ascent cross l0 over it (a stance is
-        # nearly symmetric), and a travel between them one stance can make
+        if len(targets) == 0 or nc == 0:
+            return np.zeros(0, int), np.zeros(0, int)
         lo, hi = (f(b.reach[i] for b in self.families.bands) for f, i in ((min, 0), (max, 1)))
         t_list, c_list = [], []
         for h in self._heights:
@@ -487,13 +485,21 @@ class SlipPolicies:
             t_list.append(np.flatnonzero(fits))
             c_list.append(c[fits])
         if not t_list:
-            return None
+            return np.zeros(0, int), np.zeros(0, int)
         t, c = np.concatenate(t_list), np.concatenate(c_list)
-        pick = np.argsort(t, kind="stable")[:RECOVERY_TARGETS]  # the best first
-        t, c = t[pick], c[pick]
+        by = np.argsort(t, kind="stable")
+        return t[by], c[by]
+
+    def _recover_to(self, X: np.ndarray, targets: np.ndarray, policy: np.ndarray,
+                    confirm) -> Recovery | None:
+        """``recover``'s step from ``X`` to the first of ``targets`` (best first, each aimed
+        into ``policy``) that one stance reaches over the cell it would stand on and whose
+        exact apex ``confirm(apex, policy)`` accepts."""
+        t, c = self.stance_cells(X, targets)
+        t, c = t[:RECOVERY_TARGETS], c[:RECOVERY_TARGETS]  # the best first
         for a in range(0, t.size, RECOVERY_BATCH):
             tt, cc = t[a:a + RECOVERY_BATCH], c[a:a + RECOVERY_BATCH]
-            u, ok, x_td, apex = self._step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc)
+            u, ok, x_td, apex = self.step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc)
             rows = np.flatnonzero(ok)
             if rows.size == 0:
                 continue
