@@ -14,9 +14,9 @@ numerical solve that failed) is never applied: the reactive executor falls back 
 policy of the order whose domain holds the state, and the run records each fallback.
 
 A state in no ordered domain is given one more chance when the policy set can recover
-(``RecoveringPolicySet.recover``, the SLIP's): a step its own model confirms ends inside an
-ordered domain is taken instead of giving up, and recorded (``Run.recoveries``); at most
-``MAX_RECOVERIES`` in a row, so a run that keeps falling out still ends.
+(``RecoveringPolicySet.recover``, the SLIP's): a step its own model confirms ends at the goal
+or inside an ordered domain is taken instead of giving up, and recorded (``Run.recoveries``);
+at most ``MAX_RECOVERIES`` in a row, so a run that keeps falling out still ends.
 """
 
 from __future__ import annotations
