@@ -54,7 +54,12 @@ def test_a_second_planner_on_the_same_ground_builds_nothing(policies, graph, mon
     first = SlipPolicies("rough", QUICK)
     goal = np.array(GOAL)
     hits = first.goal_policies(goal)
+    # the first graph with cache=True builds (here: hands over the fixture's, built without
+    # the cache, to save a second build) and keeps it
+    built = []
+    monkeypatch.setattr(core_graph.PreparesGraph, "_build", classmethod(lambda cls, p, t0: built.append(p) or graph))
     g1 = PreparesGraph.build(first, cache=True)
+    assert built == [first]
     for f in ("build", "instantiate", "goal_reached"):
         monkeypatch.setattr(slip_policies, f, no_build)
     monkeypatch.setattr(core_graph.PreparesGraph, "_build", no_build)
@@ -64,9 +69,8 @@ def test_a_second_planner_on_the_same_ground_builds_nothing(policies, graph, mon
         assert np.array_equal(getattr(again, f), getattr(policies, f)), f
     g2 = PreparesGraph.build(again, cache=True)
     assert not g1.cached and g2.cached
-    # both equal the fixture's graph, built without the cache
+    # read back, it equals the fixture's graph, built without the cache
     for f in PreparesGraph._ARRAYS:
-        assert np.array_equal(getattr(g1, f), getattr(graph, f)), f
         assert np.array_equal(getattr(g2, f), getattr(graph, f)), f
     assert np.array_equal(again.goal_policies(goal), hits) and hits.size
     # the same ground 1 mm higher on one segment is another key
