@@ -472,21 +472,23 @@ class SlipPolicies:
         if len(targets) == 0 or nc == 0:
             return np.zeros(0, int), np.zeros(0, int)
         lo, hi = (f(b.reach[i] for b in self.families.bands) for f, i in ((min, 0), (max, 1)))
-        t_list, c_list = [], []
-        for h in self._heights:
-            zd = descent_zeta(X[None, :], h, pr)
-            if not zd["z"][0] > 0:
-                continue
-            zg = ascent_zeta(targets, np.full(len(targets), h), pr)
-            mid = (zd["zeta"][0] + zg) / 2
-            c = np.clip(np.searchsorted(self._x0, mid, side="right") - 1, 0, nc - 1)
-            fits = ((self._h[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
-                    & (zg - zd["zeta"][0] >= lo) & (zg - zd["zeta"][0] <= hi))
-            t_list.append(np.flatnonzero(fits))
-            c_list.append(c[fits])
-        if not t_list:
+        # the descent over every height of the ground in one evaluation, the ascent to every
+        # target over every height it crosses l0 of in another (height-major, as ``t`` and
+        # ``c`` are ordered before the final sort)
+        zd = descent_zeta(np.repeat(X[None, :], self._heights.size, axis=0), self._heights, pr)
+        above = np.flatnonzero(zd["z"] > 0)
+        if above.size == 0:
             return np.zeros(0, int), np.zeros(0, int)
-        t, c = np.concatenate(t_list), np.concatenate(c_list)
+        n = len(targets)
+        h = np.repeat(self._heights[above], n)
+        d0 = np.repeat(zd["zeta"][above], n)
+        zg = ascent_zeta(np.tile(targets, (above.size, 1)), h, pr)
+        mid = (d0 + zg) / 2
+        c = np.clip(np.searchsorted(self._x0, mid, side="right") - 1, 0, nc - 1)
+        fits = ((self._h[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
+                & (zg - d0 >= lo) & (zg - d0 <= hi))
+        i = np.flatnonzero(fits)
+        t, c = i % n, c[i]
         by = np.argsort(t, kind="stable")
         return t[by], c[by]
 
