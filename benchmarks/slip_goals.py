@@ -36,18 +36,6 @@ WIND = 0.02
 USER_X, USER_ABOVE, USER_VX = (0.0, 4.0), (1.2, 2.5), (-0.5, 2.0)
 
 
-class NoRecovery:
-    """The policy set without its recovery step (the ablation)."""
-
-    def __init__(self, policies):
-        self._p = policies
-
-    def __getattr__(self, name):
-        if name == "recover":
-            raise AttributeError(name)
-        return getattr(self._p, name)
-
-
 def sensed_of(terrain: Terrain, error: float, seed: int, cell: float = 0.25) -> Terrain:
     """``terrain`` with about a third of its foothold cells off by up to ``error`` [m]."""
     rng = np.random.default_rng(seed)
@@ -139,7 +127,7 @@ def main():
                 continue
             dist = Disturbance(wind=wind)
             rec = run_many(order, planner.policies, world, S, disturbance=dist)
-            bare = run_many(order, NoRecovery(planner.policies), world, S, disturbance=dist)
+            bare = run_many(order, planner.policies, world, S, disturbance=dist, recover=False)
             ol = run_many(order, planner.policies, world, S, mode="open_loop")
             times += rec.decision_times
             plain += bare.decision_times

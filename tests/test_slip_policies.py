@@ -483,18 +483,12 @@ def test_a_state_in_no_domain_recovers_into_one_and_the_run_records_it(policies,
     order = plan(graph, GOAL)
     world = SlipWorld("rough")
 
-    class NoRecovery:
-        def __getattr__(self, name):
-            if name == "recover":
-                raise AttributeError(name)
-            return getattr(policies, name)
-
     rng = np.random.default_rng(5)
     recovered = 0
     for _ in range(4):
         s = np.array([rng.uniform(0.1, 0.6), rng.uniform(1.45, 1.75), rng.uniform(0.8, 0.95)])
         assert policies.domain(s[None], depth=False).policy.size == 0
-        bare = run_reactive(order, NoRecovery(), world, s, hopper="slip")
+        bare = run_reactive(order, policies, world, s, hopper="slip", recover=False)
         assert (bare.status, bare.reason, bare.steps, bare.recoveries) == ("stuck", "out_of_every_domain", 0, ())
         r = run_reactive(order, policies, world, s, hopper="slip")
         assert r.recoveries and r.recoveries[0].step == 0 and r.policies[0] == "recovery", (s, r.reason)

@@ -146,11 +146,13 @@ def _near(apex: np.ndarray, goal: np.ndarray, tol: tuple[float, float, float]) -
 
 def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
                  disturbance: Disturbance = Disturbance(), max_steps: int | None = None,
-                 hopper: str = "") -> Run:
+                 hopper: str = "", recover: bool = True) -> Run:
     """The reactive controller of section 6.2.2 from the apex ``start`` (an ``Apex`` or three
     numbers): at every apex (as measured, with the disturbance's noise), the first policy of
     ``order`` whose domain holds it and whose control is valid runs its deadbeat step to its
-    goal point; the world moves the hopper."""
+    goal point; the world moves the hopper. ``recover``: a state in no ordered domain is given
+    the policy set's recovery step, when it has one (false: the run is stuck there, the
+    ablation)."""
     st = policies.settings
     max_steps = st.max_steps if max_steps is None else max_steps
     rng = np.random.default_rng(disturbance.seed)
@@ -164,7 +166,7 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     falls: list[Fallback] = []
     aims: list[np.ndarray] = []
     recs: list[RecoveryStep] = []
-    recover = getattr(policies, "recover", None)
+    recovery = getattr(policies, "recover", None) if recover else None
     in_a_row = 0
 
     def done(status: str, reason: str) -> Run:
@@ -183,8 +185,8 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         members = policies.domain(seen[None, :], depth=False).policy
         ranks = order.ranks(members)
         if ranks.size == 0:
-            rec = (recover(seen, order.policy, order.global_goal)
-                   if recover is not None and in_a_row < MAX_RECOVERIES else None)
+            rec = (recovery(seen, order.policy, order.global_goal)
+                   if recovery is not None and in_a_row < MAX_RECOVERIES else None)
             times.append(time.perf_counter() - t0)
             if rec is None:
                 return done("stuck", "out_of_every_domain")
