@@ -31,6 +31,8 @@ from slipopt.planning.planner import Planner
 from slipopt.terrain import Segment, Terrain
 
 CONDITIONS = ("ideal", "wind", "sensed")
+#: witnesses tried per direction before the draw settles for fewer goals
+MAX_TRIES = 60
 WIND = 0.02
 #: the random starts of a user (the issue's box)
 USER_X, USER_ABOVE, USER_VX = (0.0, 4.0), (1.2, 2.5), (-0.5, 2.0)
@@ -69,7 +71,11 @@ def draw_goals(ideal: Planner, sensed: Planner, k: int, backward: int, seed: int
         pool = np.flatnonzero(np.sign(w[:, APEX.vx]) == want)
         rng.shuffle(pool)
         got = 0
-        for i in pool:
+        # a bound: each try is an ordering (its goal policies' point test), and a ground may
+        # accept few goals of a direction
+        for i in pool[:MAX_TRIES]:
+            if got == count:
+                break
             g = tuple(float(v) for v in np.round(w[i], 3))
             try:
                 ideal.order(g)
@@ -78,8 +84,6 @@ def draw_goals(ideal: Planner, sensed: Planner, k: int, backward: int, seed: int
                 continue
             goals.append(g)
             got += 1
-            if got == count:
-                break
     return goals
 
 
@@ -111,6 +115,8 @@ def main():
     sensed_map = "rough_sensed" if args.terrain == "rough" else sensed_of(actual, args.sensed_error, args.seed)
     sensed = Planner(sensed_map, hopper="slip")
     goals = draw_goals(ideal, sensed, args.goals, args.backward, args.seed)
+    if len(goals) < args.goals:
+        print(f"drew {len(goals)} of {args.goals} goals in {MAX_TRIES} tries per direction", flush=True)
     numbers = []
     times, plain = [], []
     for g in goals:
