@@ -16,8 +16,14 @@ drawn at random (seeded), kept where both planners accept them; ``--backward`` o
 towards -x and ``--stops`` are stops (a witness's place and height at ``vx = 0``, held for the
 default 3 strides).
 
+``--receding K`` also runs the receding-horizon baseline (``baselines.receding``: a two-step
+lookahead with the deadbeat, no precomputed policies) reactive on the first ``K`` starts of
+each goal and condition and of the user's starts (it has no domains: its coverage is the runs
+it reaches); ``--receding-only`` runs it alone (the SLIP's rows of the same seed are those of a
+run without it: the same goals and starts).
+
     python benchmarks/slip_goals.py [--terrain rough] [--goals 10] [--backward 3] [--stops 3] [--n 200]
-        [--seed 1] [--out FILE.md]
+        [--receding K [--receding-only]] [--seed 1] [--out FILE.md]
 """
 
 import argparse
@@ -27,6 +33,7 @@ import time
 import numpy as np
 
 from slipopt.layouts import APEX
+from slipopt.planning.baselines.receding import RecedingHorizon
 from slipopt.planning.core.executor import Disturbance
 from slipopt.planning.core.montecarlo import run_many, sample_starts, wilson
 from slipopt.planning.planner import Planner
@@ -92,6 +99,16 @@ def draw_goals(ideal: Planner, sensed: Planner, k: int, backward: int, stops: in
     return goals
 
 
+def _share(row: dict, k: str, n: str) -> float:
+    return row[k] / row[n] if row.get(n) else 0.0
+
+
+def _ms(times: list) -> list:
+    """The median and 99th percentile of decision ``times`` [s], in ms."""
+    t = 1e3 * np.asarray(times)
+    return [float(np.median(t)), float(np.percentile(t, 99))] if t.size else []
+
+
 def rate(k: int, n: int) -> str:
     lo, hi = wilson(k, n)
     return f"{k / n:.1%} ({lo:.1%}-{hi:.1%})" if n else "-"
@@ -115,6 +132,8 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", help="also write the tables as Markdown here (and the numbers as FILE.json)")
     ap.add_argument("--stops-only", action="store_true", help="draw as usual, run the stop goals alone")
+    ap.add_argument("--receding", type=int, default=0, help="starts per row for the receding-horizon baseline")
+    ap.add_argument("--receding-only", action="store_true", help="the receding horizon alone (no SLIP runs)")
     ap.add_argument("--merge", nargs="+", help="no runs: the tables of these runs' printed goal lines "
                     "(a goal's last line wins)")
     args = ap.parse_args()
@@ -134,6 +153,7 @@ def main():
     sensed_map = "rough_sensed" if args.terrain == "rough" else sensed_of(actual, args.sensed_error, args.seed)
     sensed = Planner(sensed_map, hopper="slip", turns=args.turns)
     goals = draw_goals(ideal, sensed, args.goals, args.backward, args.stops, args.seed)
+    receding = ({"ideal": RecedingHorizon(actual), "sensed": RecedingHorizon(sensed_map)} if args.receding else {})
     if len(goals) < args.goals:
         print(f"drew {len(goals)} of {args.goals} goals in {MAX_TRIES} tries per direction", flush=True)
     numbers = []
@@ -154,15 +174,23 @@ def main():
                 per.append(dict(cond=cond, error=str(e), ordered=len(order)))
                 continue
             dist = Disturbance(wind=wind)
-            rec = run_many(order, planner.policies, world, S, disturbance=dist)
-            bare = run_many(order, planner.policies, world, S, disturbance=dist, recover=False)
-            ol = run_many(order, planner.policies, world, S, mode="open_loop")
-            times += rec.decision_times
-            plain += bare.decision_times
-            per.append(dict(cond=cond, n=rec.n, reached=rec.reached, bare=bare.reached, open=ol.reached,
-                            fails=fails(rec), bare_fails=fails(bare), recoveries=rec.recoveries,
-                            recovered=rec.recovered, strides=float(rec.strides[rec.reached_mask].mean())
-                            if rec.reached else float("nan"), ordered=len(order)))
+            row = dict(cond=cond, ordered=len(order))
+            if receding:
+                rh = receding["sensed" if cond == "sensed" else "ideal"]
+                r = run_many(rh.order(g), rh, world, S[:args.receding], disturbance=dist)
+                row.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r),
+                           receding_ms=_ms(r.decision_times))
+            if not args.receding_only:
+                rec = run_many(order, planner.policies, world, S, disturbance=dist)
+                bare = run_many(order, planner.policies, world, S, disturbance=dist, recover=False)
+                ol = run_many(order, planner.policies, world, S, mode="open_loop")
+                times += rec.decision_times
+                plain += bare.decision_times
+                row.update(n=rec.n, reached=rec.reached, bare=bare.reached, open=ol.reached,
+                           fails=fails(rec), bare_fails=fails(bare), recoveries=rec.recoveries,
+                           recovered=rec.recovered, strides=float(rec.strides[rec.reached_mask].mean())
+                           if rec.reached else float("nan"))
+            per.append(row)
         # coverage of a user's random starts, for the ideal planner's order: in an ordered domain,
         # and reached by the reactive run (with its recoveries and turns) in the ideal world
         order = ideal.order(g)
@@ -171,10 +199,16 @@ def main():
         m = ideal.policies.domain(U[free], depth=False)
         inside = np.zeros(int(free.sum()), bool)
         inside[m.point[order.rank[m.policy] < len(order)]] = True
-        runs = run_many(order, ideal.policies, ideal.world(actual), U[free])
-        cov = dict(n=int(free.sum()), domain=int(inside.sum()), reached=int(runs.reached),
-                   fails=fails(runs))
-        worst = min((p["reached"] / p["n"] if "n" in p else 0.0) for p in per)
+        cov = dict(n=int(free.sum()), domain=int(inside.sum()))
+        if not args.receding_only:
+            runs = run_many(order, ideal.policies, ideal.world(actual), U[free])
+            cov.update(reached=int(runs.reached), fails=fails(runs))
+        if receding:
+            rh = receding["ideal"]
+            r = run_many(rh.order(g), rh, ideal.world(actual), U[free][:args.receding])
+            cov.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r))
+        worst = min(_share(p, "receding", "receding_n") if args.receding_only else _share(p, "reached", "n")
+                    for p in per)
         dt, dp = np.array(times[t_goal:]) * 1e3, np.array(plain[p_goal:]) * 1e3
         decide = (dict(median=float(np.median(dt)), p99=float(np.percentile(dt, 99)), max=float(dt.max()),
                        bare_median=float(np.median(dp)), bare_p99=float(np.percentile(dp, 99)),
@@ -191,26 +225,40 @@ def write(numbers: list, args, built: str, dt, dp) -> None:
     written with the numbers beside them; ``dt``, ``dp`` every decision time [ms] (with and
     without recovery), or None to give each goal's (``--merge``)."""
     what = "rough_sensed" if args.terrain == "rough" else f"a sensed copy off by up to {args.sensed_error:g} m"
+    rh = any("receding_n" in c for d in numbers for c in d["conditions"])
     lines = [f"`{args.terrain}` ({what}), {len(numbers)} goals drawn among accepted ones (seed {args.seed}), "
              f"{args.n} starts per goal and condition from the ordered domains; {built}", "",
              "| goal (x, y, vx) | condition | reactive (95 % interval) | without recovery | open loop | "
-             "reactive failures | recoveries (runs saved) | strides | ordered |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "reactive failures | recoveries (runs saved) | strides | ordered |"
+             + (" receding horizon, first starts (95 % interval) | its failures | its decision median / p99 [ms] |"
+                if rh else ""),
+             "|---|---|---|---|---|---|---|---|---|" + ("---|---|---|" if rh else "")]
     for d in numbers:
         for p in d["conditions"]:
             if "error" in p:
-                lines.append(f"| {d['goal']} | {p['cond']} | no starts: {p['error']} | | | | | | {p['ordered']} |")
+                lines.append(f"| {d['goal']} | {p['cond']} | no starts: {p['error']} | | | | | | {p['ordered']} |"
+                             + (" | | |" if rh else ""))
                 continue
-            lines.append(f"| {d['goal']} | {p['cond']} | {rate(p['reached'], p['n'])} | {p['bare'] / p['n']:.1%} | "
-                         f"{p['open'] / p['n']:.1%} | {p['fails']} | {p['recoveries']} ({p['recovered']}) | "
-                         f"{p['strides']:.1f} | {p['ordered']} |")
+            if "n" in p:
+                lines.append(f"| {d['goal']} | {p['cond']} | {rate(p['reached'], p['n'])} | "
+                             f"{p['bare'] / p['n']:.1%} | {p['open'] / p['n']:.1%} | {p['fails']} | "
+                             f"{p['recoveries']} ({p['recovered']}) | {p['strides']:.1f} | {p['ordered']} |")
+            else:
+                lines.append(f"| {d['goal']} | {p['cond']} | - | - | - | - | - | - | {p['ordered']} |")
+            if rh:
+                ms = p.get("receding_ms") or [float("nan")] * 2
+                lines[-1] += (f" {rate(p['receding'], p['receding_n'])} | {p['receding_fails']} | "
+                              f"{ms[0]:.0f} / {ms[1]:.0f} |" if "receding_n" in p else " - | - | - |")
     lines += ["", "coverage of random user starts (x in [0, 4] m, 1.2-2.5 m above the ground, vx in "
               "[-0.5, 2] m/s), ideal planner:", "", "| goal | starts | in an ordered domain | reached (reactive, "
-              "ideal) | failures |", "|---|---|---|---|---|"]
+              "ideal) | failures |" + (" receding horizon reached, first starts | its failures |" if rh else ""),
+              "|---|---|---|---|---|" + ("---|---|" if rh else "")]
     for d in numbers:
         c = d["coverage"]
-        lines.append(f"| {d['goal']} | {c['n']} | {rate(c['domain'], c['n'])} | {rate(c['reached'], c['n'])} | "
-                     f"{c['fails']} |")
+        lines.append(f"| {d['goal']} | {c['n']} | {rate(c['domain'], c['n'])} | "
+                     + (f"{rate(c['reached'], c['n'])} | {c['fails']} |" if "reached" in c else "- | - |")
+                     + (f" {rate(c['receding'], c['receding_n'])} | {c['receding_fails']} |"
+                        if "receding_n" in c else (" - | - |" if rh else "")))
     if dt is not None and dt.size and dp.size:
         lines += ["", f"reactive decision times: every decision (with recoveries) median {np.median(dt):.2f} ms, "
                   f"p99 {np.percentile(dt, 99):.2f} ms, max {dt.max():.1f} ms over {dt.size}; without recovery "

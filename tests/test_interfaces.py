@@ -196,6 +196,17 @@ def test_ctrl_c_stops_step_with_one_line():
     assert p.returncode == 130 and err == "slipopt step: interrupted\n"
 
 
+def test_a_ctrl_c_while_the_parser_is_built_says_the_commands_own_words():
+    # the signal before the arguments are parsed (sent by the parser's builder itself, as a
+    # loaded machine's 0.5 s may fall there): exit 130 with the command's own line, as later
+    code = ("import os, signal, sys; from slipopt import cli; build = cli._parser\n"
+            "def parser():\n    os.kill(os.getpid(), signal.SIGINT)\n    return build()\n"
+            "cli._parser = parser; sys.exit(cli.main(['accuracy', 'table3_2', '--quick']))")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, timeout=60)
+    assert p.returncode == 130
+    assert p.stderr.decode() == "slipopt accuracy: interrupted; run again to resume from the cached chunks\n"
+
+
 def test_ctrl_c_at_any_time_leaves_a_study_that_resumes_to_the_same_summary(tmp_path, capfd, monkeypatch):
     ref = tmp_path / "ref"
     assert run_cli(capfd, monkeypatch, ["accuracy", "table3_2", "--quick", "--out", ref], tmp_path)[0] == 0

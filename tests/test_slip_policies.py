@@ -683,7 +683,7 @@ def test_a_high_stop_is_held_in_the_wind_by_the_wind_the_strides_show(policies, 
     # random ordered domains the runs reach the stop and hold it 3 strides, the last 4 apexes
     # within the tolerance; with the model's own (no) wind instead, none is held
     from slipopt.planning.core.executor import run_reactive
-    from slipopt.planning.slip import manoeuvres
+    from slipopt.planning.slip import strides
 
     goal = np.array([10.4, 2.4, 0.0])
     tol = np.asarray(policies.settings.tolerance)
@@ -694,7 +694,7 @@ def test_a_high_stop_is_held_in_the_wind_by_the_wind_the_strides_show(policies, 
         run = run_reactive(order, policies, world, start, hopper="slip", hold=3)
         assert (run.status, run.held) == ("reached", 3), (start, run.reason)
         assert np.all(np.abs(run.apexes[-4:] - goal) <= tol)
-    monkeypatch.setattr(manoeuvres, "wind_of", lambda start, u, end, terrain, params, scale: params)
+    monkeypatch.setattr(strides, "wind_of", lambda start, u, end, terrain, params, scale: params)
     for start in starts:
         run = run_reactive(order, policies, world, start, hopper="slip", hold=3)
         assert run.status != "reached", start
@@ -791,3 +791,27 @@ def test_a_leg_that_would_start_inside_the_ground_is_a_crash_not_an_error():
         step(Apex(4.9, 1.9, 0.5), u, Params(), "rough")
     f = world.stride(np.array([4.9, 1.9, 0.5]), np.array(u.as_list()))
     assert (f.status, f.reason) == ("crashed", "toe_in_ground")
+
+
+def test_the_lookahead_is_the_recoverys_last_resort_when_asked(policies, graph, monkeypatch):
+    # with every recovery through the grid, the goal and rest failing (here by hand), a state
+    # too slow for every band is stuck unless the lookahead is asked (lookahead_recovery): its
+    # first stride towards the goal is then offered, the exact stride over the actual ground
+    # ends within the map's accuracy (1 cm) of its target, and a run from there takes it,
+    # records it ("lookahead") and reaches the goal once a domain holds the state
+    from slipopt.planning.core.executor import run_reactive
+    from slipopt.planning.core.protocols import LOOKAHEAD
+    from slipopt.planning.slip.strides import Strides
+
+    order = plan(graph, GOAL)
+    s = np.array([0.5025, 1.6924, 0.8773])
+    monkeypatch.setattr(Strides, "_recover_to", lambda self, *a, **k: None)
+    assert policies.recover(s, order.policy, order.global_goal) is None
+    monkeypatch.setattr(policies, "lookahead_recovery", True)
+    got = policies.recover(s, order.policy, order.global_goal)
+    assert got is not None and got.policy == LOOKAHEAD
+    f = SlipWorld("rough").stride(s, got.u)
+    assert f.status == "ok" and np.all(np.abs(f.apex - got.target) <= 0.01)
+    run = run_reactive(order, policies, SlipWorld("rough"), s, hopper="slip")
+    assert run.status == "reached", run.reason
+    assert run.recoveries and run.recoveries[0].into == "lookahead" and run.policies[0] == "recovery"

@@ -24,6 +24,18 @@ from .checks import CommandError, _interrupted, _join_signed, _remove_temporary,
 from .commands import _cmd_accuracy, _cmd_codegen, _cmd_demo, _cmd_models, _cmd_plan, _cmd_step, _cmd_track
 
 # --- the command line ---------------------------------------------------------------------
+#: what each command says when Ctrl-C stops it (also before its arguments are parsed)
+_INTERRUPT = {
+    "step": "slipopt step: interrupted",
+    "deadbeat": "slipopt deadbeat: interrupted",
+    "models": "slipopt models: interrupted",
+    "accuracy": "slipopt accuracy: interrupted; run again to resume from the cached chunks",
+    "codegen": "slipopt codegen: interrupted",
+    "plan": "slipopt plan: interrupted",
+    "track": "slipopt track: interrupted",
+    "demo": "slipopt demo: interrupted",
+}
+
 
 def _studies() -> list[str]:
     """The shipped studies' names (``problems/studies/``), their quick variants left out."""
@@ -140,13 +152,13 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("step", help="answer JSON-lines step requests (stdin or --input)",
                        formatter_class=raw, epilog=_STEP_FIELDS)
     p.add_argument("--input", help="file of JSON lines (default: standard input)")
-    p.set_defaults(func=_cmd_step, interrupt="slipopt step: interrupted")
+    p.set_defaults(func=_cmd_step, interrupt=_INTERRUPT["step"])
     p = sub.add_parser("deadbeat", help="answer JSON-lines deadbeat requests (stdin or --input)",
                        formatter_class=raw, epilog=_DEADBEAT_FIELDS)
     p.add_argument("--input", help="file of JSON lines (default: standard input)")
-    p.set_defaults(func=_cmd_step, interrupt="slipopt deadbeat: interrupted")
+    p.set_defaults(func=_cmd_step, interrupt=_INTERRUPT["deadbeat"])
     p = sub.add_parser("models", help="list the step models, one per line")
-    p.set_defaults(func=_cmd_models, interrupt="slipopt models: interrupted")
+    p.set_defaults(func=_cmd_models, interrupt=_INTERRUPT["models"])
     p = sub.add_parser("accuracy", help="run an accuracy study (sections 3.2.2, 3.3.3)")
     p.add_argument("study", help="name of a shipped study (" + ", ".join(_studies()) + ") or a .toml path")
     p.add_argument("--quick", action="store_true", help="run the study's _quick variant")
@@ -159,7 +171,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true",
                    help="run a study larger than the size limit (docs/accuracy.md)")
     p.set_defaults(func=_cmd_accuracy,
-                   interrupt="slipopt accuracy: interrupted; run again to resume from the cached chunks")
+                   interrupt=_INTERRUPT["accuracy"])
     p = sub.add_parser("codegen", help="write a map and its deadbeat solver (or the exact-dynamics "
                        "controller) as standalone C")
     p.add_argument("--model", required=True, help="a stance map (slipopt models), or exact")
@@ -167,7 +179,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder to write into (created if needed)")
     p.add_argument("--params", help='physical parameters compiled in, JSON: {"m": 1, "l0": 1, ...}')
     p.add_argument("--bounds", help='bounds U compiled in, JSON: {"k": [100, 6000], ...}')
-    p.set_defaults(func=_cmd_codegen, interrupt="slipopt codegen: interrupted")
+    p.set_defaults(func=_cmd_codegen, interrupt=_INTERRUPT["codegen"])
     p = sub.add_parser("plan", help="plan footsteps over rough ground and run them (chapter 6)")
     p.add_argument("--terrain", required=True,
                    help="the actual ground: a shipped terrain's name or a terrain TOML file")
@@ -196,7 +208,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--raw", action="store_true",
                    help="fly the planner's controls on the MuJoCo hopper as they are (default: compensated, "
                         "each control's SLIP apex solved for on the hopper with the leg-mass model)")
-    p.set_defaults(func=_cmd_plan, interrupt="slipopt plan: interrupted")
+    p.set_defaults(func=_cmd_plan, interrupt=_INTERRUPT["plan"])
     p = sub.add_parser("track", help="track a deadbeat scenario's apex targets on a plant "
                                      "(the exact SLIP or a MuJoCo hopper)")
     p.add_argument("--scenario", required=True,
@@ -209,12 +221,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/track", help="folder of the figure (default out/track)")
     p.add_argument("--json", action="store_true", help="print the run as one JSON object")
     _plant_arguments(p, "exact")
-    p.set_defaults(func=_cmd_track, interrupt="slipopt track: interrupted")
+    p.set_defaults(func=_cmd_track, interrupt=_INTERRUPT["track"])
     p = sub.add_parser("demo", help="hop across a terrain under deadbeat control, write a figure")
     p.add_argument("--out", default="demo.png", help="figure file (default demo.png)")
     p.add_argument("--terrain", default="steps",
                    help="a shipped terrain's name or a terrain TOML file (default steps)")
-    p.set_defaults(func=_cmd_demo, interrupt="slipopt demo: interrupted")
+    p.set_defaults(func=_cmd_demo, interrupt=_INTERRUPT["demo"])
     return parser
 
 
@@ -222,8 +234,11 @@ def main(argv=None) -> int:
     from ..atomic_write import finishing
 
     finishing(False)
-    signal.signal(signal.SIGINT, _interrupted("slipopt: interrupted"))
-    args = _parser().parse_args(_join_signed(list(sys.argv[1:] if argv is None else argv)))
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # the command's own words from the start: a Ctrl-C may come while the parser is built
+    first = next((a for a in argv if not a.startswith("-")), "")
+    signal.signal(signal.SIGINT, _interrupted(_INTERRUPT.get(first, "slipopt: interrupted")))
+    args = _parser().parse_args(_join_signed(argv))
     signal.signal(signal.SIGINT, _interrupted(args.interrupt))
     from ..jsonl.transport import StreamError, quiet_exit
 

@@ -16,7 +16,10 @@ policy of the order whose domain holds the state, and the run records each fallb
 A state in no ordered domain is given one more chance when the policy set can recover
 (``RecoveringPolicySet.recover``, the SLIP's): a step its own model confirms ends at the goal
 or inside an ordered domain is taken instead of giving up, and recorded (``Run.recoveries``);
-at most ``MAX_RECOVERIES`` in a row, so a run that keeps falling out still ends.
+at most ``MAX_RECOVERIES`` in a row, so a run that keeps falling out still ends. A lookahead's
+stride towards the goal (``Recovery.policy`` ``LOOKAHEAD``, the SLIP's last resort: no domain to
+aim into) ends that row, since it may take many before a domain holds the state: at most
+``MAX_LOOKAHEADS`` in a run.
 
 A stop goal (speed 0, ``protocols.is_stop``) is held: the run is ``reached`` once the goal has
 been within the tolerance at ``hold`` more apexes in a row after the first, hopping in place
@@ -36,13 +39,15 @@ import numpy as np
 from ...layouts import APEX
 from ...quantities import Apex
 from .graph import Order
-from .protocols import ModelledPolicySet, PolicySet, World, is_stop
+from .protocols import LOOKAHEAD, ModelledPolicySet, PolicySet, World, is_stop
 
 __all__ = ["Disturbance", "Fallback", "RecoveryStep", "Run", "run_reactive", "run_open_loop",
-           "MAX_RECOVERIES", "HOLD"]
+           "MAX_RECOVERIES", "MAX_LOOKAHEADS", "HOLD"]
 
-#: recovery steps in a row before a run is ``stuck`` (``out_of_every_domain``)
+#: recovery steps in a row before a run is ``stuck`` (``out_of_every_domain``), and lookahead
+#: strides in a run
 MAX_RECOVERIES = 2
+MAX_LOOKAHEADS = 20
 #: strides a stop goal is held by default, hopping in place (``slipopt plan --hold``)
 HOLD = 3
 
@@ -73,8 +78,9 @@ class Fallback:
 class RecoveryStep:
     """A stride taken from a state in no ordered domain (``RecoveringPolicySet.recover``): at
     stride ``step`` (0 = from the start), aimed into the domain of ``into`` (a policy's
-    name), at the global goal itself (``"goal"``), or to rest (``"rest"``: the first stride
-    of a turn, from where the next recovery sets off towards the goal)."""
+    name), at the global goal itself (``"goal"``), to rest (``"rest"``: the first stride
+    of a turn, from where the next recovery sets off towards the goal), or a lookahead's first
+    stride towards the goal (``"lookahead"``)."""
 
     step: int
     into: str
@@ -86,6 +92,8 @@ RECOVERY = "recovery"
 GOAL = "goal"
 #: ``RecoveryStep.into`` of a recovery to rest (``Recovery.policy`` -2: a turn's first stride)
 REST = "rest"
+#: ``RecoveryStep.into`` of a lookahead's stride (``Recovery.policy`` ``LOOKAHEAD``)
+AHEAD = "lookahead"
 #: the name a stop's last stance, and each stride of the hold, is listed under
 STOP = "stop"
 
@@ -191,7 +199,7 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     stop = is_stop(order.global_goal)
     finish = getattr(policies, "finish", None) if stop else None
     hold = hold if stop else 0
-    in_a_row = 0
+    in_a_row = looked = 0
     held = -1  # the apexes within the tolerance since the goal was reached (-1: not yet)
 
     def done(status: str, reason: str) -> Run:
@@ -225,11 +233,17 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
             rec = (recovery(seen, order.policy, order.global_goal)
                    if recovery is not None and in_a_row < MAX_RECOVERIES else None)
             times.append(time.perf_counter() - t0)
+            if rec is not None and rec.policy == LOOKAHEAD:
+                # progress towards the goal, not a fall back into the domains: a new row
+                looked += 1
+                in_a_row = 0
+                rec = rec if looked <= MAX_LOOKAHEADS else None
+            else:
+                in_a_row += 1
             if rec is None:
                 return done("stuck", "out_of_every_domain")
-            in_a_row += 1
             recs.append(RecoveryStep(len(feet), policies.names[rec.policy] if rec.policy >= 0
-                                     else GOAL if rec.policy == -1 else REST))
+                                     else GOAL if rec.policy == -1 else AHEAD if rec.policy == LOOKAHEAD else REST))
             names.append(RECOVERY)
             u, aim = rec.u, rec.target
         else:
@@ -259,11 +273,13 @@ def _decide(order: Order, policies: PolicySet, seen: np.ndarray, ranks: np.ndarr
     appended to ``names``, any fallback to ``falls``), or ``None`` when none is."""
     # the first choice alone, then (only if its control is not valid) the rest in order
     ctl = policies.control(seen[None, :], order.goal[ranks[:1]], order.policy[ranks[:1]])
+    aims = order.goal[ranks[:1]] if ctl.target is None else ctl.target
     if not ctl.ok[0] and ranks.size > 1:
         rest = policies.control(np.repeat(seen[None, :], ranks.size - 1, axis=0),
                                 order.goal[ranks[1:]], order.policy[ranks[1:]])
         ok = np.concatenate([ctl.ok, rest.ok])
         u_all = np.vstack([ctl.u, rest.u])
+        aims = np.vstack([aims, order.goal[ranks[1:]] if rest.target is None else rest.target])
     else:
         ok, u_all = ctl.ok, ctl.u
     valid = np.flatnonzero(ok)
@@ -276,7 +292,7 @@ def _decide(order: Order, policies: PolicySet, seen: np.ndarray, ranks: np.ndarr
     if valid[0] > 0:
         falls.append(Fallback(step, first_name, policies.names[p]))
     names.append(policies.names[p])
-    return u_all[valid[0]], order.goal[r]
+    return u_all[valid[0]], aims[valid[0]]
 
 
 def run_open_loop(order: Order, policies: ModelledPolicySet, world: World, start: object,

@@ -25,7 +25,7 @@ from ...terrain import Terrain
 from .cells import Cell
 from .settings import PlannerSettings
 
-__all__ = ["as_apex", "as_start", "is_stop", "Membership", "Candidates", "Controls", "Flight", "Recovery",
+__all__ = ["as_apex", "as_start", "is_stop", "Membership", "Candidates", "Controls", "Flight", "Recovery", "LOOKAHEAD",
            "StateBox", "PolicySet", "BoundedPolicySet", "ModelledPolicySet", "RecoveringPolicySet",
            "StoppingPolicySet", "TurningPolicySet", "FullPolicySet", "World"]
 
@@ -103,20 +103,28 @@ class Controls:
     """Deadbeat controls (``PolicySet.control``): ``u (n, width)`` in the policy set's
     ``control_layout``; ``ok (n,)``: the control is valid (in the policy's ``U``, and for a
     numerical solver, solved); ``x_td (n,)``: the planned touchdown [m] (``nan`` if not
-    known)."""
+    known); ``target (n, 3)`` (``APEX``), for a policy set whose control aims elsewhere than
+    the goal point it was given (the receding horizon's first stride of its lookahead): the
+    apex each control was solved for (``None``: the goal points)."""
 
     u: np.ndarray
     ok: np.ndarray
     x_td: np.ndarray
+    target: np.ndarray | None = None
+
+
+#: ``Recovery.policy`` of a lookahead's stride (the global goal's is -1, a stride to rest's -2)
+LOOKAHEAD = -3
 
 
 @dataclass(frozen=True)
 class Recovery:
     """A recovery step (``RecoveringPolicySet.recover``) from a state in no ordered domain:
     the control ``u`` (the policy set's layout) whose step, in the policies' own model, ends at
-    the global goal (``policy`` -1), at rest (-2: a turn's first stride) or at an apex inside
-    the domain of the ordered policy ``policy``, aimed at ``target`` (``APEX``); ``x_td`` the
-    planned touchdown [m]."""
+    the global goal (``policy`` -1), at rest (-2: a turn's first stride), at an apex inside
+    the domain of the ordered policy ``policy``, or (-3, ``LOOKAHEAD``) the first stride of a
+    lookahead towards the goal, with no domain to aim into (the SLIP's last resort), aimed at
+    ``target`` (``APEX``); ``x_td`` the planned touchdown [m]."""
 
     u: np.ndarray
     target: np.ndarray
@@ -226,8 +234,8 @@ class RecoveringPolicySet(PolicySet, Protocol):
 
     def recover(self, X: np.ndarray, ordered: np.ndarray, goal: np.ndarray) -> Recovery | None:
         """A step from ``X`` (``(3,)``, ``APEX``) to the global ``goal`` or into the domain of
-        one of the ``ordered`` policies (best first), confirmed in the policies' own model;
-        None when it finds none."""
+        one of the ``ordered`` policies (best first), or a lookahead's first stride towards the
+        goal (``LOOKAHEAD``), confirmed in the policies' own model; None when it finds none."""
         ...
 
 

@@ -3,12 +3,17 @@ the state itself, each confirmed by the exact step before it is offered (``SlipP
 takes them from ``Manoeuvres``).
 
 - **Recovery** (``recover``): from a state in no ordered domain, a stride to the goal (at a
-  stop, to one of its pre-stop apexes) or into an ordered domain: the executor's fallback.
-- **Stop** (``stop_aims``, ``finish``; grids in ``slip.stop``): a stop goal's pre-stop apexes
-  in the policies' goal sets, and the last stance to rest, which also holds the goal.
+  stop, to one of its pre-stop apexes) or into an ordered domain, a turn through rest, or at
+  last the lookahead's first stride towards the goal (``slip.lookahead``): the executor's
+  fallback.
+- **Turn** (``turn_edges``): the prepares graph's edges through a stride to rest and a launch
+  the other way.
+- **Stop** (``stop_aims``; grids in ``slip.stop``): a stop goal's pre-stop apexes in the
+  policies' goal sets; the last stance to rest, which also holds the goal, is
+  ``Strides.finish``.
 
-Each stance is tried over the cell it would stand on (``stance_cells``) and solved by the
-deadbeat there (``SlipPolicies.step_on``). A manoeuvre has no domain or goal set of its own:
+Each stance is tried over the cell it would stand on (``Strides.stance_cells``) and solved by
+the deadbeat there (``Strides.step_on``). A manoeuvre has no domain or goal set of its own:
 no guarantee beyond the one confirmed stride.
 """
 
@@ -17,36 +22,15 @@ from __future__ import annotations
 import numpy as np
 
 from ...layouts import APEX
-from ...quantities import Params
-from ...terrain import Terrain
 from ..core import store
-from ..core.cells import Cell
-from ..core.geometry import Ground
-from ..core.protocols import Candidates, Membership, Recovery, is_stop
-from ..core.settings import PlannerSettings
-from .families import SlipFamilies
-from .stop import (
-    FINISH_REACH,
-    LAUNCH_TOE,
-    LEADS,
-    PRE_STOP_SPEEDS,
-    STOP_LEAD,
-    STOP_REACH,
-    STOP_TOE,
-    finish_targets,
-    launches,
-    pre_stops,
-    return_targets,
-)
-from .templates import ascent_zeta, descent_zeta
-from .wind import wind_of
+from ..core.protocols import LOOKAHEAD, Candidates, Membership, Recovery, is_stop
+from .lookahead import Lookahead
+from .stop import FINISH_REACH, LAUNCH_TOE, LEADS, PRE_STOP_SPEEDS, STOP_LEAD, STOP_REACH, STOP_TOE, launches, pre_stops
+from .strides import RECOVERY_BATCH, RECOVERY_TARGETS
+from .templates import descent_zeta
 
 __all__ = ["Manoeuvres", "RECOVERY_TARGETS", "RECOVERY_BATCH", "REST", "TO_REST"]
 
-#: the most (target apex, cell) pairs a recovery solves, the best ordered first, and how many
-#: at a time (it stops at the first batch with a step that passes)
-RECOVERY_TARGETS = 96
-RECOVERY_BATCH = 24
 #: a recovery's candidate targets from the state: a stride ahead in x [m], up or down in y
 #: [m], faster or slower [m/s] (low, high, points): the reach of one stance
 _RECOVERY_GRID = ((0.3, 1.6, 14), (-0.5, 0.5, 11), (-0.6, 0.6, 13))
@@ -67,32 +51,23 @@ TURN_LAUNCHES = 12
 _TURN_RISES = (0.0, -0.1, 0.1)
 
 
-class Manoeuvres:
-    """The recovery and the stop of ``SlipPolicies`` (module docstring), from its cells, its
-    ground and its deadbeat step (``step_on``), declared here as it defines them."""
+class Manoeuvres(Lookahead):
+    """The recovery, the turns and the stop's aims of ``SlipPolicies`` (module docstring), from
+    its single strides (``Strides``), its lookahead (``Lookahead``) and its policies' domains
+    and goal sets, declared here as ``SlipPolicies`` defines them."""
 
-    params: Params
-    families: SlipFamilies
-    settings: PlannerSettings
-    cells: tuple[Cell, ...]
-    ground: Ground
-    terrain: Terrain
     size: int
     cache_key: str
-    _heights: np.ndarray
-    _x0: np.ndarray
-    _x1: np.ndarray
-    _h: np.ndarray
+    #: whether the recovery's last resort is the lookahead (``slip.lookahead``); off by default:
+    #: a lookahead stride costs about 0.5 s, and a run may take up to ``MAX_LOOKAHEADS`` of them
+    #: (docs/planning.md, "The receding-horizon baseline")
+    lookahead_recovery: bool = False
     _stop_aims: dict[bytes, tuple[np.ndarray, np.ndarray]]
 
     def domain(self, X: np.ndarray, depth: bool = True) -> Membership:
         raise NotImplementedError
 
     def goal_candidates(self, cell: int) -> Candidates:
-        raise NotImplementedError
-
-    def step_on(self, X: np.ndarray, goal: np.ndarray, cell: np.ndarray, params: Params | None = None,
-                closest: bool = False, run: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
     def recover(self, X: np.ndarray, ordered: np.ndarray, goal: np.ndarray) -> Recovery | None:
@@ -104,8 +79,12 @@ class Manoeuvres:
         ``RECOVERY_TARGETS`` in all. Each is solved by the deadbeat over the cell its stance
         would stand on (``step_on``: valid as ``control``'s), and confirmed by the exact step:
         its apex within the families' ``miss`` of the goal, or inside the domain of the policy
-        aimed into. The first that passes; None when none does. A fallback, not a policy: no
-        domain or goal set of its own, so no guarantee beyond that one confirmed stride."""
+        aimed into. The first that passes; failing all, a stride to rest (a turn's first) and
+        (``lookahead_recovery``) the first stride of the lookahead's cheapest pair towards the
+        goal (``slip.lookahead``: two strides confirmed ahead; policy ``LOOKAHEAD``), the
+        lookahead first when the state moves towards the goal. None when none passes. A
+        fallback, not a policy: no domain or goal set of its own, so no guarantee beyond the
+        confirmed strides."""
         X = np.asarray(X, dtype=float).reshape(APEX.size)
         ordered = np.asarray(ordered, dtype=int)
         goal = np.asarray(goal, dtype=float).reshape(APEX.size)
@@ -145,13 +124,26 @@ class Manoeuvres:
             return out
 
         got = self._recover_to(X, grid[pt[first]], pol[first], inside, toe=LAUNCH_TOE if resting else 0.5)
+        # moving towards the goal, the lookahead before a stop to rest; moving away, after it
+        toward = X[APEX.vx] * (goal[APEX.x] - X[APEX.x]) > 0
+        if got is None and toward:
+            got = self._look(X, goal)
         if got is None and not resting:
             # the first stride of a turn: to rest, from where the next recovery launches
             rest = self._rests(X)
             got = self._recover_to(X, rest, np.full(len(rest), TO_REST),
                                    lambda apex, _, target: np.all(np.abs(apex - target) <= miss, axis=1),
                                    STOP_REACH, STOP_TOE)
+        if got is None and not toward:
+            got = self._look(X, goal)
         return got
+
+    def _look(self, X: np.ndarray, goal: np.ndarray) -> Recovery | None:
+        """The recovery's last resort: the lookahead's first stride towards the goal, until a
+        domain holds the state (the executor asks again at the next apex); None when it offers
+        no pair, or ``lookahead_recovery`` is off."""
+        c = self.lookahead(X, goal) if self.lookahead_recovery else None
+        return Recovery(c.u, c.target, LOOKAHEAD, c.x_td) if c is not None and np.isfinite(c.cost) else None
 
     def _launches(self, X: np.ndarray, ways: tuple[float, ...]) -> np.ndarray:
         """The apexes one stance from the apex ``X`` near rest may end at, moving each way of
@@ -249,60 +241,6 @@ class Manoeuvres:
         x, y = (a.ravel() for a in np.meshgrid(x.ravel(), X[APEX.y] + np.asarray(rises), indexing="ij"))
         return APEX.stack(x=x, y=y, vx=np.zeros(x.size))
 
-    def stance_cells(self, X: np.ndarray, targets: np.ndarray, reach: tuple[float, float] | None = None,
-                     toe: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
-        """The (target, cell) pairs worth a deadbeat solve from the apex ``X`` (``(3,)``, or
-        ``(n, 3)``: one per target) to each of ``targets`` (``(n, 3)``, ``APEX``): for each
-        height of the ground, the cell the stance would stand on, the toe near the middle of
-        where the descent and the ascent cross ``l0`` over it (a stance is nearly symmetric;
-        ``toe``: that fraction of the way, 1 for a stance that ends at rest over its toe), when
-        the travel between them is one a stance can make (``reach`` [m]; default the bands').
-        ``(t, c)``: target rows in increasing order, and their cells."""
-        pr = self.params
-        nc = len(self.cells)
-        n = len(targets)
-        if n == 0 or nc == 0:
-            return np.zeros(0, int), np.zeros(0, int)
-        lo, hi = reach or tuple(f(b.reach[i] for b in self.families.bands) for f, i in ((min, 0), (max, 1)))
-        X = np.broadcast_to(np.asarray(X, dtype=float), (n, APEX.size))
-        nh = self._heights.size
-        # the descents and the ascents over every height of the ground in one evaluation each
-        # (height-major, as ``t`` and ``c`` are ordered before the final sort)
-        h = np.repeat(self._heights, n)
-        zd = descent_zeta(np.tile(X, (nh, 1)), h, pr)
-        zg = ascent_zeta(np.tile(targets, (nh, 1)), h, pr)
-        d0 = zd["zeta"]
-        mid = d0 + toe * (zg - d0)
-        c = np.clip(np.searchsorted(self._x0, mid, side="right") - 1, 0, nc - 1)
-        fits = ((zd["z"] > 0) & (self._h[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
-                & (zg - d0 >= lo) & (zg - d0 <= hi))
-        i = np.flatnonzero(fits)
-        t, c = i % n, c[i]
-        by = np.argsort(t, kind="stable")
-        return t[by], c[by]
-
-    def _recover_to(self, X: np.ndarray, targets: np.ndarray, policy: np.ndarray, confirm,
-                    reach: tuple[float, float] | None = None, toe: float = 0.5,
-                    params: Params | None = None, closest: bool = False) -> Recovery | None:
-        """``recover``'s step from ``X`` to the first of ``targets`` (best first, each aimed
-        into ``policy``) that one stance reaches over the cell it would stand on and whose
-        exact apex ``confirm(apex, policy, target)`` accepts (``reach``, ``toe``: ``stance_cells``';
-        ``params``, ``closest``: ``step_on``'s, whose toe may land on the cell's whole run)."""
-        t, c = self.stance_cells(X, targets, reach, toe)
-        t, c = t[:RECOVERY_TARGETS], c[:RECOVERY_TARGETS]  # the best first
-        for a in range(0, t.size, RECOVERY_BATCH):
-            tt, cc = t[a:a + RECOVERY_BATCH], c[a:a + RECOVERY_BATCH]
-            u, ok, x_td, apex = self.step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc, params,
-                                             closest, run=True)
-            rows = np.flatnonzero(ok)
-            if rows.size == 0:
-                continue
-            good = rows[confirm(apex[rows], policy[tt[rows]], targets[tt[rows]])]
-            if good.size:
-                best = good[np.argmin(tt[good])]
-                return Recovery(u[best], targets[tt[best]], int(policy[tt[best]]), float(x_td[best]))
-        return None
-
     # -- stop goals (slip.stop) --------------------------------------------------------------
     def stop_aims(self, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For a stop ``goal`` (speed 0), the policies that can end the stride before the stop
@@ -354,50 +292,3 @@ class Manoeuvres:
         self._stop_aims[goal.tobytes()] = pol, aims
         return pol, aims
 
-    def _goal_descent(self, X: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """Where the descent from each apex of ``X`` crosses ``l0`` over the ground under the
-        ``goal`` [m] (``nan`` past the ends)."""
-        h = self.ground.height(np.array([goal[APEX.x]]))
-        if len(X) == 0 or not np.isfinite(h).all():
-            return np.full(len(X), np.nan)
-        return descent_zeta(X, np.full(len(X), h[0]), self.params)["zeta"]
-
-    def finish(self, X: np.ndarray, goal: np.ndarray,
-               before: tuple[np.ndarray, np.ndarray] | None = None) -> Recovery | None:
-        """The last stance of a stop: from ``X`` (``APEX``) within ``FINISH_REACH`` of a stop
-        ``goal``, moving towards it or nearly at rest, a step that ends at rest within the
-        run's tolerance of it (``slip.stop.finish_targets``: the goal first, then the points its
-        speed may stop at inside the tolerance), solved over the cell it stands on
-        (``step_on``) and confirmed by the exact step: its apex within the tolerance. Also the
-        hold: from near rest, the hop in place, or a stride back towards the goal. Both are
-        solved (the deadbeat's closest points too: the exact step is the judge) and confirmed
-        under the wind the last stride showed (``before``: the apex it
-        started from and its control, as measured; ``slip.wind.wind_of``). None when the goal
-        is not a stop, the state too far, or no target passes."""
-        X = np.asarray(X, dtype=float).reshape(APEX.size)
-        goal = np.asarray(goal, dtype=float).reshape(APEX.size)
-        ahead = goal[APEX.x] - X[APEX.x]
-        tol = self.settings.tolerance
-        if (not is_stop(goal) or abs(ahead) > FINISH_REACH
-                or (ahead * X[APEX.vx] < 0 and abs(ahead) > tol[APEX.x])):
-            return None
-        if not self.cells or not self.ground.clear(X[None, :], self.params.l0)[0]:
-            return None
-        # confirmed where the run would say so: the exact apex within the tolerance of the goal
-        zeta = self._goal_descent(X[None, :], goal)
-        if not np.isfinite(zeta).all():
-            return None
-        pr = self.params if before is None else wind_of(*before, X, self.terrain, self.params, tol)
-        targets = finish_targets(goal, tol, X, float(zeta[0]))
-        if abs(X[APEX.vx]) <= tol[APEX.vx]:
-            # near rest (the hold): also the strides back towards the goal
-            stop_x = float(zeta[0] + sum(STOP_LEAD) / 2 * X[APEX.vx])
-            targets = np.vstack([targets, return_targets(goal, tol, stop_x,
-                                                         lambda a: self._goal_descent(a, goal))])
-            # nearest first where the stride after would stop: a hold that only stays inside
-            # the tolerance creeps to its edge, stride by stride, and cannot come back from it
-            after = targets[:, APEX.x] + sum(STOP_LEAD) / 2 * targets[:, APEX.vx]
-            targets = targets[np.argsort(np.abs(after - goal[APEX.x]), kind="stable")]
-        return self._recover_to(X, targets, np.full(len(targets), -1),
-                                lambda apex, *_: np.all(np.abs(apex - goal) <= np.asarray(tol), axis=1),
-                                STOP_REACH, STOP_TOE, pr, closest=True)

@@ -9,30 +9,25 @@ the cell's ascent coordinates ``(zeta_g, z_g, vx_g)``. Both inclusion tests are 
 the coordinates of every state for every cell height at once (one CasADi evaluation each), then
 index arithmetic and a sorted-key lookup.
 
-Its control is the deadbeat of the families' modes in turn on their stance map
-(``deadbeat_batch`` over the cell's flat ground, within ``U(Phi)``), valid only when the exact
-step (``step_batch``) puts the toe inside the cell (half the build's margin) and every path of
-the step clears the planner's terrain (``slip.templates``'s paths, half the build's clearance).
+Its control is the deadbeat step over the policy's cell (``slip.strides.Strides.step_on``),
+valid only when the exact step puts the toe inside the cell and every path clears the terrain.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...control import deadbeat_batch
 from ...exact.batch import step_batch
 from ...layouts import APEX, CONTROL, FRAME
 from ...quantities import Params
 from ...terrain import Terrain
 from ..core import store
-from ..core.cells import cells_of
-from ..core.geometry import Ground
 from ..core.protocols import Candidates, Controls, Membership, StateBox
 from .families import SlipFamilies
 from .goal import goal_reached
 from .instances import BOXES, Instances, instantiate
 from .manoeuvres import Manoeuvres
-from .templates import ascent_zeta, build, descent_zeta, goal_of, paths, state_of
+from .templates import ascent_zeta, build, descent_zeta, goal_of, state_of
 
 __all__ = ["SlipPolicies"]
 
@@ -51,14 +46,8 @@ class SlipPolicies(Manoeuvres):
 
     def __init__(self, terrain: Terrain | str, families: SlipFamilies | str | None = None,
                  params: Params | None = None, scheduler: str | None = None, progress: bool = False):
-        self.terrain = Terrain.load(terrain)
-        self.families = fam = (families if isinstance(families, SlipFamilies)
-                               else SlipFamilies.load(families or "slip_hopper"))
-        self.settings = fam.settings
-        self.params = params or Params()
-        self.cells = cells_of(self.terrain, fam.cell_length)
-        self.ground = Ground(self.terrain)
-        self.bounds = fam.control_bounds(self.params)
+        super().__init__(terrain, families, params)
+        fam = self.families
         # the instances depend on the families' build, not on the planner's settings
         self._instances_key = store.key_of("slip policies", store.terrain_key(self.terrain), fam.as_key(),
                                            repr(self.params), store.sources_key(__name__))
@@ -75,15 +64,6 @@ class SlipPolicies(Manoeuvres):
         self.slice = np.array([fam.bands[b].slice for b in self.band])
         self.names = [f"{fam.bands[b].name}/{fam.levels[lv].name}/{1000 * a:+.0f}mm@{c}"
                       for c, b, lv, a in zip(self.cell_of, self.band, self.level, self.offset, strict=True)]
-        self._x0 = np.array([c.x0 for c in self.cells])
-        self._x1 = np.array([c.x1 for c in self.cells])
-        self._h = np.array([c.height for c in self.cells])
-        # each cell's run of equal-height footholds (its merged segment): where a manoeuvre's
-        # toe may land (step_on's run)
-        runs = self.terrain.merged().segments
-        self._run_x0 = np.array([runs[c.segment].x0 for c in self.cells])
-        self._run_x1 = np.array([runs[c.segment].x1 for c in self.cells])
-        self._heights = np.unique(self._h)
         self._step = FRAME.pack(zeta=fam.step, z=fam.height, vx=fam.speed)
         # the domain's lookup: (cell, band, level, slice index - its least) -> policy
         k = np.rint(2 * self.offset / self.slice).astype(int)  # offsets are whole half-slices
@@ -358,31 +338,6 @@ class SlipPolicies(Manoeuvres):
         return self._live
 
     # -- the deadbeat controller -------------------------------------------------------------
-    def _deadbeat(self, X: np.ndarray, goal: np.ndarray, params: Params | None = None,
-                  closest: bool = False) -> np.ndarray:
-        """The controls ``(n, 5)`` (``CONTROL``) of the families' modes in turn, each on the rows
-        the ones before left, from ``X[i]`` to ``goal[i]`` over flat ground at 0 within ``U``,
-        under ``params`` (default the policies'); NaN where no mode answers ``ok`` (or, with
-        ``closest``, where none answers ``closest`` either: the least-squares point, for a
-        caller that confirms the exact step against a tolerance, as a wind's work on the body
-        leaves a hop in place a residual of 1e-5 from its target)."""
-        fam = self.families
-        u = np.full((len(X), CONTROL.size), np.nan)
-        near = np.full((len(X), CONTROL.size), np.nan)
-        todo = np.arange(len(X))
-        for mode in fam.modes:
-            if todo.size == 0:
-                break
-            r = deadbeat_batch(mode, fam.model, X[todo], goal[todo], params=params or self.params, bounds=self.bounds)
-            u[todo[r.ok]] = r.control[r.ok]
-            if closest:
-                c = (r.status == "closest") & ~np.isfinite(near[todo]).all(axis=1)
-                near[todo[c]] = r.control[c]
-            todo = todo[~r.ok]
-        if closest:
-            u[todo] = near[todo]
-        return u
-
     def control(self, X: np.ndarray, goal: np.ndarray, policy: np.ndarray) -> Controls:
         """The deadbeat control of each policy from ``X[i]`` to ``goal[i]`` (module docstring);
         ``x_td`` the exact step's toe."""
@@ -390,48 +345,6 @@ class SlipPolicies(Manoeuvres):
         p = np.broadcast_to(np.asarray(policy, dtype=int), (len(X),))
         u, ok, x_td, _ = self.step_on(X, goal, self.cell_of[p])
         return Controls(u, ok, x_td)
-
-    def step_on(self, X: np.ndarray, goal: np.ndarray, cell: np.ndarray, params: Params | None = None,
-                closest: bool = False, run: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The deadbeat control from ``X[i]`` to ``goal[i]`` over the flat ground of ``cell[i]``,
-        whether it is valid there (its exact step puts the toe inside the cell, half the
-        build's margin in, and every path clears the walls by half the clearance), the exact
-        step's toe and its apex (``(n, 3)``, absolute heights; NaN where not valid); solved
-        and flown under ``params`` (default the policies': a wind the run has shown), the
-        deadbeat's ``closest`` answers taken too when asked (``_deadbeat``). With ``run`` the
-        toe may land anywhere on the cell's run of equal-height footholds, half the margin
-        inside its ends (a manoeuvre's stance: no domain was built on the cell; the same flat
-        ground either side of a cell's edge)."""
-        n = len(X)
-        fam, pr = self.families, params or self.params
-        h = self._h[cell]
-        lift = np.zeros((n, APEX.size))
-        lift[:, APEX.y] = h
-        Xl, Gl = X - lift, goal - lift
-        u = self._deadbeat(Xl, Gl, pr, closest)
-        ok = np.isfinite(u).all(axis=1)
-        x_td = np.full(n, np.nan)
-        apex = np.full((n, APEX.size), np.nan)
-        rows = np.flatnonzero(ok)
-        if rows.size:
-            e = step_batch(Xl[rows], u[rows], pr)
-            toe = e.x_toe
-            x_td[rows] = toe
-            c = cell[rows]
-            half = fam.margin / 2
-            x0, x1 = (self._run_x0[c], self._run_x1[c]) if run else (self._x0[c], self._x1[c])
-            good = e.ok & (toe >= x0 + half - TOL) & (toe <= x1 - half + TOL)
-            if good.any():
-                g = rows[good]
-                i = np.flatnonzero(good)
-                px, py = paths(Xl[g], u[g], e.touchdown[i], e.bottom[i], e.liftoff[i], pr)
-                # ground above the cell's (walls) must stay clear; the toe meets the cell itself
-                top = self.ground.height(px.ravel()).reshape(px.shape) - h[g][:, None]
-                wall = np.isfinite(top) & (top > TOL)
-                good[good] = np.all(~wall | (py - top >= fam.clearance / 2), axis=1)
-            ok[rows] = good
-            apex[rows[good]] = e.apex[good] + lift[rows[good]]
-        return u, ok, x_td, apex
 
     @property
     def middles(self) -> np.ndarray:

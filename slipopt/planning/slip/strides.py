@@ -1,0 +1,240 @@
+"""The SLIP's single strides over the cells of one terrain, with no policy: what one stance
+can do from an apex on this ground, each stride confirmed by the exact step before it is offered.
+
+- ``step_on``: the deadbeat of the families' modes in turn on their stance map
+  (``deadbeat_batch`` over a cell's flat ground, within ``U(Phi)``), valid only when the exact
+  step (``step_batch``) puts the toe inside the cell (half the build's margin) and every path of
+  the step clears the terrain (``slip.templates``'s paths, half the build's clearance);
+- ``stance_cells``: the (target, cell) pairs worth that solve, the cell a stance to a target
+  would stand on (a stance is nearly symmetric);
+- ``_recover_to``: the first of a list of targets, best first, that a stance reaches and a
+  caller's test of the exact apex accepts;
+- ``finish``: a stop's last stance to rest and its hold (grids in ``slip.stop``), under the wind
+  the last stride showed (``slip.wind``).
+
+``SlipPolicies`` builds its policies' controls and its manoeuvres (``slip.manoeuvres``) on
+these; the receding-horizon baseline (``baselines.receding``) plans with them alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...control import deadbeat_batch
+from ...exact.batch import step_batch
+from ...layouts import APEX, CONTROL
+from ...quantities import Params
+from ...terrain import Terrain
+from ..core.cells import cells_of
+from ..core.geometry import Ground
+from ..core.protocols import Recovery, is_stop
+from .families import SlipFamilies
+from .stop import FINISH_REACH, STOP_LEAD, STOP_REACH, STOP_TOE, finish_targets, return_targets
+from .templates import ascent_zeta, descent_zeta, paths
+from .wind import wind_of
+
+__all__ = ["Strides", "RECOVERY_TARGETS", "RECOVERY_BATCH"]
+
+#: how far past a bound a toe still counts [m]: rounding
+TOL = 1e-9
+#: the most (target apex, cell) pairs ``_recover_to`` solves, the best ordered first, and how
+#: many at a time (it stops at the first batch with a step that passes)
+RECOVERY_TARGETS = 96
+RECOVERY_BATCH = 24
+
+
+class Strides:
+    """The single strides of the SLIP of ``families`` (a ``SlipFamilies``, a planning file or
+    ``None``: ``slip_hopper``) with ``params`` over the cells of ``terrain`` (module docstring)."""
+
+    def __init__(self, terrain: Terrain | str, families: SlipFamilies | str | None = None,
+                 params: Params | None = None):
+        self.terrain = Terrain.load(terrain)
+        self.families = fam = (families if isinstance(families, SlipFamilies)
+                               else SlipFamilies.load(families or "slip_hopper"))
+        self.settings = fam.settings
+        self.params = params or Params()
+        self.cells = cells_of(self.terrain, fam.cell_length)
+        self.ground = Ground(self.terrain)
+        self.bounds = fam.control_bounds(self.params)
+        #: the deadbeat's modes, tried in turn (the families')
+        self.modes: tuple[str, ...] = tuple(fam.modes)
+        self._x0 = np.array([c.x0 for c in self.cells])
+        self._x1 = np.array([c.x1 for c in self.cells])
+        self._h = np.array([c.height for c in self.cells])
+        # each cell's run of equal-height footholds (its merged segment): where a manoeuvre's
+        # toe may land (step_on's run)
+        runs = self.terrain.merged().segments
+        self._run_x0 = np.array([runs[c.segment].x0 for c in self.cells])
+        self._run_x1 = np.array([runs[c.segment].x1 for c in self.cells])
+        self._heights = np.unique(self._h)
+
+    def _deadbeat(self, X: np.ndarray, goal: np.ndarray, params: Params | None = None,
+                  closest: bool = False, modes: tuple[str, ...] | None = None) -> np.ndarray:
+        """The controls ``(n, 5)`` (``CONTROL``) of ``modes`` (default ``self.modes``: the
+        families') in turn, each on the rows the ones before left, from ``X[i]`` to ``goal[i]``
+        over flat ground at 0 within ``U``, under ``params`` (default the policies'); NaN where
+        no mode answers ``ok`` (or, with ``closest``, where none answers ``closest`` either: the
+        least-squares point, for a caller that confirms the exact step against a tolerance, as a
+        wind's work on the body leaves a hop in place a residual of 1e-5 from its target)."""
+        fam = self.families
+        u = np.full((len(X), CONTROL.size), np.nan)
+        near = np.full((len(X), CONTROL.size), np.nan)
+        todo = np.arange(len(X))
+        for mode in modes or self.modes:
+            if todo.size == 0:
+                break
+            r = deadbeat_batch(mode, fam.model, X[todo], goal[todo], params=params or self.params, bounds=self.bounds)
+            u[todo[r.ok]] = r.control[r.ok]
+            if closest:
+                c = (r.status == "closest") & ~np.isfinite(near[todo]).all(axis=1)
+                near[todo[c]] = r.control[c]
+            todo = todo[~r.ok]
+        if closest:
+            u[todo] = near[todo]
+        return u
+
+    def step_on(self, X: np.ndarray, goal: np.ndarray, cell: np.ndarray, params: Params | None = None,
+                closest: bool = False, run: bool = False,
+                modes: tuple[str, ...] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The deadbeat control from ``X[i]`` to ``goal[i]`` over the flat ground of ``cell[i]``,
+        whether it is valid there (its exact step puts the toe inside the cell, half the
+        build's margin in, and every path clears the walls by half the clearance), the exact
+        step's toe and its apex (``(n, 3)``, absolute heights; NaN where not valid); solved
+        and flown under ``params`` (default the policies': a wind the run has shown), the
+        deadbeat's ``closest`` answers taken too when asked (``_deadbeat``). With ``run`` the
+        toe may land anywhere on the cell's run of equal-height footholds, half the margin
+        inside its ends (a manoeuvre's stance: no domain was built on the cell; the same flat
+        ground either side of a cell's edge). ``modes``: ``_deadbeat``'s."""
+        n = len(X)
+        fam, pr = self.families, params or self.params
+        h = self._h[cell]
+        lift = np.zeros((n, APEX.size))
+        lift[:, APEX.y] = h
+        Xl, Gl = X - lift, goal - lift
+        u = self._deadbeat(Xl, Gl, pr, closest, modes)
+        ok = np.isfinite(u).all(axis=1)
+        x_td = np.full(n, np.nan)
+        apex = np.full((n, APEX.size), np.nan)
+        rows = np.flatnonzero(ok)
+        if rows.size:
+            e = step_batch(Xl[rows], u[rows], pr)
+            toe = e.x_toe
+            x_td[rows] = toe
+            c = cell[rows]
+            half = fam.margin / 2
+            x0, x1 = (self._run_x0[c], self._run_x1[c]) if run else (self._x0[c], self._x1[c])
+            good = e.ok & (toe >= x0 + half - TOL) & (toe <= x1 - half + TOL)
+            if good.any():
+                g = rows[good]
+                i = np.flatnonzero(good)
+                px, py = paths(Xl[g], u[g], e.touchdown[i], e.bottom[i], e.liftoff[i], pr)
+                # ground above the cell's (walls) must stay clear; the toe meets the cell itself
+                top = self.ground.height(px.ravel()).reshape(px.shape) - h[g][:, None]
+                wall = np.isfinite(top) & (top > TOL)
+                good[good] = np.all(~wall | (py - top >= fam.clearance / 2), axis=1)
+            ok[rows] = good
+            apex[rows[good]] = e.apex[good] + lift[rows[good]]
+        return u, ok, x_td, apex
+
+    def stance_cells(self, X: np.ndarray, targets: np.ndarray, reach: tuple[float, float] | None = None,
+                     toe: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+        """The (target, cell) pairs worth a deadbeat solve from the apex ``X`` (``(3,)``, or
+        ``(n, 3)``: one per target) to each of ``targets`` (``(n, 3)``, ``APEX``): for each
+        height of the ground, the cell the stance would stand on, the toe near the middle of
+        where the descent and the ascent cross ``l0`` over it (a stance is nearly symmetric;
+        ``toe``: that fraction of the way, 1 for a stance that ends at rest over its toe), when
+        the travel between them is one a stance can make (``reach`` [m]; default the bands').
+        ``(t, c)``: target rows in increasing order, and their cells."""
+        pr = self.params
+        nc = len(self.cells)
+        n = len(targets)
+        if n == 0 or nc == 0:
+            return np.zeros(0, int), np.zeros(0, int)
+        lo, hi = reach or tuple(f(b.reach[i] for b in self.families.bands) for f, i in ((min, 0), (max, 1)))
+        X = np.broadcast_to(np.asarray(X, dtype=float), (n, APEX.size))
+        nh = self._heights.size
+        # the descents and the ascents over every height of the ground in one evaluation each
+        # (height-major, as ``t`` and ``c`` are ordered before the final sort)
+        h = np.repeat(self._heights, n)
+        zd = descent_zeta(np.tile(X, (nh, 1)), h, pr)
+        zg = ascent_zeta(np.tile(targets, (nh, 1)), h, pr)
+        d0 = zd["zeta"]
+        mid = d0 + toe * (zg - d0)
+        c = np.clip(np.searchsorted(self._x0, mid, side="right") - 1, 0, nc - 1)
+        fits = ((zd["z"] > 0) & (self._h[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
+                & (zg - d0 >= lo) & (zg - d0 <= hi))
+        i = np.flatnonzero(fits)
+        t, c = i % n, c[i]
+        by = np.argsort(t, kind="stable")
+        return t[by], c[by]
+
+    def _recover_to(self, X: np.ndarray, targets: np.ndarray, policy: np.ndarray, confirm,
+                    reach: tuple[float, float] | None = None, toe: float = 0.5,
+                    params: Params | None = None, closest: bool = False) -> Recovery | None:
+        """``recover``'s step from ``X`` to the first of ``targets`` (best first, each aimed
+        into ``policy``) that one stance reaches over the cell it would stand on and whose
+        exact apex ``confirm(apex, policy, target)`` accepts (``reach``, ``toe``: ``stance_cells``';
+        ``params``, ``closest``: ``step_on``'s, whose toe may land on the cell's whole run)."""
+        t, c = self.stance_cells(X, targets, reach, toe)
+        t, c = t[:RECOVERY_TARGETS], c[:RECOVERY_TARGETS]  # the best first
+        for a in range(0, t.size, RECOVERY_BATCH):
+            tt, cc = t[a:a + RECOVERY_BATCH], c[a:a + RECOVERY_BATCH]
+            u, ok, x_td, apex = self.step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc, params,
+                                             closest, run=True)
+            rows = np.flatnonzero(ok)
+            if rows.size == 0:
+                continue
+            good = rows[confirm(apex[rows], policy[tt[rows]], targets[tt[rows]])]
+            if good.size:
+                best = good[np.argmin(tt[good])]
+                return Recovery(u[best], targets[tt[best]], int(policy[tt[best]]), float(x_td[best]))
+        return None
+
+    def _goal_descent(self, X: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Where the descent from each apex of ``X`` crosses ``l0`` over the ground under the
+        ``goal`` [m] (``nan`` past the ends)."""
+        h = self.ground.height(np.array([goal[APEX.x]]))
+        if len(X) == 0 or not np.isfinite(h).all():
+            return np.full(len(X), np.nan)
+        return descent_zeta(X, np.full(len(X), h[0]), self.params)["zeta"]
+
+    def finish(self, X: np.ndarray, goal: np.ndarray,
+               before: tuple[np.ndarray, np.ndarray] | None = None) -> Recovery | None:
+        """The last stance of a stop: from ``X`` (``APEX``) within ``FINISH_REACH`` of a stop
+        ``goal``, moving towards it or nearly at rest, a step that ends at rest within the
+        run's tolerance of it (``slip.stop.finish_targets``: the goal first, then the points its
+        speed may stop at inside the tolerance), solved over the cell it stands on
+        (``step_on``) and confirmed by the exact step: its apex within the tolerance. Also the
+        hold: from near rest, the hop in place, or a stride back towards the goal. Both are
+        solved (the deadbeat's closest points too: the exact step is the judge) and confirmed
+        under the wind the last stride showed (``before``: the apex it
+        started from and its control, as measured; ``slip.wind.wind_of``). None when the goal
+        is not a stop, the state too far, or no target passes."""
+        X = np.asarray(X, dtype=float).reshape(APEX.size)
+        goal = np.asarray(goal, dtype=float).reshape(APEX.size)
+        ahead = goal[APEX.x] - X[APEX.x]
+        tol = self.settings.tolerance
+        if (not is_stop(goal) or abs(ahead) > FINISH_REACH
+                or (ahead * X[APEX.vx] < 0 and abs(ahead) > tol[APEX.x])):
+            return None
+        if not self.cells or not self.ground.clear(X[None, :], self.params.l0)[0]:
+            return None
+        # confirmed where the run would say so: the exact apex within the tolerance of the goal
+        zeta = self._goal_descent(X[None, :], goal)
+        if not np.isfinite(zeta).all():
+            return None
+        pr = self.params if before is None else wind_of(*before, X, self.terrain, self.params, tol)
+        targets = finish_targets(goal, tol, X, float(zeta[0]))
+        if abs(X[APEX.vx]) <= tol[APEX.vx]:
+            # near rest (the hold): also the strides back towards the goal
+            stop_x = float(zeta[0] + sum(STOP_LEAD) / 2 * X[APEX.vx])
+            targets = np.vstack([targets, return_targets(goal, tol, stop_x,
+                                                         lambda a: self._goal_descent(a, goal))])
+            # nearest first where the stride after would stop: a hold that only stays inside
+            # the tolerance creeps to its edge, stride by stride, and cannot come back from it
+            after = targets[:, APEX.x] + sum(STOP_LEAD) / 2 * targets[:, APEX.vx]
+            targets = targets[np.argsort(np.abs(after - goal[APEX.x]), kind="stable")]
+        return self._recover_to(X, targets, np.full(len(targets), -1),
+                                lambda apex, *_: np.all(np.abs(apex - goal) <= np.asarray(tol), axis=1),
+                                STOP_REACH, STOP_TOE, pr, closest=True)
