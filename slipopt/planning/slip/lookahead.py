@@ -83,8 +83,8 @@ def strides_to_go(A: np.ndarray, goal: np.ndarray, ground: Ground, l0: float) ->
     lookahead's only sight of the ground past its two strides (a wall it would meet too low);
     and ``TURN`` strides more where the apex moves away from the goal, or the goal lies ahead
     closer than the shortest stride at the apex's speed (``SHORTEST``: it would run past), as
-    it has to come back. At least one stride: an apex
-    within the tolerance of the goal is counted by the lookahead itself."""
+    it has to come back. At least one stride: an apex within the tolerance of the goal is
+    counted by the lookahead itself."""
     A = np.atleast_2d(A)
     toward = np.sign(goal[APEX.x] - A[:, APEX.x])
     xs = A[:, APEX.x][:, None] + toward[:, None] * np.linspace(0.0, CLIMB_AHEAD, 13)[None, :]
