@@ -96,6 +96,8 @@ REST = "rest"
 AHEAD = "lookahead"
 #: the name a stop's last stance, and each stride of the hold, is listed under
 STOP = "stop"
+#: ``RecoveryStep.into`` of a recovery by its ``Recovery.policy`` when that names no policy
+_INTO = {-1: GOAL, -2: REST, LOOKAHEAD: AHEAD}
 
 
 @dataclass(frozen=True)
@@ -243,7 +245,7 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
             if rec is None:
                 return done("stuck", "out_of_every_domain")
             recs.append(RecoveryStep(len(feet), policies.names[rec.policy] if rec.policy >= 0
-                                     else GOAL if rec.policy == -1 else AHEAD if rec.policy == LOOKAHEAD else REST))
+                                     else _INTO[rec.policy]))
             names.append(RECOVERY)
             u, aim = rec.u, rec.target
         else:

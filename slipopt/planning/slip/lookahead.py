@@ -31,7 +31,6 @@ answers a few of the rows LSC leaves, at four times the cost of a row).
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,14 +106,13 @@ def strides_to_go(A: np.ndarray, goal: np.ndarray, ground: Ground, l0: float) ->
 @dataclass(frozen=True)
 class Choice:
     """The lookahead's answer: the first stride's control ``u`` (``CONTROL``), the ``target``
-    apex it was solved for (``APEX``), its exact toe ``x_td`` [m], the pair's ``cost``
-    [strides] and the decision's ``time_s``."""
+    apex it was solved for (``APEX``), its exact toe ``x_td`` [m] and the pair's ``cost``
+    [strides]."""
 
     u: np.ndarray
     target: np.ndarray
     x_td: float
     cost: float
-    time_s: float
 
 
 class Lookahead(Strides):
@@ -169,7 +167,6 @@ class Lookahead(Strides):
         """The first stride of the cheapest confirmed pair from ``X`` towards ``goal`` (module
         docstring; when no first stride has a confirmed second one, the first stride that ends
         nearest the goal), or None when no first stride is confirmed."""
-        t0 = time.perf_counter()
         X = np.asarray(X, dtype=float).reshape(APEX.size)
         goal = np.asarray(goal, dtype=float).reshape(APEX.size)
         tol = np.asarray(self.settings.tolerance)
@@ -184,7 +181,7 @@ class Lookahead(Strides):
         near = np.all(np.abs(A1 - goal) <= tol, axis=1)
         if near.any():  # one stride to the goal: nothing to look ahead for
             k = int(np.flatnonzero(near)[0])
-            return Choice(u1[k], T1[j1[k]], float(x1[k]), 1.0, time.perf_counter() - t0)
+            return Choice(u1[k], T1[j1[k]], float(x1[k]), 1.0)
         # from every first stride the goal; from the nearest ones, and the last plan's (its
         # second stride, row 1 of T1), the whole grid
         by = np.argsort(self._to_go(A1, goal), kind="stable")
@@ -214,9 +211,9 @@ class Lookahead(Strides):
             # controller with no feasible horizon applies its best first step (its next apex is
             # looked ahead from again; the run's step limit bounds it)
             k = int(by[0])
-            return Choice(u1[k], T1[j1[k]], float(x1[k]), math.inf, time.perf_counter() - t0)
+            return Choice(u1[k], T1[j1[k]], float(x1[k]), math.inf)
         i = int(np.argmin(cost))
         k = int(branch[owner[j2[i]]])
         # shifted into the next lookahead, as a receding horizon's warm start
         self._then = (A1[k], grids[j2[i]])
-        return Choice(u1[k], T1[j1[k]], float(x1[k]), float(cost[i]), time.perf_counter() - t0)
+        return Choice(u1[k], T1[j1[k]], float(x1[k]), float(cost[i]))
