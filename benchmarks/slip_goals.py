@@ -4,8 +4,9 @@ off by up to 0.1 m), starts drawn from the planner's own ordered domains (the gl
 sampler), each run reactive (with the recovery step), reactive without it (the ablation) and
 open loop; Wilson intervals, failures by cause, recovery steps; the worst goal first. Also
 per goal the coverage of random starts a user might try (``x`` in [0, 4] m, 1.2-2.5 m above
-the ground under it, ``vx`` in [-0.5, 2] m/s): in an ordered domain, and reached by the
-reactive run in the ideal world (its recoveries and turns included); and the reactive
+the ground under it, ``vx`` in [-0.5, 2] m/s): in an ordered domain (and in one of the order's
+outer tier through the turns, ``Order.outer``; ``--no-turns``: none, the ablation), and reached
+by the reactive run in the ideal world (its recoveries and turns included); and the reactive
 decision times (median, 99th percentile, largest; over every decision and over those of the
 runs without recovery).
 
@@ -23,7 +24,8 @@ it reaches); ``--receding-only`` runs it alone (the SLIP's rows of the same seed
 run without it: the same goals and starts).
 
     python benchmarks/slip_goals.py [--terrain rough] [--goals 10] [--backward 3] [--stops 3] [--n 200]
-        [--receding K [--receding-only]] [--seed 1] [--out FILE.md]
+        [--receding K [--receding-only]] [--no-turns] [--coverage-only] [--figure FILE.png] [--seed 1]
+        [--out FILE.md]
 """
 
 import argparse
@@ -74,7 +76,7 @@ def user_starts(terrain: Terrain, n: int, seed: int) -> np.ndarray:
 
 def draw_goals(ideal: Planner, sensed: Planner, k: int, backward: int, stops: int, seed: int) -> list:
     rng = np.random.default_rng(seed)
-    w = ideal.graph.witness
+    w = ideal.graph.witness[~ideal.graph.turn]  # the steps' witnesses: the draw with or without turns
     goals = []
     for want, count in ((1, k - backward - stops), (-1, backward), (0, stops)):
         # a stop: a witness's place and height, at rest
@@ -128,42 +130,47 @@ def main():
     ap.add_argument("--n", type=int, default=200, help="starts per goal and condition")
     ap.add_argument("--users", type=int, default=300, help="random user starts per goal (coverage)")
     ap.add_argument("--sensed-error", type=float, default=0.1)
-    ap.add_argument("--turns", action="store_true", help="the prepares graph with its turn edges")
+    ap.add_argument("--no-turns", action="store_true", help="no outer tier through the turns (the ablation)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", help="also write the tables as Markdown here (and the numbers as FILE.json)")
     ap.add_argument("--stops-only", action="store_true", help="draw as usual, run the stop goals alone")
+    ap.add_argument("--coverage-only", action="store_true", help="the user starts alone (no rows from the domains)")
+    ap.add_argument("--figure", help="also draw each goal's user starts, reached or not, by start (x, vx) here")
     ap.add_argument("--receding", type=int, default=0, help="starts per row for the receding-horizon baseline")
     ap.add_argument("--receding-only", action="store_true", help="the receding horizon alone (no SLIP runs)")
-    ap.add_argument("--merge", nargs="+", help="no runs: the tables of these runs' printed goal lines "
-                    "(a goal's last line wins)")
+    ap.add_argument("--merge", nargs="+", help="no runs: the tables of these runs' printed goal lines or "
+                    "--out JSON files (a goal's last line wins; a --coverage-only line replaces its coverage)")
     args = ap.parse_args()
     if args.merge:
         byg = {}
         for f in args.merge:
-            for line in open(f):
-                if line.startswith("{"):
-                    d = json.loads(line)
-                    byg[tuple(d["goal"])] = d
+            rows = json.load(open(f)) if f.endswith(".json") else [json.loads(line) for line in open(f)
+                                                                    if line.startswith("{")]
+            for d in rows:
+                g = tuple(d["goal"])
+                # a coverage-only line keeps the goal's rows from the domains
+                byg[g] = {**byg[g], "coverage": d["coverage"]} if g in byg and not d["conditions"] else d
         write(sorted(byg.values(), key=lambda d: d["worst"]), args, "merged runs", None, None)
         return
     actual = Terrain.load(args.terrain)
     t0 = time.perf_counter()
-    ideal = Planner(actual, hopper="slip", turns=args.turns)
+    ideal = Planner(actual, hopper="slip", turns=not args.no_turns)
     t_ideal = time.perf_counter() - t0
     sensed_map = "rough_sensed" if args.terrain == "rough" else sensed_of(actual, args.sensed_error, args.seed)
-    sensed = Planner(sensed_map, hopper="slip", turns=args.turns)
+    sensed = Planner(sensed_map, hopper="slip", turns=not args.no_turns)
     goals = draw_goals(ideal, sensed, args.goals, args.backward, args.stops, args.seed)
     receding = ({"ideal": RecedingHorizon(actual), "sensed": RecedingHorizon(sensed_map)} if args.receding else {})
     if len(goals) < args.goals:
         print(f"drew {len(goals)} of {args.goals} goals in {MAX_TRIES} tries per direction", flush=True)
     numbers = []
     times, plain = [], []
+    users = []  # per goal: the user starts and which were reached (--figure)
     for g in goals:
         if args.stops_only and g[APEX.vx] != 0:
             continue
         per = []
         t_goal, p_goal = len(times), len(plain)
-        for cond in CONDITIONS:
+        for cond in () if args.coverage_only else CONDITIONS:
             planner = sensed if cond == "sensed" else ideal
             wind = WIND if cond == "wind" else 0.0
             order = planner.order(g)
@@ -200,15 +207,20 @@ def main():
         inside = np.zeros(int(free.sum()), bool)
         inside[m.point[order.rank[m.policy] < len(order)]] = True
         cov = dict(n=int(free.sum()), domain=int(inside.sum()))
+        if order.outer is not None:
+            inside[m.point[order.outer.rank[m.policy] < len(order.outer)]] = True
+            cov.update(outer_domain=int(inside.sum()))
         if not args.receding_only:
             runs = run_many(order, ideal.policies, ideal.world(actual), U[free])
-            cov.update(reached=int(runs.reached), fails=fails(runs))
+            cov.update(reached=int(runs.reached), fails=fails(runs), ms=_ms(runs.decision_times),
+                       outer=runs.outer)
+            users.append((g, U[free], runs.reached_mask))
         if receding:
             rh = receding["ideal"]
             r = run_many(rh.order(g), rh, ideal.world(actual), U[free][:args.receding])
             cov.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r))
-        worst = min(_share(p, "receding", "receding_n") if args.receding_only else _share(p, "reached", "n")
-                    for p in per)
+        worst = min((_share(p, "receding", "receding_n") if args.receding_only else _share(p, "reached", "n")
+                     for p in per), default=_share(cov, "reached", "n"))
         dt, dp = np.array(times[t_goal:]) * 1e3, np.array(plain[p_goal:]) * 1e3
         decide = (dict(median=float(np.median(dt)), p99=float(np.percentile(dt, 99)), max=float(dt.max()),
                        bare_median=float(np.median(dp)), bare_p99=float(np.percentile(dp, 99)),
@@ -218,6 +230,41 @@ def main():
     numbers.sort(key=lambda d: d["worst"])
     write(numbers, args, f"policies built or read in {t_ideal:.1f} s", np.array(times) * 1e3,
           np.array(plain) * 1e3)
+    if args.figure and users:
+        draw_users(users, args.terrain, args.figure)
+
+
+def draw_users(users: list, terrain: str, path: str) -> None:
+    """One panel per goal: the user starts by start position and speed, reached (green) or not
+    (red), the goal's place and the ground's holes marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    holes = [seg for seg in Terrain.load(terrain).merged().segments if not seg.foothold]
+    cols = min(5, len(users))
+    rows = -(-len(users) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.8 * rows), sharex=True, sharey=True, squeeze=False)
+    for ax, (g, U, ok) in zip(axes.ravel(), users, strict=False):
+        ax.scatter(U[ok, APEX.x], U[ok, APEX.vx], s=6, c="tab:green", label="reached")
+        ax.scatter(U[~ok, APEX.x], U[~ok, APEX.vx], s=9, c="tab:red", marker="x", label="not reached")
+        ax.axvline(g[APEX.x], color="k", lw=0.8, ls="--", label="goal x")
+        for k, seg in enumerate(h for h in holes if h.x0 < max(4.0, g[APEX.x])):
+            ax.axvspan(seg.x0, seg.x1, color="0.6", alpha=0.3, lw=0, label="hole" if k == 0 else None)
+        ax.set_title(f"goal ({g[0]:g}, {g[1]:g}, {g[2]:g}): {ok.mean():.0%}", fontsize=8)
+    for ax in axes.ravel()[len(users):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("start x [m]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("start vx [m/s]")
+    axes[0, 0].legend(fontsize=7, loc="lower left")
+    fig.suptitle(f"{terrain}: a user's random starts (x in [0, 4] m, 1.2-2.5 m above the ground), "
+                 f"reactive, ideal world", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def write(numbers: list, args, built: str, dt, dp) -> None:
@@ -250,13 +297,17 @@ def write(numbers: list, args, built: str, dt, dp) -> None:
                 lines[-1] += (f" {rate(p['receding'], p['receding_n'])} | {p['receding_fails']} | "
                               f"{ms[0]:.0f} / {ms[1]:.0f} |" if "receding_n" in p else " - | - | - |")
     lines += ["", "coverage of random user starts (x in [0, 4] m, 1.2-2.5 m above the ground, vx in "
-              "[-0.5, 2] m/s), ideal planner:", "", "| goal | starts | in an ordered domain | reached (reactive, "
-              "ideal) | failures |" + (" receding horizon reached, first starts | its failures |" if rh else ""),
-              "|---|---|---|---|---|" + ("---|---|" if rh else "")]
+              "[-0.5, 2] m/s), ideal planner:", "", "| goal | starts | in an ordered domain (or the outer tier's) "
+              "| reached (reactive, ideal) | failures | runs begun in the outer tier | decision median / p99 [ms] |"
+              + (" receding horizon reached, first starts | its failures |" if rh else ""),
+              "|---|---|---|---|---|---|---|" + ("---|---|" if rh else "")]
     for d in numbers:
         c = d["coverage"]
-        lines.append(f"| {d['goal']} | {c['n']} | {rate(c['domain'], c['n'])} | "
-                     + (f"{rate(c['reached'], c['n'])} | {c['fails']} |" if "reached" in c else "- | - |")
+        ms = c.get("ms") or [float("nan")] * 2
+        lines.append(f"| {d['goal']} | {c['n']} | {rate(c['domain'], c['n'])}"
+                     + (f" ({c['outer_domain'] / c['n']:.1%})" if "outer_domain" in c else "") + " | "
+                     + (f"{rate(c['reached'], c['n'])} | {c['fails']} | {c.get('outer', '-')} | "
+                        f"{ms[0]:.1f} / {ms[1]:.0f} |" if "reached" in c else "- | - | - | - |")
                      + (f" {rate(c['receding'], c['receding_n'])} | {c['receding_fails']} |"
                         if "receding_n" in c else (" - | - |" if rh else "")))
     if dt is not None and dt.size and dp.size:

@@ -395,8 +395,8 @@ def test_plan_command_json_and_figure(tmp_path):
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
     assert set(obj) == {"status", "reason", "hopper", "apexes", "footholds", "policies",
-                        "controls", "fallbacks", "recoveries", "hold", "held", "targets", "steps", "plan_time_s",
-                        "mean_decision_time_s"}
+                        "controls", "fallbacks", "recoveries", "outer", "hold", "held", "targets", "steps",
+                        "plan_time_s", "mean_decision_time_s"}
     assert obj["hopper"] == "ball" and len(obj["controls"]) == obj["steps"] == len(obj["targets"])
     assert set(obj["controls"][0]) == {"dx", "theta", "k"}
     assert obj["status"] == "reached" and obj["steps"] == len(obj["footholds"])

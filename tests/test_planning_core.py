@@ -4,6 +4,7 @@ cells from the ground's geometry, goals the hopper can hold, robustness wherever
 starts, and no detours. Each test checks a number against an independent fact (the true
 flight, the ball planner itself, a brute-force scan) and would fail without its fix."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -402,3 +403,48 @@ def test_shortest_strides_is_a_breadth_first_search(rough, rough_order):
     np.minimum.at(best, s[both], hops[t][both])
     off = np.flatnonzero(reach & (hops > 1))
     assert (best[off] + 1 == hops[off]).all()
+
+
+def test_an_order_asks_its_outer_tier_only_where_it_holds_nothing(rough):
+    # the ball's edges out of the policies of the first 3 m, marked as turns: the first tier
+    # is the order of the graph without them, the outer tier the order of the whole graph
+    g = rough.graph
+    cell_x0 = np.array([c.x0 for c in rough.policies.cells])[rough.policies.cell_of]
+    turn = cell_x0[g.source] < 3.0
+    marked = dataclasses.replace(g, turn=turn)
+    kept = dataclasses.replace(g, source=g.source[~turn], target=g.target[~turn], witness=g.witness[~turn],
+                               depth=g.depth[~turn], cost=g.cost[~turn], turn=np.zeros(int((~turn).sum()), bool))
+    order, alone, whole = plan(marked, GOAL), plan(kept, GOAL), plan(g, GOAL)
+    assert order.outer is not None and alone.outer is None and whole.outer is None
+    for a, b in ((order, alone), (order.outer, whole)):
+        assert np.array_equal(a.policy, b.policy) and np.allclose(a.priority, b.priority)
+        assert np.array_equal(a.goal, b.goal)
+    assert np.all(cell_x0[order.policy] >= 3.0)  # no policy of the first 3 m in the first tier
+    # from a start only the outer tier holds, it decides until the order's domains hold the
+    # state, and the run reaches the goal in the true flight; without it the run is stuck there
+    run = run_reactive(order, rough.policies, rough.world(), START)
+    assert run.status == "reached"
+    k = len(run.outer)
+    assert k >= 1 and run.outer == tuple(range(k)) and run.to_json()["outer"] == list(range(k))
+    members = [rough.policies.domain(a[None, :], depth=False).policy for a in run.apexes[:-1]]
+    assert [order.ranks(m).size == 0 for m in members] == [i < k for i in range(run.steps)]
+    bare = run_reactive(dataclasses.replace(order, outer=None), rough.policies, rough.world(), START)
+    assert (bare.status, bare.reason, bare.steps) == ("stuck", "out_of_every_domain", 0)
+
+    # once the order has held the state, it is not led by the outer tier again: a world that
+    # puts the hopper back at the start after its first stride in the order's domains
+    class Knock:
+        def __init__(self, inner):
+            self.inner, self.terrain, self.strides = inner, inner.terrain, 0
+
+        def stride(self, apex, u):
+            f = self.inner.stride(apex, u)
+            self.strides += 1
+            return dataclasses.replace(f, apex=np.array(START)) if self.strides == k + 1 else f
+
+        def check_start(self, apex):
+            return self.inner.check_start(apex)
+
+    knocked = run_reactive(order, rough.policies, Knock(rough.world()), START)
+    assert (knocked.status, knocked.reason, knocked.steps) == ("stuck", "out_of_every_domain", k + 1)
+    assert knocked.outer == run.outer

@@ -568,12 +568,42 @@ def test_a_state_in_no_domain_recovers_into_one_and_the_run_records_it(policies,
     assert policies.recover(np.array([10.9, 1.8, 1.9]), order.policy, order.global_goal) is None
 
 
+def test_a_state_whose_strides_to_targets_all_miss_is_rescued_by_a_flown_control(policies, graph, monkeypatch):
+    # above the near edge of rough's hole [1.75, 2.25): every stride to a target (each stance
+    # taken as nearly symmetric) misses its cell, and a rest or a lookahead finds nothing; a
+    # control of the grid over U, flown as it is, lands its toe on a foothold and ends in an
+    # ordered domain. The exact reference simulator over the actual ground is the judge.
+    from slipopt.planning.core.executor import run_reactive
+
+    order = plan(graph, GOAL)
+    world = SlipWorld("rough")
+    for start in ((1.522, 1.763, 0.802), (1.3, 2.052, 1.016)):
+        s = np.array(start)
+        assert policies.domain(s[None], depth=False).policy.size == 0
+        with monkeypatch.context() as m:
+            m.setattr(SlipPolicies, "controls_flown",
+                      lambda self, X: (np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))))
+            assert policies.recover(s, order.policy, order.global_goal) is None
+        rec = policies.recover(s, order.policy, order.global_goal)
+        assert rec is not None and order.rank[rec.policy] < len(order)
+        f = world.stride(s, rec.u)
+        assert f.status == "ok" and abs(f.x_td - rec.x_td) < 1e-9
+        assert np.abs(f.apex - rec.target).max() < 1e-8  # the predicted apex is the exact one
+        assert rec.policy in policies.domain(f.apex[None], depth=False).policy
+        run = run_reactive(order, policies, world, s)
+        assert run.status == "reached" and run.recoveries[0].step == 0 and run.policies[0] == "recovery"
+
+
 def test_a_recovery_is_taken_only_when_its_exact_step_confirms_it(policies, graph, monkeypatch):
     # the exact step is the judge: a solved, valid recovery whose exact apex misses its target
     # (here moved by hand) is not offered, at the goal (by more than the families' miss) or
-    # into a domain (out of the domain aimed into)
+    # into a domain (out of the domain aimed into). The rescue, whose target is its exact apex
+    # (no deadbeat, no target to miss), is left out: its test checks that apex on the reference
+    # simulator
     order = plan(graph, GOAL)
     step_on = SlipPolicies.step_on
+    monkeypatch.setattr(SlipPolicies, "controls_flown",
+                        lambda self, X: (np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))))
 
     def moved(by):
         def wrapped(self, X, goal, cell, *rest, **kw):
@@ -794,8 +824,9 @@ def test_a_leg_that_would_start_inside_the_ground_is_a_crash_not_an_error():
 
 
 def test_the_lookahead_is_the_recoverys_last_resort_when_asked(policies, graph, monkeypatch):
-    # with every recovery through the grid, the goal and rest failing (here by hand), a state
-    # too slow for every band is stuck unless the lookahead is asked (lookahead_recovery): its
+    # with every recovery through the grid, the goal, rest and the rescue failing (here by
+    # hand), a state too slow for every band is stuck unless the lookahead is asked
+    # (lookahead_recovery): its
     # first stride towards the goal is then offered, the exact stride over the actual ground
     # ends within the map's accuracy (1 cm) of its target, and a run from there takes it,
     # records it ("lookahead") and reaches the goal once a domain holds the state
@@ -806,6 +837,8 @@ def test_the_lookahead_is_the_recoverys_last_resort_when_asked(policies, graph, 
     order = plan(graph, GOAL)
     s = np.array([0.5025, 1.6924, 0.8773])
     monkeypatch.setattr(Strides, "_recover_to", lambda self, *a, **k: None)
+    monkeypatch.setattr(Strides, "controls_flown",
+                        lambda self, X: (np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))))
     assert policies.recover(s, order.policy, order.global_goal) is None
     monkeypatch.setattr(policies, "lookahead_recovery", True)
     got = policies.recover(s, order.policy, order.global_goal)

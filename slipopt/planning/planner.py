@@ -60,12 +60,14 @@ class Planner:
     (``planning.hoppers``); ``families`` its planning file (default: the hopper's own);
     ``scheduler`` a Dask address where a numerical build runs (the SLIP's); ``report`` is
     told each stage of the build as it starts (``slipopt plan`` on a terminal); ``turns``: the
-    prepares graph also has the SLIP's turn edges (``PreparesGraph.build``)."""
+    prepares graph also has the hopper's turn edges (``PreparesGraph.build``; the SLIP's), so
+    that each order has an outer tier through them (``Order.outer``) for the states in none
+    of its domains; false: no outer tier (the ablation)."""
 
     def __init__(self, terrain: Terrain | str, families: object = None,
                  params: Params | None = None, hopper: str = "ball",
                  scheduler: str | None = None, report: Callable[[str], None] | None = None,
-                 turns: bool = False) -> None:
+                 turns: bool = True) -> None:
         say = report or (lambda _: None)
         self.hopper = find_hopper(hopper)
         self.terrain = Terrain.load(terrain)

@@ -108,7 +108,9 @@ class Run:
     the decision times [s], the ``fallbacks``, the ``recoveries`` (their strides are listed
     as ``"recovery"`` in ``policies``) and the ``targets`` ``(m, 3)`` (``APEX``): the apex each
     stride's control was solved for in the policies' model, its prediction. At a stop goal,
-    ``hold`` is the strides asked to hold it and ``held`` those made (0 elsewhere)."""
+    ``hold`` is the strides asked to hold it and ``held`` those made (0 elsewhere). ``outer``:
+    the strides (0 = from the start) decided by the order's outer tier (``Order.outer``: from
+    a start in no domain of the order itself until one holds it, through the turns)."""
 
     status: str
     reason: str
@@ -126,6 +128,7 @@ class Run:
     recoveries: tuple[RecoveryStep, ...] = field(default=())
     hold: int = 0
     held: int = 0
+    outer: tuple[int, ...] = field(default=())
 
     @property
     def steps(self) -> int:
@@ -160,6 +163,7 @@ class Run:
                 "fallbacks": [{"step": f.step, "policy": f.policy, "instead": f.instead}
                               for f in self.fallbacks],
                 "recoveries": [{"step": r.step, "into": r.into} for r in self.recoveries],
+                "outer": list(self.outer),
                 "hold": self.hold, "held": self.held,
                 "targets": [dict(zip(APEX.fields, map(float, a), strict=True)) for a in self.targets],
                 "steps": self.steps, "plan_time_s": float(self.plan_time_s),
@@ -177,10 +181,12 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     """The reactive controller of section 6.2.2 from the apex ``start`` (an ``Apex`` or three
     numbers): at every apex (as measured, with the disturbance's noise), the first policy of
     ``order`` whose domain holds it and whose control is valid runs its deadbeat step to its
-    goal point; the world moves the hopper. ``recover``: a state in no ordered domain is given
-    the policy set's recovery step, when it has one (false: the run is stuck there, the
-    ablation). ``hold``: the strides a stop goal is held after it is reached (module
-    docstring; ignored at a running goal)."""
+    goal point; the world moves the hopper. From a start in no domain of ``order``, its outer
+    tier (``Order.outer``, through the turns) decides the same way until the order's domains
+    hold the state. ``recover``: a state in no ordered domain is given the policy set's
+    recovery step, when it has one (false: the run is stuck there, the ablation). ``hold``:
+    the strides a stop goal is held after it is reached (module docstring; ignored at a
+    running goal)."""
     if isinstance(hold, bool) or not isinstance(hold, int) or hold < 0:
         raise ValueError(f"hold must be a whole number of strides, at least 0; got {hold!r}")
     st = policies.settings
@@ -197,18 +203,20 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     aims: list[np.ndarray] = []
     seens: list[np.ndarray] = []  # each apex as measured
     recs: list[RecoveryStep] = []
+    outers: list[int] = []
     recovery = getattr(policies, "recover", None) if recover else None
     stop = is_stop(order.global_goal)
     finish = getattr(policies, "finish", None) if stop else None
     hold = hold if stop else 0
     in_a_row = looked = 0
+    entered = False  # whether the order's own domains have held the state yet
     held = -1  # the apexes within the tolerance since the goal was reached (-1: not yet)
 
     def done(status: str, reason: str) -> Run:
         return Run(status, reason, np.array(apexes), feet, names,
                    np.array(us).reshape(-1, width), np.vstack(path), times,
                    order.plan_time_s, policies.control_layout.fields, tuple(falls), hopper,
-                   np.array(aims).reshape(-1, APEX.size), tuple(recs), hold, max(held, 0))
+                   np.array(aims).reshape(-1, APEX.size), tuple(recs), hold, max(held, 0), tuple(outers))
 
     while True:
         if _near(apex, order.global_goal, st.tolerance):
@@ -227,12 +235,21 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         seens.append(seen)
         members = policies.domain(seen[None, :], depth=False).policy if last is None else np.zeros(0, int)
         ranks = order.ranks(members)
+        # from a start in no domain of the order, its outer tier (through the turns) until the
+        # order holds the state; after that a state knocked out is the recovery's, which aims
+        # back into the order's domains (a turn's thin targets do not stand a wind: docs)
+        entered = entered or ranks.size > 0
+        tier = order if entered or order.outer is None else order.outer
+        ranks = tier.ranks(members) if tier is not order else ranks
         if last is not None:
             times.append(time.perf_counter() - t0)
             names.append(STOP)
             u, aim = last.u, last.target
         elif ranks.size == 0:
-            rec = (recovery(seen, order.policy, order.global_goal)
+            # aimed into the order's domains first, then into those only its outer tier holds
+            into = order.policy if tier is order else np.concatenate(
+                [order.policy, tier.policy[order.rank[tier.policy] >= len(order)]])
+            rec = (recovery(seen, into, order.global_goal)
                    if recovery is not None and in_a_row < MAX_RECOVERIES else None)
             times.append(time.perf_counter() - t0)
             if rec is not None and rec.policy == LOOKAHEAD:
@@ -250,7 +267,9 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
             u, aim = rec.u, rec.target
         else:
             in_a_row = 0
-            u, aim = _decide(order, policies, seen, ranks, falls, len(feet), names)
+            if tier is not order:
+                outers.append(len(feet))
+            u, aim = _decide(tier, policies, seen, ranks, falls, len(feet), names)
             times.append(time.perf_counter() - t0)
             if u is None:
                 return done("stuck", "no_valid_control")

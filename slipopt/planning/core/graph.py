@@ -27,9 +27,10 @@ foothold, clear of walls).
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -49,7 +50,8 @@ TURN_STRIDES = 2
 class PreparesGraph:
     """Edges ``source -> target`` (``source`` can prepare ``target``), each with its witness
     goal point (``(E, 3)``, ``APEX``), the witness's depth in the target's domain and the
-    edge's cost; ``build_time_s`` is how long the build took."""
+    edge's cost; ``build_time_s`` is how long the build took. ``turn``: the edges through a
+    turn (``TurningPolicySet.turn_edges``), which only an order's ``outer`` tier uses."""
 
     policies: PolicySet
     source: np.ndarray
@@ -61,8 +63,9 @@ class PreparesGraph:
 
     #: read from the planner's disk cache, not built (``build(cache=True)``)
     cached: bool = False
+    turn: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
-    _ARRAYS = ("source", "target", "witness", "depth", "cost")
+    _ARRAYS = ("source", "target", "witness", "depth", "cost", "turn")
 
     @classmethod
     def build(cls, policies: PolicySet, cache: bool = False, turns: bool = False) -> PreparesGraph:
@@ -70,7 +73,8 @@ class PreparesGraph:
         ``cache``: for a policy set with a ``cache_key`` (the SLIP's), read the graph from the
         planner's disk cache (``store``) when it is there, else keep it there once built;
         ``build_time_s`` is then the time of the read. ``turns``: also the turn edges of a
-        ``TurningPolicySet`` (off by default: docs/planning.md measures what they cost)."""
+        ``TurningPolicySet``, marked in ``turn`` (``plan`` keeps them out of an order's first
+        tier: docs/planning.md, "Turns: the order's outer tier")."""
         t0 = time.perf_counter()
         key = getattr(policies, "cache_key", None) if cache else None
         if key is not None:
@@ -78,7 +82,7 @@ class PreparesGraph:
             got = store.load("graph", key)
             if got is not None:
                 return cls(policies, got["source"], got["target"], got["witness"], got["depth"], got["cost"],
-                           time.perf_counter() - t0, cached=True)
+                           time.perf_counter() - t0, cached=True, turn=got["turn"])
         graph = cls._build(policies, t0, turns)
         if key is not None:
             store.save("graph", key, {a: getattr(graph, a) for a in cls._ARRAYS})
@@ -87,7 +91,7 @@ class PreparesGraph:
     @classmethod
     def _build(cls, policies: PolicySet, t0: float, turns: bool) -> PreparesGraph:
         st = policies.settings
-        src, tgt, wit, dep, cst = [], [], [], [], []
+        src, tgt, wit, dep, cst, trn = [], [], [], [], [], []
         for cell in range(len(policies.cells)):
             cand = policies.goal_candidates(cell)
             useful = np.flatnonzero(cand.mask.any(axis=1))
@@ -123,6 +127,7 @@ class PreparesGraph:
             wit.append(X[pt[first]])
             dep.append(d[first])
             cst.append(c[first])
+            trn.append(np.zeros(first.size, dtype=bool))
         turn_edges = getattr(policies, "turn_edges", None) if turns else None
         if turn_edges is not None:
             # a turn (TurningPolicySet): two strides more than the source's, to rest and back
@@ -133,19 +138,23 @@ class PreparesGraph:
             wit.append(w[keep])
             dep.append(d[keep])
             cst.append(st.cost_step * (1 + TURN_STRIDES) + st.cost_depth * (1.0 - d[keep]))
+            trn.append(np.ones(int(keep.sum()), dtype=bool))
         if src:
             source, target = np.concatenate(src), np.concatenate(tgt)
             witness, depth = np.concatenate(wit), np.concatenate(dep)
-            cost = np.concatenate(cst)
-            # an edge once, the cheapest way (a turn may repeat a step's pair)
+            cost, turn = np.concatenate(cst), np.concatenate(trn)
+            # an edge once, the cheapest way (a turn may repeat a step's pair: the step's edge
+            # is kept, whatever it costs, so that the first tier loses no edge to a turn)
             key = source.astype(np.int64) * policies.size + target
-            order = np.lexsort((cost, key))
+            order = np.lexsort((cost, turn, key))
             first = order[np.r_[True, key[order][1:] != key[order][:-1]]] if key.size else order
-            source, target, witness, depth, cost = (a[first] for a in (source, target, witness, depth, cost))
+            source, target, witness, depth, cost, turn = (a[first] for a in (source, target, witness, depth, cost,
+                                                                              turn))
         else:
             source = target = np.zeros(0, int)
             witness, depth, cost = np.zeros((0, APEX.size)), np.zeros(0), np.zeros(0)
-        return cls(policies, source, target, witness, depth, cost, time.perf_counter() - t0)
+            turn = np.zeros(0, dtype=bool)
+        return cls(policies, source, target, witness, depth, cost, time.perf_counter() - t0, turn=turn)
 
     @property
     def size(self) -> int:
@@ -173,6 +182,12 @@ class Order:
         Position of every policy in the order; ``size`` (past the end) for those not in it.
     plan_time_s : float
         Time of the ordering [s].
+    outer : Order or None
+        The outer tier: the order planned over the graph's turn edges too, for a start in no
+        domain of this one (moving away from the goal, or too slow for its domains), until
+        one holds the state (``run_reactive``); ``None`` when the graph has no turn edge. Its
+        chains leave the domains at each turn (a stride to rest and a launch, with no domain
+        of their own), so it is asked only where this order holds nothing.
     """
 
     global_goal: np.ndarray
@@ -182,6 +197,7 @@ class Order:
     successor: np.ndarray
     rank: np.ndarray
     plan_time_s: float
+    outer: Order | None = None
 
     def __len__(self) -> int:
         return int(self.policy.size)
@@ -205,12 +221,12 @@ class Order:
 
 def plan(graph: PreparesGraph, goal) -> Order:
     """Table 6.2, the order-based policy priority planner, for the global goal apex ``goal``
-    (an ``Apex`` or ``x, y, vx``). ``ValueError`` naming why when the hopper cannot stay at
-    the goal (in no policy's goal set, or in no policy's domain)."""
+    (an ``Apex`` or ``x, y, vx``), over the graph's edges but its turns; when it has turn
+    edges, the order over all of them is its ``outer`` tier. ``ValueError`` naming why when
+    the hopper cannot stay at the goal (in no policy's goal set, or in no policy's domain)."""
     t0 = time.perf_counter()
     pol = graph.policies
     goal = as_apex("goal", goal)
-    n = pol.size
     named = dict(zip(APEX.fields, goal.tolist(), strict=True))
     stop_aims = getattr(pol, "stop_aims", None) if is_stop(goal) else None
     if stop_aims is not None:
@@ -245,6 +261,19 @@ def plan(graph: PreparesGraph, goal) -> Order:
                          f"down on no foothold (over a hole, past the terrain's ends or into a "
                          f"wall), so it cannot stay there")
     cost = graph.cost + pol.settings.cost_away * _away(pol, graph, goal)
+    turn = graph.turn if graph.turn.size == graph.size else np.zeros(graph.size, dtype=bool)
+    first = _backchain(graph, np.where(turn, np.inf, cost), hits, rank0, aim, goal, t0)
+    if not turn.any():
+        return first
+    outer = _backchain(graph, cost, hits, rank0, aim, goal, time.perf_counter())
+    return dataclasses.replace(first, outer=outer, plan_time_s=time.perf_counter() - t0)
+
+
+def _backchain(graph: PreparesGraph, cost: np.ndarray, hits: np.ndarray, rank0: dict, aim: dict,
+               goal: np.ndarray, t0: float) -> Order:
+    """Table 6.2's backchain from the goal policies ``hits`` (each at its priority ``rank0``
+    and aimed at ``aim``) over the edges of finite ``cost``."""
+    n = graph.policies.size
     prio = np.full(n, np.inf)
     succ = np.full(n, -1)
     edge = np.full(n, -1)
@@ -263,6 +292,7 @@ def plan(graph: PreparesGraph, goal) -> Order:
         es = order[starts[i]:starts[i + 1]]
         if es.size == 0:
             continue
+        es = es[np.isfinite(cost[es])]
         js = graph.source[es]
         c = cost[es] + p_i
         better = c < prio[js]
@@ -323,13 +353,14 @@ def _away(pol: PolicySet, graph: PreparesGraph, goal: np.ndarray) -> np.ndarray:
 
 def shortest_strides(graph: PreparesGraph, order: Order) -> np.ndarray:
     """``(size,)``: the fewest strides from each policy to the global goal along the prepares
-    graph's edges (1 for a goal policy, which steps to the goal; -1 where there is no path),
-    by breadth-first search back from the goal policies of ``order``."""
+    graph's edges but its turns (1 for a goal policy, which steps to the goal; -1 where there
+    is no path), by breadth-first search back from the goal policies of ``order``."""
     n = graph.policies.size
     out = np.full(n, -1)
     goal = order.policy[order.successor < 0]
     out[goal] = 1
-    by_target = np.argsort(graph.target, kind="stable")
+    steps = np.flatnonzero(~graph.turn) if graph.turn.size == graph.size else np.arange(graph.size)
+    by_target = steps[np.argsort(graph.target[steps], kind="stable")]
     starts = np.searchsorted(graph.target[by_target], np.arange(n + 1))
     frontier, level = goal, 1
     while frontier.size:

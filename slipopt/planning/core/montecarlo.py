@@ -196,7 +196,8 @@ class Tally:
     the start's policy (-1 where no policy acted); runs with avoidable ``detours``, runs with
     forced ones (``run_ups``, ``Detours.forced``); ``fallbacks``; ``errors`` ``(k, 3)``, every
     stride's ``Run.prediction_errors``; ``recoveries`` (recovery strides, ``Run.recoveries``)
-    and ``recovered`` (runs that reached the goal after at least one)."""
+    and ``recovered`` (runs that reached the goal after at least one); ``outer``: the runs
+    that began in the order's outer tier (``Run.outer``)."""
 
     n: int
     reached: int
@@ -211,6 +212,7 @@ class Tally:
     errors: np.ndarray = field(default_factory=lambda: np.zeros((0, APEX.size)))
     recoveries: int = 0
     recovered: int = 0
+    outer: int = 0
 
     @property
     def rate(self) -> float:
@@ -249,7 +251,7 @@ def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np
     reached = np.zeros(len(starts), dtype=bool)
     strides = np.zeros(len(starts), dtype=int)
     shortest = np.full(len(starts), -1)
-    n_detours = n_forced = n_falls = n_recs = recovered = 0
+    n_detours = n_forced = n_falls = n_recs = recovered = n_outer = 0
     errors: list[np.ndarray] = []
     it: Iterable[np.ndarray] = starts
     if progress:
@@ -269,6 +271,7 @@ def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np
         n_falls += len(r.fallbacks)
         n_recs += len(r.recoveries)
         recovered += bool(r.recoveries) and reached[i]
+        n_outer += bool(r.outer)
         errors.append(r.prediction_errors)
         if hops is not None and r.policies and r.policies[0] in index:
             shortest[i] = hops[index[r.policies[0]]]
@@ -280,4 +283,4 @@ def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np
             failures.append((i, r))
     return Tally(len(starts), int(reached.sum()), outcomes, times, reached, strides, shortest,
                  n_detours, n_forced, n_falls, np.vstack(errors) if errors else np.zeros((0, APEX.size)),
-                 n_recs, int(recovered))
+                 n_recs, int(recovered), n_outer)

@@ -3,9 +3,9 @@ the state itself, each confirmed by the exact step before it is offered (``SlipP
 takes them from ``Manoeuvres``).
 
 - **Recovery** (``recover``): from a state in no ordered domain, a stride to the goal (at a
-  stop, to one of its pre-stop apexes) or into an ordered domain, a turn through rest, or at
-  last the lookahead's first stride towards the goal (``slip.lookahead``): the executor's
-  fallback.
+  stop, to one of its pre-stop apexes) or into an ordered domain, a turn through rest, the
+  lookahead's first stride towards the goal (``slip.lookahead``, when asked), or at last a
+  control of a grid flown into an ordered domain: the executor's fallback.
 - **Turn** (``turn_edges``): the prepares graph's edges through a stride to rest and a launch
   the other way.
 - **Stop** (``stop_aims``; grids in ``slip.stop``): a stop goal's pre-stop apexes in the
@@ -82,7 +82,11 @@ class Manoeuvres(Lookahead):
         aimed into. The first that passes; failing all, a stride to rest (a turn's first) and
         (``lookahead_recovery``) the first stride of the lookahead's cheapest pair towards the
         goal (``slip.lookahead``: two strides confirmed ahead; policy ``LOOKAHEAD``), the
-        lookahead first when the state moves towards the goal. None when none passes. A
+        lookahead first when the state moves towards the goal; last, a control of a grid over
+        ``U`` flown as it is (``Strides.controls_flown``: for a state above a hole, whose
+        nearly symmetric stances all miss their cells) whose exact apex lies in an ordered
+        domain, at least ``min_depth`` deep first, then the best ordered policy, then the
+        deepest. None when none passes. A
         fallback, not a policy: no domain or goal set of its own, so no guarantee beyond the
         confirmed strides."""
         X = np.asarray(X, dtype=float).reshape(APEX.size)
@@ -136,6 +140,18 @@ class Manoeuvres(Lookahead):
                                    STOP_REACH, STOP_TOE)
         if got is None and not toward:
             got = self._look(X, goal)
+        if got is None:
+            # last: a grid of controls flown as they are, for a state whose nearly symmetric
+            # stances all miss their cells (above a hole): the deepest apex of the best policy
+            u, toe, apex = self.controls_flown(X)
+            m = self.domain(apex)
+            keep = np.flatnonzero((rank[m.policy] < ordered.size) & (m.depth > 0))
+            if keep.size:
+                # at least min_depth deep first, then the best policy, then the deepest
+                deep = m.depth[keep] >= self.settings.min_depth
+                best = keep[np.lexsort((-m.depth[keep], rank[m.policy[keep]], ~deep))[0]]
+                i = m.point[best]
+                got = Recovery(u[i], apex[i], int(m.policy[best]), float(toe[i]))
         return got
 
     def _look(self, X: np.ndarray, goal: np.ndarray) -> Recovery | None:

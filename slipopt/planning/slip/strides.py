@@ -18,10 +18,13 @@ these; the receding-horizon baseline (``baselines.receding``) plans with them al
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
 import numpy as np
 
 from ...control import deadbeat_batch
-from ...exact.batch import step_batch
+from ...exact.batch import BatchResult, step_batch
 from ...layouts import APEX, CONTROL
 from ...quantities import Params
 from ...terrain import Terrain
@@ -33,7 +36,7 @@ from .stop import FINISH_REACH, STOP_LEAD, STOP_REACH, STOP_TOE, finish_targets,
 from .templates import ascent_zeta, descent_zeta, paths
 from .wind import wind_of
 
-__all__ = ["Strides", "RECOVERY_TARGETS", "RECOVERY_BATCH"]
+__all__ = ["Strides", "RECOVERY_TARGETS", "RECOVERY_BATCH", "RESCUE_GRID"]
 
 #: how far past a bound a toe still counts [m]: rounding
 TOL = 1e-9
@@ -41,6 +44,16 @@ TOL = 1e-9
 #: many at a time (it stops at the first batch with a step that passes)
 RECOVERY_TARGETS = 96
 RECOVERY_BATCH = 24
+#: the control grid of ``controls_flown``: points of ``theta_td``, and of each other control,
+#: across ``U`` (41 x 3**4 = 3,321 exact steps per ground height, about 40 ms)
+RESCUE_GRID = (41, 3)
+
+
+def _rows(e: BatchResult, rows: np.ndarray) -> BatchResult:
+    """The steps ``rows`` of a batch's result."""
+    taken: dict[str, Any] = {f.name: None if getattr(e, f.name) is None else getattr(e, f.name)[rows]
+                             for f in dataclasses.fields(e)}
+    return dataclasses.replace(e, **taken)
 
 
 class Strides:
@@ -107,35 +120,75 @@ class Strides:
         inside its ends (a manoeuvre's stance: no domain was built on the cell; the same flat
         ground either side of a cell's edge). ``modes``: ``_deadbeat``'s."""
         n = len(X)
-        fam, pr = self.families, params or self.params
-        h = self._h[cell]
+        pr = params or self.params
         lift = np.zeros((n, APEX.size))
-        lift[:, APEX.y] = h
-        Xl, Gl = X - lift, goal - lift
-        u = self._deadbeat(Xl, Gl, pr, closest, modes)
+        lift[:, APEX.y] = self._h[cell]
+        u = self._deadbeat(X - lift, goal - lift, pr, closest, modes)
         ok = np.isfinite(u).all(axis=1)
         x_td = np.full(n, np.nan)
         apex = np.full((n, APEX.size), np.nan)
         rows = np.flatnonzero(ok)
         if rows.size:
-            e = step_batch(Xl[rows], u[rows], pr)
-            toe = e.x_toe
-            x_td[rows] = toe
-            c = cell[rows]
-            half = fam.margin / 2
-            x0, x1 = (self._run_x0[c], self._run_x1[c]) if run else (self._x0[c], self._x1[c])
-            good = e.ok & (toe >= x0 + half - TOL) & (toe <= x1 - half + TOL)
-            if good.any():
-                g = rows[good]
-                i = np.flatnonzero(good)
-                px, py = paths(Xl[g], u[g], e.touchdown[i], e.bottom[i], e.liftoff[i], pr)
-                # ground above the cell's (walls) must stay clear; the toe meets the cell itself
-                top = self.ground.height(px.ravel()).reshape(px.shape) - h[g][:, None]
-                wall = np.isfinite(top) & (top > TOL)
-                good[good] = np.all(~wall | (py - top >= fam.clearance / 2), axis=1)
-            ok[rows] = good
-            apex[rows[good]] = e.apex[good] + lift[rows[good]]
+            ok[rows], x_td[rows], apex[rows] = self._fly(X[rows], u[rows], cell[rows], pr, run)
         return u, ok, x_td, apex
+
+    def _fly(self, X: np.ndarray, u: np.ndarray, cell: np.ndarray, params: Params, run: bool,
+             e: BatchResult | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The exact step of each control ``u[i]`` from ``X[i]`` over the flat ground of
+        ``cell[i]`` (``e``: that step already flown from ``X[i]`` less the cell's height), and
+        whether it is valid there (``step_on``'s rules, ``run`` as there): ``(ok, toe [m],
+        apex (absolute heights; NaN where not valid))``."""
+        fam = self.families
+        h = self._h[cell]
+        Xl = X.copy()
+        Xl[:, APEX.y] -= h
+        e = step_batch(Xl, u, params) if e is None else e
+        toe = e.x_toe
+        half = fam.margin / 2
+        x0, x1 = (self._run_x0[cell], self._run_x1[cell]) if run else (self._x0[cell], self._x1[cell])
+        good = e.ok & (toe >= x0 + half - TOL) & (toe <= x1 - half + TOL)
+        if good.any():
+            i = np.flatnonzero(good)
+            px, py = paths(Xl[i], u[i], e.touchdown[i], e.bottom[i], e.liftoff[i], params)
+            # ground above the cell's (walls) must stay clear; the toe meets the cell itself
+            top = self.ground.height(px.ravel()).reshape(px.shape) - h[i][:, None]
+            wall = np.isfinite(top) & (top > TOL)
+            good[i] = np.all(~wall | (py - top >= fam.clearance / 2), axis=1)
+        apex = np.full((len(X), APEX.size), np.nan)
+        apex[good] = e.apex[good]
+        apex[good, APEX.y] += h[good]
+        return good, toe, apex
+
+    def controls_flown(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every control of a grid over ``U`` (``RESCUE_GRID``) flown by the exact step from the
+        apex ``X`` (``(3,)``) over each height of the ground its descent meets, kept where the
+        toe lands on a run of footholds of that height and the stride is valid there (``_fly``,
+        a manoeuvre's run): ``(u (k, 5), toe [m], apex (k, 3))``. No target and no deadbeat:
+        the last resort of a recovery, for the states whose strides to targets, each stance
+        taken as nearly symmetric (``stance_cells``), all miss their cells (over a hole)."""
+        X = np.asarray(X, dtype=float).reshape(APEX.size)
+        lo, hi = self.bounds.lo, self.bounds.hi
+        axes = [np.linspace(lo[i], hi[i], RESCUE_GRID[0] if i == CONTROL.theta_td else RESCUE_GRID[1])
+                for i in range(CONTROL.size)]
+        G = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, CONTROL.size)
+        us, toes, apexes = [], [], []
+        zd = descent_zeta(np.repeat(X[None, :], self._heights.size, axis=0), self._heights, self.params)
+        for h in self._heights[zd["z"] > 0]:
+            Xl = np.repeat(X[None, :], len(G), axis=0)
+            Xl[:, APEX.y] -= h
+            e = step_batch(Xl, G, self.params)
+            c = np.clip(np.searchsorted(self._x0, e.x_toe, side="right") - 1, 0, len(self.cells) - 1)
+            on = np.flatnonzero(e.ok & (self._h[c] == h) & (e.x_toe >= self._run_x0[c]) & (e.x_toe < self._run_x1[c]))
+            if on.size == 0:
+                continue
+            ok, toe, apex = self._fly(np.repeat(X[None, :], on.size, axis=0), G[on], c[on], self.params, True,
+                                      _rows(e, on))
+            us.append(G[on[ok]])
+            toes.append(toe[ok])
+            apexes.append(apex[ok])
+        if not us:
+            return np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))
+        return np.vstack(us), np.concatenate(toes), np.vstack(apexes)
 
     def stance_cells(self, X: np.ndarray, targets: np.ndarray, reach: tuple[float, float] | None = None,
                      toe: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
