@@ -568,6 +568,11 @@ def test_a_state_in_no_domain_recovers_into_one_and_the_run_records_it(policies,
     assert policies.recover(np.array([10.9, 1.8, 1.9]), order.policy, order.global_goal) is None
 
 
+def _no_rescue(self, X):
+    """``Strides.controls_flown`` finding no control (the recovery without its rescue)."""
+    return np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))
+
+
 def test_a_state_whose_strides_to_targets_all_miss_is_rescued_by_a_flown_control(policies, graph, monkeypatch):
     # above the near edge of rough's hole [1.75, 2.25): every stride to a target (each stance
     # taken as nearly symmetric) misses its cell, and a rest or a lookahead finds nothing; a
@@ -581,8 +586,7 @@ def test_a_state_whose_strides_to_targets_all_miss_is_rescued_by_a_flown_control
         s = np.array(start)
         assert policies.domain(s[None], depth=False).policy.size == 0
         with monkeypatch.context() as m:
-            m.setattr(SlipPolicies, "controls_flown",
-                      lambda self, X: (np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))))
+            m.setattr(SlipPolicies, "controls_flown", _no_rescue)
             assert policies.recover(s, order.policy, order.global_goal) is None
         rec = policies.recover(s, order.policy, order.global_goal)
         assert rec is not None and order.rank[rec.policy] < len(order)
@@ -602,8 +606,7 @@ def test_a_recovery_is_taken_only_when_its_exact_step_confirms_it(policies, grap
     # simulator
     order = plan(graph, GOAL)
     step_on = SlipPolicies.step_on
-    monkeypatch.setattr(SlipPolicies, "controls_flown",
-                        lambda self, X: (np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))))
+    monkeypatch.setattr(SlipPolicies, "controls_flown", _no_rescue)
 
     def moved(by):
         def wrapped(self, X, goal, cell, *rest, **kw):
@@ -826,8 +829,7 @@ def test_a_leg_that_would_start_inside_the_ground_is_a_crash_not_an_error():
 def test_the_lookahead_is_the_recoverys_last_resort_when_asked(policies, graph, monkeypatch):
     # with every recovery through the grid, the goal, rest and the rescue failing (here by
     # hand), a state too slow for every band is stuck unless the lookahead is asked
-    # (lookahead_recovery): its
-    # first stride towards the goal is then offered, the exact stride over the actual ground
+    # (lookahead_recovery): its first stride towards the goal is then offered, the exact stride over the actual ground
     # ends within the map's accuracy (1 cm) of its target, and a run from there takes it,
     # records it ("lookahead") and reaches the goal once a domain holds the state
     from slipopt.planning.core.executor import run_reactive
@@ -837,8 +839,7 @@ def test_the_lookahead_is_the_recoverys_last_resort_when_asked(policies, graph, 
     order = plan(graph, GOAL)
     s = np.array([0.5025, 1.6924, 0.8773])
     monkeypatch.setattr(Strides, "_recover_to", lambda self, *a, **k: None)
-    monkeypatch.setattr(Strides, "controls_flown",
-                        lambda self, X: (np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))))
+    monkeypatch.setattr(Strides, "controls_flown", _no_rescue)
     assert policies.recover(s, order.policy, order.global_goal) is None
     monkeypatch.setattr(policies, "lookahead_recovery", True)
     got = policies.recover(s, order.policy, order.global_goal)
