@@ -448,3 +448,16 @@ def test_an_order_asks_its_outer_tier_only_where_it_holds_nothing(rough):
     knocked = run_reactive(order, rough.policies, Knock(rough.world()), START)
     assert (knocked.status, knocked.reason, knocked.steps) == ("stuck", "out_of_every_domain", k + 1)
     assert knocked.outer == run.outer
+
+
+def test_a_graph_made_without_turn_flags_has_no_turn_and_a_wrong_count_is_refused(rough):
+    # the ball has no turn edges: a graph made from its arrays without ``turn`` flags each edge
+    # as a step and plans the same order; flags that are not one per edge are an error
+    g = rough.graph
+    bare = PreparesGraph(g.policies, g.source, g.target, g.witness, g.depth, g.cost, 0.0)
+    assert bare.turn.shape == g.source.shape and not bare.turn.any() and not g.turn.any()
+    a, b = plan(bare, GOAL), plan(g, GOAL)
+    assert a.outer is None and np.array_equal(a.policy, b.policy) and np.allclose(a.priority, b.priority)
+    assert np.array_equal(shortest_strides(bare, a), shortest_strides(g, b))
+    with pytest.raises(ValueError, match=r"one flag per edge \(\d+\); got shape \(3,\)"):
+        dataclasses.replace(g, turn=np.zeros(3, dtype=bool))

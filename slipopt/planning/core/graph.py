@@ -67,6 +67,13 @@ class PreparesGraph:
 
     _ARRAYS = ("source", "target", "witness", "depth", "cost", "turn")
 
+    def __post_init__(self) -> None:
+        # a graph made without ``turn`` has no turn edge: one flag per edge from here on
+        turn = np.zeros(self.source.size, dtype=bool) if self.turn.size == 0 else np.asarray(self.turn, dtype=bool)
+        if turn.shape != self.source.shape:
+            raise ValueError(f"turn must hold one flag per edge ({self.source.size}); got shape {turn.shape}")
+        object.__setattr__(self, "turn", turn)
+
     @classmethod
     def build(cls, policies: PolicySet, cache: bool = False, turns: bool = False) -> PreparesGraph:
         """Try every candidate goal point of every cell's policies against every domain.
@@ -261,9 +268,8 @@ def plan(graph: PreparesGraph, goal) -> Order:
                          f"down on no foothold (over a hole, past the terrain's ends or into a "
                          f"wall), so it cannot stay there")
     cost = graph.cost + pol.settings.cost_away * _away(pol, graph, goal)
-    turn = graph.turn if graph.turn.size == graph.size else np.zeros(graph.size, dtype=bool)
-    first = _backchain(graph, np.where(turn, np.inf, cost), hits, rank0, aim, goal, t0)
-    if not turn.any():
+    first = _backchain(graph, np.where(graph.turn, np.inf, cost), hits, rank0, aim, goal, t0)
+    if not graph.turn.any():
         return first
     outer = _backchain(graph, cost, hits, rank0, aim, goal, time.perf_counter())
     return dataclasses.replace(first, outer=outer, plan_time_s=time.perf_counter() - t0)
@@ -359,7 +365,7 @@ def shortest_strides(graph: PreparesGraph, order: Order) -> np.ndarray:
     out = np.full(n, -1)
     goal = order.policy[order.successor < 0]
     out[goal] = 1
-    steps = np.flatnonzero(~graph.turn) if graph.turn.size == graph.size else np.arange(graph.size)
+    steps = np.flatnonzero(~graph.turn)
     by_target = steps[np.argsort(graph.target[steps], kind="stable")]
     starts = np.searchsorted(graph.target[by_target], np.arange(n + 1))
     frontier, level = goal, 1

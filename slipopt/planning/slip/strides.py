@@ -177,7 +177,7 @@ class Strides:
             Xl = np.repeat(X[None, :], len(G), axis=0)
             Xl[:, APEX.y] -= h
             e = step_batch(Xl, G, self.params)
-            c = np.clip(np.searchsorted(self._x0, e.x_toe, side="right") - 1, 0, len(self.cells) - 1)
+            c = self._cell_at(e.x_toe)
             on = np.flatnonzero(e.ok & (self._h[c] == h) & (e.x_toe >= self._run_x0[c]) & (e.x_toe < self._run_x1[c]))
             if on.size == 0:
                 continue
@@ -189,6 +189,12 @@ class Strides:
         if not us:
             return np.zeros((0, CONTROL.size)), np.zeros(0), np.zeros((0, APEX.size))
         return np.vstack(us), np.concatenate(toes), np.vstack(apexes)
+
+    def _cell_at(self, x: np.ndarray) -> np.ndarray:
+        """The cell whose span begins last at or before each ``x`` [m] (the first or the last
+        cell beyond the ground's ends): the cell under ``x`` where one is, which the caller
+        checks against its span and height."""
+        return np.clip(np.searchsorted(self._x0, x, side="right") - 1, 0, len(self.cells) - 1)
 
     def stance_cells(self, X: np.ndarray, targets: np.ndarray, reach: tuple[float, float] | None = None,
                      toe: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
@@ -214,7 +220,7 @@ class Strides:
         zg = ascent_zeta(np.tile(targets, (nh, 1)), h, pr)
         d0 = zd["zeta"]
         mid = d0 + toe * (zg - d0)
-        c = np.clip(np.searchsorted(self._x0, mid, side="right") - 1, 0, nc - 1)
+        c = self._cell_at(mid)
         fits = ((zd["z"] > 0) & (self._h[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
                 & (zg - d0 >= lo) & (zg - d0 <= hi))
         i = np.flatnonzero(fits)
