@@ -105,6 +105,13 @@ def _share(row: dict, k: str, n: str) -> float:
     return row[k] / row[n] if row.get(n) else 0.0
 
 
+def _worst(per: list, cov: dict, receding_only: bool = False) -> float:
+    """A goal's figure: its worst row from the domains (the receding horizon's with
+    ``receding_only``), or its coverage when it has none."""
+    return min((_share(p, "receding", "receding_n") if receding_only else _share(p, "reached", "n")
+                for p in per), default=_share(cov, "reached", "n"))
+
+
 def _ms(times: list) -> list:
     """The median and 99th percentile of decision ``times`` [s], in ms."""
     t = 1e3 * np.asarray(times)
@@ -138,8 +145,10 @@ def main():
     ap.add_argument("--figure", help="also draw each goal's user starts, reached or not, by start (x, vx) here")
     ap.add_argument("--receding", type=int, default=0, help="starts per row for the receding-horizon baseline")
     ap.add_argument("--receding-only", action="store_true", help="the receding horizon alone (no SLIP runs)")
+    ap.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=list(CONDITIONS),
+                    help="the conditions run from the domains (the others may come from --merge)")
     ap.add_argument("--merge", nargs="+", help="no runs: the tables of these runs' printed goal lines or "
-                    "--out JSON files (a goal's last line wins; a --coverage-only line replaces its coverage)")
+                    "--out JSON files (a goal's later line replaces the conditions it ran and its coverage)")
     args = ap.parse_args()
     if args.merge:
         byg = {}
@@ -148,8 +157,11 @@ def main():
                                                                     if line.startswith("{")]
             for d in rows:
                 g = tuple(d["goal"])
-                # a coverage-only line keeps the goal's rows from the domains
-                byg[g] = {**byg[g], "coverage": d["coverage"]} if g in byg and not d["conditions"] else d
+                # a later line keeps the goal's rows of the conditions it did not run
+                conds = {c["cond"]: c for c in byg.get(g, {}).get("conditions", [])}
+                conds.update({c["cond"]: c for c in d["conditions"]})
+                byg[g] = {**byg.get(g, {}), **d, "conditions": [conds[c] for c in CONDITIONS if c in conds]}
+                byg[g]["worst"] = _worst(byg[g]["conditions"], byg[g]["coverage"])
         write(sorted(byg.values(), key=lambda d: d["worst"]), args, "merged runs", None, None)
         return
     actual = Terrain.load(args.terrain)
@@ -170,7 +182,7 @@ def main():
             continue
         per = []
         t_goal, p_goal = len(times), len(plain)
-        for cond in () if args.coverage_only else CONDITIONS:
+        for cond in () if args.coverage_only else args.conditions:
             planner = sensed if cond == "sensed" else ideal
             wind = WIND if cond == "wind" else 0.0
             order = planner.order(g)
@@ -219,8 +231,7 @@ def main():
             rh = receding["ideal"]
             r = run_many(rh.order(g), rh, ideal.world(actual), U[free][:args.receding])
             cov.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r))
-        worst = min((_share(p, "receding", "receding_n") if args.receding_only else _share(p, "reached", "n")
-                     for p in per), default=_share(cov, "reached", "n"))
+        worst = _worst(per, cov, args.receding_only)
         dt, dp = np.array(times[t_goal:]) * 1e3, np.array(plain[p_goal:]) * 1e3
         decide = (dict(median=float(np.median(dt)), p99=float(np.percentile(dt, 99)), max=float(dt.max()),
                        bare_median=float(np.median(dp)), bare_p99=float(np.percentile(dp, 99)),

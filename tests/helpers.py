@@ -1,4 +1,7 @@
-"""Shared builders for the tests: energies from the one definition, and random steps."""
+"""Shared builders for the tests: energies from the one definition, random steps, and a world
+that knocks the hopper back."""
+
+import dataclasses
 
 import numpy as np
 
@@ -83,3 +86,19 @@ def controller(mode, model, **settings):
     if key not in _CONTROLLERS:
         _CONTROLLERS[key] = Deadbeat(mode, model, **settings)
     return _CONTROLLERS[key]
+
+
+class Knocked:
+    """A planner's world that flies ``inner``'s strides but puts the hopper at the apex ``to``
+    after its ``after``-th stride (a push the planner did not see)."""
+
+    def __init__(self, inner, after, to):
+        self.inner, self.terrain, self.after, self.to, self.strides = inner, inner.terrain, after, to, 0
+
+    def stride(self, apex, u):
+        f = self.inner.stride(apex, u)
+        self.strides += 1
+        return dataclasses.replace(f, apex=np.array(self.to)) if self.strides == self.after else f
+
+    def check_start(self, apex):
+        return self.inner.check_start(apex)

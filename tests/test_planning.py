@@ -395,7 +395,7 @@ def test_plan_command_json_and_figure(tmp_path):
     assert r.returncode == 0, r.stderr
     obj = json.loads(r.stdout)
     assert set(obj) == {"status", "reason", "hopper", "apexes", "footholds", "policies",
-                        "controls", "fallbacks", "recoveries", "outer", "hold", "held", "targets", "steps",
+                        "controls", "fallbacks", "recoveries", "outer", "grounds", "hold", "held", "targets", "steps",
                         "plan_time_s", "mean_decision_time_s"}
     assert obj["hopper"] == "ball" and len(obj["controls"]) == obj["steps"] == len(obj["targets"])
     assert set(obj["controls"][0]) == {"dx", "theta", "k"}

@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 
+from helpers import Knocked
 from slipopt.dynamics import flight
 from slipopt.layouts import APEX, Layout
 from slipopt.planning.ball.policies import BallPolicies
@@ -431,23 +432,28 @@ def test_an_order_asks_its_outer_tier_only_where_it_holds_nothing(rough):
     bare = run_reactive(dataclasses.replace(order, outer=None), rough.policies, rough.world(), START)
     assert (bare.status, bare.reason, bare.steps) == ("stuck", "out_of_every_domain", 0)
 
-    # once the order has held the state, it is not led by the outer tier again: a world that
+    # once the order has held the state, a state it loses is the recovery's; where none brings
+    # it back (the ball has none) the outer tier leads again, the last resort: a world that
     # puts the hopper back at the start after its first stride in the order's domains
-    class Knock:
+    class Asking:
+        """The ball's policies with a recovery that is asked and finds nothing."""
+
         def __init__(self, inner):
-            self.inner, self.terrain, self.strides = inner, inner.terrain, 0
+            self.inner, self.asked = inner, []
 
-        def stride(self, apex, u):
-            f = self.inner.stride(apex, u)
-            self.strides += 1
-            return dataclasses.replace(f, apex=np.array(START)) if self.strides == k + 1 else f
+        def __getattr__(self, name):
+            return getattr(self.inner, name)
 
-        def check_start(self, apex):
-            return self.inner.check_start(apex)
+        def recover(self, X, ordered, goal):
+            self.asked.append(np.array(X))
 
-    knocked = run_reactive(order, rough.policies, Knock(rough.world()), START)
-    assert (knocked.status, knocked.reason, knocked.steps) == ("stuck", "out_of_every_domain", k + 1)
-    assert knocked.outer == run.outer
+    asking = Asking(rough.policies)
+    knocked = run_reactive(order, asking, Knocked(rough.world(), k + 1, START), START)
+    assert (knocked.status, knocked.steps) == ("reached", k + 1 + run.steps)
+    assert knocked.outer == run.outer + tuple(range(k + 1, 2 * k + 1))
+    assert np.allclose(knocked.apexes[k + 1:], run.apexes, atol=1e-12)
+    # the recovery was asked first, once, at the state knocked out (not at the start)
+    assert len(asking.asked) == 1 and np.allclose(asking.asked[0], START)
 
 
 def test_a_graph_made_without_turn_flags_has_no_turn_and_a_wrong_count_is_refused(rough):

@@ -849,3 +849,50 @@ def test_the_lookahead_is_the_recoverys_last_resort_when_asked(policies, graph, 
     run = run_reactive(order, policies, SlipWorld("rough"), s, hopper="slip")
     assert run.status == "reached", run.reason
     assert run.recoveries and run.recoveries[0].into == "lookahead" and run.policies[0] == "recovery"
+
+
+def test_a_run_learns_the_ground_its_strides_show_and_records_it(policies, graph):
+    # the quick families' run to GOAL on rough, in a world whose cell under its third toe is
+    # 6 cm higher than the map: the run learns that cell's height from the stride onto it
+    # (within 1 mm of the world's; planning/slip/ground.py), records it in the run and its
+    # JSON, and still reaches the goal; without learning it records nothing; over the ground
+    # as mapped nothing is learned
+    from helpers import Knocked
+    from slipopt.planning.core.executor import run_reactive
+    from slipopt.terrain import Segment
+
+    order = plan(graph, GOAL)
+    rough = Terrain.load("rough")
+
+    def raised(x, by):
+        i = rough.segment_index(x)
+        return Terrain([Segment(s.x0, s.x1, s.height + by, s.foothold) if j == i else s
+                        for j, s in enumerate(rough.segments)])
+
+    start = sample_box(order, policies, 1, seed=0, x=(0.0, 2.0), world=SlipWorld("rough")).starts[0]
+    ref = run_reactive(order, policies, SlipWorld("rough"), start, hopper="slip")
+    assert ref.status == "reached" and ref.grounds == () and ref.steps >= 6
+    x_td = ref.footholds[2]
+    world = SlipWorld(raised(x_td, 0.06))
+    run = run_reactive(order, policies, world, start, hopper="slip")
+    assert run.footholds[:2] == ref.footholds[:2]
+    seen = [g for g in run.grounds if g.step == 2]
+    assert len(seen) == 1
+    (g,) = seen
+    assert g.mapped == rough.height_at(x_td) and abs(g.height - (g.mapped + 0.06)) <= 1e-3
+    assert run.to_json()["grounds"][run.grounds.index(g)] == {"step": 2, "x_td": g.x_td, "mapped": g.mapped,
+                                                               "height": g.height}
+    assert run.status == "reached"
+    assert np.abs(run.prediction_errors[2]).max() > 0.01  # the stride onto it missed by centimetres
+    bare = run_reactive(order, policies, world, start, hopper="slip", learn=False)
+    assert bare.grounds == () and bare.footholds[:3] == run.footholds[:3]
+
+    # the run goes on over the ground it learned: a world that puts the hopper back at the
+    # start after its fifth stride; the same third stride, flown again onto that cell, now
+    # ends within the families' miss of its target (the map's own error), where it missed
+    again = run_reactive(order, policies, Knocked(world, 5, start), start, hopper="slip")
+    assert again.footholds[5:7] == run.footholds[:2] and abs(again.footholds[7] - x_td) < 0.05
+    miss = np.asarray(policies.families.miss)
+    assert np.all(np.abs(again.prediction_errors[7]) <= miss), again.prediction_errors[7]
+    forgot = run_reactive(order, policies, Knocked(world, 5, start), start, hopper="slip", learn=False)
+    assert np.abs(forgot.prediction_errors[7]).max() > 0.01

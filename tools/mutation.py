@@ -41,13 +41,15 @@ FAST = ["tests/test_planning.py", "tests/test_planning_core.py", "tests/test_fli
         "tests/test_accuracy.py", "tests/test_interfaces.py", "tests/test_cli.py",
         "tests/test_layout.py", "tests/test_front_door.py", "tests/test_split.py"]
 #: the sets a mutant's ``tests`` names: the fast tests; the control layer's (its compiled
-#: mutants); the SLIP planner's (its templates are solved in compiled code); the receding
+#: mutants); the SLIP planner's (its templates are solved in compiled code); the ground a
+#: SLIP stride showed (the quick families' run, compiled); the receding
 #: horizon's (compiled deadbeat solves); the near-exact
 #: map's (its deadbeat solve, compiled); the plants' (the ideal and the MuJoCo hopper)
 SETS = {"fast": FAST,
         "control": ["tests/test_deadbeat.py", "tests/test_honest_statuses.py", "tests/test_compiled_path.py",
                     "tests/test_codegen.py", "tests/test_robot_c.py", "tests/test_tracking.py"],
         "slip": ["tests/test_slip_policies.py"],
+        "ground": ["tests/test_slip_ground.py"],
         "receding": ["tests/test_receding.py"],
         "near_exact": ["tests/test_near_exact.py", "tests/test_split.py"],
         "plants": ["tests/test_plants.py", "tests/test_mujoco_plant.py"]}

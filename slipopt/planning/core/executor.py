@@ -21,6 +21,13 @@ stride towards the goal (``Recovery.policy`` ``LOOKAHEAD``, the SLIP's last reso
 aim into) ends that row, since it may take many before a domain holds the state: at most
 ``MAX_LOOKAHEADS`` in a run.
 
+A state the order lost that no recovery brings back but the order's outer tier holds (a goal
+missed by a stride onto a cell mapped wrong) is given to the outer tier, through the turns,
+until the order holds it again: the last resort, after the recovery. A policy set that learns
+the ground (``LearningPolicySet``, the SLIP's) is asked after every stride what the stride
+showed, and the run goes on over the ground it learned (``Run.grounds``): the next try over a
+cell mapped wrong is solved over its height.
+
 A stop goal (speed 0, ``protocols.is_stop``) is held: the run is ``reached`` once the goal has
 been within the tolerance at ``hold`` more apexes in a row after the first, hopping in place
 (``stuck``, ``not_held`` when an apex of the hold leaves it). A policy set that stops in two
@@ -41,12 +48,13 @@ from ...quantities import Apex
 from .graph import Order
 from .protocols import LOOKAHEAD, ModelledPolicySet, PolicySet, World, is_stop
 
-__all__ = ["Disturbance", "Fallback", "RecoveryStep", "Run", "run_reactive", "run_open_loop",
+__all__ = ["Disturbance", "Fallback", "RecoveryStep", "GroundSeen", "Run", "run_reactive", "run_open_loop",
            "MAX_RECOVERIES", "MAX_LOOKAHEADS", "HOLD"]
 
 #: recovery steps in a row before a run is ``stuck`` (``out_of_every_domain``), and lookahead
-#: strides in a run
-MAX_RECOVERIES = 2
+#: strides in a run. A turn is two (to rest, then a launch), and a stride to rest that a wrong
+#: map or a wind left centimetres per second from rest takes one more
+MAX_RECOVERIES = 3
 MAX_LOOKAHEADS = 20
 #: strides a stop goal is held by default, hopping in place (``slipopt plan --hold``)
 HOLD = 3
@@ -86,6 +94,18 @@ class RecoveryStep:
     into: str
 
 
+@dataclass(frozen=True)
+class GroundSeen:
+    """A cell's height learned from a stride (``LearningPolicySet.learned``): the stride
+    ``step`` (0 = from the start), its toe down at ``x_td`` [m] on ground at ``height`` [m]
+    where the map said ``mapped`` [m]."""
+
+    step: int
+    x_td: float
+    mapped: float
+    height: float
+
+
 #: the name a recovery stride is listed under in ``Run.policies``
 RECOVERY = "recovery"
 #: ``RecoveryStep.into`` of a recovery aimed at the global goal itself
@@ -110,7 +130,9 @@ class Run:
     stride's control was solved for in the policies' model, its prediction. At a stop goal,
     ``hold`` is the strides asked to hold it and ``held`` those made (0 elsewhere). ``outer``:
     the strides (0 = from the start) decided by the order's outer tier (``Order.outer``: from
-    a start in no domain of the order itself until one holds it, through the turns)."""
+    a start in no domain of the order itself until one holds it, through the turns, or from a
+    state the order lost and no recovery brings back). ``grounds``: the cells' heights the run
+    learned from its strides (``GroundSeen``), solved and flown over from then on."""
 
     status: str
     reason: str
@@ -129,6 +151,7 @@ class Run:
     hold: int = 0
     held: int = 0
     outer: tuple[int, ...] = field(default=())
+    grounds: tuple[GroundSeen, ...] = field(default=())
 
     @property
     def steps(self) -> int:
@@ -164,6 +187,8 @@ class Run:
                               for f in self.fallbacks],
                 "recoveries": [{"step": r.step, "into": r.into} for r in self.recoveries],
                 "outer": list(self.outer),
+                "grounds": [{"step": g.step, "x_td": g.x_td, "mapped": g.mapped, "height": g.height}
+                            for g in self.grounds],
                 "hold": self.hold, "held": self.held,
                 "targets": [dict(zip(APEX.fields, map(float, a), strict=True)) for a in self.targets],
                 "steps": self.steps, "plan_time_s": float(self.plan_time_s),
@@ -177,7 +202,7 @@ def _near(apex: np.ndarray, goal: np.ndarray, tol: tuple[float, float, float]) -
 
 def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
                  disturbance: Disturbance = Disturbance(), max_steps: int | None = None,
-                 hopper: str = "", recover: bool = True, hold: int = HOLD) -> Run:
+                 hopper: str = "", recover: bool = True, hold: int = HOLD, learn: bool = True) -> Run:
     """The reactive controller of section 6.2.2 from the apex ``start`` (an ``Apex`` or three
     numbers): at every apex (as measured, with the disturbance's noise), the first policy of
     ``order`` whose domain holds it and whose control is valid runs its deadbeat step to its
@@ -186,7 +211,8 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     hold the state. ``recover``: a state in no ordered domain is given the policy set's
     recovery step, when it has one (false: the run is stuck there, the ablation). ``hold``:
     the strides a stop goal is held after it is reached (module docstring; ignored at a
-    running goal)."""
+    running goal). ``learn``: the ground each stride showed is learned, when the policy set can
+    (``LearningPolicySet``; false: the map alone, the ablation)."""
     if isinstance(hold, bool) or not isinstance(hold, int) or hold < 0:
         raise ValueError(f"hold must be a whole number of strides, at least 0; got {hold!r}")
     st = policies.settings
@@ -204,9 +230,8 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
     seens: list[np.ndarray] = []  # each apex as measured
     recs: list[RecoveryStep] = []
     outers: list[int] = []
-    recovery = getattr(policies, "recover", None) if recover else None
+    grounds: list[GroundSeen] = []
     stop = is_stop(order.global_goal)
-    finish = getattr(policies, "finish", None) if stop else None
     hold = hold if stop else 0
     in_a_row = looked = 0
     entered = False  # whether the order's own domains have held the state yet
@@ -216,7 +241,8 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         return Run(status, reason, np.array(apexes), feet, names,
                    np.array(us).reshape(-1, width), np.vstack(path), times,
                    order.plan_time_s, policies.control_layout.fields, tuple(falls), hopper,
-                   np.array(aims).reshape(-1, APEX.size), tuple(recs), hold, max(held, 0), tuple(outers))
+                   np.array(aims).reshape(-1, APEX.size), tuple(recs), hold, max(held, 0), tuple(outers),
+                   tuple(grounds))
 
     while True:
         if _near(apex, order.global_goal, st.tolerance):
@@ -231,6 +257,15 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         seen = apex + (rng.normal(0.0, disturbance.noise, APEX.size) if disturbance.noise else 0.0)
         # the last stride as measured: what the world added to it, the finish's to learn from
         before = (seens[-1], us[-1]) if us else None
+        learned = getattr(policies, "learned", None) if learn else None
+        if learned is not None and before is not None:
+            # the ground under the last stride's toe, as the stride showed it: a cell mapped
+            # wrong misses every stride onto it the same way (slip.ground)
+            policies, mapped, h = learned(before[0], before[1], seen, feet[-1])
+            if h is not None:
+                grounds.append(GroundSeen(len(feet) - 1, feet[-1], mapped, h))
+        recovery = getattr(policies, "recover", None) if recover else None
+        finish = getattr(policies, "finish", None) if stop else None
         last = finish(seen, order.global_goal, before) if finish is not None else None
         seens.append(seen)
         members = policies.domain(seen[None, :], depth=False).policy if last is None else np.zeros(0, int)
@@ -241,26 +276,37 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         entered = entered or ranks.size > 0
         tier = order if entered or order.outer is None else order.outer
         ranks = tier.ranks(members) if tier is not order else ranks
-        if last is not None:
-            times.append(time.perf_counter() - t0)
-            names.append(STOP)
-            u, aim = last.u, last.target
-        elif ranks.size == 0:
+        rec = None
+        if last is None and ranks.size == 0:
+            may = recovery is not None and in_a_row < MAX_RECOVERIES
             # aimed into the order's domains first, then into those only its outer tier holds
-            into = order.policy if tier is order else np.concatenate(
-                [order.policy, tier.policy[order.rank[tier.policy] >= len(order)]])
-            rec = (recovery(seen, into, order.global_goal)
-                   if recovery is not None and in_a_row < MAX_RECOVERIES else None)
-            times.append(time.perf_counter() - t0)
+            rec = recovery(seen, _into(order, tier), order.global_goal) if may and recovery is not None else None
+            if rec is None and tier is order and order.outer is not None:
+                # the last resort, after the recovery: a state the order lost that no stride
+                # brings back (a goal missed by a stride onto a cell mapped wrong, say). The
+                # outer tier leads again, through the turns, until the order's domains hold
+                # the state, from where it is or after a recovery into its domains
+                # (docs/planning.md)
+                tier, entered = order.outer, False
+                ranks = tier.ranks(members)
+                if ranks.size == 0 and may and recovery is not None:  # the order's own were tried above
+                    rec = recovery(seen, _into(order, tier)[len(order):], order.global_goal)
             if rec is not None and rec.policy == LOOKAHEAD:
                 # progress towards the goal, not a fall back into the domains: a new row
                 looked += 1
                 in_a_row = 0
                 rec = rec if looked <= MAX_LOOKAHEADS else None
-            else:
+            elif ranks.size == 0:
                 in_a_row += 1
-            if rec is None:
+            if rec is None and ranks.size == 0:
+                times.append(time.perf_counter() - t0)
                 return done("stuck", "out_of_every_domain")
+        if last is not None:
+            times.append(time.perf_counter() - t0)
+            names.append(STOP)
+            u, aim = last.u, last.target
+        elif rec is not None:
+            times.append(time.perf_counter() - t0)
             recs.append(RecoveryStep(len(feet), policies.names[rec.policy] if rec.policy >= 0
                                      else _INTO[rec.policy]))
             names.append(RECOVERY)
@@ -285,6 +331,14 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         assert f.apex is not None  # a stride that ends ok has its next apex
         apex = f.apex
         apexes.append(apex)
+
+
+def _into(order: Order, tier: Order) -> np.ndarray:
+    """The policies a recovery aims into, best first: the order's, then (when the outer tier
+    leads) those only the outer tier holds."""
+    if tier is order:
+        return order.policy
+    return np.concatenate([order.policy, tier.policy[order.rank[tier.policy] >= len(order)]])
 
 
 def _decide(order: Order, policies: PolicySet, seen: np.ndarray, ranks: np.ndarray,

@@ -238,10 +238,10 @@ class Tally:
 def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np.ndarray,
              mode: str = "reactive", disturbance: Disturbance = Disturbance(),
              progress: bool = False, failures: list | None = None,
-             graph: PreparesGraph | None = None, recover: bool = True) -> Tally:
+             graph: PreparesGraph | None = None, recover: bool = True, learn: bool = True) -> Tally:
     """Run every start in ``world`` (``mode``: ``reactive`` or ``open_loop``) and tally; with
     ``graph``, also each run's shortest path in it from the start's policy; ``recover``: the
-    reactive runs take the policy set's recovery step (``run_reactive``)."""
+    reactive runs take the policy set's recovery step and ``learn`` the ground (``run_reactive``)."""
     if mode not in ("reactive", "open_loop"):
         raise ValueError(f"mode must be 'reactive' or 'open_loop', got {mode!r}")
     outcomes: dict[str, int] = {}
@@ -260,7 +260,7 @@ def run_many(order: Order, policies: ModelledPolicySet, world: World, starts: np
         it = tqdm(starts, desc=mode, leave=False)
     for i, s in enumerate(it):
         if mode == "reactive":
-            r: Run = run_reactive(order, policies, world, s, disturbance, recover=recover)
+            r: Run = run_reactive(order, policies, world, s, disturbance, recover=recover, learn=learn)
         else:
             r = run_open_loop(order, policies, world, s)
         key = f"{r.status}/{r.reason}"

@@ -26,7 +26,7 @@ from .cells import Cell
 from .settings import PlannerSettings
 
 __all__ = ["as_apex", "as_start", "is_stop", "Membership", "Candidates", "Controls", "Flight", "Recovery", "LOOKAHEAD",
-           "StateBox", "PolicySet", "BoundedPolicySet", "ModelledPolicySet", "RecoveringPolicySet",
+           "StateBox", "PolicySet", "BoundedPolicySet", "ModelledPolicySet", "RecoveringPolicySet", "LearningPolicySet",
            "StoppingPolicySet", "TurningPolicySet", "FullPolicySet", "World"]
 
 
@@ -236,6 +236,19 @@ class RecoveringPolicySet(PolicySet, Protocol):
         """A step from ``X`` (``(3,)``, ``APEX``) to the global ``goal`` or into the domain of
         one of the ``ordered`` policies (best first), or a lookahead's first stride towards the
         goal (``LOOKAHEAD``), confirmed in the policies' own model; None when it finds none."""
+        ...
+
+
+class LearningPolicySet(PolicySet, Protocol):
+    """A ``PolicySet`` that learns the ground from the strides a run makes (the SLIP's): the
+    reactive executor asks it after every stride and goes on with the set it returns."""
+
+    def learned(self, start: np.ndarray, u: np.ndarray, end: np.ndarray,
+                x_td: float) -> tuple[PolicySet, float, float | None]:
+        """The set over the ground as the stride of control ``u`` from the apex ``start`` to
+        the apex ``end`` (as measured), its toe down at ``x_td`` [m], showed it; the height
+        known under the toe before [m] and the height learned (None, with the set itself,
+        when the stride showed nothing)."""
         ...
 
 

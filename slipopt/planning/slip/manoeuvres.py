@@ -251,7 +251,8 @@ class Manoeuvres(Lookahead):
         """Apexes at rest one stance from the moving apex ``X`` may end at: over each height
         of the ground, across the lead window ahead of where its descent crosses ``l0`` there
         (``slip.stop.STOP_LEAD``), at ``rises`` from its height [m]."""
-        zd = descent_zeta(np.repeat(X[None, :], self._heights.size, axis=0), self._heights, self.params)
+        heights = np.unique(self.known)
+        zd = descent_zeta(np.repeat(X[None, :], heights.size, axis=0), heights, self.params)
         h = np.flatnonzero(zd["z"] > 0)
         x = zd["zeta"][h][:, None] + np.asarray(LEADS)[None, :] * X[APEX.vx]
         x, y = (a.ravel() for a in np.meshgrid(x.ravel(), X[APEX.y] + np.asarray(rises), indexing="ij"))

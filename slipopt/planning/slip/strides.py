@@ -8,7 +8,10 @@ can do from an apex on this ground, each stride confirmed by the exact step befo
 - ``stance_cells``: the (target, cell) pairs worth that solve, the cell a stance to a target
   would stand on (a stance is nearly symmetric);
 - ``_recover_to``: the first of a list of targets, best first, that a stance reaches and a
-  caller's test of the exact apex accepts;
+  caller's test of the exact apex accepts, one that stays valid on a ground mapped wrong first
+  (``_sure``: the cell the families' ``[robust] ground`` higher and lower);
+- ``learned``: a copy over the ground a run's stride showed (``slip.ground``), solved and flown
+  over from then on;
 - ``finish``: a stop's last stance to rest and its hold (grids in ``slip.stop``), under the wind
   the last stride showed (``slip.wind``).
 
@@ -18,7 +21,9 @@ these; the receding-horizon baseline (``baselines.receding``) plans with them al
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -32,6 +37,7 @@ from ..core.cells import cells_of
 from ..core.geometry import Ground
 from ..core.protocols import Recovery, is_stop
 from .families import SlipFamilies
+from .ground import ground_of, terrain_with
 from .stop import FINISH_REACH, STOP_LEAD, STOP_REACH, STOP_TOE, finish_targets, return_targets
 from .templates import ascent_zeta, descent_zeta, paths
 from .wind import wind_of
@@ -63,6 +69,8 @@ class Strides:
     def __init__(self, terrain: Terrain | str, families: SlipFamilies | str | None = None,
                  params: Params | None = None):
         self.terrain = Terrain.load(terrain)
+        #: the ground the strides were made on (``terrain`` is it, or it as a run learned it)
+        self.map = self.terrain
         self.families = fam = (families if isinstance(families, SlipFamilies)
                                else SlipFamilies.load(families or "slip_hopper"))
         self.settings = fam.settings
@@ -81,6 +89,9 @@ class Strides:
         self._run_x0 = np.array([runs[c.segment].x0 for c in self.cells])
         self._run_x1 = np.array([runs[c.segment].x1 for c in self.cells])
         self._heights = np.unique(self._h)
+        #: the cells' heights the strides are solved and flown over: the map's, or as a run
+        #: has learned them (``learned``)
+        self.known = self._h
 
     def _deadbeat(self, X: np.ndarray, goal: np.ndarray, params: Params | None = None,
                   closest: bool = False, modes: tuple[str, ...] | None = None) -> np.ndarray:
@@ -122,7 +133,7 @@ class Strides:
         n = len(X)
         pr = params or self.params
         lift = np.zeros((n, APEX.size))
-        lift[:, APEX.y] = self._h[cell]
+        lift[:, APEX.y] = self.known[cell]
         u = self._deadbeat(X - lift, goal - lift, pr, closest, modes)
         ok = np.isfinite(u).all(axis=1)
         x_td = np.full(n, np.nan)
@@ -139,7 +150,7 @@ class Strides:
         whether it is valid there (``step_on``'s rules, ``run`` as there): ``(ok, toe [m],
         apex (absolute heights; NaN where not valid))``."""
         fam = self.families
-        h = self._h[cell]
+        h = self.known[cell]
         Xl = X.copy()
         Xl[:, APEX.y] -= h
         e = step_batch(Xl, u, params) if e is None else e
@@ -159,6 +170,54 @@ class Strides:
         apex[good, APEX.y] += h[good]
         return good, toe, apex
 
+    def learned(self, start: np.ndarray, u: np.ndarray, end: np.ndarray,
+                x_td: float) -> tuple[Strides, float, float | None]:
+        """These strides over the ground as the stride of control ``u`` from the apex ``start``
+        to the apex ``end`` (``APEX``, as measured), its toe down at ``x_td`` [m], showed it
+        (``slip.ground.ground_of``): a copy whose cell under the toe is at the height learned,
+        solved, flown and checked over (``known``, ``ground``, ``terrain``; the domains stay the
+        map's), the height known before [m] and the one learned; ``self`` and None when the
+        stride showed nothing."""
+        cell = self._cell_at(np.array([x_td]))
+        if cell[0] < 0:
+            return self, math.nan, None
+        (c,) = cell
+        h = ground_of(start, u, end, float(self.known[c]), self.params, self.settings.tolerance)
+        if h is None:
+            return self, float(self.known[c]), None
+        return self._with_height(c, h), float(self.known[c]), h
+
+    def _with_height(self, c: int, h: float) -> Strides:
+        """A copy of these strides with the cell ``c`` at ``h`` [m] (``learned``'s)."""
+        view = copy.copy(self)
+        view.known = self.known.copy()
+        view.known[c] = h
+        view.terrain = terrain_with(self.map, self.cells, view.known)
+        view.ground = Ground(view.terrain)
+        return view
+
+    def _sure(self, X: np.ndarray, u: np.ndarray, cell: np.ndarray, params: Params) -> np.ndarray:
+        """Whether each stride of control ``u[i]`` from ``X`` (``(3,)``) stays valid over the run
+        of ``cell[i]`` (``_fly``'s rules) with that cell's ground the families' ``ground_error``
+        higher and lower than the map says; a cell a run has learned is taken as known."""
+        d = self.families.ground_error
+        sure = np.ones(len(u), dtype=bool)
+        for c in np.unique(cell) if d > 0 else ():
+            if self.known[c] != self._h[c]:
+                continue
+            i = np.flatnonzero(cell == c)
+            for dh in (-d, d):
+                h = float(self.known[c] + dh)
+                # a leg that would start inside the ground raised so is a crash there
+                up = X[APEX.y] - h > u[i, CONTROL.r_td] * np.cos(u[i, CONTROL.theta_td]) + TOL
+                sure[i[~up]] = False
+                j = i[up & sure[i]]
+                if j.size:
+                    ok, _, _ = self._with_height(int(c), h)._fly(np.repeat(X[None, :], j.size, axis=0), u[j],
+                                                                 cell[j], params, True)
+                    sure[j] &= ok
+        return sure
+
     def controls_flown(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every control of a grid over ``U`` (``RESCUE_GRID``) flown by the exact step from the
         apex ``X`` (``(3,)``) over each height of the ground its descent meets, kept where the
@@ -172,13 +231,15 @@ class Strides:
                 for i in range(CONTROL.size)]
         G = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, CONTROL.size)
         us, toes, apexes = [], [], []
-        zd = descent_zeta(np.repeat(X[None, :], self._heights.size, axis=0), self._heights, self.params)
-        for h in self._heights[zd["z"] > 0]:
+        heights = np.unique(self.known)
+        zd = descent_zeta(np.repeat(X[None, :], heights.size, axis=0), heights, self.params)
+        for h in heights[zd["z"] > 0]:
             Xl = np.repeat(X[None, :], len(G), axis=0)
             Xl[:, APEX.y] -= h
             e = step_batch(Xl, G, self.params)
             c = self._cell_at(e.x_toe)
-            on = np.flatnonzero(e.ok & (self._h[c] == h) & (e.x_toe >= self._run_x0[c]) & (e.x_toe < self._run_x1[c]))
+            on = np.flatnonzero(e.ok & (self.known[c] == h) & (e.x_toe >= self._run_x0[c])
+                                & (e.x_toe < self._run_x1[c]))
             if on.size == 0:
                 continue
             ok, toe, apex = self._fly(np.repeat(X[None, :], on.size, axis=0), G[on], c[on], self.params, True,
@@ -212,16 +273,17 @@ class Strides:
             return np.zeros(0, int), np.zeros(0, int)
         lo, hi = reach or tuple(f(b.reach[i] for b in self.families.bands) for f, i in ((min, 0), (max, 1)))
         X = np.broadcast_to(np.asarray(X, dtype=float), (n, APEX.size))
-        nh = self._heights.size
+        heights = np.unique(self.known)
+        nh = heights.size
         # the descents and the ascents over every height of the ground in one evaluation each
         # (height-major, as ``t`` and ``c`` are ordered before the final sort)
-        h = np.repeat(self._heights, n)
+        h = np.repeat(heights, n)
         zd = descent_zeta(np.tile(X, (nh, 1)), h, pr)
         zg = ascent_zeta(np.tile(targets, (nh, 1)), h, pr)
         d0 = zd["zeta"]
         mid = d0 + toe * (zg - d0)
         c = self._cell_at(mid)
-        fits = ((zd["z"] > 0) & (self._h[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
+        fits = ((zd["z"] > 0) & (self.known[c] == h) & (mid >= self._x0[c]) & (mid < self._x1[c])
                 & (zg - d0 >= lo) & (zg - d0 <= hi))
         i = np.flatnonzero(fits)
         t, c = i % n, c[i]
@@ -234,9 +296,11 @@ class Strides:
         """``recover``'s step from ``X`` to the first of ``targets`` (best first, each aimed
         into ``policy``) that one stance reaches over the cell it would stand on and whose
         exact apex ``confirm(apex, policy, target)`` accepts (``reach``, ``toe``: ``stance_cells``';
-        ``params``, ``closest``: ``step_on``'s, whose toe may land on the cell's whole run)."""
+        ``params``, ``closest``: ``step_on``'s, whose toe may land on the cell's whole run); the
+        first that also stays valid on a ground mapped wrong (``_sure``) when one does."""
         t, c = self.stance_cells(X, targets, reach, toe)
         t, c = t[:RECOVERY_TARGETS], c[:RECOVERY_TARGETS]  # the best first
+        fallback: Recovery | None = None
         for a in range(0, t.size, RECOVERY_BATCH):
             tt, cc = t[a:a + RECOVERY_BATCH], c[a:a + RECOVERY_BATCH]
             u, ok, x_td, apex = self.step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc, params,
@@ -245,10 +309,19 @@ class Strides:
             if rows.size == 0:
                 continue
             good = rows[confirm(apex[rows], policy[tt[rows]], targets[tt[rows]])]
-            if good.size:
-                best = good[np.argmin(tt[good])]
-                return Recovery(u[best], targets[tt[best]], int(policy[tt[best]]), float(x_td[best]))
-        return None
+            if good.size == 0:
+                continue
+            # a stride that stays valid on a ground mapped wrong first, from any batch (a toe
+            # 1 cm inside a cell before a wall hits the wall when the cell is lower than mapped);
+            # else the best of the first batch with a stride that passes
+            sure = good[self._sure(X, u[good], cc[good], params or self.params)]
+            pick = sure if sure.size else good
+            best = pick[np.argmin(tt[pick])]
+            got = Recovery(u[best], targets[tt[best]], int(policy[tt[best]]), float(x_td[best]))
+            if sure.size:
+                return got
+            fallback = fallback or got
+        return fallback
 
     def _goal_descent(self, X: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Where the descent from each apex of ``X`` crosses ``l0`` over the ground under the

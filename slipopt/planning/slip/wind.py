@@ -14,6 +14,7 @@ left to the confirmations that follow.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -25,7 +26,7 @@ from ...quantities import Apex, Control, Params
 from ...results import Status
 from ...terrain import Terrain
 
-__all__ = ["wind_of", "FIT", "LIMIT"]
+__all__ = ["wind_of", "newton_step", "FIT", "LIMIT"]
 
 #: the finite-difference step on the force [N]
 _STEP = 0.01
@@ -34,6 +35,19 @@ _STEP = 0.01
 LIMIT = 0.05
 #: the share of the last stride's miss (scaled by the tolerance) the fitted wind must leave
 FIT = 0.5
+
+
+def newton_step(miss: Callable[[float], np.ndarray | None], p: float, e: np.ndarray, step: float) -> float | None:
+    """One Gauss-Newton step on the scalar ``p`` for the residual ``miss`` (``e = miss(p)``), its
+    derivative a forward difference of ``step``; None where the nudged residual fails or does not
+    move (also ``slip.ground``'s)."""
+    nudged = miss(p + step)
+    if nudged is None:
+        return None
+    j = (nudged - e) / step
+    if not np.any(j):
+        return None
+    return p - float(j @ e) / float(j @ j)
 
 
 def wind_of(start: np.ndarray, u: np.ndarray, end: np.ndarray, terrain: Terrain, params: Params,
@@ -74,14 +88,8 @@ def wind_of(start: np.ndarray, u: np.ndarray, end: np.ndarray, terrain: Terrain,
     e0 = miss(f0)
     if e0 is None:
         return params
-    nudged = miss(f0 + _STEP)
-    if nudged is None:
-        return params
-    j = (nudged - e0) / _STEP
-    if not np.any(j):
-        return params
-    f = f0 - float(j @ e0) / float(j @ j)
-    if abs(f) > LIMIT * params.m * params.g:
+    f = newton_step(miss, f0, e0, _STEP)
+    if f is None or abs(f) > LIMIT * params.m * params.g:
         return params
     fitted = miss(f)
     if fitted is None or np.linalg.norm(fitted) > FIT * np.linalg.norm(e0):
