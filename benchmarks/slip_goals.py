@@ -141,6 +141,8 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", help="also write the tables as Markdown here (and the numbers as FILE.json)")
     ap.add_argument("--stops-only", action="store_true", help="draw as usual, run the stop goals alone")
+    ap.add_argument("--skip", type=int, default=0, help="draw as usual, run all but the first SKIP goals drawn")
+    ap.add_argument("--count", type=int, help="and of those the first COUNT")
     ap.add_argument("--coverage-only", action="store_true", help="the user starts alone (no rows from the domains)")
     ap.add_argument("--figure", help="also draw each goal's user starts, reached or not, by start (x, vx) here")
     ap.add_argument("--receding", type=int, default=0, help="starts per row for the receding-horizon baseline")
@@ -160,7 +162,10 @@ def main():
                 # a later line keeps the goal's rows of the conditions it did not run
                 conds = {c["cond"]: c for c in byg.get(g, {}).get("conditions", [])}
                 conds.update({c["cond"]: c for c in d["conditions"]})
-                byg[g] = {**byg.get(g, {}), **d, "conditions": [conds[c] for c in CONDITIONS if c in conds]}
+                # and its coverage when it ran no user starts (--users 0)
+                cov = d["coverage"] if d["coverage"].get("n") or g not in byg else byg[g]["coverage"]
+                byg[g] = {**byg.get(g, {}), **d, "coverage": cov,
+                          "conditions": [conds[c] for c in CONDITIONS if c in conds]}
                 byg[g]["worst"] = _worst(byg[g]["conditions"], byg[g]["coverage"])
         write(sorted(byg.values(), key=lambda d: d["worst"]), args, "merged runs", None, None)
         return
@@ -177,7 +182,7 @@ def main():
     numbers = []
     times, plain = [], []
     users = []  # per goal: the user starts and which were reached (--figure)
-    for g in goals:
+    for g in goals[args.skip:None if args.count is None else args.skip + args.count]:
         if args.stops_only and g[APEX.vx] != 0:
             continue
         per = []
@@ -213,24 +218,27 @@ def main():
         # coverage of a user's random starts, for the ideal planner's order: in an ordered domain,
         # and reached by the reactive run (with its recoveries and turns) in the ideal world
         order = ideal.order(g)
-        U = user_starts(actual, args.users, args.seed)
-        free = ideal.world(actual).free(U)
-        m = ideal.policies.domain(U[free], depth=False)
-        inside = np.zeros(int(free.sum()), bool)
-        inside[m.point[order.rank[m.policy] < len(order)]] = True
-        cov = dict(n=int(free.sum()), domain=int(inside.sum()))
-        if order.outer is not None:
-            inside[m.point[order.outer.rank[m.policy] < len(order.outer)]] = True
-            cov.update(outer_domain=int(inside.sum()))
-        if not args.receding_only:
-            runs = run_many(order, ideal.policies, ideal.world(actual), U[free])
-            cov.update(reached=int(runs.reached), fails=fails(runs), ms=_ms(runs.decision_times),
-                       outer=runs.outer)
-            users.append((g, U[free], runs.reached_mask))
-        if receding:
-            rh = receding["ideal"]
-            r = run_many(rh.order(g), rh, ideal.world(actual), U[free][:args.receding])
-            cov.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r))
+        if not args.users:  # the rows alone (--merge keeps an earlier coverage)
+            cov: dict = dict(n=0)
+        else:
+            U = user_starts(actual, args.users, args.seed)
+            free = ideal.world(actual).free(U)
+            m = ideal.policies.domain(U[free], depth=False)
+            inside = np.zeros(int(free.sum()), bool)
+            inside[m.point[order.rank[m.policy] < len(order)]] = True
+            cov = dict(n=int(free.sum()), domain=int(inside.sum()))
+            if order.outer is not None:
+                inside[m.point[order.outer.rank[m.policy] < len(order.outer)]] = True
+                cov.update(outer_domain=int(inside.sum()))
+            if not args.receding_only:
+                runs = run_many(order, ideal.policies, ideal.world(actual), U[free])
+                cov.update(reached=int(runs.reached), fails=fails(runs), ms=_ms(runs.decision_times),
+                           outer=runs.outer)
+                users.append((g, U[free], runs.reached_mask))
+            if receding:
+                rh = receding["ideal"]
+                r = run_many(rh.order(g), rh, ideal.world(actual), U[free][:args.receding])
+                cov.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r))
         worst = _worst(per, cov, args.receding_only)
         dt, dp = np.array(times[t_goal:]) * 1e3, np.array(plain[p_goal:]) * 1e3
         decide = (dict(median=float(np.median(dt)), p99=float(np.percentile(dt, 99)), max=float(dt.max()),

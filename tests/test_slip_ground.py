@@ -46,6 +46,12 @@ def test_the_ground_a_stride_showed_is_the_ground_it_was_flown_over():
             assert got is not None and abs(got - (mapped + by)) <= 1e-3, (a, by, got)
         end = np.array(ref.apex.as_list())
         assert ground_of(start, np.array(u.as_list()), end, mapped, Params(), SCALE) is None
+        # the same stride in a wind: a ground 4 cm off would leave a tenth of its miss, which
+        # is not taken for the ground (at a hop in place, such fits lost the hold)
+        for f in (0.02, -0.02, 0.05):
+            w = step(a, u, Params(f_wind=f), rough)
+            assert ground_of(start, np.array(u.as_list()), np.array(w.apex.as_list()), mapped, Params(),
+                             SCALE) is None, (a, f)
         # 5 cm/s faster at the apex and nothing else: no flat ground gives that
         faster = end + APEX.pack(x=0.0, y=0.0, vx=0.05)
         assert ground_of(start, np.array(u.as_list()), faster, mapped, Params(), SCALE) is None

@@ -8,8 +8,8 @@ its target: the last stride to a goal point misses the goal's tolerance, and eve
 over the same cell would miss it the same way. A robot feels where its foot met the ground;
 the apexes say it too. The estimate is a few Gauss-Newton steps on the cell's height from the
 exact step (``exact.batch.step_batch`` over flat ground at that height), kept only when it
-explains most of the miss (``wind.FIT``) and lies within ``LIMIT`` of the map: a miss the
-ground cannot explain (a wind) is left alone.
+explains all but ``FIT`` of the miss and lies within ``LIMIT`` of the map: a miss the ground
+cannot explain (a wind, which ``slip.wind`` fits) is left alone.
 
 ``terrain_with`` is the map with the heights learned: the ground the strides are solved and
 flown over, and checked against, from then on (``Strides.learned``).
@@ -24,9 +24,9 @@ from ...layouts import APEX
 from ...quantities import Params
 from ...terrain import Segment, Terrain
 from ..core.cells import Cell
-from .wind import FIT, newton_step
+from .wind import newton_step
 
-__all__ = ["ground_of", "terrain_with", "LIMIT", "FLOOR"]
+__all__ = ["ground_of", "terrain_with", "LIMIT", "FLOOR", "FIT"]
 
 #: the farthest a learned height may be from the map's [m]: twice the error the families'
 #: plans are built to absorb
@@ -34,6 +34,10 @@ LIMIT = 0.2
 #: the scaled miss below which a stride shows nothing (the stance map's own error is
 #: millimetres, under a tenth of the tolerance)
 FLOOR = 0.1
+#: the share of the miss the fitted height may leave: a ground mapped wrong is explained by its
+#: height to 1e-9 (the flights are exact), a 0.02 N wind's miss at a hop in place only to 6-34 %
+#: (``rough``'s stop at 2.7 m), which a looser bound took for the ground and lost the hold
+FIT = 0.01
 #: the finite-difference step on the height [m], the Gauss-Newton steps at most, and the step
 #: after which the fit is done [m]
 _STEP = 1e-4

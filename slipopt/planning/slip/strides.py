@@ -9,7 +9,8 @@ can do from an apex on this ground, each stride confirmed by the exact step befo
   would stand on (a stance is nearly symmetric);
 - ``_recover_to``: the first of a list of targets, best first, that a stance reaches and a
   caller's test of the exact apex accepts, one that stays valid on a ground mapped wrong first
-  (``_sure``: the cell the families' ``[robust] ground`` higher and lower);
+  (``_sure``: the cell the families' ``[robust] ground`` higher and lower; not for a stop's
+  last stance and hold, whose targets are ordered nearest first);
 - ``learned``: a copy over the ground a run's stride showed (``slip.ground``), solved and flown
   over from then on;
 - ``finish``: a stop's last stance to rest and its hold (grids in ``slip.stop``), under the wind
@@ -292,12 +293,13 @@ class Strides:
 
     def _recover_to(self, X: np.ndarray, targets: np.ndarray, policy: np.ndarray, confirm,
                     reach: tuple[float, float] | None = None, toe: float = 0.5,
-                    params: Params | None = None, closest: bool = False) -> Recovery | None:
+                    params: Params | None = None, closest: bool = False, robust: bool = True) -> Recovery | None:
         """``recover``'s step from ``X`` to the first of ``targets`` (best first, each aimed
         into ``policy``) that one stance reaches over the cell it would stand on and whose
         exact apex ``confirm(apex, policy, target)`` accepts (``reach``, ``toe``: ``stance_cells``';
-        ``params``, ``closest``: ``step_on``'s, whose toe may land on the cell's whole run); the
-        first that also stays valid on a ground mapped wrong (``_sure``) when one does."""
+        ``params``, ``closest``: ``step_on``'s, whose toe may land on the cell's whole run); with
+        ``robust``, the first that also stays valid on a ground mapped wrong (``_sure``) when one
+        does."""
         t, c = self.stance_cells(X, targets, reach, toe)
         t, c = t[:RECOVERY_TARGETS], c[:RECOVERY_TARGETS]  # the best first
         fallback: Recovery | None = None
@@ -314,11 +316,11 @@ class Strides:
             # a stride that stays valid on a ground mapped wrong first, from any batch (a toe
             # 1 cm inside a cell before a wall hits the wall when the cell is lower than mapped);
             # else the best of the first batch with a stride that passes
-            sure = good[self._sure(X, u[good], cc[good], params or self.params)]
-            pick = sure if sure.size else good
+            firm = good[self._sure(X, u[good], cc[good], params or self.params)] if robust else good
+            pick = firm if firm.size else good
             best = pick[np.argmin(tt[pick])]
             got = Recovery(u[best], targets[tt[best]], int(policy[tt[best]]), float(x_td[best]))
-            if sure.size:
+            if firm.size:
                 return got
             fallback = fallback or got
         return fallback
@@ -369,4 +371,6 @@ class Strides:
             targets = targets[np.argsort(np.abs(after - goal[APEX.x]), kind="stable")]
         return self._recover_to(X, targets, np.full(len(targets), -1),
                                 lambda apex, *_: np.all(np.abs(apex - goal) <= np.asarray(tol), axis=1),
-                                STOP_REACH, STOP_TOE, pr, closest=True)
+                                # nearest first, as ordered (a hold that skips to a later
+                                # target creeps off the goal); the cell is learned after a hop
+                                STOP_REACH, STOP_TOE, pr, closest=True, robust=False)
