@@ -64,6 +64,20 @@ def test_the_ground_a_stride_showed_is_the_ground_it_was_flown_over():
                      rough.height_at(x_td), Params(), SCALE) is None
 
 
+def test_a_toe_on_no_cell_of_the_map_teaches_nothing():
+    # a stride onto [1.5, 1.75) of rough, the cell 5 cm higher than the map: learned from its
+    # toe, and not from a toe said to be in the hole [1.75, 2.25) just past that cell (a
+    # foothold the map has as a hole), which is on no cell of the map
+    rough, strides = Terrain.load("rough"), Strides("rough")
+    a, u = Apex(1.4, 2.3, 0.3), Control(theta_td=0.12, r_td=1.0, r_lo=1.0, k_c=800.0, k_d=800.0)
+    x_td = step(a, u, Params(), rough).x_toe
+    r = step(a, u, Params(), _raised(rough, x_td, 0.05))
+    start, end, c = np.array(a.as_list()), np.array(r.apex.as_list()), np.array(u.as_list())
+    assert 1.5 < x_td < 1.75 and strides.learned(start, c, end, x_td)[2] == pytest.approx(0.25, abs=1e-3)
+    same, mapped, h = strides.learned(start, c, end, 2.0)
+    assert same is strides and np.isnan(mapped) and h is None
+
+
 def test_a_stride_onto_a_cell_mapped_wrong_is_solved_over_the_height_it_showed():
     # rough_sensed maps the cell [6.5, 6.75) 8 cm low. A stride to a backward goal standing on
     # it misses by centimetres in the true flight; the strides learned from that stride solve

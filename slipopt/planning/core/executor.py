@@ -278,9 +278,9 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
         ranks = tier.ranks(members) if tier is not order else ranks
         rec = None
         if last is None and ranks.size == 0:
-            may = recovery is not None and in_a_row < MAX_RECOVERIES
+            ask = recovery if in_a_row < MAX_RECOVERIES else None
             # aimed into the order's domains first, then into those only its outer tier holds
-            rec = recovery(seen, _into(order, tier), order.global_goal) if may and recovery is not None else None
+            rec = ask(seen, _into(order, tier), order.global_goal) if ask is not None else None
             if rec is None and tier is order and order.outer is not None:
                 # the last resort, after the recovery: a state the order lost that no stride
                 # brings back (a goal missed by a stride onto a cell mapped wrong, say). The
@@ -289,8 +289,8 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
                 # (docs/planning.md)
                 tier, entered = order.outer, False
                 ranks = tier.ranks(members)
-                if ranks.size == 0 and may and recovery is not None:  # the order's own were tried above
-                    rec = recovery(seen, _into(order, tier)[len(order):], order.global_goal)
+                if ranks.size == 0 and ask is not None:  # the order's own were tried above
+                    rec = ask(seen, _outer_only(order), order.global_goal)
             if rec is not None and rec.policy == LOOKAHEAD:
                 # progress towards the goal, not a fall back into the domains: a new row
                 looked += 1
@@ -336,9 +336,14 @@ def run_reactive(order: Order, policies: PolicySet, world: World, start: object,
 def _into(order: Order, tier: Order) -> np.ndarray:
     """The policies a recovery aims into, best first: the order's, then (when the outer tier
     leads) those only the outer tier holds."""
-    if tier is order:
-        return order.policy
-    return np.concatenate([order.policy, tier.policy[order.rank[tier.policy] >= len(order)]])
+    return order.policy if tier is order else np.concatenate([order.policy, _outer_only(order)])
+
+
+def _outer_only(order: Order) -> np.ndarray:
+    """The policies of the order's outer tier that are not in the order, best first."""
+    outer = order.outer
+    assert outer is not None  # asked only where the order has an outer tier
+    return np.asarray(outer.policy[order.rank[outer.policy] >= len(order)])
 
 
 def _decide(order: Order, policies: PolicySet, seen: np.ndarray, ranks: np.ndarray,

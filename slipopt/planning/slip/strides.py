@@ -30,9 +30,11 @@ from typing import Any
 import numpy as np
 
 from ...control import deadbeat_batch
+from ...dynamics import flight
 from ...exact.batch import BatchResult, step_batch
 from ...layouts import APEX, CONTROL
 from ...quantities import Params
+from ...symbolic import evaluate_batch
 from ...terrain import Terrain
 from ..core.cells import cells_of
 from ..core.geometry import Ground
@@ -179,10 +181,9 @@ class Strides:
         solved, flown and checked over (``known``, ``ground``, ``terrain``; the domains stay the
         map's), the height known before [m] and the one learned; ``self`` and None when the
         stride showed nothing."""
-        cell = self._cell_at(np.array([x_td]))
-        if cell[0] < 0:
+        (c,) = self._cell_at(np.array([x_td]))
+        if not self._x0[c] <= x_td < self._x1[c]:  # a toe on no cell of the map (a hole there)
             return self, math.nan, None
-        (c,) = cell
         h = ground_of(start, u, end, float(self.known[c]), self.params, self.settings.tolerance)
         if h is None:
             return self, float(self.known[c]), None
@@ -209,8 +210,11 @@ class Strides:
             i = np.flatnonzero(cell == c)
             for dh in (-d, d):
                 h = float(self.known[c] + dh)
-                # a leg that would start inside the ground raised so is a crash there
-                up = X[APEX.y] - h > u[i, CONTROL.r_td] * np.cos(u[i, CONTROL.theta_td]) + TOL
+                # a leg that would start inside the ground raised so is a crash there (eq. 2.5's
+                # fall height)
+                up = evaluate_batch(flight.apex_to_touchdown(), i.size, x=X[APEX.x], y=X[APEX.y],
+                                    vx=X[APEX.vx], theta_td=u[i, CONTROL.theta_td], r_td=u[i, CONTROL.r_td],
+                                    y_ground=h, m=params.m, g=params.g, f_wind=params.f_wind)["drop"] > TOL
                 sure[i[~up]] = False
                 j = i[up & sure[i]]
                 if j.size:
