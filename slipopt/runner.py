@@ -10,13 +10,28 @@ from __future__ import annotations
 import signal
 import sys
 
-__all__ = ["Runner", "progress_bar", "SCHEDULER_TIMEOUT", "MAX_WORKERS"]
+__all__ = ["Runner", "progress_bar", "cores", "check_workers", "SCHEDULER_TIMEOUT", "MAX_WORKERS"]
 
 #: how long to try to reach a Dask scheduler [s]
 SCHEDULER_TIMEOUT = 5
 #: the most local worker processes a run starts (each holds its own compiled kernels); more
 #: machine than that is a Dask cluster's (``--scheduler``)
 MAX_WORKERS = 64
+
+
+def cores() -> int:
+    """The local worker processes a build uses by default: one per core, at most
+    ``MAX_WORKERS``."""
+    import os
+
+    return max(1, min(os.cpu_count() or 1, MAX_WORKERS))
+
+
+def check_workers(workers: object) -> int:
+    """``workers`` when it is a whole number from 1 to ``MAX_WORKERS``; ``ValueError`` otherwise."""
+    if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"workers must be a whole number from 1 to {MAX_WORKERS}, got {workers!r}")
+    return workers
 
 
 def _ignore_sigint():
@@ -29,9 +44,7 @@ class Runner:
     scheduler at ``scheduler``."""
 
     def __init__(self, workers: int, scheduler: str | None):
-        if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= MAX_WORKERS:
-            raise ValueError(f"workers must be a whole number from 1 to {MAX_WORKERS}, got {workers!r}")
-        self.workers, self.scheduler = workers, scheduler
+        self.workers, self.scheduler = check_workers(workers), scheduler
         self.client = None
         if scheduler:
             try:
@@ -56,11 +69,15 @@ class Runner:
                 store(futs[fut], fut.result())
                 progress(1)
         elif self.workers > 1:
+            import multiprocessing
             from concurrent.futures import ProcessPoolExecutor, as_completed
 
             # no more processes than jobs; the pool is shut down (its processes joined) on the
-            # way out, whatever ends the run: no worker outlives it
-            with ProcessPoolExecutor(min(self.workers, len(jobs)), initializer=_ignore_sigint) as ex:
+            # way out, whatever ends the run: no worker outlives it. Spawned, not forked: a
+            # fork copies the locks the kernels' threads (jit) or a Dask client held, and the
+            # worker waits on them forever
+            with ProcessPoolExecutor(min(self.workers, len(jobs)), initializer=_ignore_sigint,
+                                     mp_context=multiprocessing.get_context("spawn")) as ex:
                 futs = {ex.submit(fn, *args): key for key, args in jobs}
                 for fut in as_completed(futs):
                     store(futs[fut], fut.result())

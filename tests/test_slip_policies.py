@@ -19,9 +19,10 @@ from slipopt.exact.reference import step
 from slipopt.layouts import APEX, CONTROL, FRAME
 from slipopt.planning.core.graph import PreparesGraph, plan
 from slipopt.planning.core.montecarlo import sample_box
+from slipopt.planning.planner import Planner
 from slipopt.planning.slip.families import SlipFamilies
 from slipopt.planning.slip.policies import SlipPolicies
-from slipopt.planning.slip.templates import goal_of, solve_template, state_of
+from slipopt.planning.slip.templates import Template, goal_of, mirrored, solve_template, state_of
 from slipopt.planning.slip.world import SlipWorld
 from slipopt.terrain import Terrain
 
@@ -251,24 +252,39 @@ def test_json_controls_replay_on_the_exact_simulator(tmp_path):
         apex = r.apex
 
 
+MIRRORED = {
+    "cell_length": 0.25, "modes": ["LSC"],
+    "build": {"z_g": [0.2, 0.5], "vx_g": [-1.6, 1.6], "reach_z": [0.1, 0.1], "reach_v": 0.2},
+    "band": [{"name": "f", "vx": [1.2, 1.4], "slice": 0.05, "reach": [0.2, 0.5]},
+             {"name": "b", "mirror": "f"}],
+    "level": [{"name": "mid", "z": [0.3, 0.4]}]}
+
+
 def test_templates_are_mirror_images():
-    # the dynamics are symmetric under x -> -x: a backward band's template is its forward
-    # band's mirrored (same reached nodes, toe ranges mirrored about the slice), an independent
-    # check of the whole stage 1 (deadbeat, exact step, lattice)
-    fam = SlipFamilies.from_dict({
-        "cell_length": 0.25, "modes": ["LSC"],
-        "build": {"z_g": [0.2, 0.5], "vx_g": [-1.6, 1.6], "reach_z": [0.1, 0.1], "reach_v": 0.2},
-        "band": [{"name": "f", "vx": [1.2, 1.4], "slice": 0.05, "reach": [0.2, 0.5]},
-                 {"name": "b", "vx": [-1.4, -1.2], "slice": 0.05, "reach": [-0.45, -0.15]}],
-        "level": [{"name": "mid", "z": [0.3, 0.4]}]})
+    # the dynamics are symmetric under x -> -x: a backward band solved is its forward band's
+    # template mirrored (the same nodes reached, the toe's range and the paths mirrored about
+    # the slice), an independent check of the whole stage 1 (deadbeat, exact step, lattice)
+    # and of `mirrored`, which the build uses instead of solving a mirrored band
+    fam = SlipFamilies.from_dict(MIRRORED)
+    assert fam.bands[1].vx == (-1.4, -1.2) and np.allclose(fam.bands[1].reach, (-0.45, -0.15))
     f, b = (solve_template(fam, Params(), i, 0) for i in (0, 1))
-    assert f.ok.sum() > 20
-    # node (delta, z, v) of f is node (slice - delta, z, -v) of b
-    fo = {(round(d, 6), round(z, 6), round(v, 6)) for d, z, v in
-          zip(*(ax[i] for ax, i in zip((f.delta, f.zg, f.vg), np.nonzero(f.ok), strict=True)), strict=True)}
-    bo = {(round(0.05 - d, 6), round(z, 6), round(-v, 6)) for d, z, v in
-          zip(*(ax[i] for ax, i in zip((b.delta, b.zg, b.vg), np.nonzero(b.ok), strict=True)), strict=True)}
-    assert fo == bo
+    m = mirrored(f, 1)
+    assert f.ok.sum() > 20 and m.band == 1 and m.solves == 0 < b.solves
+    for ax in ("delta", "zg", "vg"):
+        assert np.allclose(getattr(m, ax), getattr(b, ax), rtol=0, atol=1e-12), ax
+    assert np.array_equal(m.ok, b.ok)
+    # the mirrored solves are the same to rounding (measured: 1e-15 m on the toes and misses)
+    for f_ in ("toe_lo", "toe_hi", "miss"):
+        assert np.allclose(getattr(m, f_)[b.ok], getattr(b, f_)[b.ok], rtol=0, atol=1e-12), f_
+    # the profile's bins lie elsewhere along the ground; each node's lowest path is the same
+    # (kept as float32: 1e-7 m), and so is where along the ground its paths pass (to a bin)
+    assert np.allclose(m.profile[b.ok].min(axis=-1), b.profile[b.ok].min(axis=-1), rtol=0, atol=1e-6)
+    def span(t):  # from the first bin a path passes over to the end of the last [m]
+        seen = np.isfinite(t.profile[b.ok])
+        return np.array([t.x0 + t.bin * seen.argmax(axis=-1),
+                         t.x0 + t.bin * (seen.shape[-1] - seen[..., ::-1].argmax(axis=-1))])
+
+    assert np.all(np.abs(span(m) - span(b)) <= b.bin + 1e-12)
 
 
 def test_dask_build_equals_local(tmp_path, monkeypatch):
@@ -293,6 +309,29 @@ def test_dask_build_equals_local(tmp_path, monkeypatch):
     # and the second build reads the cache instead of solving
     again = slip_templates.build(fam, Params())
     assert np.array_equal(again[0].ok, remote[0].ok)
+    # in worker processes (``slipopt plan``'s default, one per core), the same arrays
+    monkeypatch.setenv("SLIPOPT_TEMPLATES", str(tmp_path / "processes"))
+    pooled = slip_templates.build(fam, Params(), workers=2)
+    for f in ("ok", "toe_lo", "toe_hi", "profile"):
+        assert np.array_equal(getattr(local[0], f), getattr(pooled[0], f), equal_nan=True), f
+    with pytest.raises(ValueError, match="workers must be a whole number"):
+        Planner("rough", hopper="slip", workers=0)  # before anything is built
+
+
+def test_a_mirrored_band_is_mirrored_not_solved(tmp_path, monkeypatch):
+    from slipopt.planning.slip import templates as slip_templates
+
+    monkeypatch.setenv("SLIPOPT_TEMPLATES", str(tmp_path))
+    fam = SlipFamilies.from_dict(MIRRORED)
+    solved = []
+    real = slip_templates.solve_template
+    monkeypatch.setattr(slip_templates, "solve_template", lambda f, p, band, level: solved.append(band) or
+                        real(f, p, band, level))
+    f, b = slip_templates.build(fam, Params())
+    assert solved == [0] and len(list(tmp_path.glob("*.npz"))) == 1
+    m = mirrored(f, 1)
+    for name in Template.__dataclass_fields__:
+        assert np.array_equal(np.asarray(getattr(b, name)), np.asarray(getattr(m, name)), equal_nan=True), name
 
 
 @pytest.mark.parametrize("change, words", [
@@ -302,6 +341,16 @@ def test_dask_build_equals_local(tmp_path, monkeypatch):
     ({"level": [{"name": "a", "z": [0.1, 0.5]}, {"name": "b", "z": [0.4, 0.8]}]}, "overlap"),
     ({"margin": 0.2}, "margin"),
     ({"bounds": {"k": [100, 1e9]}}, "k"),
+    ({"band": [{"name": "b", "mirror": "g"}]}, "no band with its own"),
+    ({"band": [{"name": "f", "vx": [0.5, 1.0], "slice": 0.05, "reach": [0, 1]},
+               {"name": "b", "mirror": "f", "slice": 0.05}]}, "give none of them"),
+    ({"band": [{"name": "f", "vx": [0.5, 1.0], "slice": 0.05}]}, "needs reach"),
+    ({"band": [{"name": "f", "vx": [0.5, 1.0], "slice": 0.05, "reach": [0, 1]}, {"name": "f", "mirror": "f"}]},
+     "names must differ"),
+    ({"band": [{"name": "f", "vx": [0.5, 1.0], "slice": 0.05, "reach": [0, 1]}, {"name": "b", "mirror": "f"}],
+      "build": {"vx_g": [-1.0, 2.0]}}, "vx_g symmetric"),
+    ({"band": [{"name": "f", "vx": [0.5, 1.0], "slice": 0.05, "reach": [0, 1]}, {"name": "b", "mirror": "f"}],
+      "bounds": {"theta_td": [-0.5, 1.0]}}, "theta_td's bounds symmetric"),
 ])
 def test_families_file_checks(change, words):
     base = {"cell_length": 0.25,

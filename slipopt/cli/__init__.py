@@ -192,6 +192,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--families", help="the hopper's planning file: a shipped name "
                                       "(problems/planning/) or a TOML path (default the hopper's own)")
     p.add_argument("--scheduler", help="address of a Dask scheduler to build the SLIP's policies on")
+    p.add_argument("--workers", type=_whole(1, MAX_WORKERS), default=None,
+                   help=f"local worker processes that build the SLIP's policies, 1 to {MAX_WORKERS} "
+                        f"(default one per core)")
     p.add_argument("--wind", type=float, help="constant horizontal force on the body [N]")
     p.add_argument("--open-loop", action="store_true",
                    help="replay the controls planned for the ideal model instead of reacting")

@@ -191,7 +191,8 @@ def _cmd_plan(args) -> int:
     chosen.world(actual, Params(), 0.0).check_start(start)
     report = (lambda what: _say(f"slipopt plan: {what}")) if on_terminal() else None
     try:
-        planner = Planner(sensed, args.families, hopper=args.hopper, scheduler=args.scheduler, report=report)
+        planner = Planner(sensed, args.families, hopper=args.hopper, scheduler=args.scheduler, report=report,
+                          workers=args.workers)
     except ValueError as e:
         raise CommandError(str(e)) from None
     order = planner.order(goal)

@@ -19,13 +19,14 @@ __all__ = ["Hopper", "HOPPERS", "hopper"]
 
 @dataclass(frozen=True)
 class Hopper:
-    """``policies(terrain, families, params, scheduler)`` builds the policy set (``families``:
-    the hopper's families, a file path, a shipped name or ``None`` for its default;
-    ``scheduler``: a Dask address for a hopper whose build is numerical, or ``None``);
+    """``policies(terrain, families, params, scheduler, workers)`` builds the policy set
+    (``families``: the hopper's families, a file path, a shipped name or ``None`` for its
+    default; ``scheduler``: a Dask address for a hopper whose build is numerical, or ``None``;
+    ``workers``: the local processes of such a build);
     ``world(terrain, params, wind)`` its true motion."""
 
     name: str
-    policies: Callable[[Terrain, object, Params, str | None], FullPolicySet]
+    policies: Callable[[Terrain, object, Params, str | None, int], FullPolicySet]
     world: Callable[[Terrain, Params, float], World]
     #: its controls are the SLIP's (``CONTROL``): a plant can fly them (``Planner.run(plant=)``)
     slip_controls: bool = False
@@ -36,7 +37,7 @@ class Hopper:
 
 
 def _ball_policies(terrain: Terrain, families: object, params: Params,
-                   scheduler: str | None = None) -> FullPolicySet:
+                   scheduler: str | None = None, workers: int = 1) -> FullPolicySet:
     from .ball.policies import BallFamilies, BallPolicies
 
     fam = families if families is None or isinstance(families, BallFamilies) else str(families)
@@ -50,13 +51,12 @@ def _ball_world(terrain: Terrain, params: Params, wind: float) -> World:
 
 
 def _slip_policies(terrain: Terrain, families: object, params: Params,
-                   scheduler: str | None = None) -> FullPolicySet:
-
+                   scheduler: str | None = None, workers: int = 1) -> FullPolicySet:
     from .slip.families import SlipFamilies
     from .slip.policies import SlipPolicies
 
     fam = families if families is None or isinstance(families, SlipFamilies) else str(families)
-    return SlipPolicies(terrain, fam, params, scheduler=scheduler, progress=on_terminal())
+    return SlipPolicies(terrain, fam, params, scheduler=scheduler, progress=on_terminal(), workers=workers)
 
 
 def _slip_goal(terrain: Terrain, families: object, params: Params, goal: Apex) -> None:
@@ -81,7 +81,7 @@ def _slip_world(terrain: Terrain, params: Params, wind: float) -> World:
 
 
 def _ball_on_slip_policies(terrain: Terrain, families: object, params: Params,
-                           scheduler: str | None = None) -> FullPolicySet:
+                           scheduler: str | None = None, workers: int = 1) -> FullPolicySet:
     from .baselines.ball_on_slip import BallOnSlip
 
     return BallOnSlip(terrain, families, params)

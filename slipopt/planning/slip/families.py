@@ -36,12 +36,18 @@ def _pair(what: str, v: object, positive: bool = False) -> tuple[float, float]:
 @dataclass(frozen=True)
 class Band:
     """A speed band: the domain's apex speeds ``vx`` [m/s], the width of its ``zeta`` slices
-    ``slice`` [m] and where its goals may lie from a slice's start, ``reach`` [m]."""
+    ``slice`` [m] and where its goals may lie from a slice's start, ``reach`` [m]. A band given
+    as ``mirror`` of another runs the other way: ``vx`` negated, the same slice, ``reach``
+    mirrored about the slice (``slice - reach``), by the symmetry of the dynamics under
+    ``x -> -x``."""
 
     name: str
     vx: tuple[float, float]
     slice: float
     reach: tuple[float, float]
+    #: the index of the band this one is the mirror image of (``mirror = "f2"``): its
+    #: templates are that band's mirrored (``templates.mirrored``), not solved
+    mirror: int | None = None
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,57 @@ def _multiple(what: str, v: float, step: float) -> float:
     if n < 1 or abs(n * step - v) > 1e-9:
         raise ValueError(f"{what} = {v} must be a whole multiple of the lattice step {step}")
     return v
+
+
+def _bands(given: object, step: float) -> list[Band]:
+    """The ``[[band]]`` tables: each its own ``vx``, ``slice`` and ``reach``, or ``mirror``, the
+    name of a band given so (listed anywhere)."""
+    if not isinstance(given, list) or not given:
+        raise ValueError(f"band must be a list of tables, got {given!r}")
+    own: dict[str, Band] = {}
+    for v in given:
+        check_fields("band", v, ("name", "vx", "slice", "reach", "mirror"), ("name",))
+        name = str(v["name"])
+        if "mirror" in v:
+            if set(v) != {"name", "mirror"}:
+                raise ValueError(f"band {name} is a mirror of {v['mirror']!r}: its vx, slice and reach "
+                                 f"are that band's mirrored, give none of them")
+            continue
+        missing = [f for f in ("vx", "slice", "reach") if f not in v]
+        if missing:
+            raise ValueError(f"band {name} needs {', '.join(missing)} (or mirror, a band's name)")
+        vx = _pair(f"band {name} vx", v["vx"])
+        if vx[0] < 0 < vx[1]:
+            raise ValueError(f"band {name} vx = {list(vx)} crosses 0: a band runs one way")
+        own[name] = Band(name, vx, _multiple(f"band {name} slice", check_positive(f"band {name} slice", v["slice"]),
+                                             step), _pair(f"band {name} reach", v["reach"]))
+    names = [str(v["name"]) for v in given]
+    if len(set(names)) != len(names):
+        raise ValueError(f"band names must differ, got {names}")
+    bands = []
+    for v, name in zip(given, names, strict=True):
+        if "mirror" not in v:
+            bands.append(own[name])
+            continue
+        of = v["mirror"]
+        if of not in own:
+            raise ValueError(f"band {name} mirrors {of!r}, which is no band with its own vx, slice and "
+                             f"reach (the bands so given: {sorted(own)})")
+        b = own[of]
+        bands.append(Band(name, (-b.vx[1], -b.vx[0]), b.slice, (b.slice - b.reach[1], b.slice - b.reach[0]),
+                          names.index(of)))
+    return bands
+
+
+def _check_symmetric(d: dict, vx_g: tuple[float, float]) -> None:
+    """A mirrored band's template is its band's mirrored only when nothing else of the build
+    tells the two ways apart: the goal speeds and the touchdown angles' bounds."""
+    if abs(vx_g[0] + vx_g[1]) > 1e-12:
+        raise ValueError(f"a mirrored band needs the build's vx_g symmetric about 0, got {list(vx_g)}")
+    u = Bounds.from_dict(d.get("bounds"))
+    lo, hi = u.lo[CONTROL.theta_td], u.hi[CONTROL.theta_td]
+    if abs(lo + hi) > 1e-12:
+        raise ValueError(f"a mirrored band needs theta_td's bounds symmetric about 0, got [{lo}, {hi}]")
 
 
 @dataclass(frozen=True)
@@ -121,16 +178,10 @@ class SlipFamilies:
                 raise ValueError(f"mode {m!r} needs a two-phase map, not {model!r}")
         Bounds.from_dict(d.get("bounds"))  # U must be a valid set of bounds
         step = check_positive("build step", b.get("step", 0.025))
-        bands = []
-        for v in d["band"]:
-            check_fields("band", v, ("name", "vx", "slice", "reach"), ("name", "vx", "slice", "reach"))
-            name = str(v["name"])
-            vx = _pair(f"band {name} vx", v["vx"])
-            if vx[0] < 0 < vx[1]:
-                raise ValueError(f"band {name} vx = {list(vx)} crosses 0: a band runs one way")
-            bands.append(Band(name, vx, _multiple(f"band {name} slice",
-                                                  check_positive(f"band {name} slice", v["slice"]), step),
-                              _pair(f"band {name} reach", v["reach"])))
+        bands = _bands(d["band"], step)
+        vx_g = _pair("build vx_g", b.get("vx_g", [-2.3, 2.3]))
+        if any(band.mirror is not None for band in bands):
+            _check_symmetric(d, vx_g)
         levels = [Level(str(v["name"]), _pair(f"level {v['name']} z", v["z"], positive=True))
                   for v in d["level"]]
         for what, items, key in (("band", bands, "vx"), ("level", levels, "z")):
@@ -160,7 +211,7 @@ class SlipFamilies:
             height=check_positive("build height", b.get("height", 0.05)),
             speed=check_positive("build speed", b.get("speed", 0.1)),
             z_g=_pair("build z_g", b.get("z_g", [0.05, 1.2]), positive=True),
-            vx_g=_pair("build vx_g", b.get("vx_g", [-2.3, 2.3])),
+            vx_g=vx_g,
             reach_z=(check_positive("build reach_z", rz[0]), check_positive("build reach_z", rz[1])),
             reach_v=check_positive("build reach_v", b.get("reach_v", 0.6)),
             profile_bin=check_positive("build profile_bin", b.get("profile_bin", 0.02)),

@@ -38,14 +38,16 @@ TOL = 1e-9
 class SlipPolicies(Manoeuvres):
     """The SLIP's policies on ``terrain`` (a ``PolicySet``); ``families`` a ``SlipFamilies``, a
     planning file or ``None`` (``slip_hopper``). The templates are built or read from the disk
-    cache (``slip.templates.build``: ``scheduler`` a Dask address, ``progress`` a bar); the
+    cache (``slip.templates.build``: ``scheduler`` a Dask address, ``workers`` local processes,
+    ``progress`` a bar); the
     instances on the terrain and each goal's goal policies are kept in the planner's disk cache
     (``core.store``), so a second set on the same ground builds nothing."""
 
     control_layout = CONTROL
 
     def __init__(self, terrain: Terrain | str, families: SlipFamilies | str | None = None,
-                 params: Params | None = None, scheduler: str | None = None, progress: bool = False):
+                 params: Params | None = None, scheduler: str | None = None, progress: bool = False,
+                 workers: int = 1):
         super().__init__(terrain, families, params)
         fam = self.families
         # the instances depend on the families' build, not on the planner's settings
@@ -54,7 +56,7 @@ class SlipPolicies(Manoeuvres):
         #: the disk cache's key of everything these policies answer (``core.store``): the
         #: planner keeps their prepares graph and goal policies under it
         self.cache_key = store.key_of(self._instances_key, repr(fam.settings), repr(fam.ground_error))
-        inst, self._origin, self._boxes_along, self.cached = self._instances(scheduler, progress)
+        inst, self._origin, self._boxes_along, self.cached = self._instances(scheduler, progress, workers)
         self.instances = inst
         self.cell_of, self.band, self.level, self.offset = inst.cell, inst.band, inst.level, inst.offset
         self.size = int(self.cell_of.size)
@@ -80,7 +82,8 @@ class SlipPolicies(Manoeuvres):
         self._goal_policies: dict[bytes, np.ndarray] = {}
         self._stop_aims: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
-    def _instances(self, scheduler: str | None, progress: bool) -> tuple[Instances, np.ndarray, np.ndarray, bool]:
+    def _instances(self, scheduler: str | None, progress: bool,
+                   workers: int) -> tuple[Instances, np.ndarray, np.ndarray, bool]:
         """The instances, and the goal lattice of every template (``FRAME`` layout: its first
         node and its boxes along each axis; a box's index is ``(i * nz + j) * nv + k``): from
         the disk cache (``cached`` true), else the templates built (``slip.templates.build``)
@@ -91,7 +94,7 @@ class SlipPolicies(Manoeuvres):
                              int(got["nodes"]), int(got["kept"]))
             return inst, got["origin"], got["boxes_along"], True
         fam = self.families
-        templates = build(fam, self.params, scheduler, progress)
+        templates = build(fam, self.params, scheduler, progress, workers)
         inst = instantiate(templates, fam, self.terrain, self.params)
         by = {(t.band, t.level): t for t in templates}
         lats = [(by[k].delta, by[k].zg, by[k].vg) for k in fam.templates]

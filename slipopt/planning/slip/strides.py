@@ -276,7 +276,9 @@ class Strides:
         n = len(targets)
         if n == 0 or nc == 0:
             return np.zeros(0, int), np.zeros(0, int)
-        lo, hi = reach or tuple(f(b.reach[i] for b in self.families.bands) for f, i in ((min, 0), (max, 1)))
+        # a band's reach is from its slice's start, and a state may be anywhere in the slice
+        lo, hi = reach or (min(b.reach[0] - b.slice for b in self.families.bands),
+                           max(b.reach[1] for b in self.families.bands))
         X = np.broadcast_to(np.asarray(X, dtype=float), (n, APEX.size))
         heights = np.unique(self.known)
         nh = heights.size

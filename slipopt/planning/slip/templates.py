@@ -58,7 +58,7 @@ from ..core import frame
 from .families import SlipFamilies
 
 __all__ = ["Template", "solve_template", "build", "paths", "descent_zeta", "ascent_zeta", "state_of",
-           "goal_of", "SAMPLES", "samples", "sample_order", "solve_pairs"]
+           "goal_of", "SAMPLES", "samples", "sample_order", "solve_pairs", "mirrored"]
 
 #: states sampled per slice axis (zeta, z, vx): its two ends and its middle
 SAMPLES = 3
@@ -297,6 +297,22 @@ def solve_template(fam: SlipFamilies, params: Params, band: int, level: int) -> 
                     profile.reshape(shape + (nb,)), x0, bin_, solves)
 
 
+def mirrored(t: Template, band: int) -> Template:
+    """The template of ``band``, the mirror image of ``t``'s band (``Band.mirror``), from ``t``
+    alone. The dynamics, the deadbeat and the exact step are symmetric under ``x -> -x`` (with
+    ``vx -> -vx``, ``theta_td -> -theta_td``): a state at ``zeta`` of ``t``'s slice and a goal at
+    ``delta`` are, mirrored about the slice, a state at ``slice - zeta`` and a goal at
+    ``slice - delta`` of the other band's, and the 27 samples map onto each other. So the nodes
+    reached are the same, the toe's range and the paths' profile are mirrored about the slice,
+    and the exact misses are equal. ``test_templates_are_mirror_images`` checks it against a
+    mirrored band solved."""
+    flip = (slice(None, None, -1), slice(None), slice(None, None, -1))
+    nb = t.profile.shape[-1]
+    return Template(band, t.level, t.slice, t.slice - t.delta[::-1], t.zg, -t.vg[::-1], t.ok[flip],
+                    t.slice - t.toe_hi[flip], t.slice - t.toe_lo[flip], t.miss[flip],
+                    t.profile[flip][..., ::-1].copy(), t.slice - t.x0 - nb * t.bin, t.bin, 0)
+
+
 # -- the disk cache ------------------------------------------------------------------------
 
 def sources_key() -> str:
@@ -365,15 +381,19 @@ def _solve_job(fam: SlipFamilies, params: Params, band: int, level: int) -> dict
 
 
 def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
-          progress: bool = False) -> list[Template]:
+          progress: bool = False, workers: int = 1) -> list[Template]:
     """Every template of ``fam``, from the disk cache where it is there (keyed by the families,
     the parameters and slipopt's sources), else solved here or on the Dask ``scheduler``
-    (``ADDRESS``), one job per template, each written to the cache as it lands."""
+    (``ADDRESS``) or in ``workers`` local processes, one job per template, each written to the
+    cache as it lands; a mirrored band's (``Band.mirror``) is its band's mirrored
+    (``mirrored``), solved nowhere."""
     from ...runner import Runner, progress_bar
 
     out: dict[tuple[int, int], Template] = {}
     jobs = []
     for band, level in fam.templates:
+        if fam.bands[band].mirror is not None:
+            continue  # mirrored below, not solved
         path = template_path(fam, params, band, level)
         t = load_template(path)
         if t is None:
@@ -387,7 +407,7 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
         save_arrays(template_path(fam, params, *key), arrays, compress=True)
         out[key] = _from_arrays(arrays)
 
-    runner = Runner(1, scheduler)
+    runner = Runner(workers, scheduler)
     bar = progress_bar(len(jobs), "SLIP policies", progress and bool(jobs))
     try:
         runner.run(_solve_job, jobs, store, lambda k: bar.update(k) if bar is not None else None)
@@ -395,4 +415,8 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
         runner.close()
         if bar is not None:
             bar.close()
+    for band, level in fam.templates:
+        of = fam.bands[band].mirror
+        if of is not None:
+            out[(band, level)] = mirrored(out[(of, level)], band)
     return [out[k] for k in fam.templates]
