@@ -17,15 +17,18 @@ drawn at random (seeded), kept where both planners accept them; ``--backward`` o
 towards -x and ``--stops`` are stops (a witness's place and height at ``vx = 0``, held for the
 default 3 strides).
 
-``--receding K`` also runs the receding-horizon baseline (``baselines.receding``: a two-step
-lookahead with the deadbeat, no precomputed policies) reactive on the first ``K`` starts of
-each goal and condition and of the user's starts (it has no domains: its coverage is the runs
-it reaches); ``--receding-only`` runs it alone (the SLIP's rows of the same seed are those of a
-run without it: the same goals and starts).
+Baselines, on the first ``K`` starts of each goal and condition and of the user's starts (no
+domains of their own to sample: their coverage is the runs they reach):
+- ``--receding K``: the receding-horizon baseline (``baselines.receding``: a two-step lookahead
+  with the deadbeat, no precomputed policies), reactive;
+- ``--ball K``: the 2012 baseline (``baselines.ball_on_slip``: the ball's plan on the same map,
+  flown by the SLIP's deadbeat), reactive; a goal the ball's families refuse is said so.
+``--baselines-only`` runs them alone (the SLIP's rows of the same seed are those of a run
+without them: the same goals and starts); ``--merge`` puts the two runs' rows together.
 
     python benchmarks/slip_goals.py [--terrain rough] [--goals 10] [--backward 3] [--stops 3] [--n 200]
-        [--receding K [--receding-only]] [--no-turns] [--coverage-only] [--figure FILE.png] [--seed 1]
-        [--out FILE.md]
+        [--receding K] [--ball K] [--baselines-only] [--no-turns] [--coverage-only]
+        [--figure FILE.png] [--seed 1] [--out FILE.md]
 """
 
 import argparse
@@ -42,6 +45,8 @@ from slipopt.planning.planner import Planner
 from slipopt.terrain import Segment, Terrain
 
 CONDITIONS = ("ideal", "wind", "sensed")
+#: the baselines (their rows' key, their columns' name)
+BASELINES = {"receding": "receding horizon", "ball": "2012 baseline (ball's plan)"}
 #: witnesses tried per direction before the draw settles for fewer goals
 MAX_TRIES = 60
 WIND = 0.02
@@ -102,14 +107,27 @@ def draw_goals(ideal: Planner, sensed: Planner, k: int, backward: int, stops: in
 
 
 def _share(row: dict, k: str, n: str) -> float:
-    return row[k] / row[n] if row.get(n) else 0.0
+    return row.get(k, 0) / row[n] if row.get(n) else 0.0
 
 
-def _worst(per: list, cov: dict, receding_only: bool = False) -> float:
-    """A goal's figure: its worst row from the domains (the receding horizon's with
-    ``receding_only``), or its coverage when it has none."""
-    return min((_share(p, "receding", "receding_n") if receding_only else _share(p, "reached", "n")
-                for p in per), default=_share(cov, "reached", "n"))
+def _worst(per: list, cov: dict, baseline: str | None = None) -> float:
+    """A goal's figure: its worst row from the domains (a ``baseline``'s rows when it is named),
+    or its coverage when it has none."""
+    k, n = (baseline, f"{baseline}_n") if baseline else ("reached", "n")
+    return min((_share(p, k, n) for p in per), default=_share(cov, "reached", "n"))
+
+
+def run_baseline(key: str, b, goal: tuple, world, starts: np.ndarray, dist=None) -> dict:
+    """The baseline ``b`` (a ``RecedingHorizon``, or a ``Planner`` of the 2012 baseline)
+    reactive from ``starts`` to ``goal``: its row's numbers under ``key``, or the reason it
+    refused the goal."""
+    try:
+        order = b.order(goal)
+    except ValueError as e:
+        return {f"{key}_n": 0, f"{key}_error": str(e)}
+    r = run_many(order, b.policies if isinstance(b, Planner) else b, world, starts,
+                 disturbance=dist or Disturbance())
+    return {f"{key}_n": r.n, key: r.reached, f"{key}_fails": fails(r), f"{key}_ms": _ms(r.decision_times)}
 
 
 def _ms(times: list) -> list:
@@ -146,7 +164,9 @@ def main():
     ap.add_argument("--coverage-only", action="store_true", help="the user starts alone (no rows from the domains)")
     ap.add_argument("--figure", help="also draw each goal's user starts, reached or not, by start (x, vx) here")
     ap.add_argument("--receding", type=int, default=0, help="starts per row for the receding-horizon baseline")
-    ap.add_argument("--receding-only", action="store_true", help="the receding horizon alone (no SLIP runs)")
+    ap.add_argument("--ball", type=int, default=0, help="starts per row for the 2012 baseline (the ball's plan)")
+    ap.add_argument("--baselines-only", "--receding-only", dest="baselines_only", action="store_true",
+                    help="the baselines alone (no SLIP runs)")
     ap.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=list(CONDITIONS),
                     help="the conditions run from the domains (the others may come from --merge)")
     ap.add_argument("--merge", nargs="+", help="no runs: the tables of these runs' printed goal lines or "
@@ -160,8 +180,9 @@ def main():
             for d in rows:
                 g = tuple(d["goal"])
                 # a later line keeps the goal's rows of the conditions it did not run
+                # (a baseline's numbers and the SLIP's may come from different runs)
                 conds = {c["cond"]: c for c in byg.get(g, {}).get("conditions", [])}
-                conds.update({c["cond"]: c for c in d["conditions"]})
+                conds.update({c["cond"]: {**conds.get(c["cond"], {}), **c} for c in d["conditions"]})
                 # and its coverage when it ran no user starts (--users 0)
                 cov = d["coverage"] if d["coverage"].get("n") or g not in byg else byg[g]["coverage"]
                 byg[g] = {**byg.get(g, {}), **d, "coverage": cov,
@@ -176,7 +197,10 @@ def main():
     sensed_map = "rough_sensed" if args.terrain == "rough" else sensed_of(actual, args.sensed_error, args.seed)
     sensed = Planner(sensed_map, hopper="slip", turns=not args.no_turns)
     goals = draw_goals(ideal, sensed, args.goals, args.backward, args.stops, args.seed)
-    receding = ({"ideal": RecedingHorizon(actual), "sensed": RecedingHorizon(sensed_map)} if args.receding else {})
+    # each baseline's starts per row, and its planner on the map and on the sensed map
+    baselines = {k: (n, {"ideal": make(actual), "sensed": make(sensed_map)}) for k, n, make in (
+        ("receding", args.receding, RecedingHorizon), ("ball", args.ball, lambda t: Planner(t, hopper="ball-on-slip")))
+        if n}
     if len(goals) < args.goals:
         print(f"drew {len(goals)} of {args.goals} goals in {MAX_TRIES} tries per direction", flush=True)
     numbers = []
@@ -199,12 +223,9 @@ def main():
                 continue
             dist = Disturbance(wind=wind)
             row = dict(cond=cond, ordered=len(order))
-            if receding:
-                rh = receding["sensed" if cond == "sensed" else "ideal"]
-                r = run_many(rh.order(g), rh, world, S[:args.receding], disturbance=dist)
-                row.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r),
-                           receding_ms=_ms(r.decision_times))
-            if not args.receding_only:
+            for key, (k, b) in baselines.items():
+                row.update(run_baseline(key, b["sensed" if cond == "sensed" else "ideal"], g, world, S[:k], dist))
+            if not args.baselines_only:
                 rec = run_many(order, planner.policies, world, S, disturbance=dist)
                 bare = run_many(order, planner.policies, world, S, disturbance=dist, recover=False)
                 ol = run_many(order, planner.policies, world, S, mode="open_loop")
@@ -230,16 +251,14 @@ def main():
             if order.outer is not None:
                 inside[m.point[order.outer.rank[m.policy] < len(order.outer)]] = True
                 cov.update(outer_domain=int(inside.sum()))
-            if not args.receding_only:
+            if not args.baselines_only:
                 runs = run_many(order, ideal.policies, ideal.world(actual), U[free])
                 cov.update(reached=int(runs.reached), fails=fails(runs), ms=_ms(runs.decision_times),
                            outer=runs.outer)
                 users.append((g, U[free], runs.reached_mask))
-            if receding:
-                rh = receding["ideal"]
-                r = run_many(rh.order(g), rh, ideal.world(actual), U[free][:args.receding])
-                cov.update(receding_n=r.n, receding=r.reached, receding_fails=fails(r))
-        worst = _worst(per, cov, args.receding_only)
+            for key, (k, b) in baselines.items():
+                cov.update(run_baseline(key, b["ideal"], g, ideal.world(actual), U[free][:k]))
+        worst = _worst(per, cov, next(iter(baselines)) if args.baselines_only and baselines else None)
         dt, dp = np.array(times[t_goal:]) * 1e3, np.array(plain[p_goal:]) * 1e3
         decide = (dict(median=float(np.median(dt)), p99=float(np.percentile(dt, 99)), max=float(dt.max()),
                        bare_median=float(np.median(dp)), bare_p99=float(np.percentile(dp, 99)),
@@ -286,24 +305,35 @@ def draw_users(users: list, terrain: str, path: str) -> None:
     plt.close(fig)
 
 
+def _baseline_cells(p: dict, k: str, timed: bool = False) -> str:
+    """A row's cells of the baseline ``k``: its rate and failures (and decision times), the
+    reason it refused the goal, or dashes where it did not run."""
+    if p.get(f"{k}_error"):
+        return f" refused: {p[f'{k}_error']} | - |" + (" - |" if timed else "")
+    if not p.get(f"{k}_n"):
+        return " - | - |" + (" - |" if timed else "")
+    ms = p.get(f"{k}_ms") or [float("nan")] * 2
+    return f" {rate(p[k], p[f'{k}_n'])} | {p[f'{k}_fails']} |" + (f" {ms[0]:.0f} / {ms[1]:.0f} |" if timed else "")
+
+
 def write(numbers: list, args, built: str, dt, dp) -> None:
     """The Markdown tables of ``numbers`` (worst goal first), printed and, with ``--out``,
     written with the numbers beside them; ``dt``, ``dp`` every decision time [ms] (with and
     without recovery), or None to give each goal's (``--merge``)."""
     what = "rough_sensed" if args.terrain == "rough" else f"a sensed copy off by up to {args.sensed_error:g} m"
-    rh = any("receding_n" in c for d in numbers for c in d["conditions"])
+    shown = [k for k in BASELINES if any(f"{k}_n" in c for d in numbers for c in [*d["conditions"], d["coverage"]])]
     lines = [f"`{args.terrain}` ({what}), {len(numbers)} goals drawn among accepted ones (seed {args.seed}), "
              f"{args.n} starts per goal and condition from the ordered domains; {built}", "",
              "| goal (x, y, vx) | condition | reactive (95 % interval) | without recovery | open loop | "
              "reactive failures | recoveries (runs saved) | strides | ordered |"
-             + (" receding horizon, first starts (95 % interval) | its failures | its decision median / p99 [ms] |"
-                if rh else ""),
-             "|---|---|---|---|---|---|---|---|---|" + ("---|---|---|" if rh else "")]
+             + "".join(f" {BASELINES[k]}, first starts (95 % interval) | its failures | "
+                       "its decision median / p99 [ms] |" for k in shown),
+             "|---|---|---|---|---|---|---|---|---|" + "---|---|---|" * len(shown)]
     for d in numbers:
         for p in d["conditions"]:
             if "error" in p:
                 lines.append(f"| {d['goal']} | {p['cond']} | no starts: {p['error']} | | | | | | {p['ordered']} |"
-                             + (" | | |" if rh else ""))
+                             + " | | |" * len(shown))
                 continue
             if "n" in p:
                 lines.append(f"| {d['goal']} | {p['cond']} | {rate(p['reached'], p['n'])} | "
@@ -311,15 +341,13 @@ def write(numbers: list, args, built: str, dt, dp) -> None:
                              f"{p['recoveries']} ({p['recovered']}) | {p['strides']:.1f} | {p['ordered']} |")
             else:
                 lines.append(f"| {d['goal']} | {p['cond']} | - | - | - | - | - | - | {p['ordered']} |")
-            if rh:
-                ms = p.get("receding_ms") or [float("nan")] * 2
-                lines[-1] += (f" {rate(p['receding'], p['receding_n'])} | {p['receding_fails']} | "
-                              f"{ms[0]:.0f} / {ms[1]:.0f} |" if "receding_n" in p else " - | - | - |")
+            for k in shown:
+                lines[-1] += _baseline_cells(p, k, timed=True)
     lines += ["", "coverage of random user starts (x in [0, 4] m, 1.2-2.5 m above the ground, vx in "
               "[-0.5, 2] m/s), ideal planner:", "", "| goal | starts | in an ordered domain (or the outer tier's) "
               "| reached (reactive, ideal) | failures | runs begun in the outer tier | decision median / p99 [ms] |"
-              + (" receding horizon reached, first starts | its failures |" if rh else ""),
-              "|---|---|---|---|---|---|---|" + ("---|---|" if rh else "")]
+              + "".join(f" {BASELINES[k]} reached, first starts | its failures |" for k in shown),
+              "|---|---|---|---|---|---|---|" + "---|---|" * len(shown)]
     for d in numbers:
         c = d["coverage"]
         ms = c.get("ms") or [float("nan")] * 2
@@ -327,8 +355,7 @@ def write(numbers: list, args, built: str, dt, dp) -> None:
                      + (f" ({c['outer_domain'] / c['n']:.1%})" if "outer_domain" in c else "") + " | "
                      + (f"{rate(c['reached'], c['n'])} | {c['fails']} | {c.get('outer', '-')} | "
                         f"{ms[0]:.1f} / {ms[1]:.0f} |" if "reached" in c else "- | - | - | - |")
-                     + (f" {rate(c['receding'], c['receding_n'])} | {c['receding_fails']} |"
-                        if "receding_n" in c else (" - | - |" if rh else "")))
+                     + "".join(_baseline_cells(c, k) for k in shown))
     if dt is not None and dt.size and dp.size:
         lines += ["", f"reactive decision times: every decision (with recoveries) median {np.median(dt):.2f} ms, "
                   f"p99 {np.percentile(dt, 99):.2f} ms, max {dt.max():.1f} ms over {dt.size}; without recovery "
