@@ -141,8 +141,11 @@ class SlipPolicies(Manoeuvres):
             Xf = X[free]
             vx = Xf[:, APEX.vx]
             bands = self._index(vx, self._band_lo, self._band_hi)
-            for h in self._heights:
-                d = descent_zeta(Xf, h, self.params)
+            n = len(Xf)
+            # the descents over every height of the ground in one evaluation (height-major)
+            every = descent_zeta(np.tile(Xf, (len(self._heights), 1)), np.repeat(self._heights, n), self.params)
+            for j, h in enumerate(self._heights):
+                d = {k: v[j * n:(j + 1) * n] for k, v in every.items()}
                 levels = self._index(d["z"], self._level_lo, self._level_hi)
                 # a state on a shared edge of two bands or levels is in both
                 for b in {a.tobytes(): a for a in bands}.values():
