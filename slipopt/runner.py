@@ -76,12 +76,20 @@ class Runner:
             # way out, whatever ends the run: no worker outlives it. Spawned, not forked: a
             # fork copies the locks the kernels' threads (jit) or a Dask client held, and the
             # worker waits on them forever
+            from concurrent.futures.process import BrokenProcessPool
+
             with ProcessPoolExecutor(min(self.workers, len(jobs)), initializer=_ignore_sigint,
                                      mp_context=multiprocessing.get_context("spawn")) as ex:
                 futs = {ex.submit(fn, *args): key for key, args in jobs}
-                for fut in as_completed(futs):
-                    store(futs[fut], fut.result())
-                    progress(1)
+                try:
+                    for fut in as_completed(futs):
+                        store(futs[fut], fut.result())
+                        progress(1)
+                except BrokenProcessPool:
+                    raise RuntimeError(
+                        "a worker process stopped before its job was done. Each worker imports the "
+                        "main script again: in a script, put the code that builds under "
+                        "`if __name__ == \"__main__\":`, or use one worker") from None
         else:
             for key, args in jobs:
                 store(key, fn(*args))

@@ -127,6 +127,31 @@ def test_local_processes_and_dask_equal_the_serial_run(tmp_path):
         _assert_same(serial, run_study(st, tmp_path / "d", scheduler=c.scheduler_address, progress=False))
 
 
+RUNNER_SCRIPT = """
+from slipopt.runner import Runner
+
+def main():
+    got = {}
+    Runner(2, None).run(pow, [(k, (2, k)) for k in range(4)], got.__setitem__, lambda _: None)
+    print(sorted(got.items()))
+
+GUARD
+"""
+
+
+@pytest.mark.parametrize("guard, works", [("if __name__ == '__main__':\n    main()", True), ("main()", False)])
+def test_worker_processes_from_a_script_need_its_main_guard(tmp_path, guard, works):
+    # each worker is spawned (a fork copies the locks other threads hold) and imports the main
+    # script again: a script without the guard starts workers from each worker, and is told why
+    script = tmp_path / "build.py"
+    script.write_text(RUNNER_SCRIPT.replace("GUARD", guard))
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    if works:
+        assert out.returncode == 0 and out.stdout.strip() == "[(0, 1), (1, 2), (2, 4), (3, 8)]", out.stderr
+    else:
+        assert out.returncode != 0 and 'if __name__ == "__main__":' in out.stderr.splitlines()[-1], out.stderr
+
+
 def _assert_same(a, b):
     assert (a.valid == b.valid).all()
     assert np.array_equal(a.exact["apex"], b.exact["apex"], equal_nan=True)

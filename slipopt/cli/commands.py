@@ -149,6 +149,7 @@ def _cmd_plan(args) -> int:
     from ..planning.hoppers import hopper
     from ..planning.planner import Planner, check_goal
     from ..quantities import Params
+    from ..runner import cores
     from ..terminal import on_terminal
     from ..terrain import Terrain
 
@@ -192,7 +193,7 @@ def _cmd_plan(args) -> int:
     report = (lambda what: _say(f"slipopt plan: {what}")) if on_terminal() else None
     try:
         planner = Planner(sensed, args.families, hopper=args.hopper, scheduler=args.scheduler, report=report,
-                          workers=args.workers)
+                          workers=cores() if args.workers is None else args.workers)
     except ValueError as e:
         raise CommandError(str(e)) from None
     order = planner.order(goal)

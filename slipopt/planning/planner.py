@@ -17,7 +17,7 @@ from collections.abc import Callable
 from ..layouts import CONTROL
 from ..plants.base import Plant
 from ..quantities import Apex, Params
-from ..runner import check_workers, cores
+from ..runner import check_workers
 from ..terrain import Terrain
 from .core.executor import HOLD, Disturbance, Run, run_open_loop, run_reactive
 from .core.graph import Order, PreparesGraph, plan
@@ -64,12 +64,13 @@ class Planner:
     prepares graph also has the hopper's turn edges (``PreparesGraph.build``; the SLIP's), so
     that each order has an outer tier through them (``Order.outer``) for the states in none
     of its domains; false: no outer tier (the ablation); ``workers`` the local processes a
-    numerical build runs in (default one per core, ``runner.cores``)."""
+    numerical build runs in (``slipopt plan``: one per core; in a script, with its building
+    code under ``if __name__ == "__main__":``, since each process imports the script again)."""
 
     def __init__(self, terrain: Terrain | str, families: object = None,
                  params: Params | None = None, hopper: str = "ball",
                  scheduler: str | None = None, report: Callable[[str], None] | None = None,
-                 turns: bool = True, workers: int | None = None) -> None:
+                 turns: bool = True, workers: int = 1) -> None:
         say = report or (lambda _: None)
         self.hopper = find_hopper(hopper)
         self.terrain = Terrain.load(terrain)
@@ -77,7 +78,7 @@ class Planner:
         self.families = families
         t0 = time.perf_counter()
         say(f"building the {self.hopper.name} hopper's policies")
-        workers = cores() if workers is None else check_workers(workers)
+        check_workers(workers)
         self.policies: FullPolicySet = self.hopper.policies(self.terrain, families, self.params,
                                                         scheduler, workers)
         kept = " (from the disk cache)" if getattr(self.policies, "cached", False) else ""
