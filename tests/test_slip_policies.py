@@ -734,10 +734,10 @@ def test_a_stop_goal_is_reached_and_held_on_the_exact_simulator(policies, graph)
         assert r.apex is not None and np.all(np.abs(np.array(r.apex.as_list()) - goal) <= tol)
     # the exact step is the judge: a last stance whose exact apex is moved 12 cm off (by hand)
     # is not offered
-    step_on = SlipPolicies.step_on
+    fly = SlipPolicies._fly
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(SlipPolicies, "step_on", lambda self, *a, **kw: (lambda r: (*r[:3], r[3] + [0.12, 0.0, 0.0]))(
-            step_on(self, *a, **kw)))
+        mp.setattr(SlipPolicies, "_fly", lambda self, *a, **kw: (lambda r: (*r[:2], r[2] + [0.12, 0.0, 0.0]))(
+            fly(self, *a, **kw)))
         assert all(policies.finish(aim, goal) is None for aim in order.goal[last])
     rng = np.random.default_rng(2)
     for wind in (0.0, 0.02):
@@ -780,6 +780,49 @@ def test_a_high_stop_is_held_in_the_wind_by_the_wind_the_strides_show(policies, 
     for start in starts:
         run = run_reactive(order, policies, world, start, hopper="slip", hold=3)
         assert run.status != "reached", start
+
+
+def test_a_stops_last_stance_is_the_first_target_that_passes_and_the_hold_needs_no_tpsc(policies, graph, monkeypatch):
+    # the finish takes the first (target, cell) pair, best first, whose stride passes, in
+    # batches that grow from two: from states along runs to the stop (the last approach and the
+    # hold, in still air and in a 0.02 N wind), the same control as one batch of every pair
+    # gives, its exact apex within the tolerance of the goal. A second mode (TPSC) is the batch's
+    # fallback: the hop in place from the goal at rest (LSC reaches it) asks nothing of it, where
+    # TPSC's failure to reach the goal itself from an apex a millimetre off it costs 250 iterations
+    from slipopt.planning.core.executor import run_reactive
+    from slipopt.planning.slip import strides
+
+    goal = np.array(STOP)
+    tol = np.asarray(policies.settings.tolerance)
+    order = plan(graph, goal)
+    states = []
+    for wind in (0.0, 0.02):
+        start = policies.middles[order.policy[0]]
+        run = run_reactive(order, policies, SlipWorld("rough", wind=wind), start, hopper="slip", hold=3)
+        assert run.status == "reached", run.reason
+        states += [(a, (b, u)) for a, b, u in zip(run.apexes[1:], run.apexes[:-1], run.controls, strict=False)]
+    answers = [policies.finish(a, goal, before) for a, before in states]
+    assert sum(r is not None for r in answers) >= 6
+    monkeypatch.setattr(strides, "RECOVERY_FIRST", (strides.RECOVERY_TARGETS,))
+    for (a, before), r in zip(states, answers, strict=True):
+        one = policies.finish(a, goal, before)
+        assert (one is None) == (r is None)
+        if r is not None:
+            assert np.array_equal(one.u, r.u) and np.array_equal(one.target, r.target)
+            e = step(Apex(*a), Control.from_array(r.u), Params(), "rough")
+            assert e.apex is not None
+    # the quick families solve by LSC alone: a second mode (LSC again under another name,
+    # recorded) stands for TPSC
+    calls = []
+    solve = strides.deadbeat_batch
+    monkeypatch.setattr(policies, "modes", ("LSC", "second"))
+    monkeypatch.setattr(strides, "deadbeat_batch", lambda mode, *a, **k: calls.append(mode) or solve("LSC", *a, **k))
+    rest = goal.copy()
+    rest[APEX.x] += 0.001
+    got = policies.finish(rest, goal)
+    assert got is not None and calls == ["LSC"], calls
+    e = step(Apex(*rest), Control.from_array(got.u), Params(), "rough")
+    assert e.apex is not None and np.all(np.abs(np.array(e.apex.as_list()) - goal) <= tol)
 
 
 def test_the_wind_a_stride_showed_is_the_wind_it_was_flown_in():

@@ -10,7 +10,8 @@ can do from an apex on this ground, each stride confirmed by the exact step befo
 - ``_recover_to``: the first of a list of targets, best first, that a stance reaches and a
   caller's test of the exact apex accepts, one that stays valid on a ground mapped wrong first
   (``_sure``: the cell the families' ``[robust] ground`` higher and lower; not for a stop's
-  last stance and hold, whose targets are ordered nearest first);
+  last stance and hold, whose targets are ordered nearest first, and whose second mode, TPSC,
+  is tried only when no LSC stride passes: ``_first_passing``);
 - ``learned``: a copy over the ground a run's stride showed (``slip.ground``), solved and flown
   over from then on;
 - ``finish``: a stop's last stance to rest and its hold (grids in ``slip.stop``), under the wind
@@ -25,6 +26,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -50,9 +52,11 @@ __all__ = ["Strides", "RECOVERY_TARGETS", "RECOVERY_BATCH", "RESCUE_GRID"]
 #: how far past a bound a toe still counts [m]: rounding
 TOL = 1e-9
 #: the most (target apex, cell) pairs ``_recover_to`` solves, the best ordered first, and how
-#: many at a time (it stops at the first batch with a step that passes)
+#: many at a time (it stops at the first batch with a step that passes): a few first, as the
+#: best target usually passes (a stop's finish and hold: the goal itself), then more at once
 RECOVERY_TARGETS = 96
 RECOVERY_BATCH = 24
+RECOVERY_FIRST = (2, 6)
 #: the control grid of ``controls_flown``: points of ``theta_td``, and of each other control,
 #: across ``U`` (41 x 3**4 = 3,321 exact steps per ground height, about 40 ms)
 RESCUE_GRID = (41, 3)
@@ -121,6 +125,13 @@ class Strides:
             u[todo] = near[todo]
         return u
 
+    def _lift(self, cell: np.ndarray) -> np.ndarray:
+        """``(n, 3)`` (``APEX``): the heights of the cells ``cell`` as known (the map's, or as a
+        run learned them), to take from apexes for a solve over their flat ground."""
+        lift = np.zeros((len(cell), APEX.size))
+        lift[:, APEX.y] = self.known[cell]
+        return lift
+
     def step_on(self, X: np.ndarray, goal: np.ndarray, cell: np.ndarray, params: Params | None = None,
                 closest: bool = False, run: bool = False,
                 modes: tuple[str, ...] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -135,8 +146,7 @@ class Strides:
         ground either side of a cell's edge). ``modes``: ``_deadbeat``'s."""
         n = len(X)
         pr = params or self.params
-        lift = np.zeros((n, APEX.size))
-        lift[:, APEX.y] = self.known[cell]
+        lift = self._lift(cell)
         u = self._deadbeat(X - lift, goal - lift, pr, closest, modes)
         ok = np.isfinite(u).all(axis=1)
         x_td = np.full(n, np.nan)
@@ -308,9 +318,13 @@ class Strides:
         does."""
         t, c = self.stance_cells(X, targets, reach, toe)
         t, c = t[:RECOVERY_TARGETS], c[:RECOVERY_TARGETS]  # the best first
+        if not robust:
+            i, u0, toe0 = self._first_passing(X, targets[t], c, policy[t], confirm, params, closest)
+            return None if i is None else Recovery(u0, targets[t[i]], int(policy[t[i]]), toe0)
         fallback: Recovery | None = None
-        for a in range(0, t.size, RECOVERY_BATCH):
-            tt, cc = t[a:a + RECOVERY_BATCH], c[a:a + RECOVERY_BATCH]
+        ends = np.cumsum([*RECOVERY_FIRST, *[RECOVERY_BATCH] * -(-RECOVERY_TARGETS // RECOVERY_BATCH)])
+        for a, b in pairwise([0, *ends[ends < t.size], t.size] if t.size else []):
+            tt, cc = t[a:b], c[a:b]
             u, ok, x_td, apex = self.step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc, params,
                                              closest, run=True)
             rows = np.flatnonzero(ok)
@@ -330,6 +344,48 @@ class Strides:
                 return got
             fallback = fallback or got
         return fallback
+
+    def _first_passing(self, X: np.ndarray, targets: np.ndarray, cell: np.ndarray, policy: np.ndarray, confirm,
+                       params: Params | None, closest: bool) -> tuple[int | None, np.ndarray, float]:
+        """The first of the (target, cell) pairs (best first) whose ``step_on`` stride (on the
+        cell's run) passes ``confirm``: its position, control and toe (None where none does),
+        in batches growing from ``RECOVERY_FIRST``. The families' modes after the first are the
+        batch's fallback, not each pair's: tried only when no stride of the modes before passes,
+        a mode's ``closest`` answers (with ``closest``) flown beside its ``ok`` ones (a stop's
+        hold: from near rest LSC cannot reach the goal itself, a rest-to-rest stance being
+        symmetric, and TPSC fails it in about 250 iterations, 7-13 ms, when the next target, a
+        hop in place, passes by LSC)."""
+        pr = params or self.params
+        n = len(targets)
+        Xs = np.repeat(X[None, :], n, axis=0)
+        lift = self._lift(cell)
+        u = np.full((n, CONTROL.size), np.nan)
+        toe = np.full(n, np.nan)
+        first = n  # the first row that passed so far
+
+        def passing(rows: np.ndarray) -> int:
+            if rows.size == 0:
+                return n
+            ok, toe[rows], apex = self._fly(Xs[rows], u[rows], cell[rows], pr, True)
+            rows, apex = rows[ok], apex[ok]
+            good = rows[confirm(apex, policy[rows], targets[rows])] if rows.size else rows
+            return int(good.min()) if good.size else n
+
+        ends = np.cumsum([*RECOVERY_FIRST, *[RECOVERY_BATCH] * -(-RECOVERY_TARGETS // RECOVERY_BATCH)])
+        for a, b in pairwise([0, *ends[ends < n], n] if n else []):
+            todo = np.arange(a, b)
+            for mode in self.modes:
+                if first < n or todo.size == 0:
+                    break
+                r = deadbeat_batch(mode, self.families.model, Xs[todo] - lift[todo], targets[todo] - lift[todo],
+                                   params=pr, bounds=self.bounds)
+                take = r.ok | (closest & (r.status == "closest"))
+                u[todo[take]] = r.control[take]
+                first = min(first, passing(todo[take]))
+                todo = todo[~r.ok]
+            if first < n:
+                return first, u[first], float(toe[first])
+        return None, np.full(CONTROL.size, np.nan), math.nan
 
     def _goal_descent(self, X: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Where the descent from each apex of ``X`` crosses ``l0`` over the ground under the
