@@ -109,8 +109,8 @@ class ToyPolicies:
         u[bad, TOY_CONTROL.k] = -3.0
         return Controls(u, c.ok & ~bad, c.x_td)
 
-    def state_box(self):
-        return self.ball.state_box()
+    def state_box(self, policies=None):
+        return self.ball.state_box(policies)
 
     def model_world(self):
         return ToyWorld(self.ball.model_world())

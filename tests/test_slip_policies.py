@@ -31,6 +31,8 @@ QUICK = "slip_hopper_quick"
 GOAL = (10.259, 1.975, 1.45)
 #: a stop (hopping in place) over the flat finish, reached from the same order's starts
 STOP = (10.4, 1.9, 0.0)
+#: a goal half a metre from the ground's start, ordered by a few policies on its first cells
+THIN = (0.522, 1.575, 1.05)
 
 
 @pytest.fixture(scope="module")
@@ -823,6 +825,42 @@ def test_a_stops_last_stance_is_the_first_target_that_passes_and_the_hold_needs_
     assert got is not None and calls == ["LSC"], calls
     e = step(Apex(*rest), Control.from_array(got.u), Params(), "rough")
     assert e.apex is not None and np.all(np.abs(np.array(e.apex.as_list()) - goal) <= tol)
+
+
+def test_starts_from_domains_too_thin_for_the_whole_box_are_drawn_from_the_ordered_policies_box(
+        policies, graph, monkeypatch):
+    # a goal half a metre from the ground's start, ordered by a few policies on its first
+    # cells, their apexes before the first cell (x < 0), outside the cells' box: the bounds
+    # of their domains (``state_box(order.policy)``) hold every state of those domains (of
+    # 50,000 states drawn over three times their width in x, and every height and speed of the
+    # box, each one an ordered domain holds lies inside them) and are a fifth of the box in x.
+    # The whole box gives no start; the starts come from those bounds: as many as asked, each
+    # in an ordered domain by the policies' own test and free over the ground
+    from slipopt.planning.core import montecarlo
+    from slipopt.planning.core.montecarlo import sample_starts
+
+    order = plan(graph, np.array(THIN))
+    box, tight = policies.state_box(), policies.state_box(order.policy)
+    assert len(order) <= 10 and tight.x[0] < box.x[0] and tight.x[1] - tight.x[0] < (box.x[1] - box.x[0]) / 5
+    rng = np.random.default_rng(5)
+    n = 50_000
+    y = montecarlo._y_range(policies)
+    w = tight.x[1] - tight.x[0]
+    X = APEX.stack(x=rng.uniform(tight.x[0] - w, tight.x[1] + w, n), y=rng.uniform(*y, n), vx=rng.uniform(*box.vx, n))
+    m = policies.domain(X, depth=False)
+    held = np.unique(m.point[np.isin(m.policy, order.policy)])
+    assert held.size >= 20
+    for ax, (lo, hi) in ((APEX.x, tight.x), (APEX.vx, tight.vx)):
+        assert np.all((X[held, ax] >= lo) & (X[held, ax] <= hi)), ax
+    world = SlipWorld("rough")
+    monkeypatch.setattr(montecarlo, "_MAX_ROUNDS", 20)
+    with pytest.raises(ValueError, match="too small a part"):
+        montecarlo._draw(order, policies, 300, np.random.default_rng(1), (box.x, y, box.vx), world)
+    S = sample_starts(order, policies, 300, 1, world)
+    assert len(S) == 300
+    m = policies.domain(S, depth=False)
+    assert np.unique(m.point[np.isin(m.policy, order.policy)]).size == 300
+    assert world.free(S).all()
 
 
 def test_the_wind_a_stride_showed_is_the_wind_it_was_flown_in():

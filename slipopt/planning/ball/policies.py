@@ -198,7 +198,8 @@ class BallPolicies:
     def policies_of(self, cell: int) -> np.ndarray:
         return np.arange(cell * self.per_cell, (cell + 1) * self.per_cell)
 
-    def state_box(self) -> StateBox:
+    def state_box(self, policies: np.ndarray | None = None) -> StateBox:
+        # one box for any policies: the ball's domains span its kinds' speeds on every cell
         fam = self.families
         v = np.array([k.v_in for k in fam.kinds])
         return StateBox((float(self._x0.min()), float(self._x1.max())),

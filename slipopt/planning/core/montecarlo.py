@@ -76,10 +76,21 @@ def sample_starts(order: Order, policies: BoundedPolicySet, n: int, seed: int,
     """``n`` apex states drawn uniformly from the global domain ``D_g``, the union of the
     domains of the ordered policies (Fig. 6.4), by rejection from its bounding box
     (``PolicySet.state_box`` over the cells); with ``world``, only states the hopper can be
-    at over its (actual) ground. Seeded: the same seed, the same states."""
+    at over its (actual) ground. Where ``D_g`` is too small a part of that box to give ``n``
+    states in the rounds allowed (a goal near the ground's start, whose few ordered policies
+    lie on its first cells, their apexes mostly before the first), from the box of the ordered
+    policies' domains (``state_box(order.policy)``), which holds ``D_g`` whole: uniform over
+    it. Seeded: the same seed, the same states."""
     box = policies.state_box()
-    starts, _ = _draw(order, policies, n, np.random.default_rng(seed),
-                      (box.x, _y_range(policies), box.vx), world)
+    try:
+        starts, _ = _draw(order, policies, n, np.random.default_rng(seed),
+                          (box.x, _y_range(policies), box.vx), world)
+    except ValueError:
+        if n < 1:
+            raise
+        tight = policies.state_box(order.policy)
+        starts, _ = _draw(order, policies, n, np.random.default_rng(seed),
+                          (tight.x, _y_range(policies), tight.vx), world)
     return starts
 
 

@@ -213,8 +213,11 @@ class BoundedPolicySet(PolicySet, Protocol):
     samplers draw starts from and the coverage figures span (OMPL keeps a state space's bounds
     apart from its planner in the same way)."""
 
-    def state_box(self) -> StateBox:
-        """Bounds of every domain, for the samplers and the figures."""
+    def state_box(self, policies: np.ndarray | None = None) -> StateBox:
+        """Bounds of every domain (``x``: the cells'), for the samplers and the figures; with
+        ``policies`` (their indices), bounds that hold those policies' domains whole (the
+        apexes whose descents cross ``l0`` over a cell may lie before or past it; the bounds
+        of every domain where the set cannot say tighter)."""
         ...
 
 

@@ -15,6 +15,8 @@ valid only when the exact step puts the toe inside the cell and every path clear
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...exact.batch import step_batch
@@ -108,11 +110,25 @@ class SlipPolicies(Manoeuvres):
     def policies_of(self, cell: int) -> np.ndarray:
         return self._by_cell[cell]
 
-    def state_box(self) -> StateBox:
+    def state_box(self, policies: np.ndarray | None = None) -> StateBox:
         l0 = self.params.l0
-        return StateBox((float(self._x0.min()), float(self._x1.max())),
-                        (l0 + float(self._level_lo.min()), l0 + float(self._level_hi.max())),
-                        (float(self._band_lo.min()), float(self._band_hi.max())))
+        box = StateBox((float(self._x0.min()), float(self._x1.max())),
+                       (l0 + float(self._level_lo.min()), l0 + float(self._level_hi.max())),
+                       (float(self._band_lo.min()), float(self._band_hi.max())))
+        p = None if policies is None else np.unique(np.asarray(policies, dtype=int))
+        if p is None or p.size == 0:
+            return box
+        # a domain is a slice of where the descent crosses l0 (zeta): its apexes lie before or
+        # after it by the descent's travel, at most the fastest speed over the longest fall
+        # from the highest level to l0 (and the wind's drift over it), with a centimetre over;
+        # so before the first cell too, outside the cells' box
+        b, lv = self.band[p], self.level[p]
+        v = float(np.max(np.maximum(np.abs(self._band_lo[b]), np.abs(self._band_hi[b]))))
+        t = math.sqrt(2 * float(np.max(self._level_hi[lv])) / self.params.g)
+        travel = v * t + 0.5 * abs(self.params.f_wind) / self.params.m * t**2 + 0.01
+        start = self._x0[self.cell_of[p]] + self.offset[p]
+        x = (float(np.min(start)) - travel, float(np.max(start + self.slice[p])) + travel)
+        return StateBox(x, box.height, (float(np.min(self._band_lo[b])), float(np.max(self._band_hi[b]))))
 
     def model_world(self):
         from .world import SlipWorld
