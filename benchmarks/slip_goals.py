@@ -106,6 +106,14 @@ def draw_goals(ideal: Planner, sensed: Planner, k: int, backward: int, stops: in
     return goals
 
 
+def _kept(old: dict, new: dict) -> dict:
+    """What a condition's earlier row keeps under a later one (``--merge``): all of it under a
+    baseline's row; under a row of the SLIP's (its rates, or its error), the baselines' numbers."""
+    if "n" not in new and "error" not in new:
+        return old
+    return {k: v for k, v in old.items() if k.split("_")[0] in BASELINES}
+
+
 def _share(row: dict, k: str, n: str) -> float:
     return row.get(k, 0) / row[n] if row.get(n) else 0.0
 
@@ -170,7 +178,8 @@ def main():
     ap.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=list(CONDITIONS),
                     help="the conditions run from the domains (the others may come from --merge)")
     ap.add_argument("--merge", nargs="+", help="no runs: the tables of these runs' printed goal lines or "
-                    "--out JSON files (a goal's later line replaces the conditions it ran and its coverage)")
+                    "--out JSON files (a goal's later line replaces the numbers it made: of the conditions "
+                    "it ran and of its coverage)")
     args = ap.parse_args()
     if args.merge:
         byg = {}
@@ -182,9 +191,11 @@ def main():
                 # a later line keeps the goal's rows of the conditions it did not run
                 # (a baseline's numbers and the SLIP's may come from different runs)
                 conds = {c["cond"]: c for c in byg.get(g, {}).get("conditions", [])}
-                conds.update({c["cond"]: {**conds.get(c["cond"], {}), **c} for c in d["conditions"]})
-                # and its coverage when it ran no user starts (--users 0)
-                cov = d["coverage"] if d["coverage"].get("n") or g not in byg else byg[g]["coverage"]
+                conds.update({c["cond"]: {**_kept(conds.get(c["cond"], {}), c), **c} for c in d["conditions"]})
+                # and its coverage when it ran no user starts (--users 0); a coverage run keeps
+                # the numbers it did not make (a baseline's beside the SLIP's)
+                old = byg.get(g, {}).get("coverage", {})
+                cov = {**old, **d["coverage"]} if d["coverage"].get("n") or not old else old
                 byg[g] = {**byg.get(g, {}), **d, "coverage": cov,
                           "conditions": [conds[c] for c in CONDITIONS if c in conds]}
                 byg[g]["worst"] = _worst(byg[g]["conditions"], byg[g]["coverage"])
