@@ -78,6 +78,13 @@ class Runner:
             # worker waits on them forever
             from concurrent.futures.process import BrokenProcessPool
 
+            # a spawned pool's locks are named semaphores that multiprocessing's resource
+            # tracker unlinks when a Ctrl-C ends this process at once (cli.checks), and then
+            # warns of on standard error, where the interrupt's one line is the contract; the
+            # tracker takes its warning filters from these options when it starts
+            quiet = "ignore:resource_tracker:UserWarning"
+            if quiet not in sys.warnoptions:
+                sys.warnoptions.append(quiet)
             with ProcessPoolExecutor(min(self.workers, len(jobs)), initializer=_ignore_sigint,
                                      mp_context=multiprocessing.get_context("spawn")) as ex:
                 futs = {ex.submit(fn, *args): key for key, args in jobs}
