@@ -57,6 +57,15 @@ TOL = 1e-9
 RECOVERY_TARGETS = 96
 RECOVERY_BATCH = 24
 RECOVERY_FIRST = (2, 6)
+
+
+def _batches(n: int) -> list[tuple[int, int]]:
+    """The ``(start, end)`` of the batches ``_recover_to`` solves ``n`` pairs in: sizes
+    ``RECOVERY_FIRST``, then ``RECOVERY_BATCH`` at a time."""
+    ends = np.cumsum([*RECOVERY_FIRST, *[RECOVERY_BATCH] * -(-RECOVERY_TARGETS // RECOVERY_BATCH)])
+    return list(pairwise([0, *(int(e) for e in ends[ends < n]), n])) if n else []
+
+
 #: the control grid of ``controls_flown``: points of ``theta_td``, and of each other control,
 #: across ``U`` (41 x 3**4 = 3,321 exact steps per ground height, about 40 ms)
 RESCUE_GRID = (41, 3)
@@ -322,8 +331,7 @@ class Strides:
             i, u0, toe0 = self._first_passing(X, targets[t], c, policy[t], confirm, params, closest)
             return None if i is None else Recovery(u0, targets[t[i]], int(policy[t[i]]), toe0)
         fallback: Recovery | None = None
-        ends = np.cumsum([*RECOVERY_FIRST, *[RECOVERY_BATCH] * -(-RECOVERY_TARGETS // RECOVERY_BATCH)])
-        for a, b in pairwise([0, *ends[ends < t.size], t.size] if t.size else []):
+        for a, b in _batches(t.size):
             tt, cc = t[a:b], c[a:b]
             u, ok, x_td, apex = self.step_on(np.repeat(X[None, :], tt.size, axis=0), targets[tt], cc, params,
                                              closest, run=True)
@@ -371,8 +379,7 @@ class Strides:
             good = rows[confirm(apex, policy[rows], targets[rows])] if rows.size else rows
             return int(good.min()) if good.size else n
 
-        ends = np.cumsum([*RECOVERY_FIRST, *[RECOVERY_BATCH] * -(-RECOVERY_TARGETS // RECOVERY_BATCH)])
-        for a, b in pairwise([0, *ends[ends < n], n] if n else []):
+        for a, b in _batches(n):
             todo = np.arange(a, b)
             for mode in self.modes:
                 if first < n or todo.size == 0:
