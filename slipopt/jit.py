@@ -45,8 +45,9 @@ from .atomic_write import pending
 from .cache_files import dump_checked, load_checked, matches, record_of, warn_damaged
 from .sources import sources_hash
 
-__all__ = ["cache_dir", "source_key", "cflags", "LARGE_SOURCE", "Library", "compiled", "stop_compilers",
-           "RowKernel", "rows_driver", "write_function", "run_rows", "threads", "CFLAGS", "C_OPTIONS"]
+__all__ = ["cache_dir", "source_key", "cflags", "quick_above", "LARGE_SOURCE", "Library", "compiled",
+           "stop_compilers", "RowKernel", "rows_driver", "write_function", "run_rows", "threads", "CFLAGS",
+           "C_OPTIONS"]
 
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno", "-fno-trapping-math",
           "-fno-semantic-interposition")
@@ -104,8 +105,26 @@ def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
 
 
+def quick_above() -> int | None:
+    """``$SLIPOPT_QUICK_ABOVE``: libraries of more bytes of C than this compile at ``-O0``
+    (unset or empty: none). gcc builds CasADi's long straight-line functions 4-6x faster at
+    ``-O0`` and they solve about 1.5x slower (the exact LSC: 1.4 -> 2.2 ms), with the same IEEE
+    arithmetic (no fast-math at any level): for runs that build more than they solve, as the
+    test suite (``tests/conftest.py``)."""
+    given = os.environ.get("SLIPOPT_QUICK_ABOVE") or ""
+    if not given:
+        return None
+    if not (given.isascii() and given.isdigit()):
+        raise ValueError(f"SLIPOPT_QUICK_ABOVE={given!r}: must be a whole number of bytes of C (or unset)")
+    return int(given)
+
+
 def cflags(source_bytes: int) -> tuple[str, ...]:
-    """The compiler flags of a library of ``source_bytes`` bytes of C (``LARGE_SOURCE``)."""
+    """The compiler flags of a library of ``source_bytes`` bytes of C: ``CFLAGS``, at ``-O1``
+    over ``LARGE_SOURCE`` and at ``-O0`` over ``quick_above()``."""
+    quick = quick_above()
+    if quick is not None and source_bytes > quick:
+        return tuple("-O0" if f == "-O3" else f for f in CFLAGS)
     if source_bytes <= LARGE_SOURCE:
         return CFLAGS
     return tuple("-O1" if f == "-O3" else f for f in CFLAGS)
@@ -120,8 +139,8 @@ def source_key(module: str) -> str:
     import casadi as ca
 
     h = hashlib.sha256(sources_hash(module).encode())
-    h.update(" ".join([*CFLAGS, str(LARGE_SOURCE), ca.CasadiMeta.version(), platform.machine(),
-                       str(_compiler())]).encode())
+    h.update(" ".join([*CFLAGS, str(LARGE_SOURCE), str(quick_above()), ca.CasadiMeta.version(),
+                       platform.machine(), str(_compiler())]).encode())
     return h.hexdigest()[:16]
 
 

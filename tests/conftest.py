@@ -12,6 +12,14 @@ import pytest
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 
+# The suite builds far more than it solves: the libraries over 800 kB of C (the exact, free
+# and near-exact deadbeat NLPs, 0.9-5.6 MB, solved a few times per test) compile at -O0, 4-6x
+# faster than at the -O1 users get, with the same IEEE arithmetic (test_cache.py checks the
+# bits). The planner's split_vs solvers (0.7 MB, solved thousands of times per template build,
+# twice as slow at -O0) keep -O1. The workers and the commands the tests start inherit it, so
+# they share the libraries; set SLIPOPT_QUICK_ABOVE (empty: never) to test another split.
+os.environ.setdefault("SLIPOPT_QUICK_ABOVE", "800000")
+
 
 def built_c(name, build):
     """A folder of generated C, built: ``build(folder)`` generates and compiles into an empty

@@ -31,13 +31,13 @@ def random_steps(n, seed, k_ratio=(0.5, 2.0), legs=False, k=(125.0, 1000.0), the
 
 
 def make(folder, *targets):
-    """Build generated C in ``folder`` (``slipopt codegen``'s Makefile) at -O1: the same IEEE
-    arithmetic as its default -O2 (no fast-math), in about half the compile time of the long
+    """Build generated C in ``folder`` (``slipopt codegen``'s Makefile) at -O0: the same IEEE
+    arithmetic as its default -O2 (no fast-math), in a fifth of the compile time of the long
     generated functions. The ``lsc`` fixture builds with the Makefile's own flags, as a user
-    does."""
+    does, and the strict builds (-Werror) at -O1, whose analyses find more."""
     import subprocess
 
-    subprocess.run(["make", "-s", "-j2", "-C", str(folder), *targets, "CFLAGS=-O1"], check=True,
+    subprocess.run(["make", "-s", "-j2", "-C", str(folder), *targets, "CFLAGS=-O0"], check=True,
                    capture_output=True, timeout=600)
 
 

@@ -80,3 +80,50 @@ def test_a_new_dependency_joins_the_key(tree):
     assert with_import != before
     _edit(tree / "runner.py")
     assert _keys(tree)[MAP_KERNELS] != with_import
+
+
+
+_LEVEL_RUN = """
+import sys
+import numpy as np
+from slipopt.maps.batch import apex_map_batch
+rng = np.random.default_rng(7)
+n = 64
+apex = np.column_stack([np.zeros(n), rng.uniform(1.1, 1.3, n), rng.uniform(2.5, 3.5, n)])
+k = rng.uniform(300.0, 600.0, n)
+u = np.column_stack([rng.uniform(0.2, 0.3, n), np.ones(n), np.ones(n), k, k])
+sys.stdout.write(apex_map_batch("geyer", apex, u).apex.tobytes().hex())
+"""
+
+
+def test_a_library_built_quick_is_its_own_and_computes_the_same_bits(tmp_path):
+    """``$SLIPOPT_QUICK_ABOVE`` (the suite's -O0 over 800 kB) keys its libraries apart from the
+    others' and changes no bit of what they compute: the Geyer map's batch kernel built at -O0
+    (over 0 bytes) and at its own -O3 (unset) into one cache gives the same 64 apexes to the
+    last bit."""
+    import os
+    import subprocess
+    import sys
+
+    out = {}
+    for quick in ("0", ""):
+        env = dict(os.environ, SLIPOPT_CACHE=str(tmp_path), SLIPOPT_QUICK_ABOVE=quick)
+        p = subprocess.run([sys.executable, "-c", _LEVEL_RUN], env=env, capture_output=True, text=True,
+                           timeout=300)
+        assert p.returncode == 0, p.stderr
+        out[quick] = p.stdout
+    assert len(list(tmp_path.glob("slipopt_map_geyer_*.so"))) == 2
+    assert out["0"] == out[""] and len(out["0"]) == 64 * 3 * 16
+
+
+@pytest.mark.parametrize("given", ["-1", "1e6", "800 kB", " 800", "8.5"])
+def test_a_quick_size_that_is_not_a_whole_number_of_bytes_is_refused_by_name(given, monkeypatch):
+    from slipopt import jit
+
+    monkeypatch.setenv("SLIPOPT_QUICK_ABOVE", given)
+    with pytest.raises(ValueError, match=f"SLIPOPT_QUICK_ABOVE={given!r}: must be a whole number"):
+        jit.cflags(1000)
+    monkeypatch.setenv("SLIPOPT_QUICK_ABOVE", "")
+    assert "-O1" in jit.cflags(jit.LARGE_SOURCE + 1) and "-O3" in jit.cflags(jit.LARGE_SOURCE)
+    monkeypatch.setenv("SLIPOPT_QUICK_ABOVE", "800000")
+    assert [jit.cflags(n)[0] for n in (jit.LARGE_SOURCE, 800_000, 800_001)] == ["-O3", "-O1", "-O0"]
