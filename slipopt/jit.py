@@ -45,7 +45,7 @@ from .atomic_write import pending
 from .cache_files import dump_checked, load_checked, matches, record_of, warn_damaged
 from .sources import sources_hash
 
-__all__ = ["cache_dir", "source_key", "cflags", "quick_above", "LARGE_SOURCE", "Library", "compiled",
+__all__ = ["cache_dir", "file_lock", "source_key", "cflags", "quick_above", "LARGE_SOURCE", "Library", "compiled",
            "stop_compilers", "RowKernel", "rows_driver", "write_function", "run_rows", "threads", "CFLAGS",
            "C_OPTIONS"]
 
@@ -185,7 +185,7 @@ def compiled(name: str, options: tuple, write: Callable[[Path], dict], module: s
             return _LOADED[str(lib)]
         meta = _checked(lib, meta_path)
         if meta is None:
-            with _file_lock(lib.with_suffix(".lock")):
+            with file_lock(lib.with_suffix(".lock")):
                 # another process may have built (or mended) it while this one waited
                 meta = _checked(lib, meta_path, warn=False)
                 if meta is None:
@@ -217,7 +217,7 @@ def _checked(lib: Path, meta_path: Path, warn: bool = True) -> dict | None:
 
 
 @contextmanager
-def _file_lock(path: Path) -> Iterator[None]:
+def file_lock(path: Path) -> Iterator[None]:
     """Hold an exclusive lock on ``path`` (created if missing) across processes."""
     with open(path, "a") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)

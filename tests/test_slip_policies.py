@@ -336,6 +336,39 @@ def test_a_mirrored_band_is_mirrored_not_solved(tmp_path, monkeypatch):
         assert np.array_equal(np.asarray(getattr(b, name)), np.asarray(getattr(m, name)), equal_nan=True), name
 
 
+def test_two_builds_at_once_solve_each_template_once(tmp_path, monkeypatch):
+    """Two builds of the same families at once (the suite's two workers, two planners) take
+    turns: every template is solved once between them, and the second reads what the first
+    wrote (solves stubbed: 0.2 s each, long enough for the second to arrive mid-build)."""
+    import threading
+    import time
+
+    from slipopt.planning.slip import templates as slip_templates
+
+    monkeypatch.setenv("SLIPOPT_TEMPLATES", str(tmp_path))
+    fam = SlipFamilies.load(QUICK)
+    solved = []
+
+    def fake(f, p, band, level):
+        solved.append((band, level))
+        time.sleep(0.2)
+        return {"band": np.array(band), "level": np.array(level)}
+
+    monkeypatch.setattr(slip_templates, "_solve_job", fake)
+    monkeypatch.setattr(slip_templates, "_from_arrays", lambda d: (int(d["band"]), int(d["level"])))
+    monkeypatch.setattr(slip_templates, "mirrored", lambda t, band: (band, t[1]))
+    got = []
+    builds = [threading.Thread(target=lambda: got.append(slip_templates.build(fam, Params()))) for _ in range(2)]
+    for b in builds:
+        b.start()
+        time.sleep(0.1)
+    for b in builds:
+        b.join(timeout=60)
+    own = [k for k in fam.templates if fam.bands[k[0]].mirror is None]
+    assert sorted(solved) == sorted(own) and len(own) >= 2
+    assert got[0] == got[1] == list(fam.templates)
+
+
 @pytest.mark.parametrize("change, words", [
     ({"band": [{"name": "x", "vx": [-0.5, 0.5], "slice": 0.05, "reach": [0, 1]}]}, "crosses 0"),
     ({"band": [{"name": "x", "vx": [0.5, 1.0], "slice": 0.03, "reach": [0, 1]}]}, "multiple"),

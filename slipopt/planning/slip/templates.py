@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -387,19 +388,45 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
     (``ADDRESS``) or in ``workers`` local processes, one job per template, each written to the
     cache as it lands; a mirrored band's (``Band.mirror``) is its band's mirrored
     (``mirrored``), solved nowhere."""
-    from ...runner import Runner, progress_bar
+    from ...jit import file_lock
 
     out: dict[tuple[int, int], Template] = {}
-    jobs = []
+    solved = [(b, lv) for b, lv in fam.templates if fam.bands[b].mirror is None]  # mirrored below
+    paths = {k: template_path(fam, params, *k) for k in solved}
+    absent = {k for k in solved if not paths[k].exists()}
+    for k in solved:
+        if (t := load_template(paths[k])) is not None:
+            out[k] = t
+    if len(out) == len(solved):
+        return _with_mirrors(fam, out)
+    # processes that miss the same families at once (the test suite's workers, two planners)
+    # take turns: one solves, the next loads what it wrote (a damaged file, warned of above,
+    # is solved again); where the folder cannot hold a lock, no turns
+    with ExitStack() as turn:
+        lock = paths[solved[0]].parent / f"build_{_key(fam.as_key(), repr(params))}.lock"
+        try:
+            lock.parent.mkdir(parents=True, exist_ok=True)
+            turn.enter_context(file_lock(lock))
+        except OSError:
+            pass
+        for k in absent:
+            if (t := load_template(paths[k])) is not None:
+                out[k] = t
+        jobs = [(k, (fam, params, *k)) for k in solved if k not in out]
+        return _build_missing(fam, params, out, jobs, scheduler, progress, workers)
+
+
+def _with_mirrors(fam: SlipFamilies, out: dict[tuple[int, int], Template]) -> list[Template]:
     for band, level in fam.templates:
-        if fam.bands[band].mirror is not None:
-            continue  # mirrored below, not solved
-        path = template_path(fam, params, band, level)
-        t = load_template(path)
-        if t is None:
-            jobs.append(((band, level), (fam, params, band, level)))
-        else:
-            out[(band, level)] = t
+        of = fam.bands[band].mirror
+        if of is not None:
+            out[(band, level)] = mirrored(out[(of, level)], band)
+    return [out[k] for k in fam.templates]
+
+
+def _build_missing(fam: SlipFamilies, params: Params, out: dict[tuple[int, int], Template], jobs: list,
+                   scheduler: str | None, progress: bool, workers: int) -> list[Template]:
+    from ...runner import Runner, progress_bar
 
     def store(key, arrays):
         from ...cache_files import save_arrays
@@ -415,8 +442,4 @@ def build(fam: SlipFamilies, params: Params, scheduler: str | None = None,
         runner.close()
         if bar is not None:
             bar.close()
-    for band, level in fam.templates:
-        of = fam.bands[band].mirror
-        if of is not None:
-            out[(band, level)] = mirrored(out[(of, level)], band)
-    return [out[k] for k in fam.templates]
+    return _with_mirrors(fam, out)
