@@ -174,3 +174,35 @@ def test_two_cells_learned_in_turn_are_both_kept():
     got = np.array([strides.terrain.height_at(x) for x in xs])
     assert np.allclose(got, want, atol=1e-3)
     assert np.array_equal(strides.ground.height(xs), got)
+
+
+def test_a_cell_learned_level_with_its_neighbours_joins_their_run():
+    # the sensed stairs' failure: a map with the cell [3.733, 3.967) of the 0.2 m step 6.4 cm high.
+    # A hop in place 5 mm past its old edge puts the toe within half the margin of it: not
+    # valid over the map, nor over the cell learned level unless the run is learned with it.
+    # Learned, the three cells are one run and the hop is valid, and the reference simulator
+    # over the true stairs lands it on its target; a cell learned off a level run splits it
+    stairs = Terrain.load("stairs")
+    segs = [s for s in stairs.segments if s.x0 != 3.5]
+    edge0, edge1 = 3.5 + 0.7 / 3, 3.5 + 1.4 / 3
+    segs += [Segment(3.5, edge0, 0.2, True), Segment(edge0, edge1, 0.264, True), Segment(edge1, 4.9, 0.2, True)]
+    mapped = Strides(Terrain(sorted(segs, key=lambda s: s.x0)))
+    (c,) = mapped._cell_at(np.array([3.85]))
+    assert (mapped._run_x0[c], mapped._run_x1[c]) == (edge0, edge1)
+    learned = mapped._with_height(int(c), 0.2 + 1e-9)
+    assert learned._run_x0[c - 1] == learned._run_x0[c] == learned._run_x0[c + 1] == 3.5
+    assert learned._run_x1[c - 1] == learned._run_x1[c] == 4.9
+    x = np.array([[edge0 + 0.005, 2.525, 0.0]])
+    _, (before,), _, _ = mapped.step_on(x, x, c[None], run=True)
+    assert not before  # over the map, the cell mapped high: the toe too near its edge
+    (u,), (ok,), (toe,), (apex,) = learned.step_on(x, x, c[None] - 1, run=True)
+    assert ok and edge0 - 0.01 < toe < edge0 + 0.01
+    r = step(Apex(*x[0]), Control(*u), Params(), stairs)
+    assert r.apex is not None and np.all(np.abs(np.array(r.apex.as_list()) - x[0]) <= 1e-6)
+    # a level run's middle cell learned 5 cm high is a run of its own, its neighbours' runs end at it
+    flat = Strides("stairs")
+    (m,) = flat._cell_at(np.array([4.2]))
+    split = flat._with_height(int(m), 0.25)
+    assert split._run_x0[m] == flat._x0[m] and split._run_x1[m] == flat._x1[m]
+    assert split._run_x1[m - 1] == flat._x0[m] and split._run_x0[m + 1] == flat._x1[m]
+    assert flat._run_x0[m] == 3.5 and flat._run_x1[m] == 4.9

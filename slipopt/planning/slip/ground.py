@@ -12,7 +12,10 @@ explains all but ``FIT`` of the miss and lies within ``LIMIT`` of the map: a mis
 cannot explain (a wind, which ``slip.wind`` fits) is left alone.
 
 ``terrain_with`` is the map with the heights learned: the ground the strides are solved and
-flown over, and checked against, from then on (``Strides.learned``).
+flown over, and checked against, from then on (``Strides.learned``); ``runs`` its runs of
+level footholds, where a toe may land off its own cell: a cell mapped 6 cm high between two
+level ones and learned level joins them (a hop in place 3 mm from its old edge stands on it),
+and one learned off its run's height leaves it.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from ...terrain import Segment, Terrain
 from ..core.cells import Cell
 from .wind import newton_step
 
-__all__ = ["ground_of", "terrain_with", "LIMIT", "FLOOR", "FIT"]
+__all__ = ["ground_of", "terrain_with", "runs", "LIMIT", "FLOOR", "FIT", "LEVEL"]
 
 #: the farthest a learned height may be from the map's [m]: twice the error the families'
 #: plans are built to absorb
@@ -38,6 +41,10 @@ FLOOR = 0.1
 #: height to 1e-9 (the flights are exact), a 0.02 N wind's miss at a hop in place only to 6-34 %
 #: (``rough``'s stop at 2.7 m), which a looser bound took for the ground and lost the hold
 FIT = 0.01
+#: neighbouring footholds whose heights differ by at most this [m] are one run: a learned height
+#: is its cell's to 1e-5 (``_DONE``), and a stance flown over one is the other's to a
+#: millimetre of fall; the shipped grounds have no step below it
+LEVEL = 1e-3
 #: the finite-difference step on the height [m], the Gauss-Newton steps at most, and the step
 #: after which the fit is done [m]
 _STEP = 1e-4
@@ -99,3 +106,20 @@ def terrain_with(terrain: Terrain, cells: tuple[Cell, ...], heights: np.ndarray)
             continue
         segs += [Segment(c.x0, c.x1, h, True) for c, h in own]
     return Terrain(segs)
+
+
+def runs(cells: tuple[Cell, ...], heights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each cell's run of level footholds begins and ends [m] (``(n,)`` each): the
+    contiguous cells (in order, as ``cells_of`` gives them) at ``heights[i]`` within ``LEVEL`` of
+    their neighbour's (module docstring); on a map's own heights, its ``merged`` segments."""
+    h = np.asarray(heights, dtype=float)
+    x0, x1 = np.empty(len(cells)), np.empty(len(cells))
+    i = 0
+    while i < len(cells):
+        j = i
+        while (j + 1 < len(cells) and abs(cells[j + 1].x0 - cells[j].x1) <= 1e-12
+               and abs(h[j + 1] - h[j]) <= LEVEL):
+            j += 1
+        x0[i:j + 1], x1[i:j + 1] = cells[i].x0, cells[j].x1
+        i = j + 1
+    return x0, x1

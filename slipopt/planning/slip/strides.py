@@ -42,7 +42,7 @@ from ..core.cells import cells_of
 from ..core.geometry import Ground
 from ..core.protocols import Recovery, is_stop
 from .families import SlipFamilies
-from .ground import ground_of, terrain_with
+from .ground import ground_of, runs, terrain_with
 from .stop import FINISH_REACH, STOP_LEAD, STOP_REACH, STOP_TOE, finish_targets, return_targets
 from .templates import ascent_zeta, descent_zeta, paths
 from .wind import wind_of
@@ -99,11 +99,9 @@ class Strides:
         self._x0 = np.array([c.x0 for c in self.cells])
         self._x1 = np.array([c.x1 for c in self.cells])
         self._h = np.array([c.height for c in self.cells])
-        # each cell's run of equal-height footholds (its merged segment): where a manoeuvre's
-        # toe may land (step_on's run)
-        runs = self.terrain.merged().segments
-        self._run_x0 = np.array([runs[c.segment].x0 for c in self.cells])
-        self._run_x1 = np.array([runs[c.segment].x1 for c in self.cells])
+        # each cell's run of level footholds (its merged segment): where a manoeuvre's toe may
+        # land (step_on's run); learned again with the ground (_with_height)
+        self._run_x0, self._run_x1 = runs(self.cells, self._h)
         self._heights = np.unique(self._h)
         #: the cells' heights the strides are solved and flown over: the map's, or as a run
         #: has learned them (``learned``)
@@ -213,6 +211,7 @@ class Strides:
         view = copy.copy(self)
         view.known = self.known.copy()
         view.known[c] = h
+        view._run_x0, view._run_x1 = runs(self.cells, view.known)
         view.terrain = terrain_with(self.map, self.cells, view.known)
         view.ground = Ground(view.terrain)
         return view
