@@ -361,6 +361,8 @@ def write(numbers: list, args, built: str, dt, dp) -> None:
               "|---|---|---|---|---|---|---|" + "---|---|" * len(shown)]
     for d in numbers:
         c = d["coverage"]
+        if not c.get("n"):  # no user starts run (--users 0)
+            continue
         ms = c.get("ms") or [float("nan")] * 2
         lines.append(f"| {d['goal']} | {c['n']} | {rate(c['domain'], c['n'])}"
                      + (f" ({c['outer_domain'] / c['n']:.1%})" if "outer_domain" in c else "") + " | "

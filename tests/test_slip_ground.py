@@ -206,3 +206,7 @@ def test_a_cell_learned_level_with_its_neighbours_joins_their_run():
     assert split._run_x0[m] == flat._x0[m] and split._run_x1[m] == flat._x1[m]
     assert split._run_x1[m - 1] == flat._x0[m] and split._run_x0[m + 1] == flat._x1[m]
     assert flat._run_x0[m] == 3.5 and flat._run_x1[m] == 4.9
+    # a cell mapped 3 mm low (a stride cannot show that) stays in its run; 6 mm low leaves it
+    for by, joined in ((-0.003, True), (-0.006, False)):
+        r = flat._with_height(int(m), 0.2 + by)
+        assert (r._run_x0[m] == 3.5 and r._run_x1[m] == 4.9) == joined, by

@@ -41,10 +41,12 @@ FLOOR = 0.1
 #: height to 1e-9 (the flights are exact), a 0.02 N wind's miss at a hop in place only to 6-34 %
 #: (``rough``'s stop at 2.7 m), which a looser bound took for the ground and lost the hold
 FIT = 0.01
-#: neighbouring footholds whose heights differ by at most this [m] are one run: a learned height
-#: is its cell's to 1e-5 (``_DONE``), and a stance flown over one is the other's to a
-#: millimetre of fall; the shipped grounds have no step below it
-LEVEL = 1e-3
+#: neighbouring footholds whose heights differ by at most this [m] are one run: a stride cannot
+#: tell them apart (a ground 2 mm off misses by about 1 mm at the apex, 5 mm by about 2.5 mm,
+#: below ``FLOOR``), and a toe that lands on the other ends its stride that near its target; the
+#: shipped grounds' smallest step is 4 cm. A sensed copy of ``stairs_run`` maps two cells 3 mm
+#: low, which as edges of their own left the high stop (3.762, 2.525, 0) no hold 12 mm past one
+LEVEL = 0.005
 #: the finite-difference step on the height [m], the Gauss-Newton steps at most, and the step
 #: after which the fit is done [m]
 _STEP = 1e-4
