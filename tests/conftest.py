@@ -12,13 +12,14 @@ import pytest
 
 HAVE_CC = shutil.which("gcc") is not None and shutil.which("make") is not None
 
-# The suite builds far more than it solves: the libraries over 800 kB of C (the exact, free
-# and near-exact deadbeat NLPs, 0.9-5.6 MB, solved a few times per test) compile at -O0, 4-6x
-# faster than at the -O1 users get, with the same IEEE arithmetic (test_cache.py checks the
-# bits). The planner's split_vs solvers (0.7 MB, solved thousands of times per template build,
-# twice as slow at -O0) keep -O1. The workers and the commands the tests start inherit it, so
-# they share the libraries; set SLIPOPT_QUICK_ABOVE (empty: never) to test another split.
-os.environ.setdefault("SLIPOPT_QUICK_ABOVE", "800000")
+# The suite builds far more than it solves: the libraries over 1.1 MB of C (the near-exact and
+# the free modes' NLPs, 1.1-5.6 MB, solved a few times per test) compile at -O0, 4-6x faster
+# than at the -O1 users get, with the same IEEE arithmetic (test_cache.py checks the bits).
+# The planner's split_vs solvers (1.0 MB with their guides, solved thousands of times per
+# template build, twice as slow at -O0) keep -O1, and so do the exact LLC, LSC and TPSC (0.9 MB).
+# The workers and the commands the tests start inherit it, so they share the libraries; set
+# SLIPOPT_QUICK_ABOVE (empty: never) to test another split.
+os.environ.setdefault("SLIPOPT_QUICK_ABOVE", "1100000")
 
 
 def built_c(name, build):

@@ -97,7 +97,7 @@ sys.stdout.write(apex_map_batch("geyer", apex, u).apex.tobytes().hex())
 
 
 def test_a_library_built_quick_is_its_own_and_computes_the_same_bits(tmp_path):
-    """``$SLIPOPT_QUICK_ABOVE`` (the suite's -O0 over 800 kB) keys its libraries apart from the
+    """``$SLIPOPT_QUICK_ABOVE`` (the suite's -O0 over 1.1 MB) keys its libraries apart from the
     others' and changes no bit of what they compute: the Geyer map's batch kernel built at -O0
     (over 0 bytes) and at its own -O3 (unset) into one cache gives the same 64 apexes to the
     last bit."""
