@@ -37,7 +37,9 @@ THIN = (0.522, 1.575, 1.05)
 
 @pytest.fixture(scope="module")
 def policies():
-    return SlipPolicies("rough", QUICK)
+    # from an empty cache the suite's longest build, which the other worker waits for on the
+    # templates' lock: solved in two processes (the same templates: test_dask_build_equals_local)
+    return SlipPolicies("rough", QUICK, workers=2)
 
 
 @pytest.fixture(scope="module")
