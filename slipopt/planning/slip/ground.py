@@ -14,7 +14,7 @@ cannot explain (a wind, which ``slip.wind`` fits) is left alone.
 ``terrain_with`` is the map with the heights learned: the ground the strides are solved and
 flown over, and checked against, from then on (``Strides.learned``); ``runs`` its runs of
 level footholds, where a toe may land off its own cell: a cell mapped 6 cm high between two
-level ones and learned level joins them (a hop in place 3 mm from its old edge stands on it),
+level ones and learned level joins them (a hop in place 5 mm past its old edge stands on it),
 and one learned off its run's height leaves it.
 """
 
@@ -42,8 +42,8 @@ FLOOR = 0.1
 #: (``rough``'s stop at 2.7 m), which a looser bound took for the ground and lost the hold
 FIT = 0.01
 #: neighbouring footholds whose heights differ by at most this [m] are one run: a stride cannot
-#: tell them apart (a ground 2 mm off misses by about 1 mm at the apex, 5 mm by about 2.5 mm,
-#: below ``FLOOR``), and a toe that lands on the other ends its stride that near its target; the
+#: tell them apart (a ground 2 mm off misses by about 1 mm at the apex, test_slip_ground; 5 mm,
+#: in proportion, by about 2.5 mm: below ``FLOOR``), and a toe that lands on the other ends its stride that near its target; the
 #: shipped grounds' smallest step is 4 cm. A sensed copy of ``stairs_run`` maps two cells 3 mm
 #: low, which as edges of their own left the high stop (3.762, 2.525, 0) no hold 12 mm past one
 LEVEL = 0.005
