@@ -43,9 +43,10 @@ FLOOR = 0.1
 FIT = 0.01
 #: neighbouring footholds whose heights differ by at most this [m] are one run: a stride cannot
 #: tell them apart (a ground 2 mm off misses by about 1 mm at the apex, test_slip_ground; 5 mm,
-#: in proportion, by about 2.5 mm: below ``FLOOR``), and a toe that lands on the other ends its stride that near its target; the
-#: shipped grounds' smallest step is 4 cm. A sensed copy of ``stairs_run`` maps two cells 3 mm
-#: low, which as edges of their own left the high stop (3.762, 2.525, 0) no hold 12 mm past one
+#: in proportion, by about 2.5 mm: below ``FLOOR``), and a toe that lands on the other ends its
+#: stride that near its target; the shipped grounds' smallest step is 4 cm. A sensed copy of
+#: ``stairs_run`` maps two cells 3 mm low, which as edges of their own left the high stop
+#: (3.762, 2.525, 0) no hold 12 mm past one
 LEVEL = 0.005
 #: the finite-difference step on the height [m], the Gauss-Newton steps at most, and the step
 #: after which the fit is done [m]
