@@ -82,8 +82,7 @@ def test_a_new_dependency_joins_the_key(tree):
     assert _keys(tree)[MAP_KERNELS] != with_import
 
 
-
-_LEVEL_RUN = """
+_GEYER_RUN = """
 import sys
 import numpy as np
 from slipopt.maps.batch import apex_map_batch
@@ -108,7 +107,7 @@ def test_a_library_built_quick_is_its_own_and_computes_the_same_bits(tmp_path):
     out = {}
     for quick in ("0", ""):
         env = dict(os.environ, SLIPOPT_CACHE=str(tmp_path), SLIPOPT_QUICK_ABOVE=quick)
-        p = subprocess.run([sys.executable, "-c", _LEVEL_RUN], env=env, capture_output=True, text=True,
+        p = subprocess.run([sys.executable, "-c", _GEYER_RUN], env=env, capture_output=True, text=True,
                            timeout=300)
         assert p.returncode == 0, p.stderr
         out[quick] = p.stdout

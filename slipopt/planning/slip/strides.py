@@ -99,8 +99,8 @@ class Strides:
         self._x0 = np.array([c.x0 for c in self.cells])
         self._x1 = np.array([c.x1 for c in self.cells])
         self._h = np.array([c.height for c in self.cells])
-        # each cell's run of level footholds (its merged segment): where a manoeuvre's toe may
-        # land (step_on's run); learned again with the ground (_with_height)
+        # each cell's run of level footholds (on the shipped grounds its merged segment; ground.runs):
+        # where a manoeuvre's toe may land (step_on's run); learned again with the ground (_with_height)
         self._run_x0, self._run_x1 = runs(self.cells, self._h)
         self._heights = np.unique(self._h)
         #: the cells' heights the strides are solved and flown over: the map's, or as a run
